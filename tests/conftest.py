@@ -1,0 +1,72 @@
+"""Suite-wide fixtures.
+
+DDS isolation: every test session runs in a ROS domain of its own (unless ROS_DOMAIN_ID is set
+by the caller) with discovery limited to localhost, so parallel runs never hear each other and
+nothing leaves loopback.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import time
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+
+from support.nodes import NodeProcess  # noqa: E402
+
+
+@pytest.fixture
+def node_process():
+    """Factory: ``node_process(pkg, exe, params={...}, remaps={...})`` starts a node process.
+
+    Every process is stopped with SIGINT at the end of the test; the test fails if one does not
+    exit cleanly (code 0), so shutdown paths are tested too.
+    """
+    started: list[NodeProcess] = []
+
+    def start(package: str, executable: str, **kwargs) -> NodeProcess:
+        proc = NodeProcess(package, executable, **kwargs)
+        started.append(proc)
+        return proc
+
+    yield start
+    failures = []
+    for proc in reversed(started):
+        if proc.returncode is None:
+            code = proc.stop()
+            if code not in (0, None):
+                failures.append(f"{proc.name} exited with {code}:\n{proc.output()[-2000:]}")
+    assert not failures, "\n".join(failures)
+
+
+@pytest.fixture
+def ros_node():
+    """An rclpy node in the test process, with its own context, spun by ``spin_until``."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f"test_{os.getpid()}_{int(time.time() * 1e3) % 100000}", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def spin_until(predicate, timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            executor.spin_once(timeout_sec=0.05)
+        return bool(predicate())
+
+    node.spin_until = spin_until  # type: ignore[attr-defined]
+    node.executor_ = executor  # type: ignore[attr-defined]
+    yield node
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)

@@ -1,0 +1,1 @@
+"""Test support shared by the suite (node processes, DDS isolation, scenario files)."""

@@ -1,0 +1,1 @@
+"""EKF fusing the IMU and RTK GPS into odometry in the map frame (filterpy)."""

@@ -1,0 +1,42 @@
+"""Frame ids (REP-103/105) and planar angle conversions.
+
+``map`` is East-North-Up at the mission datum (x east, y north, metres); yaw is measured from +x,
+counter-clockwise, in radians. ``base_link`` is forward-left-up at the hull's centre of mass.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+MAP = "map"
+BASE_LINK = "base_link"
+IMU_LINK = "imu_link"
+GPS_LINK = "gps_link"
+
+
+def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
+    """Wrap an angle (rad) to [-pi, pi).
+
+    >>> round(wrap_angle(3 * math.pi / 2), 6) == round(-math.pi / 2, 6)
+    True
+    """
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a pure rotation by ``yaw`` (rad) about +z."""
+    half = 0.5 * yaw
+    return (0.0, 0.0, math.sin(half), math.cos(half))
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rad, about +z, in [-pi, pi]) of a quaternion (x, y, z, w); roll and pitch ignored."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def rotation_2d(yaw: float) -> np.ndarray:
+    """2x2 rotation R_psi taking body (forward-left) vectors to map (east-north) vectors."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])

@@ -1,0 +1,51 @@
+"""The one main loop of every node: init, build, spin, clean shutdown on SIGINT or SIGTERM.
+
+A bad configuration ends the process with a one-line error and exit code 2, not a traceback.
+A node may define ``on_shutdown()`` (e.g. the Teensy bridge sends neutral PWM); it is called
+once, after spinning stops and before the node is destroyed.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from usv_common.ros.params import ConfigError
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Run the node ``factory()`` until shutdown; return the process exit code."""
+    rclpy.init(args=args)
+    node: Node | None = None
+    code = 0
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ConfigError as exc:
+        rclpy.logging.get_logger("usv").fatal(str(exc))
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            hook = getattr(node, "on_shutdown", None)
+            if callable(hook):
+                hook()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main_for(factory: Callable[[], Node]) -> Callable[[list[str] | None], None]:
+    """A console-script ``main`` for a node class or factory."""
+
+    def main(args: list[str] | None = None) -> None:
+        sys.exit(run_node(factory, args))
+
+    return main

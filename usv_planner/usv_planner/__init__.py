@@ -1,0 +1,1 @@
+"""Coverage planner: mission loading, minimal convex decomposition (Keil), MSA merging (Huang), asymmetric TSP tour, boustrophedon lanes."""
