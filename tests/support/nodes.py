@@ -81,7 +81,7 @@ class NodeProcess:
         self._log.flush()
         return self.log_path.read_text(errors="replace")
 
-    def signal(self, sig: int) -> None:
+    def send_signal(self, sig: int) -> None:
         if self.alive():
             self.proc.send_signal(sig)
 
