@@ -1,0 +1,67 @@
+"""The colcon workspace: six ROS 2 packages, their manifests, and installed executables."""
+
+import ast
+import pathlib
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from support.nodes import INSTALL, ROOT, executable_path
+
+PACKAGES = ["usv_msgs", "usv_planner", "usv_control", "usv_estimation", "usv_drivers", "usv_sim"]
+PYTHON_PACKAGES = PACKAGES[1:]
+
+
+def declared_executables(package: str) -> list[str]:
+    """console_scripts names declared in a package's setup.py (parsed, not executed)."""
+    tree = ast.parse((ROOT / package / "setup.py").read_text())
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values, strict=True):
+                if isinstance(key, ast.Constant) and key.value == "console_scripts":
+                    names += [e.value.split("=")[0].strip() for e in value.elts]
+    return names
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_manifest_is_format_3_with_build_type(package):
+    root = ET.parse(ROOT / package / "package.xml").getroot()
+    assert root.tag == "package" and root.get("format") == "3"
+    assert root.findtext("name") == package
+    build_type = root.find("export/build_type").text
+    assert build_type == ("ament_cmake" if package == "usv_msgs" else "ament_python")
+    depends = {e.text for e in root if e.tag.endswith("depend")}
+    if package != "usv_msgs":
+        assert {"rclpy", "usv_msgs"} <= depends
+        assert (ROOT / package / "resource" / package).exists()  # ament index marker
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES)
+def test_every_declared_executable_is_installed_where_ros2_run_looks(package):
+    assert (INSTALL / package / "share" / "ament_index" / "resource_index" / "packages" / package).exists()
+    for exe in declared_executables(package):
+        path = executable_path(package, exe)
+        assert path.exists(), f"{package}/{exe} not installed at {path}"
+        assert path.stat().st_mode & 0o111, f"{path} is not executable"
+
+
+def test_interface_package_is_installed_with_its_definitions():
+    share = INSTALL / "usv_msgs" / "share" / "usv_msgs"
+    for name in ["ThrusterCommand", "ThrusterPwm", "CoverageCell", "PathSegment", "CoveragePlan", "FollowerStatus"]:
+        assert (share / "msg" / f"{name}.msg").exists()
+    assert (share / "srv" / "PlanMission.srv").exists()
+
+
+def test_spec_executables_are_declared():
+    """SPEC section 2: the executables each package must offer."""
+    spec = {
+        "usv_planner": {"coverage_planner"},
+        "usv_control": {"path_follower", "thrust_allocator"},
+        "usv_estimation": {"ekf"},
+        "usv_drivers": {"teensy_bridge", "pixhawk_imu", "rtk_gps", "mcap_recorder", "mcap_replay"},
+        "usv_sim": {"simulator"},
+    }
+    for package, executables in spec.items():
+        missing = executables - set(declared_executables(package))
+        assert not missing, f"{package} lacks {sorted(missing)}"
