@@ -41,9 +41,10 @@ def test_manifest_is_format_3_with_build_type(package):
 def test_every_declared_executable_is_installed_where_ros2_run_looks(package):
     assert (INSTALL / package / "share" / "ament_index" / "resource_index" / "packages" / package).exists()
     for exe in declared_executables(package):
-        path = executable_path(package, exe)
+        path = INSTALL / package / "lib" / package / exe
         assert path.exists(), f"{package}/{exe} not installed at {path}"
         assert path.stat().st_mode & 0o111, f"{path} is not executable"
+        assert executable_path(package, exe) == path  # what `ros2 run` resolves
 
 
 def test_interface_package_is_installed_with_its_definitions():
