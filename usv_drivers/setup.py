@@ -18,6 +18,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "mcap_recorder = usv_drivers.mcap_recorder_node:main",
+            "mcap_replay = usv_drivers.mcap_replay_node:main",
         ],
     },
 )
