@@ -18,6 +18,10 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "teensy_bridge = usv_drivers.teensy_bridge_node:main",
+            "teensy_standin = usv_drivers.teensy_standin:main",
+            "pixhawk_imu = usv_drivers.pixhawk_imu_node:main",
+            "rtk_gps = usv_drivers.rtk_gps_node:main",
             "mcap_recorder = usv_drivers.mcap_recorder_node:main",
             "mcap_replay = usv_drivers.mcap_replay_node:main",
         ],

@@ -17,6 +17,7 @@ GROUND_TRUTH = "sim/ground_truth"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 STOP = "thrusters/stop"  # std_msgs/Bool: true = neutral thrust until false (teensy_bridge)
+THRUSTER_ARM = "thrusters/arm"  # std_srvs/SetBool: false = neutral until true (teensy_bridge)
 
 PLAN_MISSION_SERVICE = "coverage/plan_mission"  # usv_msgs/srv/PlanMission
 

@@ -1,0 +1,340 @@
+"""teensy_bridge: thruster forces (usv_msgs/ThrusterCommand, N) -> PWM over MAVLink to the Teensy.
+
+Subscribes ``thrusters/command`` and ``thrusters/stop`` (std_msgs/Bool); serves
+``thrusters/arm`` (std_srvs/SetBool); publishes ``thrusters/pwm`` (each frame put on the wire)
+and ``/diagnostics``. The wire protocol is in usv_drivers/teensy_protocol.py and README.md.
+
+A frame goes out at once on each valid command (low latency) and at ``frame_rate_hz`` on a
+steady-clock timer (keep-alive, and neutral within one period of a command timeout). Timers and
+timeouts run on the steady clock even with ``use_sim_time``: the Teensy's fail-safe is real time
+and must not stall with /clock. Message stamps use the node clock (sim time in simulation).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
+from usv_common import topics
+from usv_common.ros.node import main_for
+from usv_common.ros.params import ConfigError, declare_config
+from usv_common.ros.qos import COMMAND
+from usv_common.vehicle import DEFAULT_VEHICLE
+
+from usv_drivers import ros_util
+from usv_drivers import teensy_protocol as proto
+from usv_drivers.bridge import BridgeCore, Level, LinkMonitor
+from usv_drivers.link import LinkRunner, make_transport
+from usv_drivers.mavlink_codec import MavlinkCodec
+from usv_drivers.pwm import CurveTable, PwmFrame, PwmMapper, ThrusterCurve, sqrt_law_table
+from usv_msgs.msg import ThrusterCommand, ThrusterPwm
+
+_DEFAULT_FWD = sqrt_law_table(DEFAULT_VEHICLE.max_forward_thrust, 30.0, 1900.0)
+_DEFAULT_REV = sqrt_law_table(DEFAULT_VEHICLE.max_reverse_thrust, 30.0, 1100.0)
+
+
+@dataclass
+class BridgeConfig:
+    device: str = field(
+        default="/dev/ttyACM0",
+        metadata={"doc": "serial device of the Teensy, or udpout:HOST:PORT / udpin:HOST:PORT"},
+    )
+    baud: int = field(default=115200, metadata={"doc": "serial baud rate (USB CDC ignores it)"})
+    frame_rate_hz: float = field(
+        default=proto.FRAME_RATE_HZ, metadata={"doc": "keep-alive override frame rate, Hz"}
+    )
+    command_timeout_s: float = field(
+        default=0.15, metadata={"doc": "neutral when no valid command for this long, s"}
+    )
+    require_arm: bool = field(
+        default=False,
+        metadata={"doc": "true: stay neutral until thrusters/arm is called with true"},
+    )
+    heartbeat_timeout_s: float = field(
+        default=2.0, metadata={"doc": "link ERROR after this long without a Teensy heartbeat, s"}
+    )
+    heartbeat_warn_s: float = field(
+        default=1.2, metadata={"doc": "link WARN after this long without a heartbeat, s"}
+    )
+    reconnect_period_s: float = field(
+        default=1.0, metadata={"doc": "retry period while the device is absent, s"}
+    )
+    diagnostics_period_s: float = field(
+        default=1.0, metadata={"doc": "period of /diagnostics (also sent on link change), s"}
+    )
+    system_id: int = field(default=proto.BRIDGE_SYSTEM_ID, metadata={"doc": "our MAVLink sysid"})
+    component_id: int = field(
+        default=proto.BRIDGE_COMPONENT_ID, metadata={"doc": "our MAVLink component id"}
+    )
+    teensy_system_id: int = field(
+        default=proto.TEENSY_SYSTEM_ID, metadata={"doc": "the Teensy's MAVLink sysid"}
+    )
+    teensy_component_id: int = field(
+        default=proto.TEENSY_COMPONENT_ID, metadata={"doc": "the Teensy's MAVLink component id"}
+    )
+
+    def __post_init__(self) -> None:
+        for name in ("frame_rate_hz", "command_timeout_s", "reconnect_period_s",
+                     "diagnostics_period_s"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 < self.heartbeat_warn_s < self.heartbeat_timeout_s:
+            raise ValueError("need 0 < heartbeat_warn_s < heartbeat_timeout_s")
+        try:
+            make_transport(self.device, self.baud)
+        except ValueError as exc:
+            raise ValueError(f"device: {exc}") from None
+
+
+@dataclass
+class CurveConfig:
+    """One thruster's calibration (see usv_drivers.pwm): force N -> pulse us, per direction."""
+
+    forward_force: list[float] = field(
+        default_factory=lambda: list(_DEFAULT_FWD.force),
+        metadata={"doc": "forward table forces, N, increasing from 0"},
+    )
+    forward_pulse: list[float] = field(
+        default_factory=lambda: list(_DEFAULT_FWD.pulse),
+        metadata={"doc": "forward table pulses, us, first = deadband edge above 1500"},
+    )
+    reverse_force: list[float] = field(
+        default_factory=lambda: list(_DEFAULT_REV.force),
+        metadata={"doc": "reverse table force magnitudes, N, increasing from 0"},
+    )
+    reverse_pulse: list[float] = field(
+        default_factory=lambda: list(_DEFAULT_REV.pulse),
+        metadata={"doc": "reverse table pulses, us, first = deadband edge below 1500"},
+    )
+    inverted: bool = field(
+        default=False, metadata={"doc": "pulses above 1500 push this thruster backwards"}
+    )
+    curve: ThrusterCurve | None = field(default=None, init=False)
+
+    def __post_init__(self) -> None:
+        try:
+            self.curve = ThrusterCurve(
+                CurveTable(tuple(self.forward_force), tuple(self.forward_pulse)),
+                CurveTable(tuple(self.reverse_force), tuple(self.reverse_pulse)),
+                inverted=self.inverted,
+            )
+        except ValueError as exc:
+            raise ValueError(f"thruster curve: {exc}") from None
+
+
+class TeensyBridge(Node):
+    def __init__(self) -> None:
+        super().__init__("teensy_bridge")
+        self.cfg = declare_config(self, BridgeConfig)
+        curves = [
+            declare_config(self, CurveConfig, prefix=f"thruster_{i + 1}.").curve
+            for i in range(DEFAULT_VEHICLE.thruster_count)
+        ]
+        try:
+            mapper = PwmMapper(curves, DEFAULT_VEHICLE)
+        except ValueError as exc:
+            raise ConfigError(f"teensy_bridge: {exc}") from None
+        self.core = BridgeCore(mapper, self.cfg.command_timeout_s, self.cfg.require_arm)
+        self.monitor = LinkMonitor(self.cfg.heartbeat_timeout_s, self.cfg.heartbeat_warn_s)
+        self.codec_tx = MavlinkCodec(self.cfg.system_id, self.cfg.component_id)
+        self.codec_rx = MavlinkCodec(self.cfg.system_id, self.cfg.component_id)
+        self._lock = threading.Lock()  # state shared with the link's reader thread
+        self._feedback: tuple[int, ...] = ()
+        self._frames_sent = 0
+        self._frames_period = 0
+        self._commands_period = 0
+        self._bad_reported = 0
+        self._last_level: Level | None = None
+        self._clamped_reported = 0
+        self._last_diag = time.monotonic()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self.pub_pwm = self.create_publisher(ThrusterPwm, topics.THRUSTER_PWM, COMMAND)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, COMMAND)
+        self.create_subscription(ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command,
+                                 COMMAND)
+        self.create_subscription(Bool, topics.STOP, self._on_stop, COMMAND)
+        self.create_service(SetBool, topics.THRUSTER_ARM, self._on_arm)
+
+        self.link = LinkRunner(
+            make_transport(self.cfg.device, self.cfg.baud),
+            self._on_bytes,
+            on_connect=self._on_connect,
+            reconnect_period=self.cfg.reconnect_period_s,
+        )
+        self.link.start()
+        self.create_timer(1.0 / self.cfg.frame_rate_hz, self._on_frame_timer, clock=self._steady)
+        self.create_timer(proto.HEARTBEAT_PERIOD_S, self._send_heartbeat, clock=self._steady)
+        self.get_logger().info(
+            f"bridging {topics.THRUSTER_COMMAND} to the Teensy on {self.cfg.device}; neutral "
+            f"until {'armed by ' + topics.THRUSTER_ARM + ' and ' if self.cfg.require_arm else ''}"
+            f"commands arrive (timeout {self.cfg.command_timeout_s:.2f} s)"
+        )
+
+    # --- ROS inputs -------------------------------------------------------------------------
+
+    def _on_command(self, msg: ThrusterCommand) -> None:
+        now = time.monotonic()
+        with self._lock:
+            try:
+                frame = self.core.command(list(msg.force), now)
+            except ValueError as exc:
+                self.get_logger().warn(f"rejected thruster command: {exc}",
+                                       throttle_duration_sec=1.0)
+                return
+            self._commands_period += 1
+        if any(frame.clamped):
+            self.get_logger().warn(
+                f"thrust clamped to limits [-{DEFAULT_VEHICLE.max_reverse_thrust}, "
+                f"{DEFAULT_VEHICLE.max_forward_thrust}] N: {list(msg.force)}",
+                throttle_duration_sec=1.0,
+            )
+        self._send_frame(now)
+
+    def _on_stop(self, msg: Bool) -> None:
+        with self._lock:
+            changed = self.core.stopped != msg.data
+            self.core.set_stop(bool(msg.data))
+        if changed:
+            self.get_logger().warn("STOP: neutral thrust" if msg.data else "stop released")
+        self._send_frame(time.monotonic())
+
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        with self._lock:
+            self.core.set_enabled(bool(request.data))
+        self._send_frame(time.monotonic())
+        response.success = True
+        response.message = "armed: thrust follows commands" if request.data else "disarmed"
+        self.get_logger().info(response.message)
+        return response
+
+    # --- wire -------------------------------------------------------------------------------
+
+    def _send_frame(self, now: float) -> None:
+        with self._lock:
+            frame, armed = self.core.frame(now)
+        data = self.codec_tx.encode(
+            proto.override_message(
+                frame.pulse_us, self.cfg.teensy_system_id, self.cfg.teensy_component_id
+            )
+        )
+        if self.link.write(data):
+            with self._lock:
+                self._frames_sent += 1
+                self._frames_period += 1
+            self._publish_pwm(frame, armed)
+
+    def _publish_pwm(self, frame: PwmFrame, armed: bool) -> None:
+        msg = ThrusterPwm()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.pulse_us = list(frame.pulse_us)
+        msg.armed = armed
+        msg.clamped = list(frame.clamped) if armed else [False] * len(frame.pulse_us)
+        self.pub_pwm.publish(msg)
+
+    def _send_heartbeat(self) -> None:
+        with self._lock:
+            armed = self.core.armed(time.monotonic())
+        self.link.write(self.codec_tx.encode(proto.bridge_heartbeat(armed)))
+
+    def _on_connect(self) -> None:
+        self.get_logger().info(f"connected to {self.cfg.device}")
+
+    def _on_bytes(self, data: bytes, t: float) -> None:
+        """Reader thread: the Teensy's heartbeats and feedback."""
+        teensy = (self.cfg.teensy_system_id, self.cfg.teensy_component_id)
+        with self._lock:
+            for msg in self.codec_rx.decode(data):
+                if (msg.get_srcSystem(), msg.get_srcComponent()) != teensy:
+                    continue
+                kind = msg.get_type()
+                if kind == "HEARTBEAT":
+                    self.monitor.heartbeat(t)
+                elif kind == "SERVO_OUTPUT_RAW":
+                    self._feedback = proto.pulses_of_feedback(msg)
+
+    # --- timers -----------------------------------------------------------------------------
+
+    def _on_frame_timer(self) -> None:
+        now = time.monotonic()
+        self._send_frame(now)
+        status = self.link.status()
+        with self._lock:
+            new_bad = self.codec_rx.counters.bad_frames - self._bad_reported
+            level, _ = self.monitor.grade(now, status.connected, new_bad)
+        if level != self._last_level or now - self._last_diag >= self.cfg.diagnostics_period_s:
+            if self._last_level is not None and level != self._last_level:
+                log = self.get_logger().info if level == Level.OK else self.get_logger().warn
+                log(f"Teensy link {self._last_level.name} -> {level.name}")
+            self._publish_diagnostics(now)
+
+    def _publish_diagnostics(self, now: float) -> None:
+        status = self.link.status()
+        period = max(now - self._last_diag, 1e-3)
+        with self._lock:
+            bad_total = self.codec_rx.counters.bad_frames
+            new_bad = bad_total - self._bad_reported
+            level, message = self.monitor.grade(now, status.connected, new_bad)
+            self._bad_reported = bad_total
+            state = self.core.state_text(now)
+            c = self.core.counters
+            link_values = {
+                "device": status.description,
+                "connected": status.connected,
+                "heartbeat_age_s": now - self.monitor.last_heartbeat
+                if self.monitor.heartbeats else "never",
+                "heartbeats": self.monitor.heartbeats,
+                "frame_rate_hz": self._frames_period / period,
+                "frames_sent": self._frames_sent,
+                "bad_frames": bad_total,
+                "connects": status.connects,
+                "write_errors": status.write_errors,
+                "last_error": status.last_error or "none",
+                "feedback_pulse_us": list(self._feedback),
+            }
+            out_values = {
+                "state": state,
+                "command_rate_hz": self._commands_period / period,
+                "commands": c.commands,
+                "rejected_commands": c.rejected,
+                "clamped_commands": c.clamped,
+            }
+            self._frames_period = self._commands_period = 0
+            clamped_now = c.clamped
+        out_level = Level.WARN if self.core.stopped else Level.OK
+        if clamped_now > self._clamped_reported:
+            out_level = Level.WARN
+            state = f"{state}; thrust clamped"
+        self._clamped_reported = clamped_now
+        self._last_level, self._last_diag = level, now
+        self.pub_diag.publish(
+            ros_util.array(
+                self.get_clock().now().to_msg(),
+                [
+                    ros_util.status("teensy_bridge: link", self.cfg.device, level, message,
+                                       link_values),
+                    ros_util.status("teensy_bridge: thrusters", self.cfg.device, out_level,
+                                       state, out_values),
+                ],
+            )
+        )
+
+    def on_shutdown(self) -> None:
+        """Neutral frames and a disarmed heartbeat on the wire before the device closes."""
+        with self._lock:
+            self.core.set_enabled(False)
+            neutral = self.core.mapper.neutral.pulse_us
+        for _ in range(3):
+            self.link.write(self.codec_tx.encode(proto.override_message(
+                neutral, self.cfg.teensy_system_id, self.cfg.teensy_component_id)))
+        self.link.write(self.codec_tx.encode(proto.bridge_heartbeat(False)))
+        self.link.stop()
+
+
+main = main_for(TeensyBridge)
