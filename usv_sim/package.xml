@@ -15,6 +15,9 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- usv_planner.api.load_mission reads the mission file for the start pose (optional at
+       run time: without it the simulator reads usv.home and usv.datum itself). -->
+  <exec_depend>usv_planner</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

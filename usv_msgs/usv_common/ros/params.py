@@ -117,7 +117,11 @@ def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:
         )
         try:
             if default is None or (is_array and len(default) == 0):
-                param = node.declare_parameter(name, ros_type, descriptor)
+                # rclpy refuses a type together with dynamic typing: floats declare untyped
+                # (YAML [] then reads as unset, i.e. the default).
+                param = node.declare_parameter(
+                    name, None if descriptor.dynamic_typing else ros_type, descriptor
+                )
             else:
                 param = node.declare_parameter(
                     name, list(default) if is_array else default, descriptor

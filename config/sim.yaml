@@ -1,0 +1,72 @@
+# Hull simulator (usv_sim simulator): documented defaults.
+#   ros2 run usv_sim simulator --ros-args --params-file config/sim.yaml
+# Layer a preset on top, e.g. the thesis' lake day: --params-file config/sim_wind.yaml
+# Units SI, angles rad, vectors in map (east, north) unless said otherwise.
+simulator:
+  ros__parameters:
+    # --- pacing and outputs ------------------------------------------------------------------
+    real_time_factor: 1.0       # sim s per wall s; 10 for CI missions; <= 0 = as fast as possible
+    tick_hz: 200.0              # wall rate of the pacing timer (Hz): batch = rtf * dt_wall steps
+    max_steps_per_tick: 100     # cap per tick; when behind, the sim slows instead of bursting
+    fast_batch_steps: 5         # steps per tick when real_time_factor <= 0 (bounds command lag)
+    dt: 0.01                    # RK4 physics step (s); every rate below must divide 1/dt
+    clock_hz: 100.0             # /clock in sim time: 2 updates per period of a 50 Hz timer
+    ground_truth_hz: 50.0       # sim/ground_truth (nav_msgs/Odometry, map -> base_link)
+    enable_imu: true            # imu/data, 100 Hz (imu.rate_hz)
+    enable_gps: true            # gps/fix, 10 Hz (gps.rate_hz)
+    publish_no_fix: true        # outages: publish STATUS_NO_FIX fixes (false: publish nothing)
+    seed: 0                     # disturbance and sensor noise (same seed = same run)
+    # --- start pose: mission_file's home wins over x, y; its datum over datum_lat/lon -------
+    x: 0.0
+    y: 0.0
+    yaw: 0.0
+    mission_file: ""            # e.g. config/missions/paper_lake.geojson
+    datum_lat: 37.459           # map datum (deg) without a mission file: the thesis lake
+    datum_lon: 126.952
+    # --- thruster commands -------------------------------------------------------------------
+    command_timeout: 0.5        # sim s without a valid command -> zero thrust
+    max_command_age: 0.5        # reject stamps older (or newer) than this vs sim time, s
+    max_command_force: 100.0    # N; above = absurd, rejected (10x the 10 N thruster limit);
+                                # below it, forces beyond the thruster limits saturate (physics)
+    wait_for_command_publisher: false  # hold sim time at 0 until the allocator is up
+    status_period: 10.0         # wall s between "achieved real-time factor" logs
+
+    # --- the lake (thesis eq. 5.1-5.2 structure) ---------------------------------------------
+    # delta = (delta_x, delta_y, delta_psi) in base_link, each Gaussian(std) truncated to
+    # +-bound and held for disturbance_period. Project's values: a light chop that moves the
+    # hull by a few cm (0.4 N is ~15 % of the drag at the 0.5 m/s cleaning speed).
+    environment:
+      current_velocity: [0.0, 0.0]    # mean water current (m/s); drag acts on velocity relative to it
+      current_variation: [0.0, 0.0]   # slow sinusoidal swing amplitude (m/s)
+      current_period: 300.0           # s
+      wind_speed: 0.0                 # m/s; see sim_wind.yaml for the 5 m/s lake day
+      wind_direction: 0.0             # rad, direction the wind blows TOWARD (from +x CCW)
+      disturbance_std: [0.4, 0.4, 0.05]    # N, N, N m
+      disturbance_bound: [1.2, 1.2, 0.15]  # N, N, N m (3 sigma)
+      disturbance_period: 0.2              # s
+
+    # --- IMU: Pixhawk 6X (imu_link = base_link axes, at the centre of mass) -----------------
+    imu:
+      rate_hz: 100.0
+      gyro_noise_std: 0.002           # rad/s per sample
+      gyro_bias_std: 0.001            # rad/s, start-up bias per axis
+      gyro_bias_walk: 0.0001          # rad/s/sqrt(s)
+      accel_noise_std: 0.05           # m/s^2 per sample (hull vibration included)
+      accel_bias_std: 0.02            # m/s^2
+      accel_bias_walk: 0.001          # m/s^2/sqrt(s)
+      roll_pitch_noise_std: 0.005     # rad, attitude estimate
+      yaw_noise_std: 0.01             # rad, attitude estimate
+      heading_bias_std: 0.0           # rad, constant heading offset (e.g. 0.03 for mag error)
+
+    # --- RTK GPS: sigmas and status from usv_common.gnss (fixed 2 cm, float >= 10 cm) -------
+    gps:
+      rate_hz: 10.0
+      mode: fixed                     # fixed | float | none
+      hdop: 1.0
+      float_intervals: []             # [start, end, start, end, ...] sim s of RTK float
+      outages: []                     # [start, end, ...] sim s without fix (STATUS_NO_FIX)
+      antenna_x: 0.0                  # lever arm in base_link (m); set the EKF's gps_lever_arm
+      antenna_y: 0.0                  #   to the same values
+      antenna_height: 0.3             # m above the water
+      fixed_correlation_time: 0.0     # s, 0 = white
+      float_correlation_time: 10.0    # s: float solutions wander

@@ -1,0 +1,115 @@
+"""The simulator loop without ROS: output schedule, command gate, start pose from a mission."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from support.nodes import MISSIONS
+from usv_common.geodesy import LocalFrame
+from usv_sim.dynamics import HullSimulator
+from usv_sim.mission_home import MissionHomeError, _read_minimal, mission_start
+from usv_sim.sensors import GpsConfig, GpsModel, ImuModel
+from usv_sim.simulation import CommandGate, CommandLimits, Simulation, steps_per_period
+
+FRAME = LocalFrame(37.459, 126.952)
+
+
+def make_sim(**kwargs) -> Simulation:
+    return Simulation(HullSimulator(), ImuModel(), GpsModel(GpsConfig(), FRAME), **kwargs)
+
+
+def test_outputs_come_at_their_rates_with_exact_stamps():
+    sim = make_sim(clock_hz=100.0, ground_truth_hz=50.0)
+    outs = sim.advance([1.0] * 4, 100) + sim.advance([1.0] * 4, 100)
+    assert sum(o.imu is not None for o in outs) == 200
+    assert sum(o.gps is not None for o in outs) == 20
+    assert sum(o.clock for o in outs) == 200
+    assert sum(o.ground_truth for o in outs) == 100
+    stamps = [o.time_ns for o in outs]
+    assert stamps == [10_000_000 * k for k in range(1, 201)]
+    gps_ns = [o.time_ns for o in outs if o.gps is not None]
+    assert gps_ns[:2] == [100_000_000, 200_000_000]
+    assert all(o.imu.stamp == pytest.approx(o.time) for o in outs)
+    assert sim.time_ns == 2_000_000_000
+
+
+def test_sensors_can_be_switched_off():
+    sim = Simulation(HullSimulator(), None, None, clock_hz=50.0, ground_truth_hz=10.0)
+    outs = sim.advance(np.zeros(4), 100)
+    assert all(o.imu is None and o.gps is None for o in outs)
+    assert len(outs) == 50  # clock steps (ground truth falls on them)
+
+
+def test_rates_must_divide_the_step_rate():
+    assert steps_per_period(0.01, 10.0, "GPS") == 10
+    with pytest.raises(ValueError, match="must divide"):
+        steps_per_period(0.01, 30.0, "GPS")
+    with pytest.raises(ValueError, match="must divide"):
+        steps_per_period(0.01, 250.0, "clock")
+    with pytest.raises(ValueError, match="> 0"):
+        steps_per_period(0.01, -1.0, "IMU")
+
+
+def test_gate_rejects_each_kind_of_bad_command_and_keeps_the_last_valid():
+    gate = CommandGate(CommandLimits(count=4, max_force=100.0, max_age=0.5, timeout=0.5))
+    assert gate.command(0.0) == (0.0,) * 4 and gate.timed_out(0.0)
+    assert gate.offer([1.0, 2.0, 3.0, 4.0], stamp=10.0, now=10.1) is None
+    bad = {
+        "length": ([1.0, 2.0, 3.0], 10.1),
+        "nonfinite": ([1.0, math.nan, 0.0, 0.0], 10.1),
+        "magnitude": ([1.0, 1e6, 0.0, 0.0], 10.1),
+        "stamp": ([5.0, 5.0, 5.0, 5.0], 9.0),  # 1.1 s old
+    }
+    for kind, (forces, stamp) in bad.items():
+        rejection = gate.offer(forces, stamp=stamp, now=10.1)
+        assert rejection is not None and rejection.kind == kind, kind
+        assert "\n" not in rejection.reason
+    assert gate.offer([math.inf, 0, 0, 0], 10.1, 10.1).kind == "nonfinite"
+    assert gate.offer([1, 1, 1, 1], 1.7e9, 10.1).kind == "stamp"  # wall time, not sim time
+    assert gate.offer("abcd", 10.1, 10.1).kind == "length"
+    assert gate.command(10.2) == (1.0, 2.0, 3.0, 4.0)  # last valid one
+    assert gate.command(10.6) == (1.0, 2.0, 3.0, 4.0)
+    assert gate.command(10.61) == (0.0,) * 4  # timed out 0.5 s after it arrived
+    assert gate.offer([-7.0, 0.0, 0.0, 12.0], 10.6, 10.7) is None  # saturating is physics
+    assert gate.command(10.7) == (-7.0, 0.0, 0.0, 12.0) and not gate.timed_out(10.7)
+
+
+def test_mission_start_is_the_mission_home():
+    path = MISSIONS / "paper_lake.geojson"
+    frame, home = mission_start(path)
+    doc = json.loads(path.read_text())
+    lon, lat = doc["usv"]["home"]
+    assert (frame.datum_lat, frame.datum_lon) == (37.459, 126.952)
+    expected = np.array([float(v) for v in frame.to_map(lat, lon)])
+    np.testing.assert_allclose(home, expected, atol=1e-6)
+    # The fallback reader (no planner installed) agrees with the planner's reader.
+    frame2, home2 = _read_minimal(path)
+    assert frame2 == frame
+    np.testing.assert_allclose(home2, home, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        (None, "not found"),
+        ("{not json", "JSON"),
+        ('{"type": "FeatureCollection"}', "usv"),
+        ('{"usv": {"datum": {"lat": 37.0, "lon": 127.0}, "home": [127.0]}}', "home"),
+        ('{"usv": {"datum": {"lat": 97.0, "lon": 127.0}, "home": [127.0, 37.0]}}', "datum"),
+        ('{"usv": {"datum": {"lat": NaN, "lon": 127.0}, "home": [127.0, 37.0]}}', "JSON"),
+    ],
+)
+def test_bad_mission_files_give_one_line_errors(tmp_path, content, match):
+    path = tmp_path / "m.geojson"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(MissionHomeError) as err:
+        _read_minimal(path) if content is not None else mission_start(path)
+    assert "\n" not in str(err.value)
+    if content is not None:  # the planner's reader (when installed) rejects it as well
+        with pytest.raises(MissionHomeError):
+            mission_start(path)
+    assert match.lower() in str(err.value).lower()

@@ -1,0 +1,310 @@
+"""IMU and RTK GPS models: HullState -> samples with the conventions of sensor_msgs (no ROS types).
+
+IMU (imu_link, axes = base_link FLU, at the centre of mass; REP-145): angular velocity (rad/s),
+specific force including gravity (+9.81 m/s^2 on z when level), orientation as the Pixhawk's
+attitude estimate reports it (ENU-referenced quaternion x, y, z, w). Errors: white noise per
+sample plus a bias drawn at start-up that random-walks; the attitude carries white noise per
+axis plus a constant heading offset (magnetometer error). Roll and pitch are zero (3-DOF hull).
+
+GPS (gps_link, the antenna at the lever arm ``(antenna_x, antenna_y)`` in base_link): WGS84
+fix of the ANTENNA (map -> geodetic through usv_common.geodesy), altitude = antenna height
+above the datum plane. Modes: RTK fixed (2 cm), RTK float (decimetres), no fix; the horizontal
+sigma and NavSatStatus code come from usv_common.gnss. Errors are a first-order Gauss-Markov
+process per axis with the mode's sigma as stationary standard deviation (correlation time 0 =
+white), because RTK float wanders rather than jitters. During a scheduled outage (or in
+no-fix mode) a sample has STATUS_NO_FIX, NaN position and COVARIANCE_TYPE_UNKNOWN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from usv_common.frames import rpy_to_quaternion
+from usv_common.geodesy import LocalFrame
+from usv_common.gnss import FIX_MODELS, FixQuality, NavSatStatusCode, horizontal_sigma
+
+from usv_sim.dynamics import HullState
+
+#: Standard gravity (m/s^2); the accelerometer reads +GRAVITY on z when level (REP-145).
+GRAVITY = 9.80665
+
+#: sensor_msgs/NavSatFix covariance_type values.
+COVARIANCE_TYPE_UNKNOWN = 0
+COVARIANCE_TYPE_DIAGONAL_KNOWN = 2
+
+GPS_MODES = ("fixed", "float", "none")
+
+
+def _intervals(name: str, flat) -> tuple[tuple[float, float], ...]:
+    """A flat list ``[start1, end1, start2, end2, ...]`` (s) -> validated (start, end) pairs."""
+    values = [float(v) for v in flat]
+    if len(values) % 2:
+        raise ValueError(f"{name} must list [start, end] pairs (even length), got {len(values)}")
+    pairs = tuple((values[i], values[i + 1]) for i in range(0, len(values), 2))
+    for start, end in pairs:
+        if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
+            raise ValueError(f"{name}: interval [{start}, {end}] must have 0 <= start < end")
+    return pairs
+
+
+def _in_any(t: float, intervals: tuple[tuple[float, float], ...]) -> bool:
+    return any(start <= t < end for start, end in intervals)
+
+
+def _check_nonnegative(obj, names: tuple[str, ...]) -> None:
+    for name in names:
+        value = float(getattr(obj, name))
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name} must be finite and >= 0, got {value}")
+        object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class ImuConfig:
+    """Pixhawk 6X IMU as the stack sees it (rates after the autopilot's filtering)."""
+
+    rate_hz: float = field(default=100.0, metadata={"doc": "sample rate, Hz (dt multiple)"})
+    gyro_noise_std: float = field(default=0.002, metadata={"doc": "gyro white noise, rad/s"})
+    gyro_bias_std: float = field(
+        default=0.001, metadata={"doc": "std of the start-up gyro bias per axis, rad/s"}
+    )
+    gyro_bias_walk: float = field(
+        default=1.0e-4, metadata={"doc": "gyro bias random walk, rad/s per sqrt(s)"}
+    )
+    accel_noise_std: float = field(default=0.05, metadata={"doc": "accel white noise, m/s^2"})
+    accel_bias_std: float = field(
+        default=0.02, metadata={"doc": "std of the start-up accel bias per axis, m/s^2"}
+    )
+    accel_bias_walk: float = field(
+        default=1.0e-3, metadata={"doc": "accel bias random walk, m/s^2 per sqrt(s)"}
+    )
+    roll_pitch_noise_std: float = field(
+        default=0.005, metadata={"doc": "attitude noise on roll and pitch, rad"}
+    )
+    yaw_noise_std: float = field(default=0.01, metadata={"doc": "attitude noise on yaw, rad"})
+    heading_bias_std: float = field(
+        default=0.0,
+        metadata={"doc": "std of a constant heading offset drawn at start (mag error), rad"},
+    )
+
+    def __post_init__(self) -> None:
+        _check_nonnegative(
+            self,
+            (
+                "gyro_noise_std", "gyro_bias_std", "gyro_bias_walk", "accel_noise_std",
+                "accel_bias_std", "accel_bias_walk", "roll_pitch_noise_std", "yaw_noise_std",
+                "heading_bias_std",
+            ),
+        )  # fmt: skip
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0.0):
+            raise ValueError(f"imu rate_hz must be > 0, got {self.rate_hz}")
+
+
+@dataclass(frozen=True)
+class ImuSample:
+    """One IMU message's content (sensor_msgs/Imu conventions, frame imu_link).
+
+    stamp: sim time (s); angular_velocity (3,) rad/s; linear_acceleration (3,) m/s^2 (specific
+    force, gravity included); orientation (4,) quaternion x, y, z, w (ENU); covariances (9,)
+    row-major 3x3.
+    """
+
+    stamp: float
+    angular_velocity: np.ndarray
+    linear_acceleration: np.ndarray
+    orientation: tuple[float, float, float, float]
+    orientation_covariance: np.ndarray
+    angular_velocity_covariance: np.ndarray
+    linear_acceleration_covariance: np.ndarray
+
+
+class ImuModel:
+    """Turns the hull's motion into IMU samples with noise and bias (seeded)."""
+
+    def __init__(self, config: ImuConfig = ImuConfig(), seed: int = 0) -> None:
+        self.config = config
+        self._rng = np.random.default_rng(np.random.SeedSequence(seed))
+        c = config
+        self.gyro_bias = self._rng.normal(0.0, 1.0, 3) * c.gyro_bias_std
+        self.accel_bias = self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std
+        self.heading_bias = float(self._rng.normal(0.0, 1.0) * c.heading_bias_std)
+        self._period = 1.0 / c.rate_hz
+        # Reported covariances: the total error a consumer should expect (noise and bias).
+        self.orientation_covariance = np.diag(
+            [c.roll_pitch_noise_std**2, c.roll_pitch_noise_std**2,
+             c.yaw_noise_std**2 + c.heading_bias_std**2]
+        ).reshape(-1)  # fmt: skip
+        self.angular_velocity_covariance = np.diag(
+            [c.gyro_noise_std**2 + c.gyro_bias_std**2] * 3
+        ).reshape(-1)
+        self.linear_acceleration_covariance = np.diag(
+            [c.accel_noise_std**2 + c.accel_bias_std**2] * 3
+        ).reshape(-1)
+
+    def measure(
+        self, stamp: float, state: HullState, acceleration: tuple[float, float, float]
+    ) -> ImuSample:
+        """Sample at sim time ``stamp`` (s) of ``state`` with body ``acceleration`` =
+        (a_x, a_y m/s^2 in base_link, r_dot rad/s^2) from HullSimulator.body_acceleration."""
+        c, rng = self.config, self._rng
+        walk = math.sqrt(self._period)
+        self.gyro_bias = self.gyro_bias + rng.normal(0.0, 1.0, 3) * (c.gyro_bias_walk * walk)
+        self.accel_bias = self.accel_bias + rng.normal(0.0, 1.0, 3) * (c.accel_bias_walk * walk)
+        noise = rng.normal(0.0, 1.0, 9)
+        gyro = np.array([0.0, 0.0, state.r]) + self.gyro_bias + noise[0:3] * c.gyro_noise_std
+        accel = (
+            np.array([acceleration[0], acceleration[1], GRAVITY])
+            + self.accel_bias
+            + noise[3:6] * c.accel_noise_std
+        )
+        roll = noise[6] * c.roll_pitch_noise_std
+        pitch = noise[7] * c.roll_pitch_noise_std
+        yaw = state.yaw + self.heading_bias + noise[8] * c.yaw_noise_std
+        return ImuSample(
+            stamp,
+            gyro,
+            accel,
+            rpy_to_quaternion(roll, pitch, yaw),
+            self.orientation_covariance,
+            self.angular_velocity_covariance,
+            self.linear_acceleration_covariance,
+        )
+
+
+@dataclass(frozen=True)
+class GpsConfig:
+    """RTK GPS receiver (thesis Table 4.2: Synerech SMC 2000) and its antenna on the hull."""
+
+    rate_hz: float = field(default=10.0, metadata={"doc": "fix rate, Hz (dt multiple)"})
+    mode: str = field(default="fixed", metadata={"doc": "fixed | float | none (RTK solution)"})
+    hdop: float = field(default=1.0, metadata={"doc": "horizontal dilution of precision, -"})
+    float_intervals: list[float] = field(
+        default_factory=list,
+        metadata={"doc": "sim-time intervals of RTK float, flat [start, end, ...], s"},
+    )
+    outages: list[float] = field(
+        default_factory=list,
+        metadata={"doc": "sim-time intervals with no fix, flat [start, end, ...], s"},
+    )
+    antenna_x: float = field(default=0.0, metadata={"doc": "antenna lever arm x, base_link, m"})
+    antenna_y: float = field(default=0.0, metadata={"doc": "antenna lever arm y, base_link, m"})
+    antenna_height: float = field(
+        default=0.3, metadata={"doc": "antenna height above the water (datum plane), m"}
+    )
+    fixed_correlation_time: float = field(
+        default=0.0, metadata={"doc": "Gauss-Markov time of RTK fixed errors, s (0 = white)"}
+    )
+    float_correlation_time: float = field(
+        default=10.0, metadata={"doc": "Gauss-Markov time of RTK float errors, s (0 = white)"}
+    )
+
+    def __post_init__(self) -> None:
+        if self.mode not in GPS_MODES:
+            raise ValueError(f"gps mode must be one of {GPS_MODES}, got {self.mode!r}")
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0.0):
+            raise ValueError(f"gps rate_hz must be > 0, got {self.rate_hz}")
+        if not (math.isfinite(self.hdop) and self.hdop > 0.0):
+            raise ValueError(f"gps hdop must be > 0, got {self.hdop}")
+        _check_nonnegative(self, ("fixed_correlation_time", "float_correlation_time"))
+        for name in ("antenna_x", "antenna_y", "antenna_height"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"gps {name} must be finite")
+        object.__setattr__(self, "outages", _intervals("outages", self.outages))
+        object.__setattr__(
+            self, "float_intervals", _intervals("float_intervals", self.float_intervals)
+        )
+
+    def quality_at(self, t: float) -> FixQuality:
+        """Fix quality at sim time ``t`` (s): outage > float interval > mode."""
+        if self.mode == "none" or _in_any(t, self.outages):  # type: ignore[arg-type]
+            return FixQuality.INVALID
+        if self.mode == "float" or _in_any(t, self.float_intervals):  # type: ignore[arg-type]
+            return FixQuality.RTK_FLOAT
+        return FixQuality.RTK_FIXED
+
+
+@dataclass(frozen=True)
+class GpsSample:
+    """One NavSatFix's content (frame gps_link).
+
+    stamp: sim time (s); latitude, longitude (deg, WGS84; NaN without fix); altitude (m above
+    the datum plane; NaN without fix); status: NavSatStatus code; quality: NMEA fix quality;
+    covariance (9,) m^2, ENU, row-major; covariance_type: NavSatFix constant.
+    """
+
+    stamp: float
+    latitude: float
+    longitude: float
+    altitude: float
+    status: NavSatStatusCode
+    quality: FixQuality
+    covariance: np.ndarray
+    covariance_type: int
+
+    @property
+    def has_fix(self) -> bool:
+        return self.status != NavSatStatusCode.NO_FIX
+
+
+class GpsModel:
+    """Turns the hull's pose into RTK fixes of the antenna (seeded)."""
+
+    def __init__(self, config: GpsConfig, frame: LocalFrame, seed: int = 0) -> None:
+        self.config = config
+        self.frame = frame
+        self._rng = np.random.default_rng(np.random.SeedSequence(seed))
+        self._period = 1.0 / config.rate_hz
+        # Unit-variance error processes (east, north, up), one per RTK solution.
+        self._unit = {
+            FixQuality.RTK_FIXED: self._rng.normal(0.0, 1.0, 3),
+            FixQuality.RTK_FLOAT: self._rng.normal(0.0, 1.0, 3),
+        }
+        self._decay = {
+            FixQuality.RTK_FIXED: self._decay_of(config.fixed_correlation_time),
+            FixQuality.RTK_FLOAT: self._decay_of(config.float_correlation_time),
+        }
+
+    def _decay_of(self, correlation_time: float) -> float:
+        return math.exp(-self._period / correlation_time) if correlation_time > 0.0 else 0.0
+
+    def antenna_position(self, state: HullState) -> tuple[float, float]:
+        """Antenna position in map (m): base_link origin plus R(yaw) times the lever arm."""
+        c, s = math.cos(state.yaw), math.sin(state.yaw)
+        ax, ay = self.config.antenna_x, self.config.antenna_y
+        return state.x + c * ax - s * ay, state.y + s * ax + c * ay
+
+    def sigmas(self, quality: FixQuality) -> tuple[float, float]:
+        """(horizontal, vertical) 1-sigma (m) reported and simulated for ``quality``."""
+        sigma_h = horizontal_sigma(quality, self.config.hdop)
+        if sigma_h is None:
+            return math.nan, math.nan
+        return sigma_h, FIX_MODELS[quality].vertical_factor * sigma_h
+
+    def measure(self, stamp: float, state: HullState) -> GpsSample:
+        """Fix at sim time ``stamp`` (s) of the antenna of a hull at ``state``."""
+        for quality, unit in self._unit.items():  # both evolve, so a mode switch is seamless
+            a = self._decay[quality]
+            self._unit[quality] = a * unit + math.sqrt(1.0 - a * a) * self._rng.normal(0.0, 1.0, 3)
+        quality = self.config.quality_at(stamp)
+        if quality is FixQuality.INVALID:
+            return GpsSample(
+                stamp, math.nan, math.nan, math.nan, NavSatStatusCode.NO_FIX, quality,
+                np.zeros(9), COVARIANCE_TYPE_UNKNOWN,
+            )  # fmt: skip
+        sigma_h, sigma_v = self.sigmas(quality)
+        e = self._unit[quality]
+        ex, ey = self.antenna_position(state)
+        lat, lon = self.frame.to_geodetic(ex + sigma_h * e[0], ey + sigma_h * e[1])
+        covariance = np.diag([sigma_h**2, sigma_h**2, sigma_v**2]).reshape(-1)
+        return GpsSample(
+            stamp,
+            float(lat),
+            float(lon),
+            self.config.antenna_height + sigma_v * float(e[2]),
+            FIX_MODELS[quality].status,
+            quality,
+            covariance,
+            COVARIANCE_TYPE_DIAGONAL_KNOWN,
+        )

@@ -1,0 +1,177 @@
+"""The simulator's loop without ROS: hull + sensors on one integer step schedule, and the gate
+that decides which thruster command drives the hull.
+
+Every output is due on a whole number of steps (IMU 100 Hz = every step at dt 0.01 s, GPS 10 Hz
+= every 10th), counted in integers so that stamps never drift. Sim time in nanoseconds is
+``steps * dt_ns`` exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from usv_sim.dynamics import HullSimulator, HullState
+from usv_sim.sensors import GpsModel, GpsSample, ImuModel, ImuSample
+
+
+def steps_per_period(dt: float, rate_hz: float, what: str) -> int:
+    """Steps of ``dt`` (s) between outputs at ``rate_hz``; ValueError unless a whole number."""
+    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValueError(f"{what} rate must be > 0 Hz, got {rate_hz}")
+    ratio = 1.0 / (rate_hz * dt)
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-6 * max(1.0, ratio):
+        raise ValueError(
+            f"{what} rate {rate_hz} Hz must divide the sim rate {1.0 / dt:g} Hz (dt {dt} s)"
+        )
+    return int(n)
+
+
+@dataclass(frozen=True)
+class StepOutput:
+    """What one step produced: sim time (ns and s), the hull state, and which outputs are due."""
+
+    time_ns: int
+    time: float
+    state: HullState
+    imu: ImuSample | None
+    gps: GpsSample | None
+    clock: bool
+    ground_truth: bool
+
+
+class Simulation:
+    """A HullSimulator with its IMU and GPS models and the clock / ground-truth schedule."""
+
+    def __init__(
+        self,
+        hull: HullSimulator,
+        imu: ImuModel | None,
+        gps: GpsModel | None,
+        clock_hz: float = 100.0,
+        ground_truth_hz: float = 50.0,
+    ) -> None:
+        self.hull = hull
+        self.imu = imu
+        self.gps = gps
+        self.dt_ns = int(round(hull.dt * 1e9))
+        self._clock_every = steps_per_period(hull.dt, clock_hz, "clock")
+        self._truth_every = steps_per_period(hull.dt, ground_truth_hz, "ground truth")
+        self._imu_every = steps_per_period(hull.dt, imu.config.rate_hz, "IMU") if imu else 0
+        self._gps_every = steps_per_period(hull.dt, gps.config.rate_hz, "GPS") if gps else 0
+
+    @property
+    def time_ns(self) -> int:
+        return self.hull.steps * self.dt_ns
+
+    @property
+    def time(self) -> float:
+        return self.hull.time
+
+    def advance(self, thruster_command: Sequence[float], steps: int) -> list[StepOutput]:
+        """Take ``steps`` steps with ``thruster_command`` (4,) N; return the steps that have an
+        output due (in order)."""
+        out: list[StepOutput] = []
+        hull = self.hull
+        for _ in range(steps):
+            state = hull.step(thruster_command)
+            k = hull.steps
+            imu = gps = None
+            if self._imu_every and k % self._imu_every == 0:
+                imu = self.imu.measure(hull.time, state, hull.body_acceleration())
+            if self._gps_every and k % self._gps_every == 0:
+                gps = self.gps.measure(hull.time, state)
+            clock = k % self._clock_every == 0
+            truth = k % self._truth_every == 0
+            if imu or gps or clock or truth:
+                out.append(StepOutput(k * self.dt_ns, hull.time, state, imu, gps, clock, truth))
+        return out
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    """What the simulator accepts as a thruster command.
+
+    count: forces per command; max_force: |force| (N) above which a command is absurd (not
+    merely saturating: saturation at the vehicle's limits is physics, done by the hull);
+    max_age: a stamp older than this, or newer by more than this, than sim time is rejected (s);
+    timeout: without a valid command for this long (sim s), the thrusters go to zero.
+    """
+
+    count: int = 4
+    max_force: float = 100.0
+    max_age: float = 0.5
+    timeout: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.count < 1:
+            raise ValueError(f"count must be >= 1, got {self.count}")
+        for name in ("max_force", "max_age", "timeout"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class Rejection:
+    """Why a command was ignored: ``kind`` (length, nonfinite, magnitude, stamp) and a one-line
+    ``reason``."""
+
+    kind: str
+    reason: str
+
+
+class CommandGate:
+    """Keeps the last valid thruster command; rejects bad ones with a reason; zero after timeout."""
+
+    def __init__(self, limits: CommandLimits = CommandLimits()) -> None:
+        self.limits = limits
+        self._zero = (0.0,) * limits.count
+        self._last = self._zero
+        self._received_at: float | None = None
+
+    def offer(self, forces: Sequence[float], stamp: float, now: float) -> Rejection | None:
+        """Offer a command (forces N, header stamp s) at sim time ``now`` (s).
+
+        Returns None if accepted, else the Rejection (the command is then ignored).
+        """
+        lim = self.limits
+        try:
+            values = np.asarray(forces, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            return Rejection("length", "forces are not numbers")
+        if values.size != lim.count:
+            return Rejection("length", f"{values.size} forces, expected {lim.count}")
+        if not np.all(np.isfinite(values)):
+            return Rejection("nonfinite", f"non-finite force in {values.tolist()}")
+        peak = float(np.max(np.abs(values)))
+        if peak > lim.max_force:
+            return Rejection(
+                "magnitude", f"force {peak:.3g} N exceeds the plausible {lim.max_force:g} N"
+            )
+        if not math.isfinite(stamp):
+            return Rejection("stamp", "non-finite stamp")
+        age = now - stamp
+        if age > lim.max_age:
+            return Rejection(
+                "stamp", f"stale stamp {stamp:.3f} s, {age:.3f} s older than sim time {now:.3f} s"
+            )
+        if age < -lim.max_age:
+            return Rejection(
+                "stamp", f"stamp {stamp:.3f} s is ahead of sim time {now:.3f} s (not sim time?)"
+            )
+        self._last = tuple(values.tolist())
+        self._received_at = now
+        return None
+
+    def timed_out(self, now: float) -> bool:
+        """True when no valid command arrived within the timeout (or none ever)."""
+        return self._received_at is None or now - self._received_at > self.limits.timeout
+
+    def command(self, now: float) -> tuple[float, ...]:
+        """The command to apply at sim time ``now``: the last valid one, or zero after timeout."""
+        return self._zero if self.timed_out(now) else self._last

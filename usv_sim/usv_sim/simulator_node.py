@@ -1,0 +1,308 @@
+"""ROS 2 node ``simulator``: the hull, its sensors and the sim clock, paced on wall time.
+
+Subscribes ``thrusters/command`` (usv_msgs/ThrusterCommand, N per thruster). Publishes
+``imu/data`` (sensor_msgs/Imu, imu_link, SENSOR QoS), ``gps/fix`` (sensor_msgs/NavSatFix,
+gps_link, SENSOR QoS), ``sim/ground_truth`` (nav_msgs/Odometry map -> base_link, twist in
+base_link) and ``/clock`` (rosgraph_msgs/Clock). Every stamp is sim time.
+
+Pacing: a STEADY (wall) timer at ``tick_hz``; each tick runs the batch of physics steps that
+brings sim time to ``real_time_factor`` x elapsed wall time (the physics lives in
+usv_sim.simulation, not here). The node never paces on ROS time: it is the source of /clock,
+so it works whether or not ``use_sim_time`` is set on it. When it cannot keep up it re-anchors
+instead of bursting to catch up, and logs the achieved factor.
+
+/clock rate (``clock_hz``, default 100 Hz sim): a downstream 50 Hz sim-time timer sees two
+clock updates per period, so it fires on time to one clock quantum (10 ms sim); at factor 10
+that is 1000 clock messages per wall second to each use_sim_time node.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
+from usv_common import frames, topics
+from usv_common.geodesy import LocalFrame
+from usv_common.ros.node import main_for
+from usv_common.ros.params import ConfigError, declare_config
+from usv_common.ros.qos import COMMAND, SENSOR
+from usv_common.vehicle import DEFAULT_VEHICLE
+
+from usv_msgs.msg import ThrusterCommand
+from usv_sim.dynamics import HullSimulator
+from usv_sim.environment import EnvironmentConfig
+from usv_sim.mission_home import MissionHomeError, mission_start
+from usv_sim.sensors import GpsConfig, GpsModel, GpsSample, ImuConfig, ImuModel, ImuSample
+from usv_sim.simulation import CommandGate, CommandLimits, Simulation, StepOutput
+
+#: Wall seconds between two logs of the same kind of command rejection.
+REJECTION_LOG_PERIOD = 2.0
+
+
+@dataclass(frozen=True)
+class SimulatorConfig:
+    """Node-level parameters (environment.*, imu.*, gps.* are the cores' configs)."""
+
+    real_time_factor: float = field(
+        default=1.0, metadata={"doc": "sim seconds per wall second; <= 0 = as fast as possible"}
+    )
+    tick_hz: float = field(default=200.0, metadata={"doc": "wall rate of the pacing timer, Hz"})
+    max_steps_per_tick: int = field(
+        default=100, metadata={"doc": "cap on physics steps per tick (re-anchor beyond), -"}
+    )
+    fast_batch_steps: int = field(
+        default=5, metadata={"doc": "steps per tick when real_time_factor <= 0, -"}
+    )
+    dt: float = field(default=0.01, metadata={"doc": "physics step (RK4), s"})
+    clock_hz: float = field(default=100.0, metadata={"doc": "/clock rate in sim time, Hz"})
+    ground_truth_hz: float = field(default=50.0, metadata={"doc": "sim/ground_truth rate, Hz"})
+    enable_imu: bool = field(default=True, metadata={"doc": "publish imu/data"})
+    enable_gps: bool = field(default=True, metadata={"doc": "publish gps/fix"})
+    publish_no_fix: bool = field(
+        default=True,
+        metadata={"doc": "during outages publish STATUS_NO_FIX fixes (false: publish nothing)"},
+    )
+    seed: int = field(default=0, metadata={"doc": "seed of disturbance and sensor noise"})
+    x: float = field(default=0.0, metadata={"doc": "start x in map, m (mission home wins)"})
+    y: float = field(default=0.0, metadata={"doc": "start y in map, m (mission home wins)"})
+    yaw: float = field(default=0.0, metadata={"doc": "start yaw in map, rad from +x CCW"})
+    mission_file: str = field(
+        default="", metadata={"doc": "GeoJSON mission: start at its home, GPS in its datum"}
+    )
+    datum_lat: float = field(default=37.459, metadata={"doc": "map datum latitude, deg"})
+    datum_lon: float = field(default=126.952, metadata={"doc": "map datum longitude, deg"})
+    command_timeout: float = field(
+        default=0.5, metadata={"doc": "zero thrust after this long without a valid command, s"}
+    )
+    max_command_age: float = field(
+        default=0.5, metadata={"doc": "reject commands stamped further than this from now, s"}
+    )
+    max_command_force: float = field(
+        default=100.0, metadata={"doc": "reject commands with |force| above this, N"}
+    )
+    wait_for_command_publisher: bool = field(
+        default=False,
+        metadata={"doc": "hold sim time at 0 until a thrusters/command publisher is seen"},
+    )
+    status_period: float = field(
+        default=10.0, metadata={"doc": "wall seconds between achieved-factor logs"}
+    )
+
+    def __post_init__(self) -> None:
+        for name in ("tick_hz", "dt", "clock_hz", "ground_truth_hz", "status_period"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.max_steps_per_tick < 1 or self.fast_batch_steps < 1:
+            raise ValueError("max_steps_per_tick and fast_batch_steps must be >= 1")
+
+
+def _stamp(time_ns: int) -> Time:
+    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
+
+
+class SimulatorNode(Node):
+    """Thin shell around usv_sim.simulation.Simulation."""
+
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        self.cfg = cfg = declare_config(self, SimulatorConfig)
+        env = declare_config(self, EnvironmentConfig, "environment.")
+        imu_cfg = declare_config(self, ImuConfig, "imu.")
+        gps_cfg = declare_config(self, GpsConfig, "gps.")
+        x, y = cfg.x, cfg.y
+        if cfg.mission_file:
+            try:
+                frame, home = mission_start(cfg.mission_file)
+            except MissionHomeError as exc:
+                raise ConfigError(f"parameter 'mission_file': {exc}") from None
+            x, y = float(home[0]), float(home[1])
+        else:
+            try:
+                frame = LocalFrame(cfg.datum_lat, cfg.datum_lon)
+            except ValueError as exc:
+                raise ConfigError(f"parameters 'datum_lat'/'datum_lon': {exc}") from None
+        # Independent streams, so switching a sensor off leaves the disturbance sequence alone.
+        seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(cfg.seed).spawn(3)]
+        try:
+            hull = HullSimulator(DEFAULT_VEHICLE, env, cfg.dt, seeds[0], x, y, cfg.yaw)
+            self.sim = Simulation(
+                hull,
+                ImuModel(imu_cfg, seeds[1]) if cfg.enable_imu else None,
+                GpsModel(gps_cfg, frame, seeds[2]) if cfg.enable_gps else None,
+                cfg.clock_hz,
+                cfg.ground_truth_hz,
+            )
+            self.gate = CommandGate(
+                CommandLimits(
+                    DEFAULT_VEHICLE.thruster_count,
+                    cfg.max_command_force,
+                    cfg.max_command_age,
+                    cfg.command_timeout,
+                )
+            )
+        except ValueError as exc:
+            raise ConfigError(f"simulator: invalid parameters: {exc}") from None
+
+        self._imu_pub = self.create_publisher(Imu, topics.IMU, SENSOR)
+        self._gps_pub = self.create_publisher(NavSatFix, topics.GPS_FIX, SENSOR)
+        self._truth_pub = self.create_publisher(Odometry, topics.GROUND_TRUTH, COMMAND)
+        self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
+        self.create_subscription(
+            ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND
+        )
+        self._publish_no_fix = cfg.publish_no_fix
+        self._imu_msg = Imu()
+        self._imu_msg.header.frame_id = frames.IMU_LINK
+        self._gps_msg = NavSatFix()
+        self._gps_msg.header.frame_id = frames.GPS_LINK
+        self._gps_msg.status.service = NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
+        self._truth_msg = Odometry()
+        self._truth_msg.header.frame_id = frames.MAP
+        self._truth_msg.child_frame_id = frames.BASE_LINK
+        self._clock_msg = ClockMsg()
+        self._rejections: dict[str, tuple[float, int]] = {}
+        self._timed_out = True
+        self._holding = cfg.wait_for_command_publisher
+        self._fast = cfg.real_time_factor <= 0.0
+        self._anchor: tuple[float, float] | None = None  # (wall s, sim s) of the pacing origin
+        self._status = (time.monotonic(), 0.0)
+        self._last_hold_clock = 0.0
+        self._publish_clock(0)
+        period = 1e-4 if self._fast else 1.0 / cfg.tick_hz
+        self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        rtf = "as fast as possible" if self._fast else f"{cfg.real_time_factor:g}"
+        self.get_logger().info(
+            f"hull at ({x:.2f}, {y:.2f}) m yaw {cfg.yaw:.3f} rad, dt {cfg.dt} s RK4, real-time "
+            f"factor {rtf}; imu {'on' if cfg.enable_imu else 'off'}, gps "
+            f"{gps_cfg.mode if cfg.enable_gps else 'off'}; wind {env.wind_speed:g} m/s; "
+            f"current ({env.current_velocity[0]:g}, {env.current_velocity[1]:g}) m/s"
+            + ("; sim time held at 0 until a thrusters/command publisher appears" * self._holding)
+        )
+
+    # -- commands ------------------------------------------------------------------------------
+    def _on_command(self, msg: ThrusterCommand) -> None:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        rejection = self.gate.offer(msg.force, stamp, self.sim.time)
+        if rejection is not None:
+            self._log_rejection(rejection.kind, rejection.reason)
+
+    def _log_rejection(self, kind: str, reason: str) -> None:
+        """Warn once per kind per REJECTION_LOG_PERIOD wall seconds, counting the suppressed."""
+        now = time.monotonic()
+        last, suppressed = self._rejections.get(kind, (-math.inf, 0))
+        if now - last >= REJECTION_LOG_PERIOD:
+            more = f" ({suppressed} more since the last warning)" if suppressed else ""
+            self.get_logger().warning(f"rejected thruster command ({kind}): {reason}{more}")
+            self._rejections[kind] = (now, 0)
+        else:
+            self._rejections[kind] = (last, suppressed + 1)
+
+    # -- pacing --------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self._holding:
+            if self.count_publishers(topics.THRUSTER_COMMAND) == 0:
+                if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
+                    self._publish_clock(0)
+                    self._last_hold_clock = now
+                return
+            self._holding = False
+            self.get_logger().info("thrusters/command publisher seen: sim time runs")
+        sim = self.sim
+        if self._fast:
+            steps = self.cfg.fast_batch_steps
+        else:
+            if self._anchor is None:
+                self._anchor = (now, sim.time)
+            wall0, sim0 = self._anchor
+            target = sim0 + (now - wall0) * self.cfg.real_time_factor
+            steps = int(math.floor((target - sim.time) / sim.hull.dt + 1e-9))
+            if steps > self.cfg.max_steps_per_tick:
+                steps = self.cfg.max_steps_per_tick
+                self._anchor = (now, sim.time + steps * sim.hull.dt)  # fall behind, no burst
+            if steps <= 0:
+                return
+        command = self.gate.command(sim.time)
+        timed_out = self.gate.timed_out(sim.time)
+        if timed_out != self._timed_out:
+            self._timed_out = timed_out
+            if timed_out:
+                self.get_logger().warning(
+                    f"no valid thruster command for {self.cfg.command_timeout} s (sim): thrust zero"
+                )
+            else:
+                self.get_logger().info("thruster commands received")
+        for out in sim.advance(command, steps):
+            self._publish(out)
+        self._report(now)
+
+    def _report(self, now: float) -> None:
+        wall0, sim0 = self._status
+        if now - wall0 >= self.cfg.status_period:
+            factor = (self.sim.time - sim0) / (now - wall0)
+            self.get_logger().info(
+                f"sim time {self.sim.time:.1f} s, achieved real-time factor {factor:.2f}"
+            )
+            self._status = (now, self.sim.time)
+
+    # -- output --------------------------------------------------------------------------------
+    def _publish(self, out: StepOutput) -> None:
+        if out.imu is not None:
+            self._publish_imu(out.time_ns, out.imu)
+        if out.gps is not None:
+            self._publish_gps(out.time_ns, out.gps)
+        if out.ground_truth:
+            self._publish_truth(out)
+        if out.clock:
+            self._publish_clock(out.time_ns)
+
+    def _publish_clock(self, time_ns: int) -> None:
+        self._clock_msg.clock = _stamp(time_ns)
+        self._clock_pub.publish(self._clock_msg)
+
+    def _publish_imu(self, time_ns: int, s: ImuSample) -> None:
+        m = self._imu_msg
+        m.header.stamp = _stamp(time_ns)
+        q = m.orientation
+        q.x, q.y, q.z, q.w = s.orientation
+        w, a = m.angular_velocity, m.linear_acceleration
+        w.x, w.y, w.z = s.angular_velocity.tolist()
+        a.x, a.y, a.z = s.linear_acceleration.tolist()
+        m.orientation_covariance = s.orientation_covariance
+        m.angular_velocity_covariance = s.angular_velocity_covariance
+        m.linear_acceleration_covariance = s.linear_acceleration_covariance
+        self._imu_pub.publish(m)
+
+    def _publish_gps(self, time_ns: int, s: GpsSample) -> None:
+        if not s.has_fix and not self._publish_no_fix:
+            return
+        m = self._gps_msg
+        m.header.stamp = _stamp(time_ns)
+        m.status.status = int(s.status)
+        m.latitude, m.longitude, m.altitude = s.latitude, s.longitude, s.altitude
+        m.position_covariance = s.covariance
+        m.position_covariance_type = s.covariance_type
+        self._gps_pub.publish(m)
+
+    def _publish_truth(self, out: StepOutput) -> None:
+        m, st = self._truth_msg, out.state
+        m.header.stamp = _stamp(out.time_ns)
+        p = m.pose.pose
+        p.position.x, p.position.y = st.x, st.y
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
+            frames.yaw_to_quaternion(st.yaw)
+        )
+        t = m.twist.twist
+        t.linear.x, t.linear.y, t.angular.z = st.u, st.v, st.r
+        self._truth_pub.publish(m)
+
+
+main = main_for(SimulatorNode)
