@@ -1,0 +1,117 @@
+"""Path follower core: bad input, closed loop on a lawnmower (test plant), corners, end hold."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from control_plant import HullPlant, lawnmower, run_closed_loop
+from usv_control.allocation import ThrustAllocator
+from usv_control.follower import FollowerState, PathFollower
+from usv_control.gains import THESIS_EXPERIMENT, THESIS_SIMULATION, FollowerGains
+from usv_control.path import polyline_cross_track
+
+
+@pytest.mark.parametrize(
+    "path,reason",
+    [
+        ([], "empty"),
+        ([[2.0, 3.0]], "1 point"),
+        ([[2.0, 3.0]] * 5, "fewer than 2 distinct"),
+        ([[0, 0], [1, math.nan]], "not finite"),
+    ],
+)
+def test_unusable_path_gives_zero_wrench_and_fault(path, reason):
+    f = PathFollower(path, THESIS_SIMULATION)
+    out = f.update(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert out.state == FollowerState.FAULT
+    np.testing.assert_array_equal(out.wrench, 0.0)
+    assert reason in out.message and not out.done
+    assert f.halt("stale").state == FollowerState.FAULT
+
+
+def test_path_with_repeated_points_is_followed():
+    f = PathFollower([[0, 0], [0, 0], [10, 0], [10, 0]], THESIS_SIMULATION)
+    out = f.update(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert out.state == FollowerState.FOLLOWING
+    assert out.path_length == pytest.approx(10.0)
+
+
+def test_non_finite_odometry_stops_and_recovers():
+    f = PathFollower([[0, 0], [10, 0]], THESIS_SIMULATION)
+    assert f.update(0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0).state == FollowerState.FOLLOWING
+    for bad in (
+        (0.02, math.nan, 0, 0, 0, 0, 0),
+        (0.04, 0, 0, 0, math.inf, 0, 0),
+        (math.nan, 0, 0, 0, 0, 0, 0),
+    ):
+        out = f.update(*bad)
+        assert out.state == FollowerState.STOPPED
+        np.testing.assert_array_equal(out.wrench, 0.0)
+        assert "not finite" in out.message
+    out = f.update(0.06, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0)
+    assert out.state == FollowerState.FOLLOWING and np.any(out.wrench != 0)
+
+
+def test_halt_gives_zero_wrench_and_resets_integrators():
+    gains = dataclasses.replace(THESIS_SIMULATION, k_i=1.0)
+    f = PathFollower([[0, 0], [10, 0]], gains)
+    for i in range(20):
+        f.update(i * 0.02, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0)
+    assert np.any(f.tracker.integral_v != 0)
+    out = f.halt("odometry stale (0.6 s)")
+    assert out.state == FollowerState.STOPPED and "stale" in out.message
+    np.testing.assert_array_equal(out.wrench, 0.0)
+    np.testing.assert_array_equal(f.tracker.integral_v, 0.0)
+
+
+def test_clock_jumping_back_does_not_break_the_loop():
+    f = PathFollower([[0, 0], [10, 0]], THESIS_SIMULATION)
+    f.update(5.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0)
+    out = f.update(1.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0)  # sim restarted
+    assert out.state == FollowerState.FOLLOWING and np.all(np.isfinite(out.wrench))
+
+
+def test_gains_are_validated():
+    with pytest.raises(ValueError, match="eta"):
+        FollowerGains(eta=0.0)
+    with pytest.raises(ValueError, match="k_p"):
+        FollowerGains(k_p=-1.0)
+    with pytest.raises(ValueError, match="end_speed"):
+        FollowerGains(eta=0.2, end_speed=0.3)
+
+
+LAWN = lawnmower(4, 15.0, 2.0)
+
+
+def closed_loop(gains, disturbance=(0.0, 0.0)):
+    f = PathFollower(LAWN, gains)
+    plant = HullPlant(disturbance_map=disturbance)
+    track, outs = run_closed_loop(f, ThrustAllocator(), plant, 400.0)
+    return f, plant, track, outs
+
+
+def test_closed_loop_follows_lanes_and_turns_and_ends_holding_at_the_end():
+    f, plant, track, outs = closed_loop(THESIS_SIMULATION)
+    xte = polyline_cross_track(LAWN, track)
+    assert outs[-1].done and outs[-1].state == FollowerState.HOLDING
+    assert math.sqrt(np.mean(xte**2)) < 0.03
+    # Corners: never more than the rounding bound plus a few cm off the plan (lanes 2 m apart).
+    assert xte.max() < f.path.corner_deviation + 0.05
+    assert np.hypot(*(plant.pose[:2] - LAWN[-1])) < 0.05
+    progress = np.array([o.progress for o in outs])
+    assert np.all(np.diff(progress) > -0.01) and progress[-1] == pytest.approx(1.0, abs=0.02)
+
+
+def test_closed_loop_no_overshoot_into_the_next_lane_in_a_side_push():
+    # 1.5 N northwards: the push is towards the next lane on every lane.
+    f, plant, track, outs = closed_loop(THESIS_EXPERIMENT, disturbance=(0.0, 1.5))
+    xte = polyline_cross_track(LAWN, track)
+    assert outs[-1].done
+    assert xte.max() < 0.15
+    assert all(o.waypoint in (0, 1, 2, 3, 4, 5, 6) for o in outs)
+    assert np.hypot(*(plant.pose[:2] - LAWN[-1])) < 0.1
+    # Holding the heading of the last leg (westwards); these gains damp yaw (k_d_psi > 0).
+    assert abs(math.remainder(plant.pose[2] - math.pi, 2 * math.pi)) < 0.05

@@ -1,0 +1,200 @@
+"""Path follower: reference path + speed schedule + vector field + velocity tracking + end hold.
+
+``PathFollower(path_xy, gains, vehicle).update(t, x, y, yaw, vx, vy, yaw_rate)`` is one control
+cycle: pose in ``map`` (m, rad), velocity in ``map`` (m/s), yaw rate (rad/s), time t (s, any
+monotonic clock: sim time works). It returns the body wrench to allocate and the follower's
+status. No ROS here.
+
+Behaviour:
+
+* The plan's polyline is rounded (``corner_radius``, see ``path``) and the field's norm eta(s)
+  slows the boat on arcs, at sharp corners and towards the end (``profile``).
+* The nearest point is searched around the current progress only (never jumps lanes).
+* At the end (progress within ``arrival_radius`` of the path's end and the boat within
+  ``arrival_radius`` of the end point) the follower holds position at the end point and the
+  heading of the path's last leg, and reports ``done``; it stays so until a new follower is made.
+* Bad input never raises: an unusable path puts the follower in FAULT, non-finite odometry in
+  STOPPED; both give a zero wrench and say why in ``message``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
+
+from usv_control.allocation import ThrustAllocator
+from usv_control.controller import VelocityTracker
+from usv_control.gains import FollowerGains
+from usv_control.path import PathError, ReferencePath
+from usv_control.profile import SpeedProfile
+from usv_control.vector_field import hold_field, path_field
+
+
+class FollowerState(enum.IntEnum):
+    """Same values as usv_msgs/FollowerStatus STATE_* (checked by the tests)."""
+
+    IDLE = 0
+    FOLLOWING = 1
+    HOLDING = 2
+    STOPPED = 3
+    FAULT = 4
+
+
+@dataclass(frozen=True)
+class FollowerOutput:
+    """One control cycle's result.
+
+    wrench : (3,) [Fx N, Fy N, Mz N m] in base_link; zeros unless FOLLOWING or HOLDING.
+    cross_track_error : m, signed, + when the boat is left of the (reference) path.
+    along_track : m, arc length of the nearest point from the path start.
+    progress : along_track / path_length, 0..1.
+    done : the end of the path was reached (holding there).
+    state : FollowerState.
+    yaw_error : rad, wrap(psi_d - psi).
+    speed : m/s over ground.
+    path_length : m (reference path).
+    waypoint : index i of the plan's leg [i, i + 1] the nearest point lies on.
+    desired_velocity : Psi (2,) m/s, map.
+    desired_yaw : psi_d rad.
+    message : why the state is what it is.
+    """
+
+    wrench: np.ndarray
+    cross_track_error: float
+    along_track: float
+    progress: float
+    done: bool
+    state: FollowerState
+    yaw_error: float = 0.0
+    speed: float = 0.0
+    path_length: float = 0.0
+    waypoint: int = 0
+    desired_velocity: np.ndarray | None = None
+    desired_yaw: float = 0.0
+    message: str = ""
+
+
+class PathFollower:
+    """Follows one path from its start to its end, then holds there."""
+
+    def __init__(
+        self,
+        path_xy: object,
+        gains: FollowerGains | None = None,
+        vehicle: VehicleModel = DEFAULT_VEHICLE,
+    ) -> None:
+        self.gains = gains or FollowerGains()
+        self.vehicle = vehicle
+        self.tracker = VelocityTracker(self.gains, vehicle)
+        # The follower's own copy of the allocator decides when to pause the integrators.
+        self.allocator = ThrustAllocator(vehicle)
+        self.path: ReferencePath | None = None
+        self.profile: SpeedProfile | None = None
+        self.fault = ""
+        try:
+            self.path = ReferencePath.from_waypoints(path_xy, self.gains.corner_radius)
+        except PathError as exc:
+            self.fault = f"unusable path: {exc}"
+        if self.path is not None:
+            g = self.gains
+            self.profile = SpeedProfile(
+                self.path,
+                cruise_speed=g.eta,
+                lateral_accel=g.lateral_accel,
+                longitudinal_accel=g.longitudinal_accel,
+                end_speed=g.end_speed,
+                max_velocity_jump=g.max_velocity_jump,
+            )
+            end_t = self.path.end_tangent
+            self.hold_heading = math.atan2(end_t[1], end_t[0])
+        self.s = 0.0
+        self.done = False
+        self._t_prev: float | None = None
+        self._saturated = False
+        self.state = FollowerState.FAULT if self.fault else FollowerState.FOLLOWING
+
+    @property
+    def length(self) -> float:
+        return self.path.length if self.path is not None else 0.0
+
+    def _zero(self, state: FollowerState, message: str) -> FollowerOutput:
+        length = self.length
+        return FollowerOutput(
+            wrench=np.zeros(3),
+            cross_track_error=0.0,
+            along_track=self.s,
+            progress=self.s / length if length > 0 else 0.0,
+            done=self.done,
+            state=state,
+            path_length=length,
+            waypoint=self.path.waypoint_index(self.s) if self.path is not None else 0,
+            message=message,
+        )
+
+    def halt(self, reason: str) -> FollowerOutput:
+        """Zero wrench and STOPPED (e.g. odometry stale); integrators and filters restart."""
+        if self.state == FollowerState.FAULT:
+            return self._zero(FollowerState.FAULT, self.fault)
+        self.tracker.reset()
+        self._t_prev = None
+        self.state = FollowerState.STOPPED
+        return self._zero(FollowerState.STOPPED, reason)
+
+    def update(
+        self, t: float, x: float, y: float, yaw: float, vx: float, vy: float, yaw_rate: float
+    ) -> FollowerOutput:
+        """One control cycle (see the module docstring for units and frames)."""
+        if self.path is None or self.profile is None:
+            return self._zero(FollowerState.FAULT, self.fault)
+        values = (t, x, y, yaw, vx, vy, yaw_rate)
+        if not all(math.isfinite(v) for v in values):
+            names = ("t", "x", "y", "yaw", "vx", "vy", "yaw_rate")
+            bad = ", ".join(n for n, v in zip(names, values, strict=True) if not math.isfinite(v))
+            return self.halt(f"odometry not finite ({bad})")
+        g = self.gains
+        dt = 0.0 if self._t_prev is None else t - self._t_prev
+        if dt < 0.0 or dt > g.max_dt:
+            # Clock jumped back (sim restart) or a long gap: start the dynamic terms afresh.
+            self.tracker.restart_filters()
+            dt = 0.0
+        self._t_prev = t
+        position = np.array([x, y])
+        velocity = np.array([vx, vy])
+        proj = self.path.project(position, self.s, g.search_back, g.search_ahead)
+        self.s = proj.s
+        end = self.path.waypoints[-1]
+        if not self.done and proj.s >= self.path.length - g.arrival_radius:
+            if math.hypot(x - end[0], y - end[1]) <= g.arrival_radius:
+                self.done = True
+                self.tracker.reset()
+        if self.done:
+            sample = hold_field(position, end, velocity, g.eta, g.k_f, self.hold_heading)
+            state, message = FollowerState.HOLDING, "end of path reached: holding position"
+        else:
+            eta, deta_ds = self.profile(proj.s)
+            sample = path_field(proj, position, velocity, eta, deta_ds, g.k_f)
+            state, message = FollowerState.FOLLOWING, "following the path"
+        wrench, e_psi = self.tracker.step(
+            dt, sample, yaw, velocity, yaw_rate, integrate=not self._saturated
+        )
+        self._saturated = self.allocator.allocate(wrench).saturated
+        self.state = state
+        return FollowerOutput(
+            wrench=wrench,
+            cross_track_error=proj.offset,
+            along_track=proj.s,
+            progress=proj.s / self.path.length,
+            done=self.done,
+            state=state,
+            yaw_error=e_psi,
+            speed=math.hypot(vx, vy),
+            path_length=self.path.length,
+            waypoint=proj.waypoint,
+            desired_velocity=sample.velocity,
+            desired_yaw=sample.yaw,
+            message=message,
+        )

@@ -1,0 +1,140 @@
+"""Gains and tuning of the path follower, in one dataclass (also the node's parameters).
+
+Defaults are the thesis' simulation set (Table 5.1a). config/gains_sim.yaml and
+config/gains_experiment.yaml hold both thesis sets; config/follower.yaml the project's default.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+
+def _doc(text: str) -> dict:
+    return {"doc": text}
+
+
+@dataclass
+class FollowerGains:
+    """Vector field, velocity tracking and path-shaping parameters (SI units)."""
+
+    # Vector field (eq. 3.3-3.5)
+    eta: float = field(
+        default=0.5, metadata=_doc("cruise speed: norm of the field on straight legs, m/s")
+    )
+    k_f: float = field(
+        default=8.0, metadata=_doc("convergence gain of G = 2/pi atan(k_f |D|), 1/m")
+    )
+    # Velocity tracking (eq. 3.9): force per velocity error, in map, rotated to base_link
+    k_p: float = field(
+        default=20.0, metadata=_doc("proportional gain on the velocity error, N/(m/s)")
+    )
+    k_i: float = field(default=0.0, metadata=_doc("integral gain on the velocity error, N/m"))
+    k_d: float = field(
+        default=0.0, metadata=_doc("derivative gain on the velocity error, N/(m/s^2)")
+    )
+    # Yaw tracking (eq. 3.10)
+    k_p_psi: float = field(default=5.0, metadata=_doc("proportional yaw gain, N m/rad"))
+    k_i_psi: float = field(default=0.0, metadata=_doc("integral yaw gain, N m/(rad s)"))
+    k_d_psi: float = field(
+        default=0.0, metadata=_doc("derivative yaw gain on (dpsi_d/dt - r), N m s/rad")
+    )
+    # Feedforward
+    drag_feedforward: float = field(
+        default=0.0,
+        metadata=_doc(
+            "fraction (0..1) of the vehicle model's hull drag at the desired velocity "
+            "added as feedforward (0 = thesis controller)"
+        ),
+    )
+    feedforward_filter: float = field(
+        default=0.1, metadata=_doc("time constant of the filter differentiating dpsi_d/dt, s")
+    )
+    # Anti-windup
+    integral_force_limit: float = field(
+        default=6.0, metadata=_doc("bound of |k_i * integral of e_v|, N")
+    )
+    integral_torque_limit: float = field(
+        default=2.0, metadata=_doc("bound of |k_i_psi * integral of e_psi|, N m")
+    )
+    # Path shaping and speed schedule
+    corner_radius: float = field(
+        default=0.25,
+        metadata=_doc("radius of the arcs that round the plan's corners, m (0 = sharp)"),
+    )
+    lateral_accel: float = field(
+        default=0.3,
+        metadata=_doc("centripetal acceleration bound on arcs: eta <= sqrt(a r), m/s^2"),
+    )
+    longitudinal_accel: float = field(
+        default=0.3, metadata=_doc("rate of change of the scheduled speed along the path, m/s^2")
+    )
+    max_velocity_jump: float = field(
+        default=0.05, metadata=_doc("velocity step allowed at a corner left sharp, m/s")
+    )
+    end_speed: float = field(
+        default=0.1, metadata=_doc("scheduled speed at the end of the path, m/s")
+    )
+    arrival_radius: float = field(
+        default=0.3, metadata=_doc("distance to the path's end at which the boat holds there, m")
+    )
+    search_back: float = field(
+        default=0.5, metadata=_doc("nearest-point search window behind the progress, m of arc")
+    )
+    search_ahead: float = field(
+        default=1.0,
+        metadata=_doc(
+            "nearest-point search window ahead of the progress, m of arc; keep it "
+            "below the lane spacing so the search cannot reach the next lane"
+        ),
+    )
+    max_dt: float = field(
+        default=0.5,
+        metadata=_doc("a longer gap between updates restarts integrators and filters, s"),
+    )
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"{f.name} must be a finite number, got {value!r}")
+        positive = (
+            "eta",
+            "k_f",
+            "lateral_accel",
+            "longitudinal_accel",
+            "max_velocity_jump",
+            "end_speed",
+            "arrival_radius",
+            "search_ahead",
+            "max_dt",
+            "feedforward_filter",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        nonneg = (
+            "k_p",
+            "k_i",
+            "k_d",
+            "k_p_psi",
+            "k_i_psi",
+            "k_d_psi",
+            "corner_radius",
+            "search_back",
+            "integral_force_limit",
+            "integral_torque_limit",
+        )
+        for name in nonneg:
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.drag_feedforward <= 1.0:
+            raise ValueError(f"drag_feedforward must be in [0, 1], got {self.drag_feedforward}")
+        if self.end_speed > self.eta:
+            raise ValueError(f"end_speed ({self.end_speed}) must not exceed eta ({self.eta})")
+
+
+#: Thesis Table 5.1a (simulation).
+THESIS_SIMULATION = FollowerGains()
+#: Thesis Table 5.1b (experiment on the lake).
+THESIS_EXPERIMENT = FollowerGains(k_f=4.0, k_i=1.0, k_p_psi=2.0, k_d_psi=1.2)
