@@ -65,7 +65,7 @@ def altitude(polygon: Polygon | np.ndarray, sweep_angle: float) -> float:
 def edge_directions(xy: np.ndarray) -> np.ndarray:
     """Directions (rad, [0, pi)) of the non-degenerate edges of the closed ring ``xy`` (K, 2)."""
     xy = np.asarray(xy, dtype=float)
-    d = np.roll(xy, -1, axis=0) - xy
+    d = np.concatenate([xy[1:], xy[:1]]) - xy
     length = np.hypot(d[:, 0], d[:, 1])
     d = d[length > 0.0]
     return np.mod(np.arctan2(d[:, 1], d[:, 0]), math.pi)
@@ -140,28 +140,31 @@ def is_monotone(polygon: Polygon, sweep_angle: float, tol: float | None = None) 
 
 
 def best_monotone_direction(
-    xy: np.ndarray, tol: float | None = None
+    xy: np.ndarray, tol: float | None = None, max_altitude: float = math.inf
 ) -> tuple[float, float] | None:
     """Least-altitude sweep angle (rad) among those for which the ring ``xy`` is monotone.
 
-    Candidates: the directions of the ring's own edges and of its convex hull's edges. The set
-    of monotone directions is a union of closed intervals whose ends are parallel to edges, and
-    d(theta) is concave between hull-edge directions, so the minimum over monotone directions is
-    at a candidate. Returns (sweep_angle, altitude m), or None when no direction is monotone.
+    Candidates: the directions of the ring's edges. The monotone directions form closed
+    intervals whose ends are parallel to edges at reflex vertices, and inside an interval
+    d(theta) is concave between the directions of hull edges; a hull edge that is no polygon
+    edge bridges a pocket, and lanes parallel to it cross the pocket's two sides, so it is never
+    monotone. Hence the minimum over monotone directions is at an edge direction.
+    ``max_altitude`` (m): directions of larger altitude are not examined.
+    Returns (sweep_angle, altitude m), or None when no candidate qualifies.
     """
     xy = np.asarray(xy, dtype=float)
-    hull = Polygon(xy).convex_hull
-    cand = edge_directions(xy)
-    if isinstance(hull, Polygon) and not hull.is_empty:
-        cand = np.concatenate([cand, edge_directions(exterior_xy(hull))])
-    if len(cand) == 0:
+    if len(xy) < 3:
         return None
-    cand = np.unique(cand)
+    cand = np.unique(edge_directions(xy))
+    d = altitudes(xy, cand)
+    keep = d <= max_altitude
+    if not keep.any():
+        return None
+    cand, d = cand[keep], d[keep]
     ok = monotone_mask(xy, cand, tol)
     if not ok.any():
         return None
-    cand = cand[ok]
-    d = altitudes(xy, cand)
+    cand, d = cand[ok], d[ok]
     best = int(np.argmin(d))
     return _canonical_angle(float(cand[best])), float(d[best])
 
