@@ -1,0 +1,175 @@
+"""Shortest transits through free water: a reduced visibility graph on the eroded free space.
+
+Free space (map frame, m) = water − islands − dead zones, eroded by the safety distance, so any
+path inside it keeps the boat's centre at least that far from land, islands and dead zones.
+A shortest path between two points in a polygonal domain bends only at reflex vertices of the
+domain, and only along lines tangent to the boundary there (bitangents). The graph therefore
+has as nodes the reflex vertices plus the query points, and as edges the visible segments that
+are tangent at every reflex vertex they touch; shortest paths come from scipy's Dijkstra.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+from shapely.geometry import MultiPolygon, Point, Polygon
+from shapely.geometry.polygon import orient
+
+VISIBILITY_SLACK = 1e-6  # m: a segment along the boundary still counts as inside
+_CHUNK = 20_000  # segments per vectorised visibility test
+
+
+def _polygons(geom) -> list[Polygon]:
+    if isinstance(geom, Polygon):
+        return [] if geom.is_empty else [geom]
+    if isinstance(geom, MultiPolygon):
+        return [g for g in geom.geoms if not g.is_empty]
+    return [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon) and not g.is_empty]
+
+
+def reflex_vertices(poly: Polygon) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reflex vertices of a polygon (interior on the left of every ring after orienting).
+
+    Returns (vertices (K, 2), previous neighbours (K, 2), next neighbours (K, 2)).
+    """
+    poly = orient(poly, 1.0)
+    out_v, out_p, out_n = [], [], []
+    for ring in [poly.exterior, *poly.interiors]:
+        pts = np.asarray(ring.coords)[:-1]
+        if len(pts) < 3:
+            continue
+        prev = np.roll(pts, 1, axis=0)
+        nxt = np.roll(pts, -1, axis=0)
+        cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - pts[:, 1]) - (pts[:, 1] - prev[:, 1]) * (
+            nxt[:, 0] - pts[:, 0]
+        )
+        mask = cross < -1e-12
+        out_v.append(pts[mask])
+        out_p.append(prev[mask])
+        out_n.append(nxt[mask])
+    if not out_v:
+        empty = np.empty((0, 2))
+        return empty, empty, empty
+    return np.concatenate(out_v), np.concatenate(out_p), np.concatenate(out_n)
+
+
+def _tangent_at(u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """True where line u->v is tangent at vertex u (both neighbours of u on one side)."""
+    d = v - u
+    c1 = d[:, 0] * (prev[:, 1] - u[:, 1]) - d[:, 1] * (prev[:, 0] - u[:, 0])
+    c2 = d[:, 0] * (nxt[:, 1] - u[:, 1]) - d[:, 1] * (nxt[:, 0] - u[:, 0])
+    return c1 * c2 >= -1e-12
+
+
+class FreeSpace:
+    """Shortest collision-free paths in a polygonal free space (map frame, m).
+
+    ``free`` is the already-eroded free space (Polygon or MultiPolygon).
+    """
+
+    def __init__(self, free) -> None:
+        self.polygons = _polygons(free)
+        self.geometry = MultiPolygon(self.polygons) if self.polygons else MultiPolygon()
+        self._test = self.geometry.buffer(VISIBILITY_SLACK)
+        shapely.prepare(self._test)
+        parts = [reflex_vertices(p) for p in self.polygons]
+        if parts:
+            self.vertices = np.concatenate([p[0] for p in parts])
+            self._prev = np.concatenate([p[1] for p in parts])
+            self._next = np.concatenate([p[2] for p in parts])
+        else:
+            self.vertices = self._prev = self._next = np.empty((0, 2))
+        self._vv_edges = self._vertex_edges()
+
+    def component(self, xy: np.ndarray) -> int:
+        """Index of the free-space component that covers point xy, or -1."""
+        pt = Point(xy)
+        for k, p in enumerate(self.polygons):
+            if p.buffer(VISIBILITY_SLACK).covers(pt):
+                return k
+        return -1
+
+    def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Vectorised: True where segment a[k] -> b[k] lies in the free space."""
+        a = np.atleast_2d(a)
+        b = np.atleast_2d(b)
+        out = np.zeros(len(a), dtype=bool)
+        for s in range(0, len(a), _CHUNK):
+            seg = np.stack([a[s : s + _CHUNK], b[s : s + _CHUNK]], axis=1)
+            same = np.all(seg[:, 0] == seg[:, 1], axis=1)
+            lines = shapely.linestrings(seg[~same]) if (~same).any() else []
+            res = np.ones(len(seg), dtype=bool)
+            if len(lines):
+                res[~same] = shapely.covers(self._test, lines)
+            if same.any():
+                res[same] = shapely.covers(self._test, shapely.points(seg[same, 0]))
+            out[s : s + _CHUNK] = res
+        return out
+
+    def _vertex_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n = len(self.vertices)
+        if n < 2:
+            return np.empty(0, int), np.empty(0, int), np.empty(0)
+        i, j = np.triu_indices(n, 1)
+        u, v = self.vertices[i], self.vertices[j]
+        keep = _tangent_at(u, v, self._prev[i], self._next[i]) & _tangent_at(
+            v, u, self._prev[j], self._next[j]
+        )
+        i, j = i[keep], j[keep]
+        vis = self.visible(self.vertices[i], self.vertices[j])
+        i, j = i[vis], j[vis]
+        return i, j, np.hypot(*(self.vertices[i] - self.vertices[j]).T)
+
+    def shortest_paths(self, points: np.ndarray) -> Transits:
+        """All-pairs shortest paths between query points (K, 2); see :class:`Transits`."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        k, n = len(points), len(self.vertices)
+        rows, cols, w = [self._vv_edges[0] + k], [self._vv_edges[1] + k], [self._vv_edges[2]]
+        # Query point -> reflex vertex: tangent at the vertex and visible.
+        if n and k:
+            qi, vj = np.meshgrid(np.arange(k), np.arange(n), indexing="ij")
+            qi, vj = qi.ravel(), vj.ravel()
+            keep = _tangent_at(self.vertices[vj], points[qi], self._prev[vj], self._next[vj])
+            qi, vj = qi[keep], vj[keep]
+            vis = self.visible(points[qi], self.vertices[vj])
+            qi, vj = qi[vis], vj[vis]
+            rows.append(qi)
+            cols.append(vj + k)
+            w.append(np.hypot(*(points[qi] - self.vertices[vj]).T))
+        # Query point -> query point: direct line of sight.
+        if k > 1:
+            a, b = np.triu_indices(k, 1)
+            vis = self.visible(points[a], points[b])
+            a, b = a[vis], b[vis]
+            rows.append(a)
+            cols.append(b)
+            w.append(np.hypot(*(points[a] - points[b]).T))
+        rows_a, cols_a, w_a = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
+        # Coincident points: a tiny positive weight keeps the edge in the sparse graph.
+        w_a = np.maximum(w_a, 1e-12)
+        graph = coo_matrix((w_a, (rows_a, cols_a)), shape=(k + n, k + n)).tocsr()
+        dist, pred = dijkstra(graph, directed=False, indices=np.arange(k), return_predecessors=True)
+        return Transits(points, np.vstack([points, self.vertices]), dist, pred)
+
+
+class Transits:
+    """Shortest paths between K query points: ``distance[i, j]`` (m, inf if unreachable)."""
+
+    def __init__(self, points, nodes, dist, pred) -> None:
+        self.points = points
+        self._nodes = nodes
+        self._dist = dist
+        self._pred = pred
+        k = len(points)
+        self.distance = dist[:, :k]
+
+    def path(self, i: int, j: int) -> np.ndarray:
+        """The polyline (M, 2) from query point i to query point j; raises if unreachable."""
+        if not np.isfinite(self.distance[i, j]):
+            raise ValueError(f"no collision-free path from point {i} to point {j}")
+        idx = [j]
+        while idx[-1] != i:
+            idx.append(int(self._pred[i, idx[-1]]))
+        return self._nodes[idx[::-1]]
