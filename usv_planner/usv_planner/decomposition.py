@@ -37,28 +37,39 @@ class Cell:
     altitude: float
 
 
+def _segment_distance(p: np.ndarray, a: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distances (m) of points ``p`` (K, 2) to the segment a-c."""
+    ac = c - a
+    den = float(ac @ ac)
+    t = np.zeros(len(p)) if den == 0.0 else np.clip((p - a) @ ac / den, 0.0, 1.0)
+    q = a + t[:, None] * ac
+    return np.hypot(p[:, 0] - q[:, 0], p[:, 1] - q[:, 1])
+
+
 def _clean_ring(xy: np.ndarray, tol: float) -> np.ndarray:
-    """Drop duplicate and collinear vertices of a closed ring (within ``tol`` m)."""
-    pts = [tuple(p) for p in xy]
-    changed = True
-    while changed and len(pts) > 3:
-        changed = False
-        out: list[tuple[float, float]] = []
+    """Drop duplicate and (nearly) collinear vertices of a closed ring.
+
+    A vertex goes when it and every vertex dropped next to it so far lie within ``tol`` (m) of
+    the segment joining its two remaining neighbours; so the cleaned ring stays within ``tol``
+    of the original (Hausdorff) and the area changes by at most ``tol`` x perimeter / 2.
+    Least-deviating vertices go first; at least three vertices are kept.
+    """
+    pts = [np.asarray(p, dtype=float) for p in xy]
+    dropped: list[list[np.ndarray]] = [[] for _ in pts]  # dropped[i]: points between i and i+1
+    while len(pts) > 3:
         n = len(pts)
+        best, best_dev = -1, tol
         for i in range(n):
-            a = out[-1] if out else pts[i - 1]
-            b = pts[i]
-            c = pts[(i + 1) % n]
-            ab = math.hypot(b[0] - a[0], b[1] - a[1])
-            ac = math.hypot(c[0] - a[0], c[1] - a[1])
-            cross = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-            if ab <= tol or (ac > tol and abs(cross) / ac <= tol):
-                changed = True
-                continue
-            out.append(b)
-        if len(out) < 3:
+            a, b, c = pts[i - 1], pts[i], pts[(i + 1) % n]
+            cloud = np.array([b, *dropped[i - 1], *dropped[i]])
+            dev = float(_segment_distance(cloud, a, c).max())
+            if dev <= best_dev:
+                best, best_dev = i, dev
+        if best < 0:
             break
-        pts = out
+        dropped[best - 1] = [*dropped[best - 1], pts[best], *dropped[best]]
+        del pts[best]
+        del dropped[best]
     return np.asarray(pts, dtype=float)
 
 
@@ -542,10 +553,18 @@ def _is_convex_ring(xy: np.ndarray) -> bool:
 
 
 def convex_pieces(polygon: Polygon, tol: float) -> list[list[int]]:
-    """Keil pieces (vertex-index lists) of a clean simple CCW polygon, checked; HM if too big."""
+    """Keil pieces (vertex-index lists) of a clean simple CCW polygon.
+
+    The pieces are checked (convex, areas add up); if the check fails (near-degenerate slivers
+    narrower than ``tol``) or the polygon has more than ``KEIL_MAX_VERTICES`` vertices,
+    Hertel-Mehlhorn pieces are returned instead (convex, at most 4x the minimum count).
+    """
     xy = exterior_xy(polygon)
     if len(xy) <= KEIL_MAX_VERTICES:
-        pieces = keil_decomposition(xy, tol)
+        try:
+            pieces = keil_decomposition(xy, tol)
+        except RuntimeError:  # tolerance rejected every diagonal of some piece (slivers)
+            pieces = [list(range(len(xy)))]
         area = sum(Polygon(xy[p]).area for p in pieces)
         if all(_is_convex_ring(xy[p]) for p in pieces) and abs(area - polygon.area) <= (
             1e-9 * polygon.area

@@ -1,0 +1,276 @@
+"""Keil's minimal convex decomposition, hole reduction, clean-up and decompose_region."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from planner_geometry_strategies import ccw_xy, simple_polygons, union_matches
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
+from shapely.geometry.polygon import orient
+from usv_planner.decomposition import (
+    Cell,
+    clean_polygon,
+    convex_pieces,
+    decompose_region,
+    keil_decomposition,
+    reflex_mask,
+    split_holes,
+)
+from usv_planner.sweep import altitude, is_monotone
+
+COMB = Polygon(
+    [(0, 0), (10, 0), (10, 5), (9, 5), (9, 1), (7, 1), (7, 5), (6, 5), (6, 1), (4, 1), (4, 5),
+     (3, 5), (3, 1), (1, 1), (1, 5), (0, 5)]
+)  # fmt: skip
+
+
+# ---- brute force (independent of the code under test) -------------------------------------
+
+
+def _interior_angle_gaps_ok(xy, v, chosen_dirs):
+    """At vertex v, every angle between consecutive incident segments is <= pi."""
+    n = len(xy)
+    out = xy[(v + 1) % n] - xy[v]
+    inn = xy[v - 1] - xy[v]
+    base = math.atan2(out[1], out[0])
+
+    def rel(d):
+        return (math.atan2(d[1], d[0]) - base) % (2 * math.pi)
+
+    total = rel(inn)
+    cuts = sorted(rel(d) for d in chosen_dirs)
+    prev, worst, gap_at = 0.0, 0.0, None
+    for c in [*cuts, total]:
+        if c - prev > worst:
+            worst, gap_at = c - prev, (prev, c)
+        prev = c
+    return worst <= math.pi + 1e-9, gap_at, rel
+
+
+def brute_force_min_pieces(poly: Polygon) -> int:
+    """Fewest convex pieces over all sets of non-crossing diagonals (iterative deepening).
+
+    Branches on a vertex whose largest angular gap is still > pi, over the diagonals at it that
+    split that gap. Complete: every convex partition has such a diagonal at such a vertex.
+    """
+    xy = ccw_xy(poly)
+    n = len(xy)
+    diags = []
+    for i in range(n):
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue
+            seg = LineString([xy[i], xy[j]])
+            touch = seg.intersection(poly.exterior)
+            if poly.covers(seg) and touch.geom_type == "MultiPoint" and len(touch.geoms) == 2:
+                if poly.contains(seg.interpolate(0.5, normalized=True)):
+                    diags.append((i, j))
+
+    def crosses(d, e):
+        if set(d) & set(e):
+            return False
+        return LineString([xy[d[0]], xy[d[1]]]).intersects(LineString([xy[e[0]], xy[e[1]]]))
+
+    def dirs_at(v, chosen):
+        return [xy[b if a == v else a] - xy[v] for a, b in chosen if v in (a, b)]
+
+    def search(chosen, budget):
+        for v in range(n):
+            ok, gap, rel = _interior_angle_gaps_ok(xy, v, dirs_at(v, chosen))
+            if not ok:
+                break
+        else:
+            return True
+        if budget == 0:
+            return False
+        for d in diags:
+            if v not in d or d in chosen:
+                continue
+            other = d[1] if d[0] == v else d[0]
+            if not gap[0] + 1e-12 < rel(xy[other] - xy[v]) < gap[1] - 1e-12:
+                continue
+            if any(crosses(d, e) for e in chosen):
+                continue
+            if search([*chosen, d], budget - 1):
+                return True
+        return False
+
+    for k in range(n):
+        if search([], k):
+            return k + 1
+    raise AssertionError("no convex partition found")
+
+
+def _pieces(poly):
+    xy = ccw_xy(poly)
+    return [Polygon(xy[p]) for p in keil_decomposition(xy, 1e-9)], xy
+
+
+def _convex(p: Polygon) -> bool:
+    return p.convex_hull.area - p.area <= 1e-9 * p.area
+
+
+# ---- Keil -------------------------------------------------------------------------------
+
+
+@settings(max_examples=150, deadline=None)
+@given(simple_polygons(max_n=10))
+def test_keil_piece_count_equals_brute_force_minimum(poly):
+    pieces, _ = _pieces(poly)
+    assert len(pieces) == brute_force_min_pieces(poly)
+
+
+@settings(max_examples=60, deadline=None)
+@given(simple_polygons(max_n=16))
+def test_keil_pieces_are_convex_and_tile_the_polygon(poly):
+    pieces, xy = _pieces(poly)
+    assert all(_convex(p) for p in pieces)
+    assert union_matches(pieces, poly, rtol=1e-9)
+    # Chazelle's lower bound; with diagonals only a reflex vertex needs at most two of them.
+    r = int(reflex_mask(xy).sum())
+    assert math.ceil(r / 2) + 1 <= len(pieces) <= 2 * r + 1 or r == 0 and len(pieces) == 1
+
+
+def test_keil_on_the_brute_force_itself_for_an_l_shape():
+    l_shape = Polygon([(0, 0), (4, 0), (4, 1), (1, 1), (1, 4), (0, 4)])
+    assert len(_pieces(l_shape)[0]) == brute_force_min_pieces(l_shape) == 2
+
+
+def test_one_reflex_vertex_can_need_two_diagonals():
+    # No single diagonal from the reflex vertex (1, 7) splits its angle into two convex ones.
+    poly = Polygon([(1, 7), (0, 2), (0, 0), (2, 13), (0, 16)])
+    assert len(_pieces(poly)[0]) == brute_force_min_pieces(poly) == 3
+
+
+def test_comb_with_a_collinear_base_needs_five_pieces():
+    # Six reflex vertices on one line: the base piece has straight angles at four of them.
+    pieces, _ = _pieces(COMB)
+    assert len(pieces) == 5
+    assert all(_convex(p) for p in pieces)
+    assert union_matches(pieces, COMB, rtol=1e-12)
+
+
+def test_star_with_forty_reflex_vertices_is_decomposed_exactly_and_fast():
+    t = np.linspace(0.0, 2 * math.pi, 81)[:-1]
+    r = np.where(np.arange(80) % 2 == 0, 10.0, 4.0)
+    star = Polygon(np.c_[r * np.cos(t), r * np.sin(t)])
+    start = time.process_time()
+    pieces, xy = _pieces(star)
+    assert time.process_time() - start < 2.0
+    assert reflex_mask(xy).sum() == 40
+    # Every spike tip is its own piece (a piece with two tips would not be convex) + the core.
+    assert len(pieces) == 41
+    assert union_matches(pieces, star, rtol=1e-9)
+
+
+def test_convex_polygon_and_triangle_are_one_piece():
+    for poly in (Polygon([(0, 0), (3, 0), (1, 2)]), Point(0, 0).buffer(5.0)):
+        xy = ccw_xy(clean_polygon(poly))
+        assert keil_decomposition(xy, 1e-9) == [list(range(len(xy)))]
+        cells = decompose_region(poly, 1.0)
+        assert len(cells) == 1
+
+
+# ---- clean-up -----------------------------------------------------------------------------
+
+
+def test_clean_up_drops_duplicate_collinear_and_tiny_vertices_but_keeps_the_area():
+    messy = Polygon(
+        [(0, 0), (0, 0), (2, 0), (5, 0), (10, 0), (10, 1e-13), (10, 5), (10, 5 + 1e-12),
+         (5, 5), (0, 5), (0, 2.5)]
+    )  # fmt: skip
+    clean = clean_polygon(messy)
+    assert len(clean.exterior.coords) - 1 == 4
+    assert clean.area == pytest.approx(messy.area, rel=1e-9)
+    assert clean.exterior.is_ccw
+
+
+def test_clean_up_orients_holes_clockwise_so_their_corners_are_reflex():
+    region = Polygon(box(0, 0, 10, 10).exterior.coords, [box(4, 4, 6, 6).exterior.coords])
+    clean = clean_polygon(orient(region, sign=-1.0))
+    hole = np.asarray(clean.interiors[0].coords)[:-1]
+    assert reflex_mask(hole).all()
+    assert not reflex_mask(ccw_xy(clean)).any()
+
+
+# ---- holes --------------------------------------------------------------------------------
+
+
+def _holey(count_x, count_y, radius=1.2):
+    holes = [
+        Point(3 + 6 * i, 3 + 6 * j).buffer(radius, quad_segs=2).exterior.coords[::-1]
+        for i in range(count_x)
+        for j in range(count_y)
+    ]
+    return Polygon(box(0, 0, 6 * count_x, 6 * count_y).exterior.coords, holes)
+
+
+@pytest.mark.parametrize("holes", [(1, 1), (3, 1), (5, 3)])
+def test_split_holes_gives_simple_parts_that_tile_the_region(holes):
+    region = _holey(*holes)
+    parts = split_holes(region)
+    assert all(len(p.interiors) == 0 and p.is_valid for p in parts)
+    assert union_matches(parts, region, rtol=1e-9)
+    assert len(parts) >= 2
+
+
+def test_square_with_a_square_hole_becomes_two_sweepable_cells():
+    region = Polygon(box(0, 0, 10, 10).exterior.coords, [box(4, 4, 6, 6).exterior.coords])
+    cells = decompose_region(region, 1.0)
+    assert union_matches([c.polygon for c in cells], region)
+    assert all(is_monotone(c.polygon, c.sweep_angle) for c in cells)
+    assert len(cells) == 2
+
+
+def test_fifteen_holes_decompose_into_monotone_cells_in_well_under_ten_seconds():
+    region = _holey(5, 3)
+    start = time.process_time()
+    cells = decompose_region(region, 1.0)
+    assert time.process_time() - start < 10.0
+    assert union_matches([c.polygon for c in cells], region)
+    assert all(len(c.polygon.interiors) == 0 for c in cells)
+    assert all(is_monotone(c.polygon, c.sweep_angle) for c in cells)
+
+
+# ---- decompose_region ---------------------------------------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(simple_polygons(max_n=14))
+def test_cells_tile_the_region_and_are_monotone_for_their_sweep_angle(poly):
+    cells = decompose_region(poly, 1.5)
+    assert all(isinstance(c, Cell) for c in cells)
+    assert union_matches([c.polygon for c in cells], poly)
+    for c in cells:
+        assert 0.0 <= c.sweep_angle < math.pi
+        assert c.altitude == pytest.approx(altitude(c.polygon, c.sweep_angle), abs=1e-9)
+        assert is_monotone(c.polygon, c.sweep_angle)
+    assert len(cells) <= len(convex_pieces(clean_polygon(poly), 1e-9))
+
+
+def test_multipolygon_is_decomposed_part_by_part():
+    two = MultiPolygon([box(0, 0, 2, 2), box(5, 0, 8, 1)])
+    cells = decompose_region(two, 1.0)
+    assert len(cells) == 2
+    assert union_matches([c.polygon for c in cells], two)
+
+
+def test_empty_region_gives_no_cells_and_bad_spacing_is_refused():
+    assert decompose_region(Polygon(), 1.0) == []
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="lane_spacing"):
+            decompose_region(box(0, 0, 1, 1), bad)
+
+
+def test_tiny_edges_and_near_collinear_buffer_vertices_do_not_break_the_decomposition():
+    region = box(0, 0, 20, 10).difference(box(8, 4, 12, 20)).buffer(0.0)
+    wobbly = Polygon(
+        [(x + 1e-11 * math.sin(7 * k), y) for k, (x, y) in enumerate(region.exterior.coords[:-1])]
+    )
+    cells = decompose_region(wobbly, 1.0)
+    assert union_matches([c.polygon for c in cells], wobbly)
+    assert all(is_monotone(c.polygon, c.sweep_angle) for c in cells)
