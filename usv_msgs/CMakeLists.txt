@@ -23,5 +23,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
 # the rclpy helpers that only nodes import).
 ament_python_install_package(usv_common)
 
+# The parameter files and bundled missions live at the top of the repository (one place);
+# installed here so that launch files on the boat find them (usv_common.stack.config_dir).
+install(DIRECTORY ../config/ DESTINATION share/${PROJECT_NAME}/config)
+
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

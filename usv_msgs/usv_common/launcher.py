@@ -73,13 +73,16 @@ class NodeProcess:
         name: str | None = None,
         node_name: str | None = None,
         log_dir: os.PathLike | str | None = None,
+        ros_args: bool = True,
     ) -> None:
         self.name = name or node_name or executable
         self.package, self.executable = package, executable
         log_dir = pathlib.Path(log_dir) if log_dir else pathlib.Path(tempfile.mkdtemp(prefix="usv-"))
         log_dir.mkdir(parents=True, exist_ok=True)
         path = executable_path(package, executable)
-        self.cmd = [str(path), *args, *ros_arguments(params, params_files, remaps, node_name, log_dir, self.name)]
+        self.cmd = [str(path), *args]
+        if ros_args:  # a plain program (the Teensy stand-in) takes no --ros-args
+            self.cmd += ros_arguments(params, params_files, remaps, node_name, log_dir, self.name)
         self.log_path = log_dir / f"{self.name}.log"
         self._log = open(self.log_path, "wb")
         self.proc = subprocess.Popen(

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The main job: a simulated cleaning mission on the bundled lake, every node its own process.
+#   scripts/mission.sh [--mission FILE] [--out DIR] [--rtf N] [--gains sim|experiment]
+#                      [--wind SPEED_MPS DIRECTION_DEG]
+# Sets the project up first if needed. Exit code 0 only when the mission completed.
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+exec scripts/run.sh python -m usv_sim.mission_runner "$@"
