@@ -1,0 +1,57 @@
+# State estimation EKF (usv_estimation ekf): documented defaults.
+#   ros2 run usv_estimation ekf --ros-args --params-file config/ekf.yaml
+# Units SI, angles rad. Sensor noise is taken from each message's covariance; the values below
+# are floors, unmodelled-motion densities, priors, and the outlier-gate rule.
+ekf:
+  ros__parameters:
+    # --- map frame and output ----------------------------------------------------------------
+    mission_file: ""            # GeoJSON mission: its usv.datum is the map origin (wins)
+    datum_lat: 37.459           # without a mission file: the thesis lake (as config/sim.yaml)
+    datum_lon: 126.952
+    publish_rate_hz: 50.0       # odometry/filtered, on the node clock (sim time with use_sim_time)
+    publish_tf: true            # map -> base_link, where tf2_ros is installed (the boat)
+    map_frame: map
+    base_frame: base_link
+
+    # --- geometry (base_link, x fwd, y left, z up; m) -----------------------------------------
+    gps_lever_arm: [0.0, 0.0, 0.0]   # RTK antenna; must match the boat (sim: gps.antenna_x/y,
+                                     #   antenna_height is the height above water, not base_link)
+    imu_position: [0.0, 0.0, 0.0]    # Pixhawk; x, y remove the centripetal term of an offset IMU
+
+    # --- process noise ---------------------------------------------------------------------------
+    accel_noise_floor: 0.02     # m/s^2, lowest per-sample accelerometer sigma believed
+    gyro_noise_floor: 0.001     # rad/s
+    accel_process_psd: 1.0e-4   # (m/s^2)^2/Hz, horizontal acceleration the IMU does not explain
+    gyro_process_psd: 1.0e-6    # (rad/s)^2/Hz
+    accel_bias_walk: 1.0e-6     # (m/s^2)^2/s  (sim: accel_bias_walk 1e-3 m/s^2/sqrt(s))
+    gyro_bias_walk: 1.0e-8      # (rad/s)^2/s  (sim: gyro_bias_walk 1e-4 rad/s/sqrt(s))
+    attitude_bias_walk: 1.0e-7  # rad^2/s, drift of the autopilot's heading reference
+    stale_imu_accel_psd: 0.5    # (m/s^2)^2/Hz, constant-velocity model when the IMU is silent
+
+    # --- start ------------------------------------------------------------------------------------
+    init_velocity_sigma: 0.5        # m/s
+    init_accel_bias_sigma: 0.1      # m/s^2
+    init_gyro_bias_sigma: 0.01      # rad/s
+    init_attitude_bias_sigma: 0.01  # rad, heading offset of the IMU attitude (raise if uncalibrated mag)
+    unknown_yaw_sigma: 3.0          # rad, when the IMU gives no orientation
+
+    # --- measurements -----------------------------------------------------------------------------
+    min_gps_sigma: 0.005        # m, floor on the fix sigma (also floored per status: usv_common.gnss)
+    min_yaw_sigma: 0.002        # rad, floor on the attitude yaw sigma
+    attitude_period_s: 0.1      # s between attitude yaw updates (autopilot attitude is correlated)
+
+    # --- outlier gate: chi-square on the innovation, and the way back in -----------------------
+    gps_gate_d2: 16.0           # 2 dof: P(false reject) = 3e-4
+    attitude_gate_d2: 16.0      # 1 dof: 4 sigma
+    gate_reset_s: 5.0           # rejected fixes agreeing with each other for 5 s re-anchor the filter
+    gps_consistency_m: 0.5      # "agreeing": each within 0.5 m of the run's mean residual
+    attitude_consistency_rad: 0.05
+
+    # --- timing -----------------------------------------------------------------------------------
+    max_predict_step_s: 0.05    # s, longest single prediction step
+    max_gap_s: 5.0              # s with no sample at all: restart from the next fix
+    imu_timeout_s: 0.5          # s without IMU -> constant-velocity prediction
+    max_gps_lag_s: 0.3          # fix up to 0.3 s behind the filter: lag-compensated update
+    max_future_s: 0.5           # stamps further ahead of the node clock are dropped
+    max_age_s: 2.0              # stamps older than this behind the node clock are dropped
+    heave_sigma: 0.05           # m, reported z sigma (water plane, not estimated)

@@ -1,0 +1,286 @@
+"""Node ``ekf``: IMU + RTK GPS -> nav_msgs/Odometry in ``map`` (and map -> base_link on TF).
+
+Subscribes ``imu/data`` (sensor_msgs/Imu) and ``gps/fix`` (sensor_msgs/NavSatFix) with
+sensor-data QoS; publishes ``odometry/filtered`` (frame ``map``, child ``base_link``, pose
+covariance from the filter, twist in base_link) from a timer at ``publish_rate_hz`` on the node's
+clock (sim time with ``use_sim_time``), whenever the filter time has advanced since the last
+message; and, where ``tf2_ros`` is importable (on the boat), the map -> base_link transform.
+``/diagnostics`` at 1 Hz: initialised or not, age of the last GPS fix used, sample counts.
+
+The filter and every rule about which sample is used live in :mod:`usv_estimation.estimator`;
+this node converts messages, keeps the clock, and logs drops (throttled, per kind of fault).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, NavSatFix
+from usv_common import frames, topics
+from usv_common.geodesy import LocalFrame
+from usv_common.ros.node import main_for
+from usv_common.ros.params import ConfigError, declare_config
+from usv_common.ros.qos import COMMAND, SENSOR
+
+from usv_estimation.ekf_core import EkfConfig
+from usv_estimation.estimator import Estimator, OdometryEstimate, Outcome
+from usv_estimation.validation import GpsSample, ImuSample
+
+try:  # on the boat (apt ROS); not available as a wheel here
+    from tf2_ros import TransformBroadcaster
+except ImportError:  # pragma: no cover - depends on the installation
+    TransformBroadcaster = None
+
+#: Seconds between two warnings of the same kind (stream, outcome).
+WARN_THROTTLE_S = 5.0
+#: The datum of the thesis lake (config/missions/paper_lake.geojson), as the simulator defaults.
+THESIS_DATUM = (37.459, 126.952)
+
+
+@dataclass
+class EkfNodeConfig:
+    """Node-level parameters (the filter's own are :class:`EkfConfig`)."""
+
+    mission_file: str = field(
+        default="", metadata={"doc": "GeoJSON mission whose usv.datum is the map origin (wins)"}
+    )
+    datum_lat: float = field(default=THESIS_DATUM[0], metadata={"doc": "map datum latitude, deg"})
+    datum_lon: float = field(default=THESIS_DATUM[1], metadata={"doc": "map datum longitude, deg"})
+    publish_rate_hz: float = field(default=50.0, metadata={"doc": "odometry rate, Hz (node clock)"})
+    publish_tf: bool = field(
+        default=True, metadata={"doc": "broadcast map -> base_link (when tf2_ros is installed)"}
+    )
+    map_frame: str = field(default=frames.MAP, metadata={"doc": "odometry frame_id"})
+    base_frame: str = field(default=frames.BASE_LINK, metadata={"doc": "odometry child_frame_id"})
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.publish_rate_hz <= 1000.0):
+            raise ValueError(f"publish_rate_hz must be in (0, 1000], got {self.publish_rate_hz}")
+        if not self.map_frame or not self.base_frame:
+            raise ValueError("map_frame and base_frame must be non-empty")
+
+
+def _stamp(header) -> float:
+    return header.stamp.sec + header.stamp.nanosec * 1e-9
+
+
+def _to_time(msg_stamp, seconds: float) -> None:
+    sec = math.floor(seconds)
+    msg_stamp.sec = int(sec)
+    msg_stamp.nanosec = min(int(round((seconds - sec) * 1e9)), 999_999_999)
+
+
+def imu_sample(msg: Imu) -> ImuSample:
+    """sensor_msgs/Imu -> ImuSample (orientation None when its covariance[0] is -1, REP-145)."""
+    o = msg.orientation
+    ocov = np.asarray(msg.orientation_covariance, dtype=float)
+    orientation = None if ocov[0] == -1.0 else np.array([o.x, o.y, o.z, o.w])
+    w, a = msg.angular_velocity, msg.linear_acceleration
+    return ImuSample(
+        stamp=_stamp(msg.header),
+        angular_velocity=np.array([w.x, w.y, w.z]),
+        linear_acceleration=np.array([a.x, a.y, a.z]),
+        orientation=orientation,
+        angular_velocity_covariance=np.asarray(msg.angular_velocity_covariance, dtype=float),
+        linear_acceleration_covariance=np.asarray(msg.linear_acceleration_covariance, dtype=float),
+        orientation_covariance=ocov,
+    )
+
+
+def gps_sample(msg: NavSatFix) -> GpsSample:
+    """sensor_msgs/NavSatFix -> GpsSample."""
+    return GpsSample(
+        stamp=_stamp(msg.header),
+        latitude=float(msg.latitude),
+        longitude=float(msg.longitude),
+        altitude=float(msg.altitude),
+        status=int(msg.status.status),
+        position_covariance=np.asarray(msg.position_covariance, dtype=float),
+        covariance_type=int(msg.position_covariance_type),
+    )
+
+
+def mission_frame(path: str) -> LocalFrame:
+    """The map frame of a mission file (the planner reads the format); ConfigError if it can't."""
+    try:
+        from usv_planner.mission import load_mission
+    except ImportError:
+        raise ConfigError(
+            "parameter 'mission_file' needs usv_planner installed; set datum_lat/datum_lon"
+        ) from None
+    try:
+        return load_mission(path).frame
+    except Exception as exc:  # MissionError, or any reader fault: one line
+        raise ConfigError(f"parameter 'mission_file': {str(exc).splitlines()[0]}") from None
+
+
+class EkfNode(Node):
+    """Thin shell around :class:`Estimator` (see module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("ekf")
+        self.cfg = declare_config(self, EkfNodeConfig)
+        self.ekf_cfg = declare_config(self, EkfConfig)
+        if self.cfg.mission_file:
+            frame = mission_frame(self.cfg.mission_file)
+        else:
+            try:
+                frame = LocalFrame(self.cfg.datum_lat, self.cfg.datum_lon)
+            except ValueError as exc:
+                raise ConfigError(f"parameters 'datum_lat'/'datum_lon': {exc}") from None
+        self.estimator = Estimator(self.ekf_cfg, frame)
+        self._last_published: float | None = None
+        self._last_warn: dict[str, float] = {}
+        self._suppressed: dict[str, int] = {}
+        self._resets_seen = 0
+        self._was_initialized = False
+
+        self._odom_pub = self.create_publisher(Odometry, topics.ODOMETRY, COMMAND)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self._tf = (
+            TransformBroadcaster(self)
+            if self.cfg.publish_tf and TransformBroadcaster is not None
+            else None
+        )
+        self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR)
+        self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR)
+        self.create_timer(1.0 / self.cfg.publish_rate_hz, self._publish)
+        self.create_timer(1.0, self._publish_diagnostics)
+        tf_state = "on" if self._tf else "off"
+        if self.cfg.publish_tf and TransformBroadcaster is None:
+            tf_state = "off (tf2_ros not installed)"
+        self.get_logger().info(
+            f"ekf: datum ({frame.datum_lat:.7f}, {frame.datum_lon:.7f}), lever arm "
+            f"{self.ekf_cfg.gps_lever_arm} m, odometry at {self.cfg.publish_rate_hz:g} Hz, "
+            f"tf {tf_state}"
+        )
+
+    # -- input ---------------------------------------------------------------------------------
+    def _now(self) -> float | None:
+        ns = self.get_clock().now().nanoseconds
+        return ns * 1e-9 if ns > 0 else None
+
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            sample = imu_sample(msg)
+        except (ValueError, TypeError, IndexError) as exc:
+            self._report(Outcome("invalid", f"imu: cannot read message: {exc}"), "imu")
+            return
+        self._report(self.estimator.add_imu(sample, self._now()), "imu")
+
+    def _on_gps(self, msg: NavSatFix) -> None:
+        try:
+            sample = gps_sample(msg)
+        except (ValueError, TypeError, IndexError) as exc:
+            self._report(Outcome("invalid", f"gps: cannot read message: {exc}"), "gps")
+            return
+        self._report(self.estimator.add_gps(sample, self._now()), "gps")
+
+    def _report(self, outcome: Outcome, stream: str) -> None:
+        if self.estimator.resets != self._resets_seen:
+            self._resets_seen = self.estimator.resets
+            self._last_published = None
+            self.get_logger().warning("clock jumped back: filter reset, re-initialising")
+        if self.estimator.initialized and not self._was_initialized:
+            od = self.estimator.odometry()
+            self.get_logger().info(
+                f"initialised at ({od.x:.2f}, {od.y:.2f}) m, yaw {math.degrees(od.yaw):.1f} deg"
+            )
+        self._was_initialized = self.estimator.initialized
+        if outcome.status in ("used", "waiting"):
+            return
+        if outcome.status == "no_fix":
+            key, log = f"{stream}:no_fix", self.get_logger().info
+        elif outcome.status == "reanchored":
+            self.get_logger().warning(outcome.reason)
+            return
+        elif outcome.status == "gated":
+            key, log = f"{stream}:gated", self.get_logger().warning
+        else:
+            key, log = f"{stream}:invalid", self.get_logger().warning
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -math.inf) < WARN_THROTTLE_S:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return
+        more = self._suppressed.pop(key, 0)
+        self._last_warn[key] = now
+        suffix = f" (+{more} more like it in the last {WARN_THROTTLE_S:g} s)" if more else ""
+        label = {"invalid": "dropped", "gated": "rejected outlier", "no_fix": "no fix"}[
+            outcome.status
+        ]
+        log(f"{label}: {outcome.reason}{suffix}")
+
+    # -- output --------------------------------------------------------------------------------
+    def _publish(self) -> None:
+        od = self.estimator.odometry()
+        if od is None or (self._last_published is not None and od.stamp <= self._last_published):
+            return
+        self._last_published = od.stamp
+        self._odom_pub.publish(self.odometry_msg(od))
+        if self._tf is not None:
+            self._tf.sendTransform(self.transform_msg(od))
+
+    def odometry_msg(self, od: OdometryEstimate) -> Odometry:
+        msg = Odometry()
+        _to_time(msg.header.stamp, od.stamp)
+        msg.header.frame_id = self.cfg.map_frame
+        msg.child_frame_id = self.cfg.base_frame
+        p = msg.pose.pose
+        p.position.x, p.position.y, p.position.z = od.x, od.y, 0.0
+        q = frames.rpy_to_quaternion(od.roll, od.pitch, od.yaw)
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
+        msg.pose.covariance = od.pose_covariance.tolist()
+        t = msg.twist.twist
+        t.linear.x, t.linear.y = od.body_velocity
+        t.angular.x, t.angular.y, t.angular.z = od.body_rates
+        msg.twist.covariance = od.twist_covariance.tolist()
+        return msg
+
+    def transform_msg(self, od: OdometryEstimate) -> TransformStamped:
+        tf = TransformStamped()
+        _to_time(tf.header.stamp, od.stamp)
+        tf.header.frame_id = self.cfg.map_frame
+        tf.child_frame_id = self.cfg.base_frame
+        tf.transform.translation.x, tf.transform.translation.y = od.x, od.y
+        q = frames.rpy_to_quaternion(od.roll, od.pitch, od.yaw)
+        r = tf.transform.rotation
+        r.x, r.y, r.z, r.w = q
+        return tf
+
+    def _publish_diagnostics(self) -> None:
+        est = self.estimator
+        now = self._now()
+        status = DiagnosticStatus(name=f"{self.get_name()}: state estimation", hardware_id="ekf")
+        gps_age = (
+            now - est.last_gps_time if now is not None and est.last_gps_time is not None else None
+        )
+        if not est.initialized:
+            status.level, status.message = DiagnosticStatus.WARN, "waiting for IMU and GPS fix"
+        elif gps_age is not None and gps_age > 2.0:
+            status.level = DiagnosticStatus.WARN
+            status.message = f"dead reckoning: no GPS fix used for {gps_age:.1f} s"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "tracking"
+        values = {"initialized": str(est.initialized)}
+        if gps_age is not None:
+            values["last_gps_fix_age_s"] = f"{gps_age:.2f}"
+        od = est.odometry()
+        if od is not None:
+            cov = od.pose_covariance
+            values["position_sigma_m"] = f"{math.sqrt(max(cov[0], cov[7])):.3f}"
+            values["yaw_sigma_deg"] = f"{math.degrees(math.sqrt(cov[35])):.2f}"
+        values.update({f"samples_{k}": str(v) for k, v in sorted(est.counts.items())})
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+
+main = main_for(EkfNode)

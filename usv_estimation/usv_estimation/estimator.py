@@ -1,0 +1,449 @@
+"""Sample intake of the EKF: validation, ordering, initialisation, timing, gating, output.
+
+:class:`Estimator` is what the node (and the benchmark, and the tests) feed: every IMU and GPS
+sample goes through :meth:`Estimator.add_imu` / :meth:`Estimator.add_gps`, which return an
+:class:`Outcome` saying what happened to it. No rclpy here.
+
+Rules (all times are the samples' stamps, s):
+
+* Drop (status ``invalid``): malformed samples (see :mod:`usv_estimation.validation`), stamps
+  repeated, out of order, beyond ``max_future_s`` ahead of or ``max_age_s`` behind the clock,
+  fixes older than the filter time by more than ``max_gps_lag_s``.
+* Initialise on the first fix with an IMU sample at most ``imu_timeout_s`` old: yaw from the
+  IMU attitude (or unknown, sigma ``unknown_yaw_sigma``, if it gives none), position = fix minus
+  the rotated lever arm. Until then samples are ``waiting``.
+* Predict to every IMU stamp (inputs averaged over the interval: trapezoidal), and to a fix's
+  stamp with the last IMU input held; without IMU for ``imu_timeout_s``, predict at constant
+  velocity with ``stale_imu_accel_psd``.
+* Attitude yaw update at most every ``attitude_period_s``. GPS update on every fix with a fix.
+  Both pass an :class:`~usv_estimation.ekf_core.InnovationGate` (``gated``; ``reanchored``
+  after a consistent run of ``gate_reset_s``). NO_FIX fixes are ``no_fix``: prediction only.
+* The measurement noise of a fix is its covariance, floored by what its status can deliver
+  (usv_common.gnss): a plain fix cannot claim RTK accuracy.
+* A clock that jumps back by more than 1 s (a restarted simulation or log) resets the filter;
+  a gap of more than ``max_gap_s`` without any sample restarts it from the next fix.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from usv_common.frames import quaternion_to_rpy
+from usv_common.geodesy import LocalFrame
+from usv_common.gnss import FIX_MODELS, FixQuality, NavSatStatusCode
+
+from usv_estimation.ekf_core import (
+    BATT,
+    BG,
+    DIM_X,
+    POSITION,
+    VX,
+    VY,
+    YAW,
+    YAW_RATE,
+    EkfConfig,
+    InnovationGate,
+    PlanarEkf,
+    X,
+    Y,
+)
+from usv_estimation.validation import (
+    GpsSample,
+    ImuSample,
+    StampGuard,
+    check_gps,
+    check_imu,
+    horizontal_covariance,
+)
+
+GRAVITY = 9.80665  # m/s^2, standard gravity (only used to weigh levelling errors)
+#: Clock moving back by more than this (s) means a new run: reset.
+CLOCK_JUMP_BACK_S = 1.0
+
+#: Smallest horizontal sigma (m) each NavSatStatus can honestly claim (usv_common.gnss models).
+STATUS_SIGMA_FLOOR: dict[int, float] = {
+    NavSatStatusCode.FIX: FIX_MODELS[FixQuality.SINGLE].min_sigma,
+    NavSatStatusCode.SBAS_FIX: FIX_MODELS[FixQuality.DGPS].min_sigma,
+    NavSatStatusCode.GBAS_FIX: FIX_MODELS[FixQuality.RTK_FIXED].min_sigma,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """What the estimator did with one sample.
+
+    status : "used" | "invalid" | "gated" | "reanchored" | "no_fix" | "waiting"
+    reason : one line for logs ("" when used)
+    """
+
+    status: str
+    reason: str = ""
+
+    @property
+    def dropped(self) -> bool:
+        """The sample was bad and ignored (the node warns, throttled)."""
+        return self.status == "invalid"
+
+
+USED = Outcome("used")
+
+
+@dataclass(frozen=True, slots=True)
+class ImuInput:
+    """An IMU sample reduced to what the planar filter needs.
+
+    yaw_rate : rad/s (Euler kinematics from the body rates); force_xy : levelled specific force
+    at base_link (forward, left), m/s^2; accel_var, gyro_var : per-sample variances;
+    roll, pitch, yaw : rad from the IMU orientation (yaw None if not provided); yaw_var : rad^2.
+    """
+
+    stamp: float
+    yaw_rate: float
+    force_xy: tuple[float, float]
+    accel_var: float
+    gyro_var: float
+    roll: float
+    pitch: float
+    yaw: float | None
+    yaw_var: float
+    roll_var: float
+    pitch_var: float
+    body_rates: tuple[float, float, float]
+
+
+def imu_input(sample: ImuSample, config: EkfConfig) -> ImuInput:
+    """Reduce a checked IMU sample: roll/pitch/yaw, yaw rate, levelled and CG-referred force."""
+    wx, wy, wz = (float(v) for v in sample.angular_velocity)
+    fx, fy, fz = (float(v) for v in sample.linear_acceleration)
+    acov = sample.linear_acceleration_covariance
+    gcov = sample.angular_velocity_covariance
+    if sample.orientation is not None:
+        roll, pitch, yaw = quaternion_to_rpy(*(float(v) for v in sample.orientation))
+        ocov = sample.orientation_covariance
+        roll_var, pitch_var = float(ocov[0]), float(ocov[4])
+        yaw_var = max(float(ocov[8]), config.min_yaw_sigma**2)
+    else:
+        roll = pitch = 0.0
+        yaw = None
+        roll_var = pitch_var = 0.0
+        yaw_var = math.inf
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    yaw_rate = (sr * wy + cr * wz) / max(cp, 1e-3)
+    # Level: rotate body specific force by pitch then roll into the yaw-aligned horizontal frame.
+    f_fwd = cp * fx + sp * sr * fy + sp * cr * fz
+    f_left = cr * fy - sr * fz
+    # An IMU off the centre of mass feels the centripetal acceleration -w^2 r: remove it.
+    rx, ry = float(config.imu_position[0]), float(config.imu_position[1])
+    f_fwd += yaw_rate * yaw_rate * rx
+    f_left += yaw_rate * yaw_rate * ry
+    accel_var = max(float(acov[0]), float(acov[4]), config.accel_noise_floor**2)
+    # A levelling error of e rad puts g*e of gravity into the horizontal axes.
+    accel_var += GRAVITY * GRAVITY * max(roll_var, pitch_var)
+    gyro_var = max(float(gcov[8]), config.gyro_noise_floor**2)
+    return ImuInput(
+        sample.stamp,
+        yaw_rate,
+        (f_fwd, f_left),
+        accel_var,
+        gyro_var,
+        roll,
+        pitch,
+        yaw,
+        yaw_var,
+        roll_var,
+        pitch_var,
+        (wx, wy, wz),
+    )
+
+
+def level_lever_arm(lever: list[float], roll: float, pitch: float) -> tuple[float, float]:
+    """Horizontal (forward, left) components, m, of a base_link lever arm tilted by roll, pitch."""
+    lx, ly, lz = (float(v) for v in lever)
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    return cp * lx + sp * sr * ly + sp * cr * lz, cr * ly - sr * lz
+
+
+def floored_covariance(cov: np.ndarray, sigma_floor: float) -> np.ndarray:
+    """``cov`` (2x2, m^2) with its smallest eigenvalue raised to ``sigma_floor``^2 if below."""
+    a, b, d = cov[0, 0], cov[0, 1], cov[1, 1]
+    lam_min = 0.5 * (a + d) - math.sqrt(0.25 * (a - d) ** 2 + b * b)
+    floor = sigma_floor * sigma_floor
+    if lam_min < floor:
+        return cov + (floor - lam_min) * np.eye(2)
+    return cov
+
+
+@dataclass(frozen=True, slots=True)
+class OdometryEstimate:
+    """The estimate as nav_msgs/Odometry carries it (no ROS types).
+
+    stamp : s. Pose of base_link in map: x, y (m), z = 0 (the water plane), roll, pitch (rad,
+    from the IMU), yaw (rad). Twist in base_link: linear (vx, vy, 0) m/s, angular (wx, wy,
+    yaw_rate) rad/s. Covariances (36,) row-major over (x, y, z, roll, pitch, yaw) and
+    (vx, vy, vz, wx, wy, wz). velocity_map : (2,) m/s.
+    """
+
+    stamp: float
+    x: float
+    y: float
+    roll: float
+    pitch: float
+    yaw: float
+    body_velocity: tuple[float, float]
+    body_rates: tuple[float, float, float]
+    pose_covariance: np.ndarray
+    twist_covariance: np.ndarray
+    velocity_map: tuple[float, float]
+
+
+class Estimator:
+    """The EKF with its intake rules (module docstring). Feed samples; read ``odometry()``."""
+
+    def __init__(self, config: EkfConfig, frame: LocalFrame) -> None:
+        self.config = config
+        self.frame = frame
+        self.counts: dict[str, int] = {}
+        self.resets = 0
+        self._last_now: float | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything but the configuration (a new run)."""
+        c = self.config
+        self._imu_guard = StampGuard("imu", c.max_future_s, c.max_age_s)
+        self._gps_guard = StampGuard("gps", c.max_future_s, c.max_age_s)
+        self._restart()
+
+    def _restart(self) -> None:
+        """Drop the estimate (not the stamp order): re-initialise from the next fix."""
+        c = self.config
+        self.ekf = PlanarEkf(c)
+        self.time: float | None = None  # filter time, s
+        self._gps_gate = InnovationGate(c.gps_gate_d2, c.gate_reset_s, c.gps_consistency_m)
+        self._att_gate = InnovationGate(
+            c.attitude_gate_d2, c.gate_reset_s, c.attitude_consistency_rad
+        )
+        self._imu: ImuInput | None = None
+        self._imu_period = 0.01  # s, running estimate of the IMU sample interval
+        self._last_attitude_update = -math.inf
+        self.last_gps_time: float | None = None  # stamp of the last fix used, s
+
+    @property
+    def initialized(self) -> bool:
+        return self.ekf.initialized
+
+    def _count(self, outcome: Outcome) -> Outcome:
+        self.counts[outcome.status] = self.counts.get(outcome.status, 0) + 1
+        return outcome
+
+    def _check_gap(self, stamp: float) -> None:
+        if self.initialized and stamp - self.time > self.config.max_gap_s:
+            self._restart()
+            self.resets += 1
+
+    def _observe_clock(self, now: float | None) -> None:
+        if now is None or not now > 0.0:
+            return
+        if self._last_now is not None and now < self._last_now - CLOCK_JUMP_BACK_S:
+            self.reset()
+            self.resets += 1
+        self._last_now = now
+
+    # -- IMU -----------------------------------------------------------------------------------
+    def add_imu(self, sample: ImuSample, now: float | None = None) -> Outcome:
+        """Take one IMU sample; ``now`` is the receiver's clock (s) or None."""
+        self._observe_clock(now)
+        fault = check_imu(sample) or self._imu_guard.check(sample.stamp, now)
+        if fault:
+            return self._count(Outcome("invalid", f"imu: {fault}"))
+        self._check_gap(sample.stamp)
+        new = imu_input(sample, self.config)
+        prev, self._imu = self._imu, new
+        if prev is not None:
+            gap = new.stamp - prev.stamp
+            if 0.0 < gap < 0.1:
+                self._imu_period += 0.05 * (gap - self._imu_period)
+        if not self.initialized:
+            return self._count(Outcome("waiting", "imu: waiting for the first GPS fix"))
+        if new.stamp > self.time:
+            dt = new.stamp - self.time
+            if dt > self.config.imu_timeout_s or prev is None:
+                self._predict(dt, new, imu_ok=False)
+            else:
+                self._predict(dt, new, prev=prev)
+        if new.yaw is not None and new.stamp - self._last_attitude_update >= (
+            self.config.attitude_period_s
+        ):
+            self._last_attitude_update = new.stamp
+            return self._count(self._attitude_update(new))
+        return self._count(USED)
+
+    def _predict(
+        self, dt: float, inp: ImuInput, prev: ImuInput | None = None, imu_ok: bool = True
+    ) -> None:
+        """Advance the filter time by ``dt`` s with ``inp`` (averaged with ``prev`` if given)."""
+        if prev is not None:
+            rate = 0.5 * (inp.yaw_rate + prev.yaw_rate)
+            force = (
+                0.5 * (inp.force_xy[0] + prev.force_xy[0]),
+                0.5 * (inp.force_xy[1] + prev.force_xy[1]),
+            )
+        else:
+            rate, force = inp.yaw_rate, inp.force_xy
+        steps = max(1, math.ceil(dt / self.config.max_predict_step_s - 1e-9))
+        h = dt / steps
+        accel_psd = inp.accel_var * self._imu_period
+        gyro_psd = inp.gyro_var * self._imu_period
+        for _ in range(steps):
+            self.ekf.predict(h, rate, force, accel_psd, gyro_psd, inp.gyro_var, imu_ok)
+        self.time += dt
+
+    def _attitude_update(self, inp: ImuInput) -> Outcome:
+        y, H, d2 = self.ekf.attitude_innovation(inp.yaw, inp.yaw_var)
+        verdict = self._att_gate.judge(inp.stamp, y, d2)
+        if verdict == InnovationGate.REJECT:
+            return Outcome("gated", f"imu: attitude yaw residual {y[0]:.3f} rad, d2 {d2:.1f}")
+        if verdict == InnovationGate.REANCHOR:
+            self.ekf.inflate((YAW, BATT), np.array([y[0] ** 2, y[0] ** 2]))
+        if not self.ekf.update(y, H, np.array([[inp.yaw_var]])):
+            return Outcome("invalid", "imu: attitude update not finite, undone")
+        if verdict == InnovationGate.REANCHOR:
+            return Outcome("reanchored", f"imu: attitude yaw re-anchored ({y[0]:.3f} rad)")
+        return USED
+
+    # -- GPS -----------------------------------------------------------------------------------
+    def add_gps(self, sample: GpsSample, now: float | None = None) -> Outcome:
+        """Take one NavSatFix sample; ``now`` is the receiver's clock (s) or None."""
+        self._observe_clock(now)
+        fault = check_gps(sample) or self._gps_guard.check(sample.stamp, now)
+        if fault:
+            return self._count(Outcome("invalid", f"gps: {fault}"))
+        self._check_gap(sample.stamp)
+        if sample.status == NavSatStatusCode.NO_FIX:
+            return self._count(Outcome("no_fix", "gps: receiver reports no fix"))
+        ex, ny = self.frame.to_map(sample.latitude, sample.longitude)
+        z = np.array([float(ex), float(ny)])
+        R = floored_covariance(
+            horizontal_covariance(sample),
+            max(self.config.min_gps_sigma, STATUS_SIGMA_FLOOR[sample.status]),
+        )
+        imu = self._imu
+        imu_fresh = imu is not None and abs(sample.stamp - imu.stamp) <= self.config.imu_timeout_s
+        if not self.initialized:
+            if not imu_fresh:
+                return self._count(Outcome("waiting", "gps: waiting for IMU samples"))
+            self._initialize(sample.stamp, z, R, imu)
+            self.last_gps_time = sample.stamp
+            return self._count(USED)
+        lag = 0.0
+        if sample.stamp > self.time:
+            if imu_fresh:
+                self._predict(sample.stamp - self.time, imu)
+            else:
+                self._predict(sample.stamp - self.time, imu, imu_ok=False)
+        else:
+            lag = self.time - sample.stamp
+            if lag > self.config.max_gps_lag_s:
+                return self._count(
+                    Outcome("invalid", f"gps: fix {lag:.3f} s older than the filter time")
+                )
+        roll, pitch = (imu.roll, imu.pitch) if imu_fresh else (0.0, 0.0)
+        lever = level_lever_arm(self.config.gps_lever_arm, roll, pitch)
+        y, H, _S, d2 = self.ekf.antenna_innovation(z, R, lever, lag)
+        verdict = self._gps_gate.judge(sample.stamp, y, d2)
+        if verdict == InnovationGate.REJECT:
+            return self._count(
+                Outcome("gated", f"gps: fix {float(np.hypot(*y)):.2f} m off, d2 {d2:.1f}")
+            )
+        if verdict == InnovationGate.REANCHOR:
+            self.ekf.inflate(POSITION, 2.0 * y * y)
+        if not self.ekf.update(y, H, R):
+            return self._count(Outcome("invalid", "gps: update not finite, undone"))
+        self.last_gps_time = sample.stamp
+        if verdict == InnovationGate.REANCHOR:
+            return self._count(
+                Outcome("reanchored", f"gps: consistent {float(np.hypot(*y)):.2f} m offset taken")
+            )
+        return self._count(USED)
+
+    def _initialize(self, stamp: float, z: np.ndarray, R: np.ndarray, imu: ImuInput) -> None:
+        c = self.config
+        if imu.yaw is not None:
+            yaw, yaw_var = imu.yaw, imu.yaw_var + c.init_attitude_bias_sigma**2
+        else:
+            yaw, yaw_var = 0.0, c.unknown_yaw_sigma**2
+        lx, ly = level_lever_arm(c.gps_lever_arm, imu.roll, imu.pitch)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        position = z - np.array([cy * lx - sy * ly, sy * lx + cy * ly])
+        j = np.array([-sy * lx - cy * ly, cy * lx - sy * ly])  # d(antenna offset)/d(yaw)
+        self.ekf.initialize(position, R + yaw_var * np.outer(j, j), yaw, yaw_var)
+        if imu.yaw is not None:
+            # yaw = z_att - b_att: the two are anti-correlated at the start.
+            P = self.ekf.P
+            P[YAW, BATT] = P[BATT, YAW] = -(c.init_attitude_bias_sigma**2)
+            P[X : Y + 1, YAW] = P[YAW, X : Y + 1] = -yaw_var * j
+        self.time = stamp
+        self._last_attitude_update = stamp
+
+    # -- output --------------------------------------------------------------------------------
+    def odometry(self) -> OdometryEstimate | None:
+        """The current estimate at the filter time, or None before initialisation."""
+        if not self.initialized:
+            return None
+        x, P = self.ekf.x, self.ekf.P
+        yaw = float(x[YAW])
+        c, s = math.cos(yaw), math.sin(yaw)
+        vx, vy = float(x[VX]), float(x[VY])
+        vb = (c * vx + s * vy, -s * vx + c * vy)
+        imu = self._imu
+        roll, pitch = (imu.roll, imu.pitch) if imu is not None else (0.0, 0.0)
+        rates = imu.body_rates if imu is not None else (0.0, 0.0, 0.0)
+        gyro_var = imu.gyro_var if imu is not None else 1.0
+        roll_var = imu.roll_var if imu is not None and imu.roll_var > 0.0 else 1.0
+        pitch_var = imu.pitch_var if imu is not None and imu.pitch_var > 0.0 else 1.0
+        heave = self.config.heave_sigma**2
+
+        pose = np.zeros((6, 6))
+        idx = (X, Y, YAW)
+        for a, i in zip((0, 1, 5), idx, strict=True):
+            for b, j in zip((0, 1, 5), idx, strict=True):
+                pose[a, b] = P[i, j]
+        pose[2, 2], pose[3, 3], pose[4, 4] = heave, roll_var, pitch_var
+
+        # Twist in base_link: v_b = R(yaw)^T v, so it depends on yaw as well as on v.
+        J = np.zeros((3, DIM_X))
+        J[0, YAW], J[0, VX], J[0, VY] = vb[1], c, s
+        J[1, YAW], J[1, VX], J[1, VY] = -vb[0], -s, c
+        J[2, YAW_RATE] = 1.0
+        tw3 = J @ P @ J.T
+        twist = np.zeros((6, 6))
+        for a, i in zip((0, 1, 5), range(3), strict=True):
+            for b, j in zip((0, 1, 5), range(3), strict=True):
+                twist[a, b] = tw3[i, j]
+        twist[2, 2], twist[3, 3], twist[4, 4] = heave, gyro_var, gyro_var
+        return OdometryEstimate(
+            stamp=float(self.time),
+            x=float(x[X]),
+            y=float(x[Y]),
+            roll=roll,
+            pitch=pitch,
+            yaw=yaw,
+            body_velocity=vb,
+            body_rates=(rates[0], rates[1], float(x[YAW_RATE])),
+            pose_covariance=pose.ravel(),
+            twist_covariance=twist.ravel(),
+            velocity_map=(vx, vy),
+        )
+
+    @property
+    def biases(self) -> dict[str, float]:
+        """Estimated sensor biases: accel (m/s^2, levelled body), gyro (rad/s), attitude (rad)."""
+        x = self.ekf.x
+        return {
+            "accel_x": float(x[6]),
+            "accel_y": float(x[7]),
+            "gyro": float(x[BG]),
+            "attitude_yaw": float(x[BATT]),
+        }
