@@ -4,10 +4,10 @@ Frames: everything in ``map`` (m). A cell's sweep angle theta (rad, [0, pi)) is 
 direction from +x, counter-clockwise. In the cell's *sweep frame* (the map rotated by -theta)
 lanes are horizontal lines y' = const; the cell's altitude is its y' extent d.
 
-Lane placement: the cell lies in the area the boat's centre may reach, so the first and last
-lanes run on the cell's boundary (inset by ``EDGE_INSET`` so a lane on an edge is not a
-degenerate intersection) and the cleaning width then sweeps w/2 beyond it. With
-n = ceil(d / w) + 1 lanes the spacing d / (n - 1) is <= w, so the swept bands overlap.
+Lane placement (``sweep_lanes``): the cell lies in the area the boat's centre may reach, so
+lanes span it from its lowest to its highest point at spacing <= w, and the first and last
+lanes follow the cell boundary over the caps at its extremes (the width then also sweeps w/2
+beyond the cell there).
 
 Entry corners (the four ways to run a cell): bit 0 = start at the last lane (highest y')
 instead of the first; bit 1 = the first lane run goes towards -x' instead of +x'. The exit
@@ -23,10 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+import shapely.affinity
 from shapely.geometry import LineString, Polygon
 
 CORNERS = (0, 1, 2, 3)
-EDGE_INSET = 1e-3  # m, first/last lane inside the cell's extreme edge or vertex
+EDGE_INSET = 1e-3  # m, a lane beside a step edge runs this far from it
+SPAN_TOLERANCE = 1e-3  # m, see lane_count
 
 
 class NotMonotoneError(ValueError):
@@ -60,12 +62,15 @@ class CellRoute:
         return self.lane_length + self.turn_length
 
 
-def lane_count(altitude: float, spacing: float) -> int:
-    """Lanes needed to cover an altitude (m) at spacing <= w (m): ceil(d / w) + 1, at least 1."""
-    span = altitude - 2.0 * EDGE_INSET
+def lane_count(span: float, spacing: float) -> int:
+    """Lanes needed over a span (m) between the first and last lane at spacing <= w (m).
+
+    A span longer than a whole number of spacings by under ``SPAN_TOLERANCE`` (rounding of the
+    map projection) does not cost a lane: the spacing then exceeds w by under a millimetre.
+    """
     if span <= 1e-9:
         return 1
-    return int(math.ceil(span / spacing - 1e-9)) + 1
+    return int(math.ceil(max(span - SPAN_TOLERANCE, 0.0) / spacing - 1e-9)) + 1
 
 
 def _rot(theta: float) -> np.ndarray:
@@ -73,57 +78,135 @@ def _rot(theta: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def sweep_lanes(polygon: Polygon, sweep_angle: float, spacing: float) -> list[np.ndarray]:
-    """The lanes of a cell in the sweep frame, bottom to top: list of (2, 2) [[x0, y], [x1, y]].
+def _cut(local: Polygon, ys: np.ndarray, xmin: float, xmax: float) -> list:
+    lines = shapely.linestrings(
+        np.stack(
+            [
+                np.column_stack([np.full(len(ys), xmin), ys]),
+                np.column_stack([np.full(len(ys), xmax), ys]),
+            ],
+            1,
+        )
+    )
+    return list(shapely.intersection(lines, local))
 
-    Raises NotMonotoneError when a lane line meets the cell in more than one segment.
+
+def _lane_of(cut, y: float, ring: np.ndarray) -> np.ndarray:
+    parts = [g for g in getattr(cut, "geoms", [cut]) if g.length > 1e-9]
+    if not parts:
+        # The line only touches a vertex: a zero-length lane at that point.
+        pt = shapely.get_coordinates(cut) if not cut.is_empty else np.empty((0, 2))
+        x = float(pt[0, 0]) if len(pt) else float(ring[np.argmin(np.abs(ring[:, 1] - y)), 0])
+        return np.array([[x, y], [x, y]])
+    if len(parts) > 1:
+        raise NotMonotoneError(f"lane at y'={y:.3f} m crosses the cell in {len(parts)} pieces")
+    xs = shapely.get_coordinates(parts[0])[:, 0]
+    return np.array([[xs.min(), y], [xs.max(), y]])
+
+
+def sweep_lanes(polygon: Polygon, sweep_angle: float, spacing: float) -> list[np.ndarray]:
+    """The lanes of a cell in the sweep frame, bottom to top: polylines (k, 2), left to right.
+
+    n = ceil(d / w) + 1 lane positions from the cell's lowest to its highest point (altitude d)
+    at spacing D = d / (n - 1) <= w. The middle lanes are straight. The first and last lanes
+    would be mere stubs at a vertex (or at an edge tilted slightly from the lanes), so they
+    follow the cell boundary instead: the cap of the cell below D/2 (resp. above d - D/2), from
+    one side to the other. The width then sweeps w/2 beyond the cell there, and everything
+    between the cap and the next lane. Raises NotMonotoneError when a lane line meets the cell
+    in more than one segment.
     """
     r = _rot(-sweep_angle)
     ring = np.asarray(polygon.exterior.coords) @ r.T
     local = Polygon(ring)
     ymin, ymax = ring[:, 1].min(), ring[:, 1].max()
-    n = lane_count(ymax - ymin, spacing)
+    xmin, xmax = ring[:, 0].min() - 1.0, ring[:, 0].max() + 1.0
+    n = lane_count(ymax - ymin - 2.0 * EDGE_INSET, spacing)
     if n == 1:
         ys = np.array([0.5 * (ymin + ymax)])
     else:
-        ys = np.linspace(ymin + EDGE_INSET, ymax - EDGE_INSET, n)
-    xmin, xmax = ring[:, 0].min() - 1.0, ring[:, 0].max() + 1.0
-    lines = shapely.linestrings(
-        np.stack(
-            [np.column_stack([np.full(n, xmin), ys]), np.column_stack([np.full(n, xmax), ys])], 1
-        )
-    )
-    cuts = shapely.intersection(lines, local)
-    lanes = []
-    for y, cut in zip(ys, cuts, strict=True):
-        parts = [g for g in getattr(cut, "geoms", [cut]) if g.length > 1e-9]
-        if not parts:
-            # The line only touches a vertex: a zero-length lane at that point.
-            pt = shapely.get_coordinates(cut) if not cut.is_empty else np.empty((0, 2))
-            x = float(pt[0, 0]) if len(pt) else float(ring[np.argmin(np.abs(ring[:, 1] - y)), 0])
-            lanes.append(np.array([[x, y], [x, y]]))
-            continue
-        if len(parts) > 1:
-            raise NotMonotoneError(f"lane at y'={y:.3f} m crosses the cell in {len(parts)} pieces")
-        xs = shapely.get_coordinates(parts[0])[:, 0]
-        lanes.append(np.array([[xs.min(), y], [xs.max(), y]]))
+        breaks = [ymin, *_step_heights(local, ring, spacing, xmin, xmax), ymax]
+        parts = []
+        for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+            k = lane_count(b - a, spacing)
+            parts.append(np.linspace(a, b, k) if k > 1 else np.array([a, b]))
+        ys = np.unique(np.round(np.concatenate(parts), 9))
+        # the extreme lanes are realised as caps cut at half the spacing
+        ys[0] = ymin + 0.5 * (ys[1] - ys[0])
+        ys[-1] = ymax - 0.5 * (ys[-1] - ys[-2])
+        n = len(ys)
+    cuts = _cut(local, ys, xmin, xmax)
+    lanes = [_lane_of(cut, float(y), ring) for y, cut in zip(ys, cuts, strict=True)]
+    if n >= 2:
+        boundary = LineString(ring)
+        lanes[0] = _cap_lane(lanes[0], ring, boundary, below=True)
+        lanes[-1] = _cap_lane(lanes[-1], ring, boundary, below=False)
     return lanes
 
 
-def _boundary_arc(ring: np.ndarray, cum: np.ndarray, a: float, b: float) -> np.ndarray:
-    """Vertices of the closed ring strictly between arc positions a and b, along the shorter way."""
-    perimeter = cum[-1]
-    fwd = (b - a) % perimeter
-    s = cum[:-1]
-    if fwd <= perimeter - fwd:
-        rel = (s - a) % perimeter
-        keep = (rel > 1e-9) & (rel < fwd - 1e-9)
-        order = np.argsort(rel[keep])
-    else:
-        rel = (a - s) % perimeter
-        keep = (rel > 1e-9) & (rel < perimeter - fwd - 1e-9)
-        order = np.argsort(rel[keep])
-    return ring[:-1][keep][order]
+def _step_heights(
+    local: Polygon, ring: np.ndarray, spacing: float, xmin: float, xmax: float
+) -> list[float]:
+    """Heights of edges parallel to the lanes strictly inside the cell's span, where the
+    cross-section jumps (a merged cell's step): a lane runs just on the wide side of each, or
+    a strip along the step would lie beyond the reach of the lanes around it."""
+    ymin, ymax = ring[:, 1].min(), ring[:, 1].max()
+    d = np.diff(ring, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    flat = (np.abs(d[:, 1]) <= 1e-6 * np.maximum(length, 1e-12)) & (length > 0.1 * spacing)
+    out = []
+    for y in np.unique(np.round(ring[:-1][flat, 1], 6)):
+        if y - ymin < EDGE_INSET * 10 or ymax - y < EDGE_INSET * 10:
+            continue
+        lo, hi = _cut(local, np.array([y - EDGE_INSET, y + EDGE_INSET]), xmin, xmax)
+        out.append(float(y + EDGE_INSET if hi.length >= lo.length else y - EDGE_INSET))
+    return sorted(out)
+
+
+def _ring_arcs(ring: np.ndarray, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices of the closed ring strictly between arc positions a and b: (forward, backward)."""
+    seg = np.diff(ring, axis=0)
+    cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+    perimeter, s = cum[-1], cum[:-1]
+    fwd_len = (b - a) % perimeter
+    rel = (s - a) % perimeter
+    keep = (rel > 1e-9) & (rel < fwd_len - 1e-9)
+    fwd = ring[:-1][keep][np.argsort(rel[keep])]
+    rel_b = (a - s) % perimeter
+    keep_b = (rel_b > 1e-9) & (rel_b < perimeter - fwd_len - 1e-9)
+    bwd = ring[:-1][keep_b][np.argsort(rel_b[keep_b])]
+    return fwd, bwd
+
+
+def _cap_lane(lane: np.ndarray, ring: np.ndarray, boundary: LineString, below: bool) -> np.ndarray:
+    """The extreme lane following the cell boundary beyond it: from the lane's left end over
+    the cap (the boundary part below the lane if ``below``, else above) to its right end."""
+    a = boundary.project(shapely.Point(lane[0]))
+    b = boundary.project(shapely.Point(lane[1]))
+    y = lane[0, 1]
+    best = None
+    for arc in _ring_arcs(ring, a, b):
+        if len(arc) == 0:
+            continue
+        side = arc[:, 1] - y
+        ok = np.all(side <= 1e-9) if below else np.all(side >= -1e-9)
+        if ok and (best is None or len(arc) > len(best)):
+            best = arc
+    if best is None:
+        return lane
+    return np.vstack([lane[0], best, lane[1]])
+
+
+def _polyline_length(pts: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(pts, axis=0).T).sum()) if len(pts) > 1 else 0.0
+
+
+def _turn(ring: np.ndarray, boundary: LineString, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Boundary vertices from lane end p to the next lane's start q, the shorter way round."""
+    a = boundary.project(shapely.Point(p))
+    b = boundary.project(shapely.Point(q))
+    arcs = _ring_arcs(ring, a, b)
+    lengths = [_polyline_length(np.vstack([p, arc, q])) for arc in arcs]
+    return arcs[int(np.argmin(lengths))]
 
 
 def cell_route(polygon: Polygon, sweep_angle: float, spacing: float, corner: int) -> CellRoute:
@@ -140,8 +223,6 @@ def route_from_lanes(
         raise ValueError(f"corner must be 0..3, got {corner}")
     r = _rot(-sweep_angle)
     ring = np.asarray(polygon.exterior.coords) @ r.T
-    seg = np.diff(ring, axis=0)
-    cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
     boundary = LineString(ring)
     order = lanes[::-1] if corner & 1 else lanes
     forward = not (corner & 2)
@@ -151,10 +232,7 @@ def route_from_lanes(
     for k, lane in enumerate(order):
         run = lane if forward else lane[::-1]
         if k > 0:
-            prev_end = points[-1]
-            a = boundary.project(shapely.Point(prev_end))
-            b = boundary.project(shapely.Point(run[0]))
-            arc = _boundary_arc(ring, cum, a, b)
+            arc = _turn(ring, boundary, points[-1], run[0])
             start = len(points) - 1
             points.extend(arc)
             points.append(run[0])
@@ -165,8 +243,8 @@ def route_from_lanes(
         else:
             points.append(run[0])
             start = 0
-        points.append(run[1])
-        lane_len += float(np.hypot(*(run[1] - run[0])))
+        points.extend(run[1:])
+        lane_len += float(np.hypot(*np.diff(run, axis=0).T).sum())
         pieces.append(("lane", start, len(points) - 1))
         forward = not forward
     local = np.asarray(points)
