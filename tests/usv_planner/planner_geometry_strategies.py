@@ -97,7 +97,8 @@ def lane_components(polygon: Polygon, sweep_angle: float) -> int:
     h = np.unique(np.concatenate([p[:, :2] @ n for p in pts]))
     reach = 10.0 * (polygon.length + 1.0)
     worst = 0
-    for y in (h[1:] + h[:-1]) / 2:
+    gap = np.diff(h) > 1e-9 * (h[-1] - h[0])  # lines along an edge would only see rounding
+    for y in ((h[1:] + h[:-1]) / 2)[gap]:
         line = LineString([n * y - t * reach, n * y + t * reach])
         cut = polygon.intersection(line)
         count = len(getattr(cut, "geoms", [cut])) if not cut.is_empty else 0
