@@ -14,6 +14,7 @@ this node converts messages, keeps the clock, and logs drops (throttled, per kin
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -38,7 +39,8 @@ try:  # on the boat (apt ROS); not available as a wheel here
 except ImportError:  # pragma: no cover - depends on the installation
     TransformBroadcaster = None
 
-#: Seconds between two warnings of the same kind (stream, outcome).
+_NUMBERS = re.compile(r"[-+]?\d[\d.e+-]*|nan|inf")
+#: Seconds between two warnings of the same kind (stream, outcome, fault).
 WARN_THROTTLE_S = 5.0
 #: The datum of the thesis lake (config/missions/paper_lake.geojson), as the simulator defaults.
 THESIS_DATUM = (37.459, 126.952)
@@ -205,6 +207,8 @@ class EkfNode(Node):
             key, log = f"{stream}:gated", self.get_logger().warning
         else:
             key, log = f"{stream}:invalid", self.get_logger().warning
+        # One throttle per kind of fault: the reason without its numbers.
+        key += ":" + _NUMBERS.sub("#", outcome.reason)
         now = time.monotonic()
         if now - self._last_warn.get(key, -math.inf) < WARN_THROTTLE_S:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1

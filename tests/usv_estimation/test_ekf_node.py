@@ -1,0 +1,193 @@
+"""The ``ekf`` node over real DDS: odometry out of IMU and GPS in, bad messages dropped."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from usv_common import topics
+from usv_common.frames import yaw_to_quaternion
+from usv_common.geodesy import LocalFrame
+from usv_common.ros.qos import COMMAND, SENSOR
+
+pytestmark = pytest.mark.ros
+
+DATUM = LocalFrame(37.459, 126.952)
+BOAT_XY = (5.0, -3.0)  # m, base_link of a boat at rest
+BOAT_YAW = 0.7  # rad
+LEVER = (0.3, 0.1, 0.0)  # m, antenna in base_link
+
+
+def _stamp(msg_stamp, t: float) -> None:
+    msg_stamp.sec = int(math.floor(t))
+    msg_stamp.nanosec = int(round((t - math.floor(t)) * 1e9)) % 1_000_000_000
+
+
+def imu_msg(t: float):
+    from sensor_msgs.msg import Imu
+
+    m = Imu()
+    _stamp(m.header.stamp, t)
+    m.header.frame_id = "imu_link"
+    m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = yaw_to_quaternion(BOAT_YAW)
+    m.orientation_covariance = list(np.diag([1e-4, 1e-4, 1e-4]).ravel())
+    m.angular_velocity_covariance = list(np.diag([4e-6] * 3).ravel())
+    m.linear_acceleration.z = 9.80665
+    m.linear_acceleration_covariance = list(np.diag([2.5e-3] * 3).ravel())
+    return m
+
+
+def gps_msg(t: float):
+    from sensor_msgs.msg import NavSatFix, NavSatStatus
+
+    c, s = math.cos(BOAT_YAW), math.sin(BOAT_YAW)
+    ax = BOAT_XY[0] + c * LEVER[0] - s * LEVER[1]
+    ay = BOAT_XY[1] + s * LEVER[0] + c * LEVER[1]
+    lat, lon = DATUM.to_geodetic(ax, ay)
+    m = NavSatFix()
+    _stamp(m.header.stamp, t)
+    m.header.frame_id = "gps_link"
+    m.status.status = NavSatStatus.STATUS_GBAS_FIX
+    m.latitude, m.longitude, m.altitude = float(lat), float(lon), 0.3
+    m.position_covariance = list(np.diag([4e-4, 4e-4, 1.6e-3]).ravel())
+    m.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
+    return m
+
+
+def bad_messages(t: float):
+    """One of each fault the node must drop (stamps relative to the good stream at ``t``)."""
+    nan_imu = imu_msg(t + 0.001)
+    nan_imu.angular_velocity.z = math.nan
+    zero_cov = imu_msg(t + 0.002)
+    zero_cov.linear_acceleration_covariance = [0.0] * 9
+    old_imu = imu_msg(t - 5.0)
+    future_imu = imu_msg(t + 60.0)
+    unknown = gps_msg(t + 0.003)
+    unknown.status.status = 7
+    neg_cov = gps_msg(t + 0.004)
+    neg_cov.position_covariance = list(np.diag([-1.0, -1.0, 1.0]).ravel())
+    inf_fix = gps_msg(t + 0.005)
+    inf_fix.latitude = math.inf
+    return [nan_imu, zero_cov, old_imu, future_imu], [unknown, neg_cov, inf_fix]
+
+
+def drive(ros_node, clock_pub, t0: float, duration: float, sim: bool, bad_every: int = 0):
+    """Publish a 100 Hz IMU and a 10 Hz GPS (and /clock if ``sim``) for ``duration`` s."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, NavSatFix
+
+    imu_pub = ros_node.create_publisher(Imu, topics.IMU, SENSOR)
+    gps_pub = ros_node.create_publisher(NavSatFix, topics.GPS_FIX, SENSOR)
+    start = time.monotonic()
+    k = 0
+    while time.monotonic() - start < duration:
+        t = t0 + 0.01 * k if sim else ros_node.get_clock().now().nanoseconds * 1e-9
+        if sim:
+            c = Clock()
+            _stamp(c.clock, t)
+            clock_pub.publish(c)
+        imu_pub.publish(imu_msg(t))
+        if k % 10 == 5:
+            gps_pub.publish(gps_msg(t))
+        if bad_every and k % bad_every == 7:
+            bad_imu, bad_gps = bad_messages(t)
+            for m in bad_imu:
+                imu_pub.publish(m)
+            for m in bad_gps:
+                gps_pub.publish(m)
+        ros_node.executor_.spin_once(timeout_sec=0.0)
+        k += 1
+        time.sleep(0.01)
+
+
+def collect_odometry(ros_node):
+    from nav_msgs.msg import Odometry
+
+    received = []
+    ros_node.create_subscription(Odometry, topics.ODOMETRY, received.append, COMMAND)
+    return received
+
+
+def check_odometry(msg, t_min: float) -> None:
+    assert msg.header.frame_id == "map" and msg.child_frame_id == "base_link"
+    p = msg.pose.pose.position
+    assert math.hypot(p.x - BOAT_XY[0], p.y - BOAT_XY[1]) < 0.05
+    q = msg.pose.pose.orientation
+    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    assert abs(yaw - BOAT_YAW) < math.radians(2.0)
+    cov = np.array(msg.pose.covariance).reshape(6, 6)
+    assert np.all(np.isfinite(cov)) and np.all(np.diag(cov) > 0.0)
+    assert math.sqrt(cov[0, 0]) < 0.05 and math.sqrt(cov[5, 5]) < math.radians(3.0)
+    assert np.all(np.isfinite(msg.twist.covariance))
+    assert abs(msg.twist.twist.linear.x) < 0.1 and abs(msg.twist.twist.linear.y) < 0.1
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    assert stamp >= t_min
+
+
+def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_node):
+    ekf = node_process(
+        "usv_estimation", "ekf", params={"gps_lever_arm": list(LEVER), "publish_rate_hz": 20.0}
+    )
+    assert ekf.wait_for_output("odometry at", timeout=20.0), ekf.output()
+    received = collect_odometry(ros_node)
+    t0 = ros_node.get_clock().now().nanoseconds * 1e-9
+    drive(ros_node, None, t0, duration=4.0, sim=False, bad_every=20)
+    assert ros_node.spin_until(lambda: len(received) >= 20, timeout=5.0), ekf.output()
+    assert ekf.alive()
+    check_odometry(received[-1], t0)
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in received]
+    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
+    out = ekf.output()
+    for words in (
+        "angular_velocity is not a finite",
+        "not positive definite",
+        "unknown NavSatStatus status 7",
+        "latitude/longitude not finite",
+    ):
+        assert words in out, out  # fmt: skip
+    # Throttled: some twenty of each fault were sent; each kind is logged once per 5 s.
+    assert out.count("angular_velocity is not a finite") == 1
+    assert out.count("dropped: imu:") <= 4 and out.count("dropped: gps:") <= 3
+
+
+def test_runs_on_sim_time(node_process, ros_node):
+    from rosgraph_msgs.msg import Clock
+
+    ekf = node_process(
+        "usv_estimation", "ekf", params={"gps_lever_arm": list(LEVER), "use_sim_time": True}
+    )
+    assert ekf.wait_for_output("odometry at", timeout=20.0), ekf.output()
+    received = collect_odometry(ros_node)
+    clock_pub = ros_node.create_publisher(Clock, topics.CLOCK, 10)
+    t0 = 1000.0  # sim time far from wall time: stamps must follow the clock, not the wall
+    drive(ros_node, clock_pub, t0, duration=3.0, sim=True)
+    assert ros_node.spin_until(lambda: len(received) >= 20, timeout=5.0), ekf.output()
+    check_odometry(received[-1], t0)
+    last = received[-1].header.stamp.sec
+    assert t0 <= last < t0 + 10.0
+
+
+def test_bad_parameter_is_one_line_error(node_process):
+    ekf = node_process("usv_estimation", "ekf", params={"gps_lever_arm": [0.1, 0.2]})
+    ekf.proc.wait(20.0)
+    out = ekf.output()
+    assert ekf.stop() == 2
+    assert "gps_lever_arm must be 3 finite numbers" in out and "Traceback" not in out
+
+
+def test_datum_from_mission_file(tmp_path):
+    from support.nodes import MISSIONS
+
+    from usv_common.ros.params import ConfigError
+    from usv_estimation.ekf_node import mission_frame
+
+    frame = mission_frame(str(MISSIONS / "paper_lake.geojson"))
+    assert (frame.datum_lat, frame.datum_lon) == (37.459, 126.952)
+    bad = tmp_path / "broken.geojson"
+    bad.write_text("{not json")
+    with pytest.raises(ConfigError) as err:
+        mission_frame(str(bad))
+    assert "mission_file" in str(err.value) and "\n" not in str(err.value)
