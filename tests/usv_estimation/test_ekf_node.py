@@ -7,7 +7,6 @@ import time
 
 import numpy as np
 import pytest
-
 from usv_common import topics
 from usv_common.frames import yaw_to_quaternion
 from usv_common.geodesy import LocalFrame
@@ -180,7 +179,6 @@ def test_bad_parameter_is_one_line_error(node_process):
 
 def test_datum_from_mission_file(tmp_path):
     from support.nodes import MISSIONS
-
     from usv_common.ros.params import ConfigError
     from usv_estimation.ekf_node import mission_frame
 
