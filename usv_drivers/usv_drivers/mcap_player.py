@@ -127,6 +127,7 @@ class Player:
         self._topics = {normalize_topic(t) for t in options.topics}
         self._exclude = {normalize_topic(t) for t in options.exclude}
         self.stats = PlayStats()
+        self._latched: dict[int, bool] = {}  # channel id -> transient local (parsed once)
 
     # ------------------------------------------------------------------ scheduling
     def _sleep_until(self, deadline_ns: int, stop: threading.Event) -> bool:
@@ -211,7 +212,10 @@ class Player:
                 if not self.selected(topic):
                     continue
                 if m.log_time < self.play_start:
-                    if is_latched(m.channel):
+                    latch = self._latched.get(id(m.channel))
+                    if latch is None:
+                        latch = self._latched[id(m.channel)] = is_latched(m.channel)
+                    if latch:
                         latched[topic] = m
                     continue
                 if latched:

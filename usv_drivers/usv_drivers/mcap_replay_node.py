@@ -18,6 +18,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -46,6 +47,13 @@ class ReplayConfig:
     delay: float = field(
         default=0.5, metadata={"doc": "wall time before playing, s (lets subscribers connect)"}
     )
+    wait_for_subscribers: int = field(
+        default=0,
+        metadata={"doc": "before the delay, wait until this many played topics have a subscriber"},
+    )
+    wait_timeout: float = field(
+        default=30.0, metadata={"doc": "longest wait for those subscribers, s (then play anyway)"}
+    )
     progress_period: float = field(default=1.0, metadata={"doc": "progress log period, wall s"})
     queue_depth: int = field(default=100, metadata={"doc": "publisher history depth"})
     exit_when_done: bool = field(default=True, metadata={"doc": "end the node after playing"})
@@ -53,8 +61,8 @@ class ReplayConfig:
     def __post_init__(self) -> None:
         if not self.bag:
             raise ValueError("parameter 'bag' is required: an .mcap file or a bag directory")
-        if self.delay < 0 or self.queue_depth < 1:
-            raise ValueError("delay must be >= 0 s and queue_depth >= 1")
+        if self.delay < 0 or self.queue_depth < 1 or self.wait_for_subscribers < 0:
+            raise ValueError("delay must be >= 0 s, queue_depth >= 1, wait_for_subscribers >= 0")
         if self.clock and not self.clock_rate_hz > 0:
             raise ValueError("clock_rate_hz must be > 0 when clock is true")
 
@@ -181,7 +189,21 @@ class McapReplay(Node):
         self.get_logger().info(line)
 
     # ------------------------------------------------------------------ thread
+    def _matched_topics(self) -> int:
+        return sum(1 for p in self._pubs.values() if p.get_subscription_count() > 0)
+
     def _play(self) -> None:
+        want = self.cfg.wait_for_subscribers
+        if want:
+            deadline = time.monotonic() + self.cfg.wait_timeout
+            while self._matched_topics() < want and time.monotonic() < deadline:
+                if self._stop.wait(0.02):
+                    return
+            if self._matched_topics() < want:
+                self.get_logger().warn(
+                    f"only {self._matched_topics()} of {want} topics have a subscriber after "
+                    f"{self.cfg.wait_timeout:g} s; playing anyway"
+                )
         if self._stop.wait(self.cfg.delay):
             return
         t0 = time.monotonic()
@@ -198,6 +220,10 @@ class McapReplay(Node):
             + (f"; {len(stats.faults)} fault(s) reported" if stats.faults else "")
         )
         if self.cfg.exit_when_done and not self._stop.is_set():
+            # Reliable subscribers get the last messages before the process goes away.
+            for pub in [*self._pubs.values(), self._clock_pub]:
+                if pub is not None and not self._stop.is_set():
+                    pub.wait_for_all_acked(Duration(seconds=1.0))
             self.context.try_shutdown()
 
     def on_shutdown(self) -> None:
