@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon
+from shapely.validation import explain_validity
 from usv_common.geodesy import LocalFrame
 
 #: Default distance (m) the boat's centre keeps from land, islands and dead zones. The hull is
@@ -138,7 +139,7 @@ class _Reader:
             rings.append(self.to_map(where, pts))
         poly = Polygon(rings[0], rings[1:])
         if not poly.is_valid:
-            reason = shapely.validation.explain_validity(poly)
+            reason = explain_validity(poly)
             raise _fail(where, f"polygon is not valid in the map frame: {reason}")
         if poly.area <= 0.0:
             raise _fail(where, "polygon has zero area")
