@@ -249,7 +249,7 @@ def test_cells_tile_the_region_and_are_monotone_for_their_sweep_angle(poly):
         assert 0.0 <= c.sweep_angle < math.pi
         assert c.altitude == pytest.approx(altitude(c.polygon, c.sweep_angle), abs=1e-9)
         assert is_monotone(c.polygon, c.sweep_angle)
-    assert len(cells) <= len(convex_pieces(clean_polygon(poly), 1e-9))
+    assert len(cells) <= len(convex_pieces(clean_polygon(poly), 1e-9)[0])
 
 
 def test_multipolygon_is_decomposed_part_by_part():

@@ -46,24 +46,37 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, c: np.ndarray) -> np.ndarray
     return np.hypot(p[:, 0] - q[:, 0], p[:, 1] - q[:, 1])
 
 
-def _clean_ring(xy: np.ndarray, tol: float) -> np.ndarray:
-    """Drop duplicate and (nearly) collinear vertices of a closed ring.
+def _clean_ring(xy: np.ndarray, tol: float, inward_tol: float | None = None) -> np.ndarray:
+    """Drop duplicate and (nearly) collinear vertices of a closed ring (interior on its left).
 
-    A vertex goes when it and every vertex dropped next to it so far lie within ``tol`` (m) of
-    the segment joining its two remaining neighbours; so the cleaned ring stays within ``tol``
-    of the original (Hausdorff) and the area changes by at most ``tol`` x perimeter / 2.
-    Least-deviating vertices go first; at least three vertices are kept.
+    A vertex goes when the ring without it stays within ``tol`` (m) of the original (Hausdorff,
+    counting every vertex dropped nearby so far). ``inward_tol`` (m, >= tol) is a looser bound
+    for removals that only shrink the region (the new edge runs inside it: convex vertices),
+    so the cleaned region never extends more than ``tol`` beyond the original, and lies within
+    ``inward_tol`` of it. Least-deviating vertices go first; at least three are kept.
     """
+    inward_tol = tol if inward_tol is None else max(tol, inward_tol)
     pts = [np.asarray(p, dtype=float) for p in xy]
     dropped: list[list[np.ndarray]] = [[] for _ in pts]  # dropped[i]: points between i and i+1
     while len(pts) > 3:
         n = len(pts)
-        best, best_dev = -1, tol
+        best, best_dev = -1, math.inf
         for i in range(n):
             a, b, c = pts[i - 1], pts[i], pts[(i + 1) % n]
             cloud = np.array([b, *dropped[i - 1], *dropped[i]])
             dev = float(_segment_distance(cloud, a, c).max())
-            if dev <= best_dev:
+            if dev > inward_tol or dev >= best_dev:
+                continue
+            ac = c - a
+            length = math.hypot(ac[0], ac[1])
+            # Signed offset of the original points to the left of (inside) the new edge a->c.
+            outward = (
+                dev
+                if length == 0.0
+                else float((ac[0] * (cloud[:, 1] - a[1]) - ac[1] * (cloud[:, 0] - a[0])).max())
+                / length
+            )
+            if dev <= tol or outward <= tol:
                 best, best_dev = i, dev
         if best < 0:
             break
@@ -73,16 +86,24 @@ def _clean_ring(xy: np.ndarray, tol: float) -> np.ndarray:
     return np.asarray(pts, dtype=float)
 
 
-def clean_polygon(polygon: Polygon, tol: float | None = None) -> Polygon:
-    """The polygon with CCW shell, CW holes, and no duplicate or collinear vertices (``tol`` m)."""
+def clean_polygon(
+    polygon: Polygon, tol: float | None = None, inward_tol: float | None = None
+) -> Polygon:
+    """The polygon with CCW shell, CW holes, and no duplicate or collinear vertices.
+
+    ``tol`` (m, default ``CLEAN_RTOL`` x diameter): how far the boundary may move in any
+    direction; ``inward_tol`` (m, default ``tol``): how far it may move into the region
+    (see ``_clean_ring``). The area changes by at most ``inward_tol`` x perimeter / 2.
+    """
     if tol is None:
         span = np.ptp(exterior_xy(polygon), axis=0)
         tol = CLEAN_RTOL * float(np.hypot(span[0], span[1]))
-    shell = _clean_ring(exterior_xy(polygon), tol)
+    polygon = orient(polygon, sign=1.0)
+    shell = _clean_ring(exterior_xy(polygon), tol, inward_tol)
     holes = []
     for ring in polygon.interiors:
         h = np.asarray(ring.coords, dtype=float)[:-1, :2]
-        holes.append(_clean_ring(h, tol))
+        holes.append(_clean_ring(h, tol, inward_tol))
     return orient(Polygon(shell, holes), sign=1.0)
 
 
@@ -552,12 +573,13 @@ def _is_convex_ring(xy: np.ndarray) -> bool:
     return bool(np.all(_turn_sines(xy) >= -ANGLE_TOL))
 
 
-def convex_pieces(polygon: Polygon, tol: float) -> list[list[int]]:
-    """Keil pieces (vertex-index lists) of a clean simple CCW polygon.
+def convex_pieces(polygon: Polygon, tol: float) -> tuple[list[list[int]], bool]:
+    """Keil pieces (vertex-index lists) of a clean simple CCW polygon, and whether exact.
 
     The pieces are checked (convex, areas add up); if the check fails (near-degenerate slivers
     narrower than ``tol``) or the polygon has more than ``KEIL_MAX_VERTICES`` vertices,
-    Hertel-Mehlhorn pieces are returned instead (convex, at most 4x the minimum count).
+    Hertel-Mehlhorn pieces are returned instead (convex, at most 4x the minimum count) and the
+    flag is False.
     """
     xy = exterior_xy(polygon)
     if len(xy) <= KEIL_MAX_VERTICES:
@@ -569,47 +591,97 @@ def convex_pieces(polygon: Polygon, tol: float) -> list[list[int]]:
         if all(_is_convex_ring(xy[p]) for p in pieces) and abs(area - polygon.area) <= (
             1e-9 * polygon.area
         ):
-            return pieces
+            return pieces, True
     index = {(float(x), float(y)): i for i, (x, y) in enumerate(xy)}
-    return [
+    hm = [
         [index[(float(x), float(y))] for x, y in exterior_xy(orient(q, sign=1.0))]
         for q in _hertel_mehlhorn(polygon)
     ]
+    return hm, False
 
 
-def decompose_region(region: Polygon, lane_spacing: float) -> list[Cell]:
-    """Cells that tile ``region`` (map frame, m; may have holes), each with its sweep angle.
+SIMPLIFY_FRACTION = 1e-3
+"""Default inward clean-up tolerance as a fraction of the lane spacing (2 mm for 2 m lanes):
+convex vertices this close to the chord of their neighbours are dropped (the region shrinks by
+at most that much; it never grows by more than ``CLEAN_RTOL`` x diameter)."""
 
-    Pipeline: clean-up (duplicate / collinear vertices within ``CLEAN_RTOL`` x diameter) ->
-    hole reduction (``split_holes``) -> Keil's exact minimal convex decomposition of each simple
-    part -> MSA merging (``usv_planner.merging``; ``lane_spacing`` = w in m sets the turn
-    count) within each part, then greedily across the hole cuts -> per-cell sweep angle and
-    altitude (minimum altitude among the directions in which the cell is monotone).
-    A MultiPolygon is decomposed part by part.
+
+@dataclass(frozen=True)
+class Decomposition:
+    """Result of :func:`decompose_region_detailed`.
+
+    ``cells``: the sweep cells; ``pieces``: convex pieces before merging; ``faces``: simple
+    parts after hole reduction; ``exact``: every part got Keil's exact decomposition (False if
+    a Hertel-Mehlhorn fallback was used somewhere).
     """
+
+    cells: list[Cell]
+    pieces: int
+    faces: int
+    exact: bool
+
+
+def decompose_region_detailed(
+    region: Polygon, lane_spacing: float, inward_tol: float | None = None
+) -> Decomposition:
+    """:func:`decompose_region` with statistics. ``inward_tol`` (m): see ``clean_polygon``
+    (default ``SIMPLIFY_FRACTION`` x lane spacing)."""
     if not math.isfinite(lane_spacing) or lane_spacing <= 0.0:
         raise ValueError(f"lane_spacing must be a finite number > 0 m, got {lane_spacing}")
     if region.is_empty or region.area <= 0.0:
-        return []
+        return Decomposition([], 0, 0, True)
     if isinstance(region, MultiPolygon):
-        return [c for g in region.geoms for c in decompose_region(g, lane_spacing)]
+        parts = [decompose_region_detailed(g, lane_spacing, inward_tol) for g in region.geoms]
+        return Decomposition(
+            [c for p in parts for c in p.cells],
+            sum(p.pieces for p in parts),
+            sum(p.faces for p in parts),
+            all(p.exact for p in parts),
+        )
+    if inward_tol is None:
+        inward_tol = SIMPLIFY_FRACTION * lane_spacing
     span = np.ptp(exterior_xy(region), axis=0)
     tol = CLEAN_RTOL * float(np.hypot(span[0], span[1]))
-    clean = clean_polygon(region, tol)
+    clean = clean_polygon(region, tol, inward_tol)
+    if not clean.is_valid:  # the looser inward clean-up closed a narrow gap: be strict
+        clean = clean_polygon(region, tol)
     try:
         faces = split_holes(clean)
     except RuntimeError:
         faces = []
     cells: list[tuple[Polygon, float, float]] = []
+    n_pieces, exact = 0, True
     if faces:
         for face in faces:
             face = clean_polygon(face, tol)
             xy = exterior_xy(face)
-            for mc in merge_pieces(xy, convex_pieces(face, tol), lane_spacing):
+            pieces, face_exact = convex_pieces(face, tol)
+            n_pieces += len(pieces)
+            exact &= face_exact
+            for mc in merge_pieces(xy, pieces, lane_spacing):
                 cells.append((Polygon(xy[list(mc.vertices)]), mc.sweep_angle, mc.altitude))
         if len(faces) > 1:
             cells = merge_adjacent_cells(cells, lane_spacing, tol)
     else:  # no diagonal cuts (degenerate holes): Hertel-Mehlhorn handles holes directly
+        exact = False
         for piece in _hertel_mehlhorn(clean):
+            n_pieces += 1
             cells.append((piece, *min_altitude_direction(piece)))
-    return [Cell(p, theta, d) for p, theta, d in cells]
+    return Decomposition(
+        [Cell(p, theta, d) for p, theta, d in cells], n_pieces, max(1, len(faces)), exact
+    )
+
+
+def decompose_region(region: Polygon, lane_spacing: float) -> list[Cell]:
+    """Cells that tile ``region`` (map frame, m; may have holes), each with its sweep angle.
+
+    Pipeline: clean-up (``clean_polygon``: duplicate and collinear vertices; the boundary moves
+    outward by at most ``CLEAN_RTOL`` x diameter and inward by at most ``SIMPLIFY_FRACTION`` x
+    ``lane_spacing``) -> hole reduction (``split_holes``) -> Keil's exact minimal convex
+    decomposition of each simple part -> MSA merging (``usv_planner.merging``; ``lane_spacing``
+    = w in m sets the turn count) within each part, then greedily across the hole cuts ->
+    per-cell sweep angle and altitude (the least altitude among the directions for which the
+    cell is monotone; for a convex cell that is Algorithm 1). A MultiPolygon is decomposed part
+    by part. Raises ValueError for a lane spacing that is not a finite number > 0.
+    """
+    return decompose_region_detailed(region, lane_spacing).cells
