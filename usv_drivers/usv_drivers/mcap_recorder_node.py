@@ -37,7 +37,7 @@ from usv_common.ros import qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 
-from usv_drivers import diagnostics
+from usv_drivers import ros_util
 from usv_drivers.mcap_bag import BagWriter, TopicInfo, WriterOptions, qos_dict, request_for_offers
 from usv_drivers.mcap_schema import (
     DefinitionNotFoundError,
@@ -244,14 +244,14 @@ class McapRecorder(Node):
         }
         for name, why in sorted(self._rejected.items()):
             values[f"not recorded {name}"] = why
-        status = diagnostics.status(
+        status = ros_util.status(
             "mcap_recorder",
             "mcap_recorder",
             level[0] if isinstance(level, bytes) else level,
             text,
             values,
         )
-        self._diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), [status]))
+        self._diag_pub.publish(ros_util.array(self.get_clock().now().to_msg(), [status]))
 
     def on_shutdown(self) -> None:
         # The context is already shut down here: log without the node's /rosout publisher.
