@@ -336,9 +336,12 @@ def plan_mission(
         for r in cw.routes:
             pts.extend([r.entry, r.exit])
     pts_a = np.asarray(pts)
-    uniq, inverse = np.unique(np.round(pts_a, 7), axis=0, return_inverse=True)
+    # corners shared by two routes (one's exit is another's entry) become one graph node
+    _, first, inverse = np.unique(
+        np.round(pts_a, 7), axis=0, return_index=True, return_inverse=True
+    )
     inverse = inverse.ravel()
-    transits = space.shortest_paths(uniq)
+    transits = space.shortest_paths(pts_a[first])
     dist = transits.distance
 
     def term(k: int) -> int:

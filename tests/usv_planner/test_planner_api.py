@@ -1,0 +1,113 @@
+"""Whole plans: safety distance on every scenario, swept fraction, segments, stats."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from planner_helpers import mission_doc, rect, write
+from shapely.geometry import LineString, Point
+from support.nodes import MISSIONS
+from usv_planner.api import PlanningError, plan_mission, swept_fraction
+from usv_planner.mission import load_mission
+
+SCENARIOS = sorted(MISSIONS.glob("*.geojson"))
+
+
+@pytest.fixture(scope="module")
+def plans():
+    return {p.stem: plan_mission(load_mission(p)) for p in SCENARIOS}
+
+
+def test_no_path_point_closer_than_the_safety_distance_on_every_scenario(plans):
+    for name, plan in plans.items():
+        m = plan.mission
+        s = m.safety_distance
+        path = plan.path
+        home_clear = plan.stats["home_clearance_m"]
+        # a home inside the margin may only be left and reached by its own straight leg
+        inner = path[1:-1] if home_clear < s else path
+        line = LineString(inner) if len(inner) > 1 else Point(inner[0])
+        assert m.water.covers(LineString(path)), name
+        assert m.water.exterior.distance(line) >= s - 1e-6, name
+        for island in m.water.interiors:
+            assert LineString(island.coords).distance(line) >= s - 1e-6, name
+        for dz, dz_name in zip(m.dead_zones, m.dead_zone_names, strict=True):
+            assert dz.distance(line) >= s - 1e-6, (name, dz_name)
+
+
+def test_every_scenario_meets_the_swept_fraction_target(plans):
+    for name, plan in plans.items():
+        assert plan.stats["swept_fraction"] >= 0.99, name
+        assert plan.stats["swept_fraction"] == pytest.approx(
+            swept_fraction(plan.mission, plan.path, plan.lane_spacing)
+        )
+
+
+def test_segments_cover_the_path_end_to_end_and_stats_add_up(plans):
+    for name, plan in plans.items():
+        segs = plan.segments
+        assert segs[0].start == 0 and segs[-1].end == len(plan.path) - 1, name
+        for a, b in zip(segs[:-1], segs[1:], strict=True):
+            assert a.end == b.start
+        np.testing.assert_allclose(plan.path[0], plan.mission.home, atol=1e-9)
+        np.testing.assert_allclose(plan.path[-1], plan.mission.home, atol=1e-9)
+        st = plan.stats
+        total = float(np.hypot(*np.diff(plan.path, axis=0).T).sum())
+        assert st["length_m"] == pytest.approx(total)
+        assert st["turns"] == sum(1 for s in segs if s.kind == "turn")
+        assert st["turns"] == sum(c.lane_count - 1 for c in plan.cells)
+        assert st["cells"] == len(plan.cells) and st["cpu_s"] > 0
+        for s in segs:
+            assert (s.cell_id == -1) == (s.kind == "transit")
+        assert sorted(c.visit_order for c in plan.cells) == list(range(len(plan.cells)))
+        assert all(0.0 <= c.sweep_angle < np.pi for c in plan.cells)
+
+
+def test_swept_fraction_of_a_driven_track(plans):
+    plan = plans["paper_lake"]
+    assert swept_fraction(plan.mission, plan.path[:1]) == 0.0
+    half = swept_fraction(plan.mission, plan.path[: len(plan.path) // 2])
+    assert 0.1 < half < plan.stats["swept_fraction"]
+    noisy = plan.path + np.random.default_rng(0).normal(0, 0.1, plan.path.shape)
+    assert swept_fraction(plan.mission, noisy) > 0.97
+    with pytest.raises(ValueError, match="width"):
+        swept_fraction(plan.mission, plan.path, width=0.0)
+
+
+def test_transits_go_around_a_dead_zone_wall(tmp_path):
+    # two targets separated by a wall of dead zone with a gap at the north end
+    doc = mission_doc(
+        targets=[rect(-60, -30, -30, 0), rect(30, -30, 60, 0)],
+        dead_zones=[rect(-5, -50, 5, 35)],
+        home=(-40, -40),
+    )
+    m = load_mission(write(tmp_path, doc))
+    plan = plan_mission(m)
+    assert plan.stats["cells"] == 2 and plan.stats["swept_fraction"] >= 0.99
+    path = LineString(plan.path)
+    assert m.dead_zones[0].distance(path) >= 1.0 - 1e-6
+    assert plan.path[:, 1].max() > 35.0  # went round the north end
+
+
+def test_unreachable_target_is_reported(tmp_path):
+    # a dead zone fence closes the east bay off from home completely
+    doc = mission_doc(
+        targets=[rect(-60, -20, -20, 20), rect(60, -20, 90, 20)],
+        dead_zones=[rect(40, -50, 45, 50)],
+    )
+    plan = plan_mission(load_mission(write(tmp_path, doc)))
+    assert plan.unreachable_targets == ("t1",)
+    assert all(c.polygon.centroid.x < 0 for c in plan.cells)
+
+
+def test_start_pose_and_bad_requests(tmp_path):
+    m = load_mission(write(tmp_path, mission_doc()))
+    plan = plan_mission(m, start_xy=np.array([50.0, 30.0]))
+    np.testing.assert_allclose(plan.path[0], [50.0, 30.0])
+    np.testing.assert_allclose(plan.path[-1], m.home)
+    with pytest.raises(PlanningError, match="not in free water"):
+        plan_mission(m, start_xy=np.array([0.0, 80.0]))
+    with pytest.raises(PlanningError, match="safety distance"):
+        plan_mission(m, safety_distance=-1.0)
+    wide = plan_mission(m, lane_spacing=4.0)
+    assert wide.lane_spacing == 4.0 and wide.stats["turns"] < plan.stats["turns"]

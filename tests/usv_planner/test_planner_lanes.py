@@ -1,0 +1,77 @@
+"""Boustrophedon lanes of one cell: spacing <= w, alternating, inside the cell, full sweep."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.polygon import orient
+from usv_planner.lanes import CORNERS, cell_route, lane_count, sweep_lanes
+
+
+def convex_cell(seed: int) -> Polygon:
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-20, 20, (12, 2))
+    return orient(Polygon(pts).convex_hull, 1.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    angle=st.floats(0, math.pi - 1e-6),
+    spacing=st.floats(0.8, 5.0),
+)
+def test_lanes_are_spaced_at_most_w_and_the_route_sweeps_the_cell(seed, angle, spacing):
+    cell = convex_cell(seed)
+    lanes = sweep_lanes(cell, angle, spacing)
+    ys = np.array([lane[0, 1] for lane in lanes])
+    assert np.all(np.diff(ys) > 0)
+    inner = ys[1:-1]
+    if len(ys) > 2:
+        assert np.all(np.diff(inner) <= spacing + 1e-6)
+    for corner in CORNERS:
+        route = cell_route(cell, angle, spacing, corner)
+        assert route.lane_count == len(lanes)
+        # every point of the route lies in the cell (turns follow its boundary)
+        assert cell.buffer(1e-6).covers(LineString(route.points))
+        kinds = [k for k, _, _ in route.pieces]
+        assert kinds.count("lane") == len(lanes) and kinds.count("turn") == len(lanes) - 1
+        # pieces cover the points end to end
+        assert route.pieces[0][1] == 0 and route.pieces[-1][2] == len(route.points) - 1
+        for (_, _, e), (_, s2, _) in zip(route.pieces[:-1], route.pieces[1:], strict=True):
+            assert e == s2
+    swept = LineString(cell_route(cell, angle, spacing, 0).points).buffer(spacing / 2)
+    # only crescents between lane ends on edges oblique to the lanes stay unswept
+    assert swept.intersection(cell).area / cell.area > 0.98
+
+
+def test_rectangle_lanes_alternate_and_exit_follows_the_lane_count():
+    cell = orient(Polygon([(0, 0), (30, 0), (30, 10), (0, 10)]), 1.0)
+    route = cell_route(cell, 0.0, 2.0, 0)
+    assert route.lane_count == lane_count(10.0, 2.0) == 6
+    lanes = [route.points[s : e + 1] for k, s, e in route.pieces if k == "lane"]
+    # straight middle lanes run the full width, alternating direction
+    dirs = [np.sign(lane[-1, 0] - lane[0, 0]) for lane in lanes]
+    assert dirs == [1, -1, 1, -1, 1, -1]
+    np.testing.assert_allclose(route.entry, [0, 1.0], atol=1e-6)  # cap cut at D/2 = 1 m
+    np.testing.assert_allclose(route.exit, [0, 9.0], atol=1e-6)  # 6 lanes: back on the left
+    assert route.lane_length == pytest.approx(4 * 30 + 2 * (30 + 2 * 1.0))
+    # the reverse corner enters where corner 0 exits
+    other = [cell_route(cell, 0.0, 2.0, c) for c in CORNERS]
+    assert any(np.allclose(r.entry, route.exit) for r in other)
+    assert all(r.length == pytest.approx(route.length) for r in other)
+
+
+def test_a_step_of_a_merged_cell_gets_a_lane_beside_it():
+    # L-shaped, monotone for horizontal lanes: the step at y = 5 from x = 10 to 30
+    cell = orient(Polygon([(0, 0), (10, 0), (10, 5), (30, 5), (30, 12), (0, 12)]), 1.0)
+    lanes = sweep_lanes(cell, 0.0, 4.0)
+    ys = [lane[0, 1] for lane in lanes]
+    assert any(abs(y - 5.0) < 0.01 for y in ys)
+    route = cell_route(cell, 0.0, 4.0, 0)
+    swept = LineString(route.points).buffer(2.0)
+    assert swept.intersection(cell).area / cell.area > 0.999
