@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.time import Time
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 from usv_common import topics
@@ -152,6 +153,8 @@ class TeensyBridge(Node):
         self._bad_reported = 0
         self._last_level: Level | None = None
         self._clamped_reported = 0
+        self._stale = 0
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._last_diag = time.monotonic()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -179,11 +182,35 @@ class TeensyBridge(Node):
 
     # --- ROS inputs -------------------------------------------------------------------------
 
+    def _command_time(self, msg: ThrusterCommand, arrival: float) -> float | None:
+        """Monotonic time the command was made: arrival minus its age by the header stamp.
+
+        A command delayed in transport is then timed out from when it was computed, and one
+        older than the timeout is stale (None). Without a stamp, or on sim time (where stamp
+        ages are sim seconds, not wall seconds), the arrival time is used.
+        """
+        stamp = msg.header.stamp
+        if self._sim_time or (stamp.sec == 0 and stamp.nanosec == 0):
+            return arrival
+        age = (self.get_clock().now() - Time.from_msg(stamp)).nanoseconds * 1e-9
+        if age > self.cfg.command_timeout_s:
+            return None
+        return arrival - max(age, 0.0)
+
     def _on_command(self, msg: ThrusterCommand) -> None:
         now = time.monotonic()
+        made = self._command_time(msg, now)
+        if made is None:
+            with self._lock:
+                self._stale += 1
+            self.get_logger().warn(
+                f"rejected stale thruster command (older than {self.cfg.command_timeout_s} s)",
+                throttle_duration_sec=1.0,
+            )
+            return
         with self._lock:
             try:
-                frame = self.core.command(list(msg.force), now)
+                frame = self.core.command(list(msg.force), made)
             except ValueError as exc:
                 self.get_logger().warn(f"rejected thruster command: {exc}",
                                        throttle_duration_sec=1.0)
@@ -270,8 +297,12 @@ class TeensyBridge(Node):
             level, _ = self.monitor.grade(now, status.connected, new_bad)
         if level != self._last_level or now - self._last_diag >= self.cfg.diagnostics_period_s:
             if self._last_level is not None and level != self._last_level:
-                log = self.get_logger().info if level == Level.OK else self.get_logger().warn
-                log(f"Teensy link {self._last_level.name} -> {level.name}")
+                text = f"Teensy link {self._last_level.name} -> {level.name}"
+                # rclpy fixes a call site's severity at its first call: one site per severity.
+                if level == Level.OK:
+                    self.get_logger().info(text)
+                else:
+                    self.get_logger().warn(text)
             self._publish_diagnostics(now)
 
     def _publish_diagnostics(self, now: float) -> None:
@@ -303,6 +334,7 @@ class TeensyBridge(Node):
                 "command_rate_hz": self._commands_period / period,
                 "commands": c.commands,
                 "rejected_commands": c.rejected,
+                "stale_commands": self._stale,
                 "clamped_commands": c.clamped,
             }
             self._frames_period = self._commands_period = 0

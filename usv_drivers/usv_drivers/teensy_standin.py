@@ -184,9 +184,10 @@ def run(args: argparse.Namespace) -> int:
     rng = random.Random(args.seed)
 
     def toggle(attr: str):
+        # Only flip a flag here: writing the record from a signal handler would re-enter the
+        # file's buffer if the signal lands mid-write. The loop records the change.
         def handler(_sig, _frame) -> None:
             setattr(state, attr, not getattr(state, attr))
-            recorder.write("mode", silent=state.silent, garbage=state.garbage)
 
         return handler
 
@@ -228,7 +229,11 @@ def run(args: argparse.Namespace) -> int:
         else:
             endpoint.write(codec.encode(message))
 
+    mode = (state.silent, state.garbage)
     while not state.stop:
+        if (state.silent, state.garbage) != mode:
+            mode = (state.silent, state.garbage)
+            recorder.write("mode", silent=state.silent, garbage=state.garbage)
         now = time.monotonic()
         deadline = min(next_heartbeat, next_feedback)
         if state.driving:
