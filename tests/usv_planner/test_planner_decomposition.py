@@ -266,6 +266,23 @@ def test_empty_region_gives_no_cells_and_bad_spacing_is_refused():
             decompose_region(box(0, 0, 1, 1), bad)
 
 
+@pytest.mark.parametrize(
+    ("region", "fault"),
+    [
+        (Polygon([(0, 0), (2, 2), (2, 0), (0, 2)]), "Self-intersection"),
+        ([(0, 0), (1, math.nan), (1, 1), (0, 1)], "not a valid polygon"),
+        (LineString([(0, 0), (1, 1)]), "Polygon or MultiPolygon"),
+    ],
+)
+def test_invalid_regions_get_a_one_line_error(region, fault):
+    if isinstance(region, list):
+        with np.errstate(invalid="ignore"):
+            region = Polygon(region)
+    with pytest.raises(ValueError, match=fault) as err:
+        decompose_region(region, 1.0)
+    assert "\n" not in str(err.value)
+
+
 def test_tiny_edges_and_near_collinear_buffer_vertices_do_not_break_the_decomposition():
     region = box(0, 0, 20, 10).difference(box(8, 4, 12, 20)).buffer(0.0)
     wobbly = Polygon(

@@ -628,7 +628,13 @@ def decompose_region_detailed(
     (default ``SIMPLIFY_FRACTION`` x lane spacing)."""
     if not math.isfinite(lane_spacing) or lane_spacing <= 0.0:
         raise ValueError(f"lane_spacing must be a finite number > 0 m, got {lane_spacing}")
-    if region.is_empty or region.area <= 0.0:
+    if not isinstance(region, Polygon | MultiPolygon):
+        raise ValueError(f"region must be a Polygon or MultiPolygon, got {region.geom_type}")
+    if region.is_empty:
+        return Decomposition([], 0, 0, True)
+    if not region.is_valid:
+        raise ValueError(f"region is not a valid polygon: {shapely.is_valid_reason(region)}")
+    if region.area <= 0.0:
         return Decomposition([], 0, 0, True)
     if isinstance(region, MultiPolygon):
         parts = [decompose_region_detailed(g, lane_spacing, inward_tol) for g in region.geoms]
@@ -682,6 +688,7 @@ def decompose_region(region: Polygon, lane_spacing: float) -> list[Cell]:
     = w in m sets the turn count) within each part, then greedily across the hole cuts ->
     per-cell sweep angle and altitude (the least altitude among the directions for which the
     cell is monotone; for a convex cell that is Algorithm 1). A MultiPolygon is decomposed part
-    by part. Raises ValueError for a lane spacing that is not a finite number > 0.
+    by part. Raises ValueError (one line) for a lane spacing that is not a finite number > 0
+    or a region that is not a valid (OGC) polygon.
     """
     return decompose_region_detailed(region, lane_spacing).cells
