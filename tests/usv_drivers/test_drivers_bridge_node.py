@@ -7,13 +7,13 @@ import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.duration import Duration
 from drivers_support import CONFIG, bridge_mapper, read_records
+from rclpy.duration import Duration
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
-
 from usv_common import topics
 from usv_common.ros.qos import COMMAND
+
 from usv_msgs.msg import ThrusterCommand, ThrusterPwm
 
 pytestmark = pytest.mark.ros
