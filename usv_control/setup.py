@@ -18,6 +18,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "path_follower = usv_control.follower_node:main",
+            "thrust_allocator = usv_control.allocator_node:main",
         ],
     },
 )

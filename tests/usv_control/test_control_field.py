@@ -31,10 +31,12 @@ def line_path():
     return ReferencePath.from_waypoints([[0.0, 0.0], [100.0, 0.0]], 0.0)
 
 
-def field_at(path, pos, vel=(0.0, 0.0), s_hint=None):
+def field_at(path, pos, vel=(0.0, 0.0), s_hint=None, eta_slope=0.0, eta_c=None):
+    """The field with a traversal norm eta_t(s) = ETA + eta_slope (s - 5) and convergent eta_c."""
     pos = np.asarray(pos, dtype=float)
     proj = path.project(pos, pos[0] if s_hint is None else s_hint, back=50, ahead=50)
-    return path_field(proj, pos, np.asarray(vel, dtype=float), ETA, 0.0, K_F)
+    eta_t = ETA + eta_slope * (proj.s - 5.0)
+    return path_field(proj, pos, np.asarray(vel, dtype=float), eta_t, eta_slope, K_F, eta_c)
 
 
 def test_field_points_at_the_path_far_away_and_along_it_on_it():
@@ -52,15 +54,28 @@ def test_field_points_at_the_path_far_away_and_along_it_on_it():
     assert np.linalg.norm(mid.velocity) == pytest.approx(ETA)
 
 
+def test_slow_traversal_keeps_the_cruise_pull_towards_the_path():
+    path = line_path()
+    proj = path.project(np.array([50.0, 5.0]), 50.0)
+    slow = path_field(proj, np.array([50.0, 5.0]), np.zeros(2), 0.05, 0.0, K_F, 0.5)
+    g, h = weights(5.0, K_F)
+    np.testing.assert_allclose(slow.velocity, [0.05 * h, -0.5 * g])
+    on = path.project(np.array([50.0, 0.0]), 50.0)
+    np.testing.assert_allclose(
+        path_field(on, np.array([50.0, 0.0]), np.zeros(2), 0.05, 0.0, K_F, 0.5).velocity,
+        [0.05, 0.0],
+    )
+
+
 def test_field_beyond_the_end_points_back_at_the_end():
     path = line_path()
     s = field_at(path, [130.0, 0.0], s_hint=100.0)
     assert s.velocity[0] < 0  # pulled back towards (100, 0)
 
 
-def numeric_rate(path, pos, vel, s_hint, h=1e-6):
-    a = field_at(path, pos - 0.5 * h * vel, s_hint=s_hint)
-    b = field_at(path, pos + 0.5 * h * vel, s_hint=s_hint)
+def numeric_rate(path, pos, vel, s_hint, h=1e-6, **kw):
+    a = field_at(path, pos - 0.5 * h * vel, s_hint=s_hint, **kw)
+    b = field_at(path, pos + 0.5 * h * vel, s_hint=s_hint, **kw)
     dyaw = math.remainder(b.yaw - a.yaw, 2 * math.pi)
     return (b.velocity - a.velocity) / h, dyaw / h
 
@@ -71,16 +86,21 @@ def numeric_rate(path, pos, vel, s_hint, h=1e-6):
     st.floats(-0.6, 0.6),  # offset from the path, m
     st.floats(-0.5, 0.5),
     st.floats(-0.5, 0.5),
+    st.floats(-0.05, 0.05),  # slope of the scheduled speed, 1/s
+    st.sampled_from([None, 0.8]),  # convergent norm: the thesis' single eta, or its own
 )
-def test_analytic_rate_matches_the_derivative_along_the_motion(frac, offset, vx, vy):
+def test_analytic_rate_matches_the_derivative_along_the_motion(
+    frac, offset, vx, vy, eta_slope, eta_c
+):
     path = ReferencePath.from_waypoints([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]], 2.0)
     k = int(np.flatnonzero(path.kind == 1)[0])
     s = path.s0[k] + frac * path.element_length[k]
     t = path.tangent_at(s)
     pos = path.point_at(s) + offset * np.array([-t[1], t[0]])
     vel = np.array([vx, vy])
-    sample = field_at(path, pos, vel, s_hint=s)
-    num, num_yaw = numeric_rate(path, pos, vel, s)
+    kw = {"eta_slope": eta_slope, "eta_c": eta_c}
+    sample = field_at(path, pos, vel, s_hint=s, **kw)
+    num, num_yaw = numeric_rate(path, pos, vel, s, **kw)
     np.testing.assert_allclose(sample.rate, num, atol=1e-5)
     assert sample.yaw_rate == pytest.approx(num_yaw, abs=1e-5)
 
@@ -95,8 +115,8 @@ def test_analytic_rate_at_a_fixed_nearest_point(dist, bearing, vx, vy):
     bearing = max(-1.2, min(1.2, bearing))
     pos = np.array([100.0, 0.0]) + dist * np.array([math.cos(bearing), math.sin(bearing)])
     vel = np.array([vx, vy])
-    sample = field_at(path, pos, vel, s_hint=100.0)
-    num, num_yaw = numeric_rate(path, pos, vel, 100.0)
+    sample = field_at(path, pos, vel, s_hint=100.0, eta_c=0.8)
+    num, num_yaw = numeric_rate(path, pos, vel, 100.0, eta_c=0.8)
     np.testing.assert_allclose(sample.rate, num, atol=1e-5)
     assert sample.yaw_rate == pytest.approx(num_yaw, abs=1e-5)
 

@@ -53,12 +53,21 @@ def test_polyline_arc_length_and_points():
 def test_rounding_is_bounded_by_the_documented_deviation(phi, radius, leg):
     pts = np.array([[0.0, 0.0], [leg, 0.0], [leg + leg * math.cos(phi), leg * math.sin(phi)]])
     path = ReferencePath.from_waypoints(pts, radius)
-    bound = radius * (1.0 / math.cos(0.5 * phi) - 1.0)
-    assert path.corner_deviation <= bound + 1e-12
-    line = LineString(pts)
+    t = min(radius * math.tan(0.5 * phi), radius, 0.5 * leg)  # documented tangent length
+    assert path.corner_deviation == pytest.approx(t * math.tan(0.25 * phi))
+    assert path.corner_deviation <= radius
+    line, vertex = LineString(pts), Point(pts[1])
     samples = path.sample(0.01)
-    dev = max(line.distance(Point(p)) for p in samples)
-    assert dev <= path.corner_deviation + 1e-9
+    # Within corner_deviation of the vertex (and so of the polyline) ...
+    k = int(np.flatnonzero(path.kind == 1)[0])
+    mid = path.point_at(path.s0[k] + 0.5 * path.element_length[k])
+    assert vertex.distance(Point(mid)) == pytest.approx(path.corner_deviation, abs=1e-9)
+    assert min(vertex.distance(Point(p)) for p in samples) >= path.corner_deviation - 1e-9
+    assert max(line.distance(Point(p)) for p in samples) <= path.corner_deviation + 1e-9
+    # ... and on the legs again t from the vertex.
+    for p in samples:
+        if vertex.distance(Point(p)) > t + 1e-6:
+            assert line.distance(Point(p)) < 1e-9
     # The ends stay where they are.
     np.testing.assert_allclose(samples[0], pts[0], atol=1e-12)
     np.testing.assert_allclose(samples[-1], pts[-1], atol=1e-12)

@@ -7,8 +7,9 @@ status. No ROS here.
 
 Behaviour:
 
-* The plan's polyline is rounded (``corner_radius``, see ``path``) and the field's norm eta(s)
-  slows the boat on arcs, at sharp corners and towards the end (``profile``).
+* The plan's polyline is rounded (``corner_radius``, see ``path``) and the field's traversal
+  norm eta(s) slows the boat on arcs, at sharp corners and towards the end (``profile``); the
+  convergent part keeps the cruise norm ``eta`` (see ``vector_field``).
 * The nearest point is searched around the current progress only (never jumps lanes).
 * At the end (progress within ``arrival_radius`` of the path's end and the boat within
   ``arrival_radius`` of the end point) the follower holds position at the end point and the
@@ -108,6 +109,7 @@ class PathFollower:
                 longitudinal_accel=g.longitudinal_accel,
                 end_speed=g.end_speed,
                 max_velocity_jump=g.max_velocity_jump,
+                min_speed=g.min_speed,
             )
             end_t = self.path.end_tangent
             self.hold_heading = math.atan2(end_t[1], end_t[0])
@@ -116,6 +118,13 @@ class PathFollower:
         self._t_prev: float | None = None
         self._saturated = False
         self.state = FollowerState.FAULT if self.fault else FollowerState.FOLLOWING
+
+    def reject(self, reason: str) -> None:
+        """Refuse to follow (e.g. the path came in a frame other than map): FAULT from now on."""
+        self.path = None
+        self.profile = None
+        self.fault = reason
+        self.state = FollowerState.FAULT
 
     @property
     def length(self) -> float:
@@ -176,7 +185,7 @@ class PathFollower:
             state, message = FollowerState.HOLDING, "end of path reached: holding position"
         else:
             eta, deta_ds = self.profile(proj.s)
-            sample = path_field(proj, position, velocity, eta, deta_ds, g.k_f)
+            sample = path_field(proj, position, velocity, eta, deta_ds, g.k_f, g.eta)
             state, message = FollowerState.FOLLOWING, "following the path"
         wrench, e_psi = self.tracker.step(
             dt, sample, yaw, velocity, yaw_rate, integrate=not self._saturated

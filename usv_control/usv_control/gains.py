@@ -72,6 +72,13 @@ class FollowerGains:
     max_velocity_jump: float = field(
         default=0.05, metadata=_doc("velocity step allowed at a corner left sharp, m/s")
     )
+    min_speed: float = field(
+        default=0.1,
+        metadata=_doc(
+            "floor of the scheduled speed, m/s: above the velocity error a "
+            "proportional-only loop leaves in wind, so the boat never stalls"
+        ),
+    )
     end_speed: float = field(
         default=0.1, metadata=_doc("scheduled speed at the end of the path, m/s")
     )
@@ -94,7 +101,7 @@ class FollowerGains:
     )
 
     def __post_init__(self) -> None:
-        for f in fields(self):
+        for f in fields(FollowerGains):  # not a subclass's extra fields
             value = getattr(self, f.name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"{f.name} must be a finite number, got {value!r}")
@@ -104,6 +111,7 @@ class FollowerGains:
             "lateral_accel",
             "longitudinal_accel",
             "max_velocity_jump",
+            "min_speed",
             "end_speed",
             "arrival_radius",
             "search_ahead",
@@ -130,6 +138,8 @@ class FollowerGains:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.drag_feedforward <= 1.0:
             raise ValueError(f"drag_feedforward must be in [0, 1], got {self.drag_feedforward}")
+        if self.min_speed > self.eta:
+            raise ValueError(f"min_speed ({self.min_speed}) must not exceed eta ({self.eta})")
         if self.end_speed > self.eta:
             raise ValueError(f"end_speed ({self.end_speed}) must not exceed eta ({self.eta})")
 

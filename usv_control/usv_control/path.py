@@ -5,10 +5,13 @@ turn segments). The follower tracks a *reference path* built from it: the same p
 every corner replaced by a circular arc of radius ``corner_radius`` tangent to both legs. The
 rounding is bounded and documented:
 
-* the tangent length ``r tan(phi / 2)`` of a corner with deflection ``phi`` is capped at half
-  of each adjacent leg, so fillets never overlap and the path's end points stay where they are;
-* the arc passes within ``r (1 / cos(phi / 2) - 1)`` of the corner vertex (0.41 r at 90 deg) and
-  its distance to the polyline is at most that (``corner_deviation``);
+* a corner with deflection ``phi`` is cut where the arc meets its legs, at the tangent length
+  ``t = min(r tan(phi / 2), r, half of each adjacent leg)`` from the vertex: fillets never
+  overlap, the path's end points stay where they are, and a sharp turn (phi > 90 deg) gets a
+  tighter arc (radius ``t / tan(phi / 2)`` < r) rather than a longer cut;
+* so the rounded path leaves the polyline at most ``t <= r`` before each corner and passes
+  within ``t tan(phi / 4) <= r`` of the vertex (0.41 r at 90 deg): ``corner_deviation`` is the
+  largest such distance of the path;
 * a corner too tight to fillet (a reversal, phi near pi) stays sharp; the speed profile then
   brings the boat almost to rest there.
 
@@ -42,7 +45,12 @@ class PathError(ValueError):
 
 
 def clean_waypoints(points: object) -> np.ndarray:
-    """Validate a path's points and drop consecutive repeats.
+    """Validate a path's points and drop consecutive repeats (see ``clean_waypoints_indexed``)."""
+    return clean_waypoints_indexed(points)[0]
+
+
+def clean_waypoints_indexed(points: object) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a path's points and drop consecutive repeats; also return the kept indices.
 
     Parameters
     ----------
@@ -50,7 +58,8 @@ def clean_waypoints(points: object) -> np.ndarray:
 
     Returns
     -------
-    np.ndarray (M, 2), M >= 2, no two consecutive points closer than ``POINT_TOLERANCE``.
+    (np.ndarray (M, 2), M >= 2, no two consecutive points closer than ``POINT_TOLERANCE``;
+     np.ndarray (M,) of their indices in ``points``)
 
     Raises
     ------
@@ -69,12 +78,11 @@ def clean_waypoints(points: object) -> np.ndarray:
         raise PathError(f"path point {bad} is not finite")
     step = np.hypot(*np.diff(pts, axis=0).T)
     keep = np.concatenate(([True], step > POINT_TOLERANCE))
-    pts = pts[keep]
-    if len(pts) < 2:
+    if np.count_nonzero(keep) < 2:
         raise PathError(
             "path has 1 point" if keep.size == 1 else "path has fewer than 2 distinct points"
         )
-    return pts
+    return pts[keep], np.flatnonzero(keep)
 
 
 @dataclass(frozen=True)
@@ -123,8 +131,13 @@ class ReferencePath:
         turn: np.ndarray,
         leg: np.ndarray,
         deviation: float,
+        source_index: np.ndarray | None = None,
     ) -> None:
         self.waypoints = waypoints
+        #: index in the caller's point list of each waypoint (repeats were dropped)
+        self.source_index = (
+            np.arange(len(waypoints)) if source_index is None else np.asarray(source_index)
+        )
         self.kind = kind
         self.s0 = s0
         self.element_length = length
@@ -150,7 +163,7 @@ class ReferencePath:
         """
         if not (math.isfinite(corner_radius) and corner_radius >= 0.0):
             raise ValueError(f"corner_radius must be >= 0 m, got {corner_radius}")
-        wp = clean_waypoints(points)
+        wp, source_index = clean_waypoints_indexed(points)
         legs = np.diff(wp, axis=0)
         leg_len = np.hypot(legs[:, 0], legs[:, 1])
         leg_dir = legs / leg_len[:, None]
@@ -166,13 +179,13 @@ class ReferencePath:
                 continue
             half = 0.5 * abs(phi)
             tan_half = math.tan(half) if half < 0.5 * math.pi - 1e-9 else math.inf
-            t = min(corner_radius * tan_half, 0.5 * leg_len[i - 1], 0.5 * leg_len[i])
+            t = min(corner_radius * tan_half, corner_radius, 0.5 * leg_len[i - 1], 0.5 * leg_len[i])
             r = t / tan_half if math.isfinite(tan_half) else 0.0
             if r < MIN_FILLET_RADIUS:
                 continue
             cut[i] = t
             corners.append((i, r, phi))
-            deviation = max(deviation, r * (1.0 / math.cos(half) - 1.0))
+            deviation = max(deviation, t * math.tan(0.5 * half))  # vertex to arc midpoint
         corner_at = {i: (r, phi) for i, r, phi in corners}
 
         kinds, starts, dirs, lens, centers, radii, turns, leg_of = [], [], [], [], [], [], [], []
@@ -218,6 +231,7 @@ class ReferencePath:
             turn=np.array(turns),
             leg=np.array(leg_of, dtype=int),
             deviation=deviation,
+            source_index=source_index,
         )
 
     # ------------------------------------------------------------------ evaluation
@@ -350,7 +364,7 @@ class ReferencePath:
 
 
 def polyline_cross_track(
-    waypoints: np.ndarray, track_xy: np.ndarray, back: float = 0.5, ahead: float = 1.0
+    waypoints: np.ndarray, track_xy: np.ndarray, back: float = 1.0, ahead: float = 3.0
 ) -> np.ndarray:
     """Distance (m) of each point of a driven track to a polyline, progress-aware.
 

@@ -9,6 +9,7 @@ without overshooting into the next lane:
 * at a sharp joint (a corner too tight to fillet) with deflection phi: the velocity jump
   2 eta sin(phi / 2) is at most ``max_velocity_jump``; a reversal is taken almost at rest;
 * at the end of the path: eta <= ``end_speed``, then the boat holds position;
+* never below ``min_speed`` (a floor that keeps the boat moving against a headwind);
 * between those, |d(eta^2)/ds| <= 2 a_long (speed changes at bounded acceleration), which
   also makes eta continuous, so its derivative along the motion (feedforward) stays bounded.
 """
@@ -34,6 +35,7 @@ class SpeedProfile:
         longitudinal_accel: float,
         end_speed: float,
         max_velocity_jump: float,
+        min_speed: float = 0.0,
         spacing: float = 0.05,
     ) -> None:
         for name, value in (
@@ -44,6 +46,7 @@ class SpeedProfile:
         ):
             if not value > 0.0:
                 raise ValueError(f"{name} must be > 0, got {value}")
+        floor = min(max(min_speed, 1e-3), cruise_speed)
         end_speed = min(max(end_speed, 1e-3), cruise_speed)
         # (interval start, interval end, speed bound) of every constraint.
         limits: list[tuple[float, float, float]] = [(path.length, path.length, end_speed)]
@@ -65,7 +68,7 @@ class SpeedProfile:
         v2 = np.full(s.shape, cruise_speed**2)
         two_a = 2.0 * longitudinal_accel
         for lo, hi, v in limits:
-            v = min(v, cruise_speed)
+            v = min(max(v, floor), cruise_speed)
             reach = (cruise_speed**2 - v * v) / two_a
             i0, i1 = np.searchsorted(s, [lo - reach, hi + reach], side="left")
             i1 = min(i1 + 1, len(s))

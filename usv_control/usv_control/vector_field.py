@@ -7,6 +7,14 @@ With s the nearest path point to the position x, D = x - s, T the unit tangent a
 and the desired yaw psi_d = atan2(Psi_y, Psi_x) (3.6). Since G^2 + H^2 = 1 and, at an interior
 nearest point, D is normal to T, |Psi| = eta: eta is the commanded speed.
 
+The thesis' norm eta(x(t)) may vary with position. Here the traversal part has the scheduled
+speed eta_t(s) (slow in corners, see ``profile``) while the convergent part keeps the cruise
+norm eta_c: Psi = -eta_c G D/|D| + eta_t H T. Both parts keep their roles (the first points at
+the path, the second along it), and slowing down for a corner never weakens the pull back to
+the path: with a proportional-only velocity loop a 5 m/s wind leaves a velocity error of about
+0.1 m/s, more than a corner's traversal speed, and a field scaled down as a whole would let the
+wind push the boat away from the path there.
+
 The velocity-tracking controller needs dPsi/dt (feedforward M dPsi/dt) and dpsi_d/dt. They are
 computed analytically along the measured motion, not by differencing Psi: at an interior nearest
 point, with the signed offset e = D . N (N the left normal) and curvature kappa,
@@ -77,12 +85,16 @@ def path_field(
     eta: float,
     deta_ds: float,
     k_f: float,
+    eta_convergence: float | None = None,
 ) -> FieldSample:
     """Psi and its rate at ``position`` (m, map) moving at ``velocity`` (m/s, map).
 
-    ``proj`` is the nearest path point (see ``ReferencePath.project``); ``eta`` the field's norm
-    there (m/s) and ``deta_ds`` its slope along the path (1/s); ``k_f`` the convergence gain (1/m).
+    ``proj`` is the nearest path point (see ``ReferencePath.project``); ``eta`` the traversal
+    norm there (m/s) and ``deta_ds`` its slope along the path (1/s); ``k_f`` the convergence
+    gain (1/m); ``eta_convergence`` the convergent part's norm (m/s; None: ``eta``, the thesis'
+    single norm).
     """
+    eta_c = eta if eta_convergence is None else eta_convergence
     tx, ty = float(proj.tangent[0]), float(proj.tangent[1])
     vx, vy = float(velocity[0]), float(velocity[1])
     if proj.interior or proj.distance < 1e-9:
@@ -99,10 +111,22 @@ def path_field(
         h_dot = -g * g_dot / h
         w = kappa * s_dot  # rotation rate of the Frenet frame (rad/s)
         eta_dot = deta_ds * s_dot
-        # Psi = eta (h T - g N);  dT/dt = w N,  dN/dt = -w T
-        dir_x, dir_y = h * tx - g * nx, h * ty - g * ny
-        ddir_x = h_dot * tx + h * w * nx - g_dot * nx + g * w * tx
-        ddir_y = h_dot * ty + h * w * ny - g_dot * ny + g * w * ty
+        eta_c_dot = eta_dot if eta_convergence is None else 0.0  # one norm, or a fixed one
+        # Psi = eta_t h T - eta_c g N;  dT/dt = w N,  dN/dt = -w T
+        psi_x = eta * h * tx - eta_c * g * nx
+        psi_y = eta * h * ty - eta_c * g * ny
+        dpsi_x = (
+            eta_dot * h * tx
+            + eta * (h_dot * tx + h * w * nx)
+            - eta_c_dot * g * nx
+            - eta_c * (g_dot * nx - g * w * tx)
+        )
+        dpsi_y = (
+            eta_dot * h * ty
+            + eta * (h_dot * ty + h * w * ny)
+            - eta_c_dot * g * ny
+            - eta_c * (g_dot * ny - g * w * ty)
+        )
         conv = abs(g)
     else:
         dx, dy = float(position[0] - proj.point[0]), float(position[1] - proj.point[1])
@@ -115,14 +139,12 @@ def path_field(
         g_dot = _TWO_OVER_PI * k_f / (1.0 + kd * kd) * d_dot
         h_dot = -big_g * g_dot / big_h
         dux, duy = (vx - d_dot * ux) / d, (vy - d_dot * uy) / d
-        eta_dot = 0.0  # the nearest point is fixed: s does not move
-        dir_x, dir_y = -big_g * ux + big_h * tx, -big_g * uy + big_h * ty
-        ddir_x = -g_dot * ux - big_g * dux + h_dot * tx
-        ddir_y = -g_dot * uy - big_g * duy + h_dot * ty
+        # The nearest point is fixed (s does not move): eta_t and T are constant.
+        psi_x = -eta_c * big_g * ux + eta * big_h * tx
+        psi_y = -eta_c * big_g * uy + eta * big_h * ty
+        dpsi_x = -eta_c * (g_dot * ux + big_g * dux) + eta * h_dot * tx
+        dpsi_y = -eta_c * (g_dot * uy + big_g * duy) + eta * h_dot * ty
         conv = big_g
-    psi_x, psi_y = eta * dir_x, eta * dir_y
-    dpsi_x = eta_dot * dir_x + eta * ddir_x
-    dpsi_y = eta_dot * dir_y + eta * ddir_y
     yaw, yaw_rate = _yaw_and_rate(psi_x, psi_y, dpsi_x, dpsi_y)
     return FieldSample(
         velocity=np.array([psi_x, psi_y]),

@@ -1,0 +1,156 @@
+#!/usr/bin/env python3
+"""Closed-loop benchmark of path_follower + thrust_allocator cores on the paper lake.
+
+In-process, no DDS: the planner's paper-lake plan (usv_planner.api.plan_mission_file), the
+simulator core (usv_sim.dynamics.HullSimulator, 0.01 s RK4 steps) and the control cores
+(PathFollower.update + ThrustAllocator.allocate at 50 Hz, forces held between cycles), with
+feedback from the TRUE state. Environments come from the simulator's own parameter files:
+"calm" = config/sim.yaml (its default disturbance: light chop, no wind), "wind" = sim.yaml
+overlaid with config/sim_wind.yaml (5 m/s wind, gusts, surface drift).
+
+Per gain file, one JSON line:
+  rmse_m, rmse_wind_m     cross-track RMSE (m) of the true track against the PLANNED polyline
+                          (progress-aware nearest point), every control cycle from start to done
+  max_xte_m, ...          largest cross-track error (m)
+  cycle_ms_median, _p99   follower.update + allocator.allocate wall time per cycle (ms)
+  end_error_m, ...        distance from home 5 s after the follower reported done (m)
+  at_home                 both runs done and ended within 0.1 m of home
+Usage: scripts/run.sh python scripts/bench_control.py [--gains config/a.yaml ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import pathlib
+import sys
+import time
+
+import numpy as np
+import yaml
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+for pkg in ("usv_msgs", "usv_planner", "usv_control", "usv_sim"):
+    sys.path.insert(0, str(ROOT / pkg))
+
+from usv_control.allocation import ThrustAllocator  # noqa: E402
+from usv_control.follower import PathFollower  # noqa: E402
+from usv_control.gains import FollowerGains  # noqa: E402
+from usv_control.path import polyline_cross_track  # noqa: E402
+from usv_planner.api import plan_mission_file  # noqa: E402
+from usv_sim.dynamics import HullSimulator  # noqa: E402
+from usv_sim.environment import EnvironmentConfig  # noqa: E402
+
+MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
+CONTROL_HZ = 50.0
+DT = 0.01
+HOLD_AFTER_DONE = 5.0  # s of station keeping checked at the end
+AT_HOME_TOLERANCE = 0.1  # m
+
+
+def node_params(path: pathlib.Path, node: str) -> dict:
+    """ros__parameters of ``node`` in a ROS parameter file (keys 'node' or '/**/node')."""
+    doc = yaml.safe_load(path.read_text()) or {}
+    for key, value in doc.items():
+        if key.lstrip("/").split("/")[-1] == node:
+            return value.get("ros__parameters", {})
+    raise SystemExit(f"{path}: no parameters for node '{node}'")
+
+
+def load_gains(path: pathlib.Path) -> FollowerGains:
+    params = node_params(path, "path_follower")
+    names = {f.name for f in dataclasses.fields(FollowerGains)}
+    return FollowerGains(**{k: float(v) for k, v in params.items() if k in names})
+
+
+def load_environment(*files: pathlib.Path) -> EnvironmentConfig:
+    env: dict = {}
+    for f in files:
+        env.update(node_params(f, "simulator").get("environment", {}))
+    return EnvironmentConfig(**env)
+
+
+def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> dict:
+    home = np.asarray(plan.mission.home, dtype=float)
+    sim = HullSimulator(environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0)
+    follower = PathFollower(plan.path, gains)
+    allocator = ThrustAllocator()
+    steps = int(round(1.0 / (CONTROL_HZ * DT)))
+    nominal = follower.length / gains.eta
+    track, cycle_ns = [], []
+    done_at = None
+    state = sim.state
+    while sim.time < 3.0 * nominal + 120.0:
+        vel = state.velocity_map
+        t0 = time.perf_counter_ns()
+        out = follower.update(sim.time, state.x, state.y, state.yaw, vel[0], vel[1], state.r)
+        forces = allocator.allocate(out.wrench).forces
+        cycle_ns.append(time.perf_counter_ns() - t0)
+        if done_at is None:
+            track.append((state.x, state.y))
+            if out.done:
+                done_at = sim.time
+        elif sim.time >= done_at + HOLD_AFTER_DONE:
+            break
+        for _ in range(steps):
+            state = sim.step(forces)
+    xte = polyline_cross_track(plan.path, np.array(track))
+    return {
+        "rmse_m": float(np.sqrt(np.mean(xte**2))),
+        "max_xte_m": float(xte.max()),
+        "done": done_at is not None,
+        "mission_s": done_at if done_at is not None else math.nan,
+        "end_error_m": float(math.hypot(state.x - home[0], state.y - home[1])),
+        "cycle_ns": cycle_ns,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--gains",
+        nargs="+",
+        type=pathlib.Path,
+        default=[ROOT / "config" / "gains_sim.yaml", ROOT / "config" / "follower.yaml"],
+        help="path_follower parameter files to compare (default: thesis sim gains, shipped)",
+    )
+    args = ap.parse_args()
+    plan = plan_mission_file(MISSION)
+    cfg = ROOT / "config"
+    calm = load_environment(cfg / "sim.yaml")
+    windy = load_environment(cfg / "sim.yaml", cfg / "sim_wind.yaml")
+    for gains_file in args.gains:
+        gains = load_gains(gains_file)
+        a = run(plan, gains, calm)
+        b = run(plan, gains, windy)
+        ms = np.array(a["cycle_ns"] + b["cycle_ns"]) * 1e-6
+        line = {
+            "bench": "control",
+            "gains": str(gains_file.relative_to(ROOT) if gains_file.is_absolute() else gains_file),
+            "mission": MISSION.name,
+            "path_length_m": round(float(plan.stats["length_m"]), 2),
+            "turns": int(plan.stats["turns"]),
+            "rmse_m": round(a["rmse_m"], 4),
+            "rmse_wind_m": round(b["rmse_m"], 4),
+            "max_xte_m": round(a["max_xte_m"], 4),
+            "max_xte_wind_m": round(b["max_xte_m"], 4),
+            "cycle_ms_median": round(float(np.median(ms)), 4),
+            "cycle_ms_p99": round(float(np.percentile(ms, 99)), 4),
+            "cycles": int(ms.size),
+            "mission_s": round(a["mission_s"], 1),
+            "mission_wind_s": round(b["mission_s"], 1),
+            "end_error_m": round(a["end_error_m"], 4),
+            "end_error_wind_m": round(b["end_error_m"], 4),
+            "at_home": bool(
+                a["done"]
+                and b["done"]
+                and max(a["end_error_m"], b["end_error_m"]) <= AT_HOME_TOLERANCE
+            ),
+        }
+        print(json.dumps(line), flush=True)
+
+
+if __name__ == "__main__":
+    main()

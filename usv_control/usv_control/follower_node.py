@@ -1,0 +1,276 @@
+"""ROS 2 node ``path_follower``: plan + odometry -> body wrench, at a fixed rate (sim time aware).
+
+Subscribes ``coverage/plan`` (usv_msgs/CoveragePlan, latched) or, with ``path_source: path``,
+``coverage/path`` (nav_msgs/Path, latched), and ``odometry/filtered`` (nav_msgs/Odometry, pose
+in map, twist in base_link). Publishes ``cmd_wrench`` (geometry_msgs/WrenchStamped, base_link)
+and ``follower/status`` (usv_msgs/FollowerStatus) every cycle of a ``rate_hz`` timer on the
+node's clock, so with ``use_sim_time`` it runs on /clock.
+
+Zero wrench, with the reason in the status, when: no path yet (IDLE), the path is unusable
+(FAULT), no odometry yet, odometry older than ``odom_timeout`` (node clock), its position
+standard deviation above ``max_position_std``, or its values not finite (STOPPED). A new plan
+replaces the current one and the boat restarts from its start. The algorithms live in
+usv_control.follower; this module only converts messages and keeps time.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
+from rclpy.node import Node
+from usv_common import frames, topics
+from usv_common.frames import quaternion_to_yaw
+from usv_common.ros.node import main_for
+from usv_common.ros.params import declare_config
+from usv_common.ros.qos import COMMAND, LATCHED
+
+from usv_control.follower import FollowerOutput, FollowerState, PathFollower
+from usv_control.gains import FollowerGains
+from usv_msgs.msg import CoveragePlan, FollowerStatus
+
+#: Seconds (wall) between two logs of the same kind of rejected message.
+LOG_PERIOD = 2.0
+
+
+@dataclass
+class FollowerNodeConfig(FollowerGains):
+    """The follower's gains (FollowerGains) plus the node's own parameters."""
+
+    rate_hz: float = field(default=50.0, metadata={"doc": "control rate on the node clock, Hz"})
+    odom_timeout: float = field(
+        default=0.5, metadata={"doc": "older odometry stops the boat (node clock), s"}
+    )
+    max_position_std: float = field(
+        default=0.5, metadata={"doc": "larger odometry position std stops the boat, m"}
+    )
+    path_source: str = field(
+        default="plan",
+        metadata={"doc": "'plan': coverage/plan (CoveragePlan); 'path': nav_msgs/Path"},
+    )
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.rate_hz > 0.0:
+            raise ValueError(f"rate_hz must be > 0, got {self.rate_hz}")
+        if not self.odom_timeout > 0.0:
+            raise ValueError(f"odom_timeout must be > 0, got {self.odom_timeout}")
+        if not self.max_position_std > 0.0:
+            raise ValueError(f"max_position_std must be > 0, got {self.max_position_std}")
+        if self.path_source not in ("plan", "path"):
+            raise ValueError(f"path_source must be 'plan' or 'path', got {self.path_source!r}")
+
+
+@dataclass(frozen=True)
+class _Odom:
+    received: float  # s, node clock
+    stamp: float  # s, header
+    x: float
+    y: float
+    yaw: float
+    vx: float  # m/s, map
+    vy: float
+    yaw_rate: float
+    position_std: float  # m
+
+
+def _is_base_link(frame_id: str) -> bool:
+    return frame_id in ("", frames.BASE_LINK) or frame_id.endswith("/" + frames.BASE_LINK)
+
+
+def _is_map(frame_id: str) -> bool:
+    return frame_id in ("", frames.MAP) or frame_id.endswith("/" + frames.MAP)
+
+
+class PathFollowerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("path_follower")
+        self.cfg = declare_config(self, FollowerNodeConfig)
+        self.follower: PathFollower | None = None
+        self.segment_starts: list[int] = []
+        self.source_index: np.ndarray | None = None
+        self.plan_key: tuple | None = None
+        self.odom: _Odom | None = None
+        self.last_state: FollowerState | None = None
+        self._last_log: dict[str, float] = {}
+        if self.cfg.path_source == "plan":
+            self.create_subscription(CoveragePlan, topics.COVERAGE_PLAN, self.on_plan, LATCHED)
+            source = topics.COVERAGE_PLAN
+        else:
+            self.create_subscription(PathMsg, topics.COVERAGE_PATH, self.on_path, LATCHED)
+            source = topics.COVERAGE_PATH
+        self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, COMMAND)
+        self.wrench_pub = self.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
+        self.status_pub = self.create_publisher(FollowerStatus, topics.FOLLOWER_STATUS, COMMAND)
+        self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self.on_timer)
+        self.get_logger().info(
+            f"path_follower: {self.cfg.rate_hz:g} Hz, path from {source}, eta {self.cfg.eta:g} m/s,"
+            f" k_f {self.cfg.k_f:g}, corner radius {self.cfg.corner_radius:g} m"
+        )
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _throttled(self, key: str, text: str) -> None:
+        """Warn at most once per LOG_PERIOD (wall) per kind of problem."""
+        now = time.monotonic()
+        if now - self._last_log.get(key, -math.inf) >= LOG_PERIOD:
+            self._last_log[key] = now
+            self.get_logger().warning(text)
+
+    # ------------------------------------------------------------------ inputs
+    def on_plan(self, msg: CoveragePlan) -> None:
+        starts = [int(seg.start_index) for seg in msg.segments]
+        self._new_path(msg.path, f"plan '{msg.mission_name}'", starts)
+
+    def on_path(self, msg: PathMsg) -> None:
+        self._new_path(msg, "path", [])
+
+    def _new_path(self, path: PathMsg, what: str, segment_starts: list[int]) -> None:
+        if not _is_map(path.header.frame_id):
+            self.follower = PathFollower([], self.cfg)
+            self.follower.reject(f"{what} is in frame '{path.header.frame_id}', not map")
+            self.plan_key = None
+            self.get_logger().error(self.follower.fault)
+            return
+        points = np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses], float)
+        points = points.reshape(-1, 2)
+        key = (path.header.stamp.sec, path.header.stamp.nanosec, points.tobytes())
+        if key == self.plan_key:
+            return  # the same plan delivered again (latched re-delivery): keep going
+        self.plan_key = key
+        self.follower = PathFollower(points, self.cfg)
+        self.segment_starts = sorted(segment_starts)
+        ref = self.follower.path
+        if ref is None:
+            self.get_logger().error(f"{what} rejected: {self.follower.fault}")
+            return
+        self.source_index = ref.source_index
+        self.get_logger().info(
+            f"new {what}: {len(points)} points, {ref.length:.1f} m; following from its start"
+            f" (corners rounded within {ref.corner_deviation:.3f} m)"
+        )
+
+    def on_odometry(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        q = msg.pose.pose.orientation
+        tw = msg.twist.twist
+        values = (p.x, p.y, q.x, q.y, q.z, q.w, tw.linear.x, tw.linear.y, tw.angular.z)
+        if not all(math.isfinite(v) for v in values):
+            self._throttled("odom_nan", "odometry rejected: not finite")
+            self.odom = None
+            return
+        if not _is_map(msg.header.frame_id) or not _is_base_link(msg.child_frame_id):
+            self._throttled(
+                "odom_frame",
+                f"odometry rejected: frames '{msg.header.frame_id}' -> '{msg.child_frame_id}'"
+                " (expected map -> base_link)",
+            )
+            return
+        cov = msg.pose.covariance
+        var = max(cov[0], cov[7])
+        if not math.isfinite(var):
+            self._throttled("odom_cov", "odometry rejected: covariance not finite")
+            self.odom = None
+            return
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self.odom is not None and stamp < self.odom.stamp:
+            self._throttled("odom_order", "odometry rejected: older than the previous message")
+            return
+        yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        c, s = math.cos(yaw), math.sin(yaw)
+        u, v = tw.linear.x, tw.linear.y  # base_link (nav_msgs convention)
+        self.odom = _Odom(
+            received=self._now(),
+            stamp=stamp,
+            x=p.x,
+            y=p.y,
+            yaw=yaw,
+            vx=c * u - s * v,
+            vy=s * u + c * v,
+            yaw_rate=tw.angular.z,
+            position_std=math.sqrt(max(var, 0.0)),
+        )
+
+    # ------------------------------------------------------------------ control cycle
+    def on_timer(self) -> None:
+        now = self._now()
+        out = self._cycle(now)
+        stamp = self.get_clock().now().to_msg()
+        wrench = WrenchStamped()
+        wrench.header.stamp = stamp
+        wrench.header.frame_id = frames.BASE_LINK
+        wrench.wrench.force.x = float(out.wrench[0])
+        wrench.wrench.force.y = float(out.wrench[1])
+        wrench.wrench.torque.z = float(out.wrench[2])
+        self.wrench_pub.publish(wrench)
+        status = FollowerStatus()
+        status.header.stamp = stamp
+        status.header.frame_id = frames.MAP
+        status.state = int(out.state)
+        status.done = bool(out.done)
+        status.cross_track_error = float(out.cross_track_error)
+        status.along_track = float(out.along_track)
+        status.path_length = float(out.path_length)
+        status.progress = float(out.progress)
+        status.segment_index = self._segment_index(out.waypoint)
+        status.yaw_error = float(out.yaw_error)
+        status.speed = float(out.speed)
+        status.message = out.message
+        self.status_pub.publish(status)
+        self._log_transition(out)
+
+    def _cycle(self, now: float) -> FollowerOutput:
+        f = self.follower
+        if f is None:
+            source = (
+                topics.COVERAGE_PLAN if self.cfg.path_source == "plan" else topics.COVERAGE_PATH
+            )
+            return FollowerOutput(
+                wrench=np.zeros(3),
+                cross_track_error=0.0,
+                along_track=0.0,
+                progress=0.0,
+                done=False,
+                state=FollowerState.IDLE,
+                message=f"waiting for a path on {source}",
+            )
+        odom = self.odom
+        if odom is None:
+            return f.halt("no valid odometry on " + topics.ODOMETRY)
+        age = now - odom.received
+        if abs(age) > self.cfg.odom_timeout:
+            return f.halt(f"odometry stale: {age:.2f} s old (limit {self.cfg.odom_timeout:g} s)")
+        if odom.position_std > self.cfg.max_position_std:
+            return f.halt(
+                f"odometry too uncertain: position std {odom.position_std:.2f} m"
+                f" (limit {self.cfg.max_position_std:g} m)"
+            )
+        return f.update(now, odom.x, odom.y, odom.yaw, odom.vx, odom.vy, odom.yaw_rate)
+
+    def _segment_index(self, waypoint: int) -> int:
+        if not self.segment_starts or self.source_index is None:
+            return 0
+        original = int(self.source_index[min(waypoint, len(self.source_index) - 1)])
+        return max(0, bisect.bisect_right(self.segment_starts, original) - 1)
+
+    def _log_transition(self, out: FollowerOutput) -> None:
+        # Log state changes (not every new figure in the same state's message).
+        if out.state == self.last_state:
+            return
+        self.last_state = out.state
+        text = f"{out.state.name}: {out.message}"
+        if out.state in (FollowerState.STOPPED, FollowerState.FAULT):
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
+
+
+main = main_for(PathFollowerNode)
