@@ -6,9 +6,9 @@ simulator:
   ros__parameters:
     # --- pacing and outputs ------------------------------------------------------------------
     real_time_factor: 1.0       # sim s per wall s; 10 for CI missions; <= 0 = as fast as possible
-    tick_hz: 200.0              # wall rate of the pacing timer (Hz): batch = rtf * dt_wall steps
+    batch_time: 0.02            # sim s per wall tick (tick = batch_time / factor, >= 1 ms):
+                                # commands act within the same sim delay at every factor
     max_steps_per_tick: 100     # cap per tick; when behind, the sim slows instead of bursting
-    fast_batch_steps: 5         # steps per tick when real_time_factor <= 0 (bounds command lag)
     dt: 0.01                    # RK4 physics step (s); every rate below must divide 1/dt
     clock_hz: 100.0             # /clock in sim time: 2 updates per period of a 50 Hz timer
     ground_truth_hz: 50.0       # sim/ground_truth (nav_msgs/Odometry, map -> base_link)
@@ -28,7 +28,8 @@ simulator:
     max_command_age: 0.5        # reject stamps older (or newer) than this vs sim time, s
     max_command_force: 100.0    # N; above = absurd, rejected (10x the 10 N thruster limit);
                                 # below it, forces beyond the thruster limits saturate (physics)
-    wait_for_command_publisher: false  # hold sim time at 0 until the allocator is up
+    wait_for_command_publisher: false  # hold sim time at 0 until thrusters/command has a
+                                       # publisher (the allocator) and /clock a subscriber
     status_period: 10.0         # wall s between "achieved real-time factor" logs
 
     # --- the lake (thesis eq. 5.1-5.2 structure) ---------------------------------------------

@@ -5,11 +5,11 @@ Subscribes ``thrusters/command`` (usv_msgs/ThrusterCommand, N per thruster). Pub
 gps_link, SENSOR QoS), ``sim/ground_truth`` (nav_msgs/Odometry map -> base_link, twist in
 base_link) and ``/clock`` (rosgraph_msgs/Clock). Every stamp is sim time.
 
-Pacing: a STEADY (wall) timer at ``tick_hz``; each tick runs the batch of physics steps that
-brings sim time to ``real_time_factor`` x elapsed wall time (the physics lives in
-usv_sim.simulation, not here). The node never paces on ROS time: it is the source of /clock,
-so it works whether or not ``use_sim_time`` is set on it. When it cannot keep up it re-anchors
-instead of bursting to catch up, and logs the achieved factor.
+Pacing: a STEADY (wall) timer every ``batch_time / real_time_factor`` wall seconds; each tick
+runs the batch of physics steps that brings sim time to ``real_time_factor`` x elapsed wall
+time (the physics lives in usv_sim.simulation, not here). The node never paces on ROS time:
+it is the source of /clock, so it works whether or not ``use_sim_time`` is set on it. When it
+cannot keep up it re-anchors instead of bursting to catch up, and logs the achieved factor.
 
 /clock rate (``clock_hz``, default 100 Hz sim): a downstream 50 Hz sim-time timer sees two
 clock updates per period, so it fires on time to one clock quantum (10 ms sim); at factor 10
@@ -46,6 +46,10 @@ from usv_sim.simulation import CommandGate, CommandLimits, Simulation, StepOutpu
 #: Wall seconds between two logs of the same kind of command rejection.
 REJECTION_LOG_PERIOD = 2.0
 
+#: Shortest wall period of the pacing timer (s): above a factor of batch_time / MIN_TICK the
+#: batches grow instead of the tick rate.
+MIN_TICK = 0.001
+
 
 @dataclass(frozen=True)
 class SimulatorConfig:
@@ -54,12 +58,12 @@ class SimulatorConfig:
     real_time_factor: float = field(
         default=1.0, metadata={"doc": "sim seconds per wall second; <= 0 = as fast as possible"}
     )
-    tick_hz: float = field(default=200.0, metadata={"doc": "wall rate of the pacing timer, Hz"})
+    batch_time: float = field(
+        default=0.02,
+        metadata={"doc": "sim s per wall tick (tick = batch_time / factor, >= 1 ms wall), s"},
+    )
     max_steps_per_tick: int = field(
         default=100, metadata={"doc": "cap on physics steps per tick (re-anchor beyond), -"}
-    )
-    fast_batch_steps: int = field(
-        default=5, metadata={"doc": "steps per tick when real_time_factor <= 0, -"}
     )
     dt: float = field(default=0.01, metadata={"doc": "physics step (RK4), s"})
     clock_hz: float = field(default=100.0, metadata={"doc": "/clock rate in sim time, Hz"})
@@ -90,18 +94,23 @@ class SimulatorConfig:
     )
     wait_for_command_publisher: bool = field(
         default=False,
-        metadata={"doc": "hold sim time at 0 until a thrusters/command publisher is seen"},
+        metadata={
+            "doc": "hold sim time at 0 until thrusters/command has a publisher and /clock "
+            "a subscriber"
+        },
     )
     status_period: float = field(
         default=10.0, metadata={"doc": "wall seconds between achieved-factor logs"}
     )
 
     def __post_init__(self) -> None:
-        for name in ("tick_hz", "dt", "clock_hz", "ground_truth_hz", "status_period"):
+        for name in ("batch_time", "dt", "clock_hz", "ground_truth_hz", "status_period"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.max_steps_per_tick < 1 or self.fast_batch_steps < 1:
-            raise ValueError("max_steps_per_tick and fast_batch_steps must be >= 1")
+        if self.max_steps_per_tick < 1:
+            raise ValueError("max_steps_per_tick must be >= 1")
+        if self.batch_time < self.dt:
+            raise ValueError(f"batch_time {self.batch_time} s must be >= dt {self.dt} s")
 
 
 def _stamp(time_ns: int) -> Time:
@@ -176,7 +185,10 @@ class SimulatorNode(Node):
         self._status = (time.monotonic(), 0.0)
         self._last_hold_clock = 0.0
         self._publish_clock(0)
-        period = 1e-4 if self._fast else 1.0 / cfg.tick_hz
+        # A fixed SIM-time batch per tick makes command latency, counted in sim time, the same
+        # at every factor (what keeps use_sim_time nodes' behaviour factor-independent).
+        self._fast_steps = max(1, int(round(cfg.batch_time / cfg.dt)))
+        period = 1e-4 if self._fast else max(MIN_TICK, cfg.batch_time / cfg.real_time_factor)
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         rtf = "as fast as possible" if self._fast else f"{cfg.real_time_factor:g}"
         self.get_logger().info(
@@ -184,7 +196,7 @@ class SimulatorNode(Node):
             f"factor {rtf}; imu {'on' if cfg.enable_imu else 'off'}, gps "
             f"{gps_cfg.mode if cfg.enable_gps else 'off'}; wind {env.wind_speed:g} m/s; "
             f"current ({env.current_velocity[0]:g}, {env.current_velocity[1]:g}) m/s"
-            + ("; sim time held at 0 until a thrusters/command publisher appears" * self._holding)
+            + ("; sim time held at 0 until a command publisher appears" * self._holding)
         )
 
     # -- commands ------------------------------------------------------------------------------
@@ -209,16 +221,21 @@ class SimulatorNode(Node):
     def _tick(self) -> None:
         now = time.monotonic()
         if self._holding:
-            if self.count_publishers(topics.THRUSTER_COMMAND) == 0:
+            if not (
+                self.count_publishers(topics.THRUSTER_COMMAND)
+                and self.count_subscribers(topics.CLOCK)
+            ):
                 if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
                     self._publish_clock(0)
                     self._last_hold_clock = now
                 return
             self._holding = False
-            self.get_logger().info("thrusters/command publisher seen: sim time runs")
+            self.get_logger().info(
+                "thrusters/command publisher and /clock subscriber seen: running"
+            )
         sim = self.sim
         if self._fast:
-            steps = self.cfg.fast_batch_steps
+            steps = self._fast_steps
         else:
             if self._anchor is None:
                 self._anchor = (now, sim.time)
@@ -236,7 +253,8 @@ class SimulatorNode(Node):
             self._timed_out = timed_out
             if timed_out:
                 self.get_logger().warning(
-                    f"no valid thruster command for {self.cfg.command_timeout} s (sim): thrust zero"
+                    f"no valid thruster command for {self.cfg.command_timeout} s: thrust zero "
+                    f"from sim time {sim.time:.3f} s"
                 )
             else:
                 self.get_logger().info("thruster commands received")
@@ -255,14 +273,15 @@ class SimulatorNode(Node):
 
     # -- output --------------------------------------------------------------------------------
     def _publish(self, out: StepOutput) -> None:
+        # Clock first: a node then never holds data stamped later than its own time.
+        if out.clock:
+            self._publish_clock(out.time_ns)
         if out.imu is not None:
             self._publish_imu(out.time_ns, out.imu)
         if out.gps is not None:
             self._publish_gps(out.time_ns, out.gps)
         if out.ground_truth:
             self._publish_truth(out)
-        if out.clock:
-            self._publish_clock(out.time_ns)
 
     def _publish_clock(self, time_ns: int) -> None:
         self._clock_msg.clock = _stamp(time_ns)
