@@ -152,7 +152,7 @@ def _monotone_pieces(polygon: Polygon, sweep_angle: float) -> list[Polygon]:
     """Fallback for a cell that is not sweep-monotone: slabs between its vertices' sweep-frame
     heights (trapezoids, convex, so every lane crosses each in one segment)."""
     c, s = math.cos(-sweep_angle), math.sin(-sweep_angle)
-    coords = np.asarray(polygon.exterior.coords)
+    coords = np.vstack([np.asarray(r.coords) for r in [polygon.exterior, *polygon.interiors]])
     ys = np.unique(np.round(coords[:, 0] * s + coords[:, 1] * c, 9))
     local = shapely.affinity.rotate(polygon, -sweep_angle, origin=(0, 0), use_radians=True)
     minx, _, maxx, _ = local.bounds
@@ -322,8 +322,7 @@ def plan_mission(
     cells: list[_CellWork] = []
     for region_id, piece in enumerate(reachable):
         for cell in decompose(piece, w):
-            for poly, angle, alt in _monotone_cells(cell):
-                lanes = sweep_lanes(poly, angle, w)
+            for poly, angle, alt, lanes in _monotone_cells(cell, w):
                 routes = [route_from_lanes(poly, angle, lanes, c) for c in CORNERS]
                 cells.append(_CellWork(region_id, poly, angle, alt, routes))
 
@@ -435,19 +434,28 @@ def plan_mission(
     )
 
 
-def _monotone_cells(cell) -> list[tuple[Polygon, float, float]]:
-    """(polygon, sweep angle, altitude) of a decomposition cell; split if not sweep-monotone."""
+def _monotone_cells(cell, spacing: float) -> list[tuple[Polygon, float, float, list]]:
+    """(polygon, sweep angle, altitude, lanes) of a decomposition cell; a cell some lane crosses
+    twice (not sweep-monotone) is split into slabs that every lane crosses once."""
     poly = shapely.geometry.polygon.orient(cell.polygon, 1.0)
     angle = float(cell.sweep_angle) % math.pi
     try:
-        sweep_lanes(poly, angle, 1.0)
-        return [(poly, angle, float(cell.altitude))]
+        return [(poly, angle, float(cell.altitude), sweep_lanes(poly, angle, spacing))]
     except NotMonotoneError:
         out = []
-        for piece in _monotone_pieces(poly, angle):
-            piece = shapely.geometry.polygon.orient(piece, 1.0)
-            local = shapely.affinity.rotate(piece, -angle, origin=(0, 0), use_radians=True)
-            out.append((piece, angle, local.bounds[3] - local.bounds[1]))
+        for slab in _monotone_pieces(poly, angle):
+            try:
+                pieces = [(slab, sweep_lanes(slab, angle, spacing))]
+            except NotMonotoneError:
+                # rounding left a notch in the slab: its triangles are convex
+                tris = polygons_of(shapely.constrained_delaunay_triangles(slab))
+                pieces = [
+                    (t, sweep_lanes(t, angle, spacing)) for t in tris if t.area > MIN_PIECE_AREA
+                ]
+            for piece, lanes in pieces:
+                piece = shapely.geometry.polygon.orient(piece, 1.0)
+                local = shapely.affinity.rotate(piece, -angle, origin=(0, 0), use_radians=True)
+                out.append((piece, angle, local.bounds[3] - local.bounds[1], lanes))
         return out
 
 
