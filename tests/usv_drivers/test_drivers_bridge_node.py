@@ -199,3 +199,23 @@ def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, r
     t_arm = h.send([5.0] * 4, 0.3)
     time.sleep(0.1)
     assert [1791] * 4 in [p for t, p in frames(record, t_arm - 0.1) if t <= t_arm]
+
+
+def test_bridge_over_udp_loopback(tmp_path, node_process, ros_node):
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    record = tmp_path / "udp.jsonl"
+    standin = node_process("usv_drivers", "teensy_standin",
+                           args=["--udp", f"127.0.0.1:{port}", "--record", str(record)])
+    assert standin.wait_for_output("listening", 10.0)
+    node_process("usv_drivers", "teensy_bridge", params_files=[CONFIG / "teensy_bridge.yaml"],
+                 params={"device": f"udpout:127.0.0.1:{port}"})
+    h = Harness(ros_node)
+    assert ros_node.spin_until(lambda: h.link_level() == 0, 15.0), h.diag[-2:]
+    assert ros_node.spin_until(lambda: h.cmd.get_subscription_count() > 0, 5.0)
+    t0 = h.send([2.5, 2.5, 2.5, 2.5], 0.3)
+    time.sleep(0.1)
+    assert [1715] * 4 in [p for t, p in frames(record, t0 - 0.3)]

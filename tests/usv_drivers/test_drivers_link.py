@@ -1,0 +1,108 @@
+"""Byte links: endpoint parsing, UDP on loopback both ways, reconnection, bad parameters."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+from drivers_support import CONFIG, PtyPeer
+
+from usv_drivers.link import LinkRunner, SerialTransport, UdpTransport, make_transport
+
+
+def test_endpoint_strings():
+    assert isinstance(make_transport("/dev/ttyACM0", 115200), SerialTransport)
+    udp = make_transport("udpin:127.0.0.1:14550")
+    assert isinstance(udp, UdpTransport) and udp.mode == "udpin"
+    for bad in ("", "udpin:127.0.0.1", "udpout:host:99999", "udpin::14550"):
+        with pytest.raises(ValueError):
+            make_transport(bad)
+    with pytest.raises(ValueError, match="baud"):
+        make_transport("/dev/ttyUSB0", 0)
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_udp_links_talk_both_ways_on_loopback():
+    port = _free_port()
+    got_server, got_client = [], []
+    server = LinkRunner(make_transport(f"udpin:127.0.0.1:{port}"),
+                        lambda d, t: got_server.append(d))
+    client = LinkRunner(make_transport(f"udpout:127.0.0.1:{port}"),
+                        lambda d, t: got_client.append(d))
+    server.start()
+    client.start()
+    try:
+        deadline = time.monotonic() + 5.0
+        while not (server.status().connected and client.status().connected):
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        assert client.write(b"ping")
+        while not got_server:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        assert server.write(b"pong")  # replies to the last sender
+        while not got_client:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        assert (b"".join(got_server), b"".join(got_client)) == (b"ping", b"pong")
+        assert client.status().bytes_tx == 4 and server.status().bytes_rx == 4
+    finally:
+        client.stop()
+        server.stop()
+
+
+def test_serial_link_waits_for_the_device_and_reconnects(tmp_path):
+    link = tmp_path / "dev"
+    got: list[bytes] = []
+    runner = LinkRunner(make_transport(str(link), 115200), lambda d, t: got.append(d),
+                        reconnect_period=0.05)
+    runner.start()
+    try:
+        time.sleep(0.2)
+        status = runner.status()
+        assert not status.connected and "no such device" in status.last_error
+        for expected_connects in (1, 2):
+            peer = PtyPeer(link)
+            deadline = time.monotonic() + 5.0
+            while runner.status().connects < expected_connects:
+                assert time.monotonic() < deadline, runner.status()
+                time.sleep(0.02)
+            peer.write(b"hello")
+            while b"hello" not in b"".join(got):
+                assert time.monotonic() < deadline
+                time.sleep(0.02)
+            got.clear()
+            peer.close()  # unplugged
+            while runner.status().connected:
+                assert time.monotonic() < deadline
+                time.sleep(0.02)
+        assert not runner.write(b"x")
+    finally:
+        runner.stop()
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(
+    "exe, params, message",
+    [
+        ("teensy_bridge", {"thruster_2.forward_pulse": [1530.0, 1520.0]}, "thruster curve"),
+        ("teensy_bridge", {"device": "udpout:nowhere"}, "device"),
+        ("pixhawk_imu", {"imu_message": "RAW_IMU"}, "imu_message"),
+        ("rtk_gps", {"replay_file": "/nonexistent/lake.nmea"}, "replay_file"),
+    ],
+)
+def test_bad_parameters_exit_2_with_one_line(node_process, exe, params, message):
+    config = CONFIG / f"{exe}.yaml"
+    proc = node_process("usv_drivers", exe, params_files=[config], params=params)
+    deadline = time.monotonic() + 15.0
+    while proc.alive() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    out = proc.output()
+    assert proc.stop() == 2
+    assert message in out and "Traceback" not in out, out
