@@ -1,8 +1,20 @@
-"""Convex decomposition of a cleanable region into sweep cells.
+"""Decomposition of a cleanable region into sweep cells (thesis 2.2-2.3), map frame, metres.
 
-First version: vertex clean-up, then a Hertel-Mehlhorn decomposition (constrained Delaunay
-triangulation, diagonals removed greedily while both neighbours stay convex; at most 4x the
-minimum piece count). The exact Keil dynamic programme and MSA merging replace it next.
+``decompose_region(region, lane_spacing)`` is the pipeline:
+
+1. Clean-up (``clean_polygon``): CCW shell, CW holes; duplicate and (nearly) collinear vertices
+   dropped. The boundary moves outward by at most ``CLEAN_RTOL`` x diameter (rounding; the
+   safety margin is never eaten) and inward by at most ``SIMPLIFY_FRACTION`` x lane spacing.
+2. Holes (``split_holes``): cut to simple polygons along diagonals (two per hole).
+3. Keil's minimal convex decomposition of each simple polygon (``keil_decomposition``): exact,
+   a dynamic programme over vertex pairs, O(n r^2) pairs x splits for n vertices, r reflex.
+   Hertel-Mehlhorn (``_hertel_mehlhorn``) is only a guarded fallback (slivers narrower than
+   the tolerance, more than ``KEIL_MAX_VERTICES`` vertices); ``Decomposition.exact`` says so.
+4. MSA merging (``usv_planner.merging``), then per cell the sweep angle of least altitude among
+   the directions in which it is monotone (for a convex cell: Algorithm 1).
+
+Tolerances: ``ANGLE_TOL`` (sine) decides straight vs reflex and strictness of diagonal cones;
+diagonals must clear other vertices and edges by ``CLEAN_RTOL`` x diameter.
 """
 
 from __future__ import annotations
@@ -16,7 +28,7 @@ from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon
 from shapely.geometry.polygon import orient
 from shapely.ops import split
 
-from usv_planner.merging import merge_adjacent_cells, merge_pieces
+from usv_planner.merging import cell_cost, merge_adjacent_cells, merge_pieces
 from usv_planner.sweep import exterior_xy, min_altitude_direction
 
 CLEAN_RTOL = 1e-9
@@ -314,11 +326,13 @@ def _collinear_chains(
     return out
 
 
-def keil_decomposition(xy: np.ndarray, tol: float) -> list[list[int]]:
+def keil_decomposition(xy: np.ndarray, tol: float, start: int = 0) -> list[list[int]]:
     """Minimum-size convex decomposition of the simple CCW polygon ``xy`` (K, 2) by diagonals.
 
     Returns the pieces as lists of vertex indices (each in CCW order). Exact: the piece count is
-    the minimum over all decompositions whose cuts are diagonals (no Steiner points).
+    the minimum over all decompositions whose cuts are diagonals (no Steiner points). ``start``
+    picks the reflex vertex the programme is rooted at; different roots break ties between
+    minimal decompositions differently.
 
     The programme (after Keil 1985; Keil & Snoeyink 2002). Vertices are renumbered so that 0 is
     reflex. For a diagonal (i, j), i < j, with a reflex end, P(i, j) is the sub-polygon
@@ -338,7 +352,8 @@ def keil_decomposition(xy: np.ndarray, tol: float) -> list[list[int]]:
     reflex = reflex_mask(xy)
     if not reflex.any():
         return [list(range(n))]
-    shift = int(np.flatnonzero(reflex)[0])
+    reflex_ids = np.flatnonzero(reflex)
+    shift = int(reflex_ids[start % len(reflex_ids)])
     rxy = np.roll(xy, -shift, axis=0)
     rref = np.roll(reflex, -shift)
     diag = diagonal_matrix(rxy, rref, tol)
@@ -511,7 +526,7 @@ def _pick_cut(
     return None
 
 
-def split_holes(polygon: Polygon) -> list[Polygon]:
+def split_holes(polygon: Polygon, opposite: bool = True) -> list[Polygon]:
     """Reduce a polygon with holes to simple polygons by cutting along diagonals.
 
     Reduction (documented choice; minimum convex partition with holes is NP-hard, Lingas 1982):
@@ -521,6 +536,10 @@ def split_holes(polygon: Polygon) -> list[Polygon]:
     targets (a cut between two reflex vertices resolves both). Two cuts to the shell split the
     polygon in two; two cuts to another hole split off the strip between them and join the two
     holes. Either way the number of holes drops by one, so this ends after at most 2h cuts.
+    The second cut starts from a reflex vertex of H on the far side of H from the first one
+    (``opposite``: direction from H's centroid at least 120 degrees away, relaxed to 90 and then
+    to any if blocked) or merely a quarter of H's ring away (``opposite=False``); which works
+    better depends on the region, so ``decompose_region`` tries both.
     The cuts are fixed diagonals of the final decomposition: each simple part is then
     decomposed exactly (Keil), so the piece count is minimal *given the cuts*, not overall.
     """
@@ -547,10 +566,24 @@ def split_holes(polygon: Polygon) -> list[Polygon]:
                 continue
             a = h_reflex[first[0]]
             cut1 = LineString([hole[a], t_xy[first[1]]])
-            # The second cut leaves the hole from a vertex away from the first one.
-            ring_gap = np.minimum((h_reflex - a) % len(hole), (a - h_reflex) % len(hole))
-            far = h_reflex[ring_gap >= max(1, min(len(hole) // 4, ring_gap.max()))]
-            second = _pick_cut(p, hole[far], t_xy, t_ref, cut1)
+            # The second cut leaves the hole on its far side (seen from its centroid), so the
+            # two parts each wrap half of it: the widest opening first, narrower if blocked.
+            centre = hole.mean(axis=0)
+            da = hole[a] - centre
+            db = hole[h_reflex] - centre
+            cosine = (db @ da) / (np.hypot(*db.T) * math.hypot(*da) + 1e-300)
+            if opposite:
+                choices = [cosine <= limit for limit in (-0.5, 0.0, 0.999)]
+            else:
+                gap = np.minimum((h_reflex - a) % len(hole), (a - h_reflex) % len(hole))
+                choices = [gap >= max(1, min(len(hole) // 4, int(gap.max())))]
+            second = None
+            for choice in choices:
+                far = h_reflex[choice & (h_reflex != a)]
+                if len(far):
+                    second = _pick_cut(p, hole[far], t_xy, t_ref, cut1)
+                if second is not None:
+                    break
             if second is None:
                 continue
             cut2 = LineString([hole[far[second[0]]], t_xy[second[1]]])
@@ -573,7 +606,7 @@ def _is_convex_ring(xy: np.ndarray) -> bool:
     return bool(np.all(_turn_sines(xy) >= -ANGLE_TOL))
 
 
-def convex_pieces(polygon: Polygon, tol: float) -> tuple[list[list[int]], bool]:
+def convex_pieces(polygon: Polygon, tol: float, start: int = 0) -> tuple[list[list[int]], bool]:
     """Keil pieces (vertex-index lists) of a clean simple CCW polygon, and whether exact.
 
     The pieces are checked (convex, areas add up); if the check fails (near-degenerate slivers
@@ -584,7 +617,7 @@ def convex_pieces(polygon: Polygon, tol: float) -> tuple[list[list[int]], bool]:
     xy = exterior_xy(polygon)
     if len(xy) <= KEIL_MAX_VERTICES:
         try:
-            pieces = keil_decomposition(xy, tol)
+            pieces = keil_decomposition(xy, tol, start)
         except RuntimeError:  # tolerance rejected every diagonal of some piece (slivers)
             pieces = [list(range(len(xy)))]
         area = sum(Polygon(xy[p]).area for p in pieces)
@@ -599,6 +632,14 @@ def convex_pieces(polygon: Polygon, tol: float) -> tuple[list[list[int]], bool]:
     ]
     return hm, False
 
+
+KEIL_STARTS = 4
+"""Minimal decompositions are not unique and MSA merges some better than others: each simple
+face is decomposed rooted at up to this many reflex vertices (spread round the ring) and the
+merge with the fewest turns is kept..."""
+
+KEIL_STARTS_MAX_PIECES = 30
+"""... unless the first decomposition has more pieces than this (planning time)."""
 
 SIMPLIFY_FRACTION = 1e-3
 """Default inward clean-up tolerance as a fraction of the lane spacing (2 mm for 2 m lanes):
@@ -651,31 +692,56 @@ def decompose_region_detailed(
     clean = clean_polygon(region, tol, inward_tol)
     if not clean.is_valid:  # the looser inward clean-up closed a narrow gap: be strict
         clean = clean_polygon(region, tol)
-    try:
-        faces = split_holes(clean)
-    except RuntimeError:
-        faces = []
+    best: tuple | None = None
+    for opposite in (True, False) if clean.interiors else (True,):
+        try:
+            faces = split_holes(clean, opposite)
+        except RuntimeError:
+            continue
+        cells, n_pieces, exact = _cells_of_faces(faces, lane_spacing, tol)
+        cost = _total_cost(cells, lane_spacing)
+        if best is None or cost < best[0]:
+            best = (cost, cells, n_pieces, len(faces), exact)
+    if best is None:  # no diagonal cuts (degenerate holes): Hertel-Mehlhorn handles holes
+        pieces = _hertel_mehlhorn(clean)
+        cells = [(q, *min_altitude_direction(q)) for q in pieces]
+        best = (None, cells, len(pieces), 1, False)
+    _, cells, n_pieces, n_faces, exact = best
+    return Decomposition([Cell(p, theta, d) for p, theta, d in cells], n_pieces, n_faces, exact)
+
+
+def _total_cost(cells: list[tuple[Polygon, float, float]], lane_spacing: float) -> tuple:
+    costs = [cell_cost(d, lane_spacing) for _, _, d in cells]
+    return tuple(sum(c[k] for c in costs) for k in range(3))
+
+
+def _cells_of_faces(
+    faces: list[Polygon], lane_spacing: float, tol: float
+) -> tuple[list[tuple[Polygon, float, float]], int, bool]:
+    """Keil + MSA per simple face, then greedy MSA across the cuts: (cells, pieces, exact)."""
     cells: list[tuple[Polygon, float, float]] = []
     n_pieces, exact = 0, True
-    if faces:
-        for face in faces:
-            face = clean_polygon(face, tol)
-            xy = exterior_xy(face)
-            pieces, face_exact = convex_pieces(face, tol)
-            n_pieces += len(pieces)
-            exact &= face_exact
-            for mc in merge_pieces(xy, pieces, lane_spacing):
-                cells.append((Polygon(xy[list(mc.vertices)]), mc.sweep_angle, mc.altitude))
-        if len(faces) > 1:
-            cells = merge_adjacent_cells(cells, lane_spacing, tol)
-    else:  # no diagonal cuts (degenerate holes): Hertel-Mehlhorn handles holes directly
-        exact = False
-        for piece in _hertel_mehlhorn(clean):
-            n_pieces += 1
-            cells.append((piece, *min_altitude_direction(piece)))
-    return Decomposition(
-        [Cell(p, theta, d) for p, theta, d in cells], n_pieces, max(1, len(faces)), exact
-    )
+    for face in faces:
+        face = clean_polygon(face, tol)
+        xy = exterior_xy(face)
+        r = int(reflex_mask(xy).sum())
+        best = None
+        for k in range(min(r, KEIL_STARTS) or 1):
+            pieces, face_exact = convex_pieces(face, tol, start=(k * r) // max(1, KEIL_STARTS))
+            merged = merge_pieces(xy, pieces, lane_spacing)
+            cost = _total_cost([(None, 0.0, mc.altitude) for mc in merged], lane_spacing)
+            if best is None or cost < best[0]:
+                best = (cost, pieces, face_exact, merged)
+            if len(pieces) > KEIL_STARTS_MAX_PIECES or not face_exact:
+                break
+        _, pieces, face_exact, merged = best
+        n_pieces += len(pieces)
+        exact &= face_exact
+        for mc in merged:
+            cells.append((Polygon(xy[list(mc.vertices)]), mc.sweep_angle, mc.altitude))
+    if len(faces) > 1:
+        cells = merge_adjacent_cells(cells, lane_spacing, tol)
+    return cells, n_pieces, exact
 
 
 def decompose_region(region: Polygon, lane_spacing: float) -> list[Cell]:

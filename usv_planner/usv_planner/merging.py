@@ -51,7 +51,7 @@ from usv_planner.sweep import (
 MAX_GROUP = 8
 """Most convex pieces one merged cell may hold."""
 
-GROUP_BUDGET = 20_000
+GROUP_BUDGET = 3_000
 """Most subtrees the programme evaluates per polygon (sets the group bound K)."""
 
 ALTITUDE_QUANTUM = 1e-6
