@@ -9,6 +9,7 @@ simulator:
     batch_time: 0.02            # sim s per wall tick (tick = batch_time / factor, >= 1 ms):
                                 # commands act within the same sim delay at every factor
     max_steps_per_tick: 100     # cap per tick; when behind, the sim slows instead of bursting
+    fast_batch_time: 0.1        # sim s per tick when real_time_factor <= 0 (= command latency)
     dt: 0.01                    # RK4 physics step (s); every rate below must divide 1/dt
     clock_hz: 100.0             # /clock in sim time: 2 updates per period of a 50 Hz timer
     ground_truth_hz: 50.0       # sim/ground_truth (nav_msgs/Odometry, map -> base_link)

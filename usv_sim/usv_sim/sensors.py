@@ -30,6 +30,9 @@ from usv_sim.dynamics import HullState
 #: Standard gravity (m/s^2); the accelerometer reads +GRAVITY on z when level (REP-145).
 GRAVITY = 9.80665
 
+#: IMU noise rows drawn per numpy call.
+NOISE_BLOCK = 1024
+
 #: sensor_msgs/NavSatFix covariance_type values.
 COVARIANCE_TYPE_UNKNOWN = 0
 COVARIANCE_TYPE_DIAGONAL_KNOWN = 2
@@ -106,14 +109,14 @@ class ImuConfig:
 class ImuSample:
     """One IMU message's content (sensor_msgs/Imu conventions, frame imu_link).
 
-    stamp: sim time (s); angular_velocity (3,) rad/s; linear_acceleration (3,) m/s^2 (specific
-    force, gravity included); orientation (4,) quaternion x, y, z, w (ENU); covariances (9,)
-    row-major 3x3.
+    stamp: sim time (s); angular_velocity (3 floats) rad/s; linear_acceleration (3 floats)
+    m/s^2 (specific force, gravity included); orientation (4,) quaternion x, y, z, w (ENU);
+    covariances (9,) row-major 3x3.
     """
 
     stamp: float
-    angular_velocity: np.ndarray
-    linear_acceleration: np.ndarray
+    angular_velocity: tuple[float, float, float]
+    linear_acceleration: tuple[float, float, float]
     orientation: tuple[float, float, float, float]
     orientation_covariance: np.ndarray
     angular_velocity_covariance: np.ndarray
@@ -127,10 +130,14 @@ class ImuModel:
         self.config = config
         self._rng = np.random.default_rng(np.random.SeedSequence(seed))
         c = config
-        self.gyro_bias = self._rng.normal(0.0, 1.0, 3) * c.gyro_bias_std
-        self.accel_bias = self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std
+        self._gyro_b = (self._rng.normal(0.0, 1.0, 3) * c.gyro_bias_std).tolist()
+        self._accel_b = (self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std).tolist()
         self.heading_bias = float(self._rng.normal(0.0, 1.0) * c.heading_bias_std)
-        self._period = 1.0 / c.rate_hz
+        walk = math.sqrt(1.0 / c.rate_hz)  # random walk per sample: sigma sqrt(dt)
+        self._gyro_walk = c.gyro_bias_walk * walk
+        self._accel_walk = c.accel_bias_walk * walk
+        self._block: list[list[float]] = []
+        self._block_row = 0
         # Reported covariances: the total error a consumer should expect (noise and bias).
         self.orientation_covariance = np.diag(
             [c.roll_pitch_noise_std**2, c.roll_pitch_noise_std**2,
@@ -143,25 +150,45 @@ class ImuModel:
             [c.accel_noise_std**2 + c.accel_bias_std**2] * 3
         ).reshape(-1)
 
+    def _normals(self) -> list[float]:
+        """15 standard normal draws (bias walks 6, noise 9), taken from blocks drawn at once."""
+        if self._block_row >= len(self._block):
+            self._block = self._rng.normal(0.0, 1.0, (NOISE_BLOCK, 15)).tolist()
+            self._block_row = 0
+        row = self._block[self._block_row]
+        self._block_row += 1
+        return row
+
     def measure(
         self, stamp: float, state: HullState, acceleration: tuple[float, float, float]
     ) -> ImuSample:
         """Sample at sim time ``stamp`` (s) of ``state`` with body ``acceleration`` =
-        (a_x, a_y m/s^2 in base_link, r_dot rad/s^2) from HullSimulator.body_acceleration."""
-        c, rng = self.config, self._rng
-        walk = math.sqrt(self._period)
-        self.gyro_bias = self.gyro_bias + rng.normal(0.0, 1.0, 3) * (c.gyro_bias_walk * walk)
-        self.accel_bias = self.accel_bias + rng.normal(0.0, 1.0, 3) * (c.accel_bias_walk * walk)
-        noise = rng.normal(0.0, 1.0, 9)
-        gyro = np.array([0.0, 0.0, state.r]) + self.gyro_bias + noise[0:3] * c.gyro_noise_std
+        (a_x, a_y m/s^2 in base_link, r_dot rad/s^2) from HullSimulator.body_acceleration.
+
+        Plain float arithmetic (100 samples per sim second: numpy's per-call cost would
+        dominate the simulator's step).
+        """
+        c = self.config
+        n = self._normals()
+        gw, aw = self._gyro_walk, self._accel_walk
+        gb = self._gyro_b
+        ab = self._accel_b
+        gb[0] += n[0] * gw
+        gb[1] += n[1] * gw
+        gb[2] += n[2] * gw
+        ab[0] += n[3] * aw
+        ab[1] += n[4] * aw
+        ab[2] += n[5] * aw
+        gs, as_ = c.gyro_noise_std, c.accel_noise_std
+        gyro = (gb[0] + n[6] * gs, gb[1] + n[7] * gs, state.r + gb[2] + n[8] * gs)
         accel = (
-            np.array([acceleration[0], acceleration[1], GRAVITY])
-            + self.accel_bias
-            + noise[3:6] * c.accel_noise_std
+            acceleration[0] + ab[0] + n[9] * as_,
+            acceleration[1] + ab[1] + n[10] * as_,
+            GRAVITY + ab[2] + n[11] * as_,
         )
-        roll = noise[6] * c.roll_pitch_noise_std
-        pitch = noise[7] * c.roll_pitch_noise_std
-        yaw = state.yaw + self.heading_bias + noise[8] * c.yaw_noise_std
+        roll = n[12] * c.roll_pitch_noise_std
+        pitch = n[13] * c.roll_pitch_noise_std
+        yaw = state.yaw + self.heading_bias + n[14] * c.yaw_noise_std
         return ImuSample(
             stamp,
             gyro,
@@ -171,6 +198,16 @@ class ImuModel:
             self.angular_velocity_covariance,
             self.linear_acceleration_covariance,
         )
+
+    @property
+    def gyro_bias(self) -> np.ndarray:
+        """Current gyro bias (3,) rad/s."""
+        return np.array(self._gyro_b)
+
+    @property
+    def accel_bias(self) -> np.ndarray:
+        """Current accelerometer bias (3,) m/s^2."""
+        return np.array(self._accel_b)
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,10 @@ class SimulatorConfig:
     max_steps_per_tick: int = field(
         default=100, metadata={"doc": "cap on physics steps per tick (re-anchor beyond), -"}
     )
+    fast_batch_time: float = field(
+        default=0.1,
+        metadata={"doc": "sim s per tick when real_time_factor <= 0 (command latency), s"},
+    )
     dt: float = field(default=0.01, metadata={"doc": "physics step (RK4), s"})
     clock_hz: float = field(default=100.0, metadata={"doc": "/clock rate in sim time, Hz"})
     ground_truth_hz: float = field(default=50.0, metadata={"doc": "sim/ground_truth rate, Hz"})
@@ -104,7 +108,9 @@ class SimulatorConfig:
     )
 
     def __post_init__(self) -> None:
-        for name in ("batch_time", "dt", "clock_hz", "ground_truth_hz", "status_period"):
+        for name in (
+            "batch_time", "fast_batch_time", "dt", "clock_hz", "ground_truth_hz", "status_period"
+        ):  # fmt: skip
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.max_steps_per_tick < 1:
@@ -187,7 +193,7 @@ class SimulatorNode(Node):
         self._publish_clock(0)
         # A fixed SIM-time batch per tick makes command latency, counted in sim time, the same
         # at every factor (what keeps use_sim_time nodes' behaviour factor-independent).
-        self._fast_steps = max(1, int(round(cfg.batch_time / cfg.dt)))
+        self._fast_steps = max(1, int(round(cfg.fast_batch_time / cfg.dt)))
         period = 1e-4 if self._fast else max(MIN_TICK, cfg.batch_time / cfg.real_time_factor)
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         rtf = "as fast as possible" if self._fast else f"{cfg.real_time_factor:g}"
@@ -293,8 +299,8 @@ class SimulatorNode(Node):
         q = m.orientation
         q.x, q.y, q.z, q.w = s.orientation
         w, a = m.angular_velocity, m.linear_acceleration
-        w.x, w.y, w.z = s.angular_velocity.tolist()
-        a.x, a.y, a.z = s.linear_acceleration.tolist()
+        w.x, w.y, w.z = s.angular_velocity
+        a.x, a.y, a.z = s.linear_acceleration
         m.orientation_covariance = s.orientation_covariance
         m.angular_velocity_covariance = s.angular_velocity_covariance
         m.linear_acceleration_covariance = s.linear_acceleration_covariance
