@@ -177,7 +177,8 @@ def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, r
                          name="standin_a")
     assert first.wait_for_output("listening", 10.0)
     node_process("usv_drivers", "teensy_bridge", params_files=[CONFIG / "teensy_bridge.yaml"],
-                 params={"device": str(link), "require_arm": True})
+                 params={"device": str(link), "require_arm": True, "use_sim_time": True})
+    # On sim time with no /clock at all, frames, timeouts and the link check still run.
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.link_level() == 0, 15.0)
     first.stop()  # the device disappears (USB unplugged)

@@ -7,7 +7,6 @@ import time
 
 import pytest
 from drivers_support import CONFIG, PtyPeer
-
 from usv_drivers.link import LinkRunner, SerialTransport, UdpTransport, make_transport
 
 

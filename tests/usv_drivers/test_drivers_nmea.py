@@ -143,8 +143,9 @@ def test_arbitrary_bytes_never_raise(data):
        st.floats(0.1, 50.0))
 def test_formatted_fix_round_trips(lat, lon, quality, hdop):
     def dm(value: float, width: int) -> str:
-        deg = int(abs(value))
-        return f"{deg:0{width}d}{(abs(value) - deg) * 60:08.5f}"
+        total = round(abs(value) * 60.0, 5)  # minutes, as the receiver rounds them
+        deg = int(total // 60)
+        return f"{deg:0{width}d}{total - 60 * deg:08.5f}"
 
     body = (f"GPGGA,101010.00,{dm(lat, 2)},{'N' if lat >= 0 else 'S'},{dm(lon, 3)},"
             f"{'E' if lon >= 0 else 'W'},{quality},10,{hdop:.2f},12.0,M,20.0,M,,")
