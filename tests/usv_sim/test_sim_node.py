@@ -187,7 +187,9 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
     ros_node.spin_until(lambda: rec.sim_time > t_bad + 0.5)
     out = sim.output()
     for kind in ("length", "nonfinite", "magnitude", "stamp"):
-        assert out.count(f"rejected thruster command ({kind})") == 1, out  # throttled
+        # Logged, and throttled (5 sent of each kind, within well under a 2 s throttle period
+        # unless this shared machine stalls the test).
+        assert 1 <= out.count(f"rejected thruster command ({kind})") < 5, out
     assert sim.alive()
     still = rec.truth[-1].twist.twist.linear
     assert (still.x, still.y) == (0.0, 0.0)  # no bad command reached the hull

@@ -119,8 +119,9 @@ class SimulatorConfig:
             raise ValueError(f"batch_time {self.batch_time} s must be >= dt {self.dt} s")
 
 
-def _stamp(time_ns: int) -> Time:
-    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
+def _set_stamp(stamp: Time, time_ns: int) -> None:
+    """Write sim time (ns) into a message's stamp in place (no new message object per sample)."""
+    stamp.sec, stamp.nanosec = divmod(time_ns, 1_000_000_000)
 
 
 class SimulatorNode(Node):
@@ -176,6 +177,7 @@ class SimulatorNode(Node):
         self._publish_no_fix = cfg.publish_no_fix
         self._imu_msg = Imu()
         self._imu_msg.header.frame_id = frames.IMU_LINK
+        self._imu_covariances = None
         self._gps_msg = NavSatFix()
         self._gps_msg.header.frame_id = frames.GPS_LINK
         self._gps_msg.status.service = NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
@@ -290,27 +292,29 @@ class SimulatorNode(Node):
             self._publish_truth(out)
 
     def _publish_clock(self, time_ns: int) -> None:
-        self._clock_msg.clock = _stamp(time_ns)
+        _set_stamp(self._clock_msg.clock, time_ns)
         self._clock_pub.publish(self._clock_msg)
 
     def _publish_imu(self, time_ns: int, s: ImuSample) -> None:
         m = self._imu_msg
-        m.header.stamp = _stamp(time_ns)
+        _set_stamp(m.header.stamp, time_ns)
         q = m.orientation
         q.x, q.y, q.z, q.w = s.orientation
         w, a = m.angular_velocity, m.linear_acceleration
         w.x, w.y, w.z = s.angular_velocity
         a.x, a.y, a.z = s.linear_acceleration
-        m.orientation_covariance = s.orientation_covariance
-        m.angular_velocity_covariance = s.angular_velocity_covariance
-        m.linear_acceleration_covariance = s.linear_acceleration_covariance
+        if s.orientation_covariance is not self._imu_covariances:  # constant per model: set once
+            self._imu_covariances = s.orientation_covariance
+            m.orientation_covariance = s.orientation_covariance
+            m.angular_velocity_covariance = s.angular_velocity_covariance
+            m.linear_acceleration_covariance = s.linear_acceleration_covariance
         self._imu_pub.publish(m)
 
     def _publish_gps(self, time_ns: int, s: GpsSample) -> None:
         if not s.has_fix and not self._publish_no_fix:
             return
         m = self._gps_msg
-        m.header.stamp = _stamp(time_ns)
+        _set_stamp(m.header.stamp, time_ns)
         m.status.status = int(s.status)
         m.latitude, m.longitude, m.altitude = s.latitude, s.longitude, s.altitude
         m.position_covariance = s.covariance
@@ -319,7 +323,7 @@ class SimulatorNode(Node):
 
     def _publish_truth(self, out: StepOutput) -> None:
         m, st = self._truth_msg, out.state
-        m.header.stamp = _stamp(out.time_ns)
+        _set_stamp(m.header.stamp, out.time_ns)
         p = m.pose.pose
         p.position.x, p.position.y = st.x, st.y
         p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
