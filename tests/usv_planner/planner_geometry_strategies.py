@@ -112,3 +112,19 @@ def union_matches(pieces: list[Polygon], region: Polygon, rtol: float = 1e-6) ->
     if union.symmetric_difference(region).area > rtol * region.area:
         return False
     return abs(sum(p.area for p in pieces) - region.area) <= rtol * region.area
+
+
+@st.composite
+def histogram_polygons(draw, max_bars: int = 4) -> Polygon:
+    """Rectilinear "histograms" on an integer grid: bars of random width and height on a common
+    base. Degenerate on purpose: many exactly collinear vertices (bar tops, the base)."""
+    bars = draw(st.integers(2, max_bars))
+    widths = draw(st.lists(st.integers(1, 3), min_size=bars, max_size=bars))
+    heights = draw(st.lists(st.integers(1, 5), min_size=bars, max_size=bars))
+    assume(all(a != b for a, b in zip(heights, heights[1:], strict=False)))
+    x = float(sum(widths))
+    pts = [(0.0, 0.0), (x, 0.0)]
+    for w, h in zip(reversed(widths), reversed(heights), strict=True):
+        pts += [(x, float(h)), (x - w, float(h))]
+        x -= w
+    return orient(Polygon(pts).simplify(0.0), sign=1.0)

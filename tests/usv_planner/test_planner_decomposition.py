@@ -8,7 +8,12 @@ import time
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from planner_geometry_strategies import ccw_xy, simple_polygons, union_matches
+from planner_geometry_strategies import (
+    ccw_xy,
+    histogram_polygons,
+    simple_polygons,
+    union_matches,
+)
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 from shapely.geometry.polygon import orient
 from usv_planner.decomposition import (
@@ -133,6 +138,16 @@ def test_keil_pieces_are_convex_and_tile_the_polygon(poly):
     # Chazelle's lower bound; with diagonals only a reflex vertex needs at most two of them.
     r = int(reflex_mask(xy).sum())
     assert math.ceil(r / 2) + 1 <= len(pieces) <= 2 * r + 1 or r == 0 and len(pieces) == 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(histogram_polygons())
+def test_keil_equals_brute_force_on_degenerate_rectilinear_polygons(poly):
+    # Exactly collinear vertices: pieces may have straight angles, sides may pass vertices.
+    pieces, xy = _pieces(poly)
+    assert all(_convex(p) for p in pieces)
+    assert union_matches(pieces, poly, rtol=1e-12)
+    assert len(pieces) == brute_force_min_pieces(poly)
 
 
 def test_keil_on_the_brute_force_itself_for_an_l_shape():
