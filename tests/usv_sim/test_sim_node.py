@@ -162,6 +162,7 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
             "enable_gps": False,
             "enable_imu": False,
             "wait_for_command_publisher": True,
+            "use_sim_time": True,  # as a launch file may set everywhere: pacing is wall time
         },
     )
     assert ros_node.spin_until(lambda: rec.sim_time > 0.5 and pub.get_subscription_count() > 0)
