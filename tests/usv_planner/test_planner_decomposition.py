@@ -247,7 +247,7 @@ def test_fifteen_holes_decompose_into_monotone_cells_in_well_under_ten_seconds()
     cells = decompose_region(region, 1.0)
     assert time.process_time() - start < 10.0
     assert union_matches([c.polygon for c in cells], region)
-    assert all(len(c.polygon.interiors) == 0 for c in cells)
+    assert all(len(c.polygon.interiors) == 0 and c.polygon.exterior.is_ccw for c in cells)
     assert all(is_monotone(c.polygon, c.sweep_angle) for c in cells)
 
 
@@ -261,6 +261,7 @@ def test_cells_tile_the_region_and_are_monotone_for_their_sweep_angle(poly):
     assert all(isinstance(c, Cell) for c in cells)
     assert union_matches([c.polygon for c in cells], poly)
     for c in cells:
+        assert c.polygon.exterior.is_ccw
         assert 0.0 <= c.sweep_angle < math.pi
         assert c.altitude == pytest.approx(altitude(c.polygon, c.sweep_angle), abs=1e-9)
         assert is_monotone(c.polygon, c.sweep_angle)

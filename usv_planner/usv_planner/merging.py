@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
 
 from usv_planner.sweep import (
     best_monotone_direction,
@@ -240,6 +241,7 @@ def merge_adjacent_cells(
             union = shapely.union(polys[a], polys[b]).simplify(0.0)
             if not isinstance(union, Polygon) or len(union.interiors) > 0:
                 continue
+            union = orient(union, sign=1.0)
             d_parts = cells[a][2] + cells[b][2]
             found = best_monotone_direction(exterior_xy(union), max_altitude=d_parts * (1 + 1e-12))
             if found is None:

@@ -170,10 +170,13 @@ def best_monotone_direction(
 
 
 def turn_count(altitude_m: float, lane_spacing: float) -> int:
-    """Lane-to-lane turns to sweep a cell of this altitude (m) at spacing <= ``lane_spacing`` (m).
+    """Turns charged for sweeping a cell of this altitude (m) at spacing <= ``lane_spacing`` (m).
 
-    The lane generator (usv_planner.lanes) runs the first and last lane on the cell's extreme
-    edges and places n = ceil(d / w) + 1 lanes, so a cell costs ceil(d / w) turns (at least 0).
+    The merging cost model: ceil(d / w), the turns of n = ceil(d / w) + 1 lanes with the first
+    and last lane on the cell's extremes (what ``usv_planner.lanes`` does when both extremes
+    border land or dead zones). The lane generator may use one lane fewer at an extreme that
+    borders open water and adds a lane beside each step of a merged cell; the model ignores
+    both (the first does not depend on the merge, the second is rare).
     """
     if lane_spacing <= 0.0:
         raise ValueError(f"lane_spacing must be > 0 m, got {lane_spacing}")
