@@ -51,7 +51,8 @@ ekf:
     max_predict_step_s: 0.05    # s, longest single prediction step
     max_gap_s: 5.0              # s with no sample at all: restart from the next fix
     imu_timeout_s: 0.5          # s without IMU -> constant-velocity prediction
-    max_gps_lag_s: 0.3          # fix up to 0.3 s behind the filter: lag-compensated update
+    max_gps_lag_s: 1.0          # fix up to 1 s behind the filter: lag-compensated update (at a
+                                #   real-time factor 10, 50 ms wall of DDS skew is 0.5 s sim)
     max_future_s: 0.5           # stamps further ahead of the node clock are dropped
     max_age_s: 2.0              # stamps older than this behind the node clock are dropped
     heave_sigma: 0.05           # m, reported z sigma (water plane, not estimated)

@@ -149,10 +149,10 @@ def test_fix_older_than_max_lag_is_dropped():
     for kind, s in syn.stream(sc):
         if kind == "gps":
             fixes.append(s)
-            if s.stamp > 2.0:
-                continue  # fixes stop at 2 s, the IMU goes on to 3 s
+            if s.stamp > 1.0:
+                continue  # fixes stop at 1 s, the IMU goes on to 3 s
         (est.add_imu if kind == "imu" else est.add_gps)(s, s.stamp)
-    late = dataclasses.replace(fixes[-1], stamp=est.time - 0.5)  # in order, but 0.5 s old
+    late = dataclasses.replace(fixes[-1], stamp=est.time - 1.5)  # in order, but 1.5 s old
     out = est.add_gps(late, est.time)
     assert out.dropped and "older than the filter time" in out.reason
 
@@ -278,3 +278,17 @@ def test_state_stays_finite_and_p_symmetric_positive(nominal):
     assert np.allclose(P, P.T)
     assert np.linalg.eigvalsh(P).min() > 0.0
     assert P[BG, BG] > 0.0
+
+
+def test_odometry_twist_is_in_base_link_and_covariances_consistent():
+    sc = syn.Scenario(duration=20.0)
+    est = make(sc)
+    syn.run(sc, est)
+    od = est.odometry()
+    _p, yaw, v = syn.truth_at(sc, od.stamp)
+    c, s = math.cos(yaw), math.sin(yaw)
+    body = (c * v[0] + s * v[1], -s * v[0] + c * v[1])
+    assert np.hypot(*np.subtract(od.body_velocity, body)) < 0.05
+    assert np.hypot(*np.subtract(od.velocity_map, v)) < 0.05
+    for cov in (od.pose_covariance.reshape(6, 6), od.twist_covariance.reshape(6, 6)):
+        assert np.allclose(cov, cov.T) and np.linalg.eigvalsh(cov).min() > 0.0

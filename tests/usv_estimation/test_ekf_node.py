@@ -110,20 +110,32 @@ def collect_odometry(ros_node):
     return received
 
 
-def check_odometry(msg, t_min: float) -> None:
-    assert msg.header.frame_id == "map" and msg.child_frame_id == "base_link"
+def odometry_faults(msg, t_min: float) -> list[str]:
+    """What is wrong with an odometry message of the boat at rest (empty if nothing)."""
+    faults = []
+    if msg.header.frame_id != "map" or msg.child_frame_id != "base_link":
+        faults.append(f"frames {msg.header.frame_id} -> {msg.child_frame_id}")
     p = msg.pose.pose.position
-    assert math.hypot(p.x - BOAT_XY[0], p.y - BOAT_XY[1]) < 0.05
+    if math.hypot(p.x - BOAT_XY[0], p.y - BOAT_XY[1]) >= 0.05:
+        faults.append(f"position ({p.x:.3f}, {p.y:.3f})")
     q = msg.pose.pose.orientation
     yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-    assert abs(yaw - BOAT_YAW) < math.radians(2.0)
+    if abs(yaw - BOAT_YAW) >= math.radians(2.0):
+        faults.append(f"yaw {yaw:.4f}")
     cov = np.array(msg.pose.covariance).reshape(6, 6)
-    assert np.all(np.isfinite(cov)) and np.all(np.diag(cov) > 0.0)
-    assert math.sqrt(cov[0, 0]) < 0.05 and math.sqrt(cov[5, 5]) < math.radians(3.0)
-    assert np.all(np.isfinite(msg.twist.covariance))
-    assert abs(msg.twist.twist.linear.x) < 0.1 and abs(msg.twist.twist.linear.y) < 0.1
+    if not (np.all(np.isfinite(cov)) and np.all(np.diag(cov) > 0.0)):
+        faults.append(f"pose covariance diagonal {np.diag(cov)}")
+    elif not (math.sqrt(cov[0, 0]) < 0.05 and math.sqrt(cov[5, 5]) < math.radians(3.0)):
+        faults.append(f"pose sigmas {np.sqrt(np.diag(cov))}")
+    if not np.all(np.isfinite(msg.twist.covariance)):
+        faults.append("twist covariance not finite")
+    v = msg.twist.twist.linear
+    if abs(v.x) >= 0.1 or abs(v.y) >= 0.1:
+        faults.append(f"velocity ({v.x:.3f}, {v.y:.3f}) at rest")
     stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-    assert stamp >= t_min
+    if stamp < t_min:
+        faults.append(f"stamp {stamp} before {t_min}")
+    return faults
 
 
 def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_node):
@@ -136,7 +148,8 @@ def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_no
     drive(ros_node, None, t0, duration=4.0, sim=False, bad_every=20)
     assert ros_node.spin_until(lambda: len(received) >= 20, timeout=5.0), ekf.output()
     assert ekf.alive()
-    check_odometry(received[-1], t0)
+    faults = odometry_faults(received[-1], t0)
+    assert not faults, (faults, ekf.output())
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in received]
     assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
     out = ekf.output()
@@ -164,7 +177,8 @@ def test_runs_on_sim_time(node_process, ros_node):
     t0 = 1000.0  # sim time far from wall time: stamps must follow the clock, not the wall
     drive(ros_node, clock_pub, t0, duration=3.0, sim=True)
     assert ros_node.spin_until(lambda: len(received) >= 20, timeout=5.0), ekf.output()
-    check_odometry(received[-1], t0)
+    faults = odometry_faults(received[-1], t0)
+    assert not faults, (faults, ekf.output())
     last = received[-1].header.stamp.sec
     assert t0 <= last < t0 + 10.0
 
@@ -189,3 +203,20 @@ def test_datum_from_mission_file(tmp_path):
     with pytest.raises(ConfigError) as err:
         mission_frame(str(bad))
     assert "mission_file" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_config_file_declares_exactly_the_node_parameters():
+    import dataclasses
+
+    import yaml
+    from support.nodes import CONFIG
+    from usv_estimation.ekf_core import EkfConfig
+    from usv_estimation.ekf_node import EkfNodeConfig
+
+    params = yaml.safe_load((CONFIG / "ekf.yaml").read_text())["ekf"]["ros__parameters"]
+    node_fields = {f.name for f in dataclasses.fields(EkfNodeConfig)}
+    core_fields = {f.name for f in dataclasses.fields(EkfConfig)}
+    assert set(params) == node_fields | core_fields  # no typo silently ignored, none missing
+    core = EkfConfig(**{k: v for k, v in params.items() if k in core_fields})
+    assert core == EkfConfig()  # the file documents the defaults
+    EkfNodeConfig(**{k: v for k, v in params.items() if k in node_fields})

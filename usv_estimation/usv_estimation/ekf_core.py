@@ -107,7 +107,9 @@ class EkfConfig:
         "IMU older than this: predict without it (constant velocity), s", 0.5
     )
     max_gps_lag_s: float = _doc(
-        "fix stamped up to this before the filter time: applied with lag compensation, s", 0.3
+        "fix stamped up to this before the filter time: applied with lag compensation, s "
+        "(topics arrive out of step by ~50 ms wall, i.e. 0.5 s sim at a real-time factor 10)",
+        1.0,
     )
     max_future_s: float = _doc("stamps further ahead of the clock than this are dropped, s", 0.5)
     max_age_s: float = _doc("stamps older than this behind the clock are dropped, s", 2.0)

@@ -2,9 +2,11 @@
 
 Subscribes ``imu/data`` (sensor_msgs/Imu) and ``gps/fix`` (sensor_msgs/NavSatFix) with
 sensor-data QoS; publishes ``odometry/filtered`` (frame ``map``, child ``base_link``, pose
-covariance from the filter, twist in base_link) from a timer at ``publish_rate_hz`` on the node's
-clock (sim time with ``use_sim_time``), whenever the filter time has advanced since the last
-message; and, where ``tf2_ros`` is importable (on the boat), the map -> base_link transform.
+covariance from the filter, twist in base_link) at ``publish_rate_hz`` in the samples' time (sim
+time with ``use_sim_time``): right after the sample whose stamp reaches the next period, so the
+rate holds however fast ``/clock`` runs (a wall or ROS timer lags behind a 1 kHz ``/clock``) and
+the output carries no extra latency; nothing is published while no sample arrives. Where
+``tf2_ros`` is importable (on the boat), also the map -> base_link transform.
 ``/diagnostics`` at 1 Hz: initialised or not, age of the last GPS fix used, sample counts.
 
 The filter and every rule about which sample is used live in :mod:`usv_estimation.estimator`;
@@ -153,7 +155,7 @@ class EkfNode(Node):
         )
         self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR)
         self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR)
-        self.create_timer(1.0 / self.cfg.publish_rate_hz, self._publish)
+        self._period = 1.0 / self.cfg.publish_rate_hz
         self.create_timer(1.0, self._publish_diagnostics)
         tf_state = "on" if self._tf else "off"
         if self.cfg.publish_tf and TransformBroadcaster is None:
@@ -189,7 +191,10 @@ class EkfNode(Node):
         if self.estimator.resets != self._resets_seen:
             self._resets_seen = self.estimator.resets
             self._last_published = None
-            self.get_logger().warning("clock jumped back: filter reset, re-initialising")
+            self.get_logger().warning(
+                "clock jumped back or no sample for max_gap_s: filter restarted"
+            )
+        self._publish()
         if self.estimator.initialized and not self._was_initialized:
             od = self.estimator.odometry()
             self.get_logger().info(
@@ -223,10 +228,18 @@ class EkfNode(Node):
 
     # -- output --------------------------------------------------------------------------------
     def _publish(self) -> None:
-        od = self.estimator.odometry()
-        if od is None or (self._last_published is not None and od.stamp <= self._last_published):
+        """Publish if the filter time has reached the next output period (stamp time)."""
+        est = self.estimator
+        last = self._last_published
+        if not est.initialized or (last is not None and est.time < last + 0.999 * self._period):
             return
-        self._last_published = od.stamp
+        od = est.odometry()
+        # Keep the schedule on the period grid so the rate does not drift with the IMU phase.
+        self._last_published = (
+            od.stamp
+            if last is None or od.stamp > last + 2 * self._period
+            else (last + self._period)
+        )
         self._odom_pub.publish(self.odometry_msg(od))
         if self._tf is not None:
             self._tf.sendTransform(self.transform_msg(od))
