@@ -21,7 +21,10 @@ def stamp(header, t: float) -> None:
 
 
 def sensor_run(duration: float = 4.0, imu_hz: float = 100.0, gps_hz: float = 10.0, seed: int = 1):
-    """IMU and RTK GPS of a boat driving east at 0.5 m/s, heading 0.2 rad, with GPS noise."""
+    """IMU and RTK GPS of a boat driving at 0.5 m/s, heading 0.2 rad, with GPS noise.
+
+    Fixes fall 5 ms after an IMU sample, so the order of samples is defined by their stamps.
+    """
     from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
     from usv_common.geodesy import LocalFrame
 
@@ -41,7 +44,7 @@ def sensor_run(duration: float = 4.0, imu_hz: float = 100.0, gps_hz: float = 10.
         m.linear_acceleration_covariance = [1e-3, 0, 0, 0, 1e-3, 0, 0, 0, 1e-3]
         out.append((t, "imu/data", m))
     for k in range(int(duration * gps_hz)):
-        t = T0 + k / gps_hz
+        t = T0 + k / gps_hz + 0.005  # the receiver's epochs are not the IMU's
         x = speed * math.cos(yaw) * (t - T0) + rng.normal(0, 0.02)
         y = speed * math.sin(yaw) * (t - T0) + rng.normal(0, 0.02)
         lat, lon = frame.to_geodetic(x, y)
