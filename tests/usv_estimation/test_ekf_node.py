@@ -220,3 +220,28 @@ def test_config_file_declares_exactly_the_node_parameters():
     core = EkfConfig(**{k: v for k, v in params.items() if k in core_fields})
     assert core == EkfConfig()  # the file documents the defaults
     EkfNodeConfig(**{k: v for k, v in params.items() if k in node_fields})
+
+
+def test_transform_matches_the_odometry():
+    """map -> base_link as broadcast where tf2_ros exists (not here): same pose as odometry."""
+    from types import SimpleNamespace
+
+    from usv_estimation.ekf_node import EkfNode, EkfNodeConfig
+    from usv_estimation.estimator import OdometryEstimate
+
+    od = OdometryEstimate(
+        stamp=12.25, x=3.0, y=-4.0, roll=0.01, pitch=-0.02, yaw=2.5, body_velocity=(0.5, 0.1),
+        body_rates=(0.0, 0.0, 0.2), pose_covariance=np.eye(6).ravel(),
+        twist_covariance=np.eye(6).ravel(), velocity_map=(0.0, 0.0),
+    )  # fmt: skip
+    shell = SimpleNamespace(cfg=EkfNodeConfig())
+    tf = EkfNode.transform_msg(shell, od)
+    odom = EkfNode.odometry_msg(shell, od)
+    assert (tf.header.frame_id, tf.child_frame_id) == ("map", "base_link")
+    assert (tf.header.stamp.sec, tf.header.stamp.nanosec) == (12, 250_000_000)
+    assert tf.header.stamp == odom.header.stamp
+    p, q = odom.pose.pose.position, odom.pose.pose.orientation
+    assert (tf.transform.translation.x, tf.transform.translation.y) == (p.x, p.y)
+    r = tf.transform.rotation
+    assert (r.x, r.y, r.z, r.w) == (q.x, q.y, q.z, q.w)
+    assert (odom.twist.twist.linear.x, odom.twist.twist.angular.z) == (0.5, 0.2)

@@ -139,6 +139,7 @@ def test_stamp_guard():
     assert "stale" in g.check(10.5, now=13.0)
     assert g.check(10.5, now=None) is None  # no clock yet (sim time 0): order only
     assert g.last_stamp == 10.5
+    assert "use_sim_time" in g.check(11.0, now=1.8e9)  # sim-stamped data, wall-clock node
 
 
 def _corrupt_imu(s, kind: str, rng):

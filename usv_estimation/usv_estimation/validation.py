@@ -219,10 +219,12 @@ class StampGuard:
             kind = "repeated" if stamp == self.last_stamp else "out of order"
             return f"{self.name} stamp {stamp:.6f} {kind} (last {self.last_stamp:.6f})"
         if now is not None and now > 0.0:
+            # Days apart: one side is on sim time and the other on wall time.
+            hint = " (use_sim_time mismatch?)" if abs(stamp - now) > 1e5 else ""
             if stamp > now + self.max_future_s:
-                return f"{self.name} stamp {stamp:.6f} is {stamp - now:.3f} s in the future"
+                return f"{self.name} stamp {stamp:.6f} is {stamp - now:.3f} s in the future{hint}"
             if stamp < now - self.max_age_s:
-                return f"{self.name} stamp {stamp:.6f} is stale ({now - stamp:.3f} s old)"
+                return f"{self.name} stamp {stamp:.6f} is stale ({now - stamp:.3f} s old){hint}"
         self.last_stamp = stamp
         return None
 
