@@ -202,7 +202,7 @@ def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, r
     assert [1791] * 4 in [p for t, p in frames(record, t_arm - 0.1) if t <= t_arm]
 
 
-def test_bridge_over_udp_loopback(tmp_path, node_process, ros_node):
+def test_bridge_over_udp_loopback_flags_a_stuck_output(tmp_path, node_process, ros_node):
     import socket
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -210,7 +210,8 @@ def test_bridge_over_udp_loopback(tmp_path, node_process, ros_node):
         port = s.getsockname()[1]
     record = tmp_path / "udp.jsonl"
     standin = node_process("usv_drivers", "teensy_standin",
-                           args=["--udp", f"127.0.0.1:{port}", "--record", str(record)])
+                           args=["--udp", f"127.0.0.1:{port}", "--record", str(record),
+                                 "--stuck-thruster", "3"])
     assert standin.wait_for_output("listening", 10.0)
     node_process("usv_drivers", "teensy_bridge", params_files=[CONFIG / "teensy_bridge.yaml"],
                  params={"device": f"udpout:127.0.0.1:{port}"})
@@ -220,3 +221,8 @@ def test_bridge_over_udp_loopback(tmp_path, node_process, ros_node):
     t0 = h.send([2.5, 2.5, 2.5, 2.5], 0.3)
     time.sleep(0.1)
     assert [1715] * 4 in [p for t, p in frames(record, t0 - 0.3)]
+
+    # Its thruster 3 output is dead (reported 1500 us while 1715 is sent): link WARN says so.
+    h.send([2.5, 2.5, 2.5, 2.5], 0.6)
+    assert any(d["name"] == "teensy_bridge: link" and d["level"] == 1
+               and "outputs" in d["message"] for _, d in h.diag), h.diag[-2:]

@@ -8,7 +8,7 @@ from drivers_support import bridge_mapper
 from hypothesis import given
 from hypothesis import strategies as st
 from usv_common.vehicle import DEFAULT_VEHICLE
-from usv_drivers.bridge import BridgeCore, Level, LinkMonitor
+from usv_drivers.bridge import BridgeCore, FeedbackCheck, Level, LinkMonitor
 from usv_drivers.pwm import (
     PULSE_NEUTRAL_US,
     CommandError,
@@ -170,3 +170,27 @@ def test_link_monitor_grades():
     assert monitor.grade(11.5, True, 0)[0] == Level.WARN
     assert monitor.grade(12.1, True, 0)[0] == Level.ERROR
     assert monitor.grade(10.5, False, 0)[0] == Level.ERROR
+
+
+def test_feedback_check_flags_a_stuck_output():
+    check = FeedbackCheck(window=0.25, consecutive=3)
+    t = 0.0
+    for k in range(40):  # continuously changing commands at 50 Hz, reports at 10 Hz
+        t = k * 0.02
+        check.sent((1600 + k, 1600 + k, 1600 + k, 1600 + k), t)
+        if k % 5 == 4:
+            check.report((1600 + k - 2,) * 4, t)  # two frames behind: still a match
+    assert check.mismatch() is None
+    for _ in range(3):
+        t += 0.1
+        check.sent((1700, 1700, 1700, 1700), t - 0.05)
+        check.report((1700, 1500, 1700, 1700), t)  # thruster 2 stuck at neutral
+    assert "1500" in check.mismatch()
+    check.sent((1700, 1700, 1700, 1700), t + 0.05)
+    check.report((1700, 1701, 1700, 1700), t + 0.1)  # within 1 us: matches again
+    assert check.mismatch() is None
+    check.report((1500,) * 4, t + 5.0)  # nothing sent for seconds: not judged
+    assert check.mismatch() is None
+    monitor = LinkMonitor(2.0, 1.2)
+    monitor.heartbeat(0.0)
+    assert monitor.grade(0.5, True, 0, "Teensy outputs differ")[0] == Level.WARN

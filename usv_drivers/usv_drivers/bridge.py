@@ -8,13 +8,15 @@
   lifted re-arms: no stale thrust resumes by surprise;
 * forces outside the vehicle's limits are clamped and counted.
 
-``LinkMonitor`` grades the link from the Teensy's heartbeats and the decoder's error count.
+``LinkMonitor`` grades the link from the Teensy's heartbeats and the decoder's error count;
+``FeedbackCheck`` compares what the Teensy reports it outputs with what was sent.
 Times are monotonic seconds (the wire is real time even when ROS runs on sim time).
 Pure module: no rclpy.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
@@ -120,8 +122,10 @@ class LinkMonitor:
         self.last_heartbeat = t
         self.heartbeats += 1
 
-    def grade(self, t: float, connected: bool, new_bad_frames: int) -> tuple[Level, str]:
-        """(level, message) of the link at ``t``."""
+    def grade(
+        self, t: float, connected: bool, new_bad_frames: int, mismatch: str | None = None
+    ) -> tuple[Level, str]:
+        """(level, message) of the link at ``t``; ``mismatch`` from FeedbackCheck (WARN)."""
         if not connected:
             return Level.ERROR, "device not connected"
         age = t - self.last_heartbeat
@@ -131,6 +135,50 @@ class LinkMonitor:
             return Level.ERROR, f"no heartbeat for {age:.1f} s"
         if age > self.warn_after:
             return Level.WARN, f"heartbeat late ({age:.1f} s)"
+        if mismatch is not None:
+            return Level.WARN, mismatch
         if new_bad_frames > 0:
             return Level.WARN, f"{new_bad_frames} corrupt frames"
         return Level.OK, "link up"
+
+
+class FeedbackCheck:
+    """Compares the Teensy's reported outputs (SERVO_OUTPUT_RAW) with the pulses sent.
+
+    A report at ``t`` matches when it equals (within ``tolerance_us``) one of the frames sent
+    in the ``window`` s before it (the report lags the frames by the Teensy's loop and the
+    link). ``consecutive`` mismatching reports in a row (a stuck output, a firmware that drops
+    frames) make ``mismatch`` return a message until a report matches again.
+    """
+
+    def __init__(self, window: float = 0.25, tolerance_us: int = 1, consecutive: int = 3) -> None:
+        self.window, self.tolerance_us, self.consecutive = window, tolerance_us, consecutive
+        self._sent: deque[tuple[float, tuple[int, ...]]] = deque()
+        self._misses = 0
+        self._last_report: tuple[int, ...] = ()
+
+    def sent(self, pulses: Sequence[int], t: float) -> None:
+        self._sent.append((t, tuple(pulses)))
+        while self._sent and self._sent[0][0] < t - 2.0 * self.window:
+            self._sent.popleft()
+
+    def _matches(self, report: tuple[int, ...], sent: tuple[int, ...]) -> bool:
+        return len(report) == len(sent) and all(
+            abs(a - b) <= self.tolerance_us for a, b in zip(report, sent, strict=True)
+        )
+
+    def report(self, pulses: Sequence[int], t: float) -> None:
+        report = self._last_report = tuple(pulses)
+        recent = [p for ts, p in self._sent if t - self.window <= ts <= t]
+        if not recent:
+            return  # nothing sent lately (link down): no basis to compare
+        if any(self._matches(report, p) for p in recent):
+            self._misses = 0
+        else:
+            self._misses += 1
+
+    def mismatch(self) -> str | None:
+        if self._misses >= self.consecutive:
+            sent = list(self._sent[-1][1]) if self._sent else []
+            return f"Teensy outputs {list(self._last_report)} us != sent {sent} us"
+        return None

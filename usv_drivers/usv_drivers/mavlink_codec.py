@@ -9,6 +9,7 @@ exceptions. Pure module: no rclpy.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -35,7 +36,10 @@ class CodecCounters:
 
 
 class MavlinkCodec:
-    """Encodes messages as system ``system_id``/``component_id``; decodes any sender's frames."""
+    """Encodes messages as system ``system_id``/``component_id``; decodes any sender's frames.
+
+    ``decode`` keeps parser state: call it from one thread (the link's reader).
+    """
 
     def __init__(self, system_id: int, component_id: int) -> None:
         for name, value in (("system_id", system_id), ("component_id", component_id)):
@@ -45,11 +49,13 @@ class MavlinkCodec:
         self.mav = mavlink2.MAVLink(self._sink, srcSystem=system_id, srcComponent=component_id)
         self.mav.robust_parsing = True  # corrupted frames come back as MAVLink_bad_data
         self.counters = CodecCounters()
+        self._encode_lock = threading.Lock()  # timers and the reader thread both send
 
     def encode(self, message: mavlink2.MAVLink_message) -> bytes:
-        """The wire bytes of ``message`` (advances this sender's sequence number)."""
-        self.mav.send(message)
-        return self._sink.data
+        """The wire bytes of ``message`` (advances this sender's sequence number). Thread-safe."""
+        with self._encode_lock:
+            self.mav.send(message)
+            return self._sink.data
 
     def decode(self, data: bytes) -> list[mavlink2.MAVLink_message]:
         """Every complete valid message in ``data`` (partial frames are kept for the next call)."""

@@ -118,6 +118,7 @@ class PixhawkImu(Node):
         self._period_imu = 0
         self._bad_reported = 0
         self._last_error = ""
+        self._logged_error = ""
         self._last_diag = time.monotonic()
         self.pub_imu = self.create_publisher(Imu, topics.IMU, SENSOR)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, COMMAND)
@@ -223,6 +224,7 @@ class PixhawkImu(Node):
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
         status = self.link.status()
+        self._log_link_error(status.last_error)
         with self._lock:
             counts = dict(self._counts)
             rate = self._period_imu / max(now - self._last_diag, 1e-3)
@@ -249,6 +251,11 @@ class PixhawkImu(Node):
         self.pub_diag.publish(ros_util.array(
             self.get_clock().now().to_msg(),
             [ros_util.status("pixhawk_imu", self.cfg.device, level, message, values)]))
+
+    def _log_link_error(self, error: str) -> None:
+        if error and error != self._logged_error:
+            self.get_logger().warn(f"device: {error}")
+        self._logged_error = error
 
     def on_shutdown(self) -> None:
         self.link.stop()

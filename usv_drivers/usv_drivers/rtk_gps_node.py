@@ -110,6 +110,7 @@ class RtkGps(Node):
         self._fixes = 0
         self._dropped_reported = 0
         self._replay_done = False
+        self._logged_error = ""
         self._stop = threading.Event()
         self._last_diag = time.monotonic()
         self.pub_fix = self.create_publisher(NavSatFix, topics.GPS_FIX, SENSOR)
@@ -194,7 +195,13 @@ class RtkGps(Node):
                 self._fixes
         new_dropped, self._dropped_reported = dropped - self._dropped_reported, dropped
         source = self.cfg.replay_file or self.cfg.device
-        connected = self.link.status().connected if self.link is not None else True
+        connected = True
+        if self.link is not None:
+            status = self.link.status()
+            connected = status.connected
+            if status.last_error and status.last_error != self._logged_error:
+                self.get_logger().warn(f"device: {status.last_error}")
+            self._logged_error = status.last_error
 
         if not connected:
             fix_level, fix_text = Level.ERROR, "device not connected"

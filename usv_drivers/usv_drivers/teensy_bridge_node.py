@@ -30,7 +30,7 @@ from usv_common.vehicle import DEFAULT_VEHICLE
 
 from usv_drivers import ros_util
 from usv_drivers import teensy_protocol as proto
-from usv_drivers.bridge import BridgeCore, Level, LinkMonitor
+from usv_drivers.bridge import BridgeCore, FeedbackCheck, Level, LinkMonitor
 from usv_drivers.link import LinkRunner, make_transport
 from usv_drivers.mavlink_codec import MavlinkCodec
 from usv_drivers.pwm import CurveTable, PwmFrame, PwmMapper, ThrusterCurve, sqrt_law_table
@@ -143,6 +143,7 @@ class TeensyBridge(Node):
             raise ConfigError(f"teensy_bridge: {exc}") from None
         self.core = BridgeCore(mapper, self.cfg.command_timeout_s, self.cfg.require_arm)
         self.monitor = LinkMonitor(self.cfg.heartbeat_timeout_s, self.cfg.heartbeat_warn_s)
+        self.feedback = FeedbackCheck()
         self.codec_tx = MavlinkCodec(self.cfg.system_id, self.cfg.component_id)
         self.codec_rx = MavlinkCodec(self.cfg.system_id, self.cfg.component_id)
         self._lock = threading.Lock()  # state shared with the link's reader thread
@@ -253,6 +254,7 @@ class TeensyBridge(Node):
         )
         if self.link.write(data):
             with self._lock:
+                self.feedback.sent(frame.pulse_us, now)
                 self._frames_sent += 1
                 self._frames_period += 1
             self._publish_pwm(frame, armed)
@@ -285,6 +287,7 @@ class TeensyBridge(Node):
                     self.monitor.heartbeat(t)
                 elif kind == "SERVO_OUTPUT_RAW":
                     self._feedback = proto.pulses_of_feedback(msg)
+                    self.feedback.report(self._feedback, t)
 
     # --- timers -----------------------------------------------------------------------------
 
@@ -294,7 +297,8 @@ class TeensyBridge(Node):
         status = self.link.status()
         with self._lock:
             new_bad = self.codec_rx.counters.bad_frames - self._bad_reported
-            level, _ = self.monitor.grade(now, status.connected, new_bad)
+            level, _ = self.monitor.grade(now, status.connected, new_bad,
+                                          self.feedback.mismatch())
         if level != self._last_level or now - self._last_diag >= self.cfg.diagnostics_period_s:
             if self._last_level is not None and level != self._last_level:
                 text = f"Teensy link {self._last_level.name} -> {level.name}"
@@ -311,7 +315,8 @@ class TeensyBridge(Node):
         with self._lock:
             bad_total = self.codec_rx.counters.bad_frames
             new_bad = bad_total - self._bad_reported
-            level, message = self.monitor.grade(now, status.connected, new_bad)
+            level, message = self.monitor.grade(now, status.connected, new_bad,
+                                                self.feedback.mismatch())
             self._bad_reported = bad_total
             state = self.core.state_text(now)
             c = self.core.counters

@@ -6,6 +6,7 @@ feedback at 10 Hz. It records everything it receives as JSON lines, and can misb
 
 * ``--silent`` / SIGUSR1 (toggle): send nothing (it still receives and records).
 * ``--garbage`` / SIGUSR2 (toggle): send random bytes in place of its messages.
+* ``--stuck-thruster N``: output N stays neutral whatever arrives (and is reported so).
 
 Endpoints: ``--pty-link PATH`` creates a pseudo-terminal and points the symlink PATH at its slave
 (give PATH to the bridge as its device); ``--device PATH`` opens an existing serial device;
@@ -87,6 +88,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--garbage", action="store_true",
                         help="start sending garbage (SIGUSR2 toggles)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the garbage bytes")
+    parser.add_argument("--stuck-thruster", type=int, choices=range(1, 5), default=None,
+                        help="emulate a dead output: this thruster (1-4) stays at 1500 us")
     args = parser.parse_args(argv)
     for name in ("failsafe_ms", "heartbeat_hz", "feedback_hz"):
         if not getattr(args, name) > 0:
@@ -260,6 +263,8 @@ def run(args: argparse.Namespace) -> int:
                         recorder.write("rejected", pulse_us=raw, rx=t_rx)
                         continue
                     state.outputs = list(pulses)
+                    if args.stuck_thruster is not None:
+                        state.outputs[args.stuck_thruster - 1] = PULSE_NEUTRAL_US
                     state.last_frame = t_rx
                     state.driving = True
                     recorder.write("frame", pulse_us=raw, rx=t_rx)
