@@ -7,6 +7,7 @@ import os
 import signal
 import time
 
+import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
@@ -208,3 +209,54 @@ def _force0(data: bytes) -> float:
     from usv_msgs.msg import ThrusterCommand
 
     return deserialize_message(bytes(data), ThrusterCommand).force[0]
+
+
+def test_sim_time_run_at_rtf_10_with_config_file(tmp_path, node_process, ros_node):
+    """With use_sim_time the log time is the node's sim time when the message is handled: a
+    1 kHz /clock (sim 10x faster than wall) and a stamped IMU on every tick are all recorded,
+    never logged before their tick, in order. (The recorder's executor then also handles the
+    time source's 1 kHz /clock: it runs behind by up to a few hundred ms of wall time, which
+    the log time shows; the stamps keep the exact times.)"""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+    from support.nodes import CONFIG
+
+    clock_pub = ros_node.create_publisher(Clock, "/clock", 10)
+    imu_pub = ros_node.create_publisher(Imu, "imu/data", qos.SENSOR)
+    bag = tmp_path / "sim"
+    rec = node_process(
+        "usv_drivers",
+        "mcap_recorder",
+        params_files=[CONFIG / "mcap_recorder.yaml"],
+        params={"output": str(bag), "use_sim_time": True, **FAST},
+    )
+    _wait_recording(rec, "/clock", "/imu/data")
+    ros_node.spin_until(
+        lambda: clock_pub.get_subscription_count() > 0 and imu_pub.get_subscription_count() > 0,
+        10,
+    )
+    n, t_ns = 2000, 2000 * 10**9
+    wall0 = time.monotonic()
+    for k in range(n):
+        while time.monotonic() < wall0 + k * 1e-3:
+            pass
+        t_ns += 10_000_000
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = divmod(t_ns, 10**9)
+        clock_pub.publish(c)
+        m = Imu()
+        m.header.stamp = c.clock
+        imu_pub.publish(m)
+    ros_node.spin_until(lambda: False, timeout=0.5)
+    out = rec.output()
+    assert rec.stop() == 0, out
+    msgs = [m for f in bag_files(bag) for m in McapFile(f).messages()]
+    imu = [m for m in msgs if m.channel.topic == "/imu/data"]
+    clock = [m for m in msgs if m.channel.topic == "/clock"]
+    assert len(imu) >= 0.99 * n and len(clock) >= 0.99 * n, (len(imu), len(clock))
+    lag = np.array([(m.log_time - m.publish_time) / 1e9 for m in imu])
+    assert np.all(lag > -0.0101), lag.min()  # never before the tick that carried the stamp
+    assert np.median(lag) < 5.0, np.median(lag)  # s of sim time = 0.5 s of wall time at 10x
+    log = [m.log_time for m in imu]
+    assert log == sorted(log)
+    assert log[0] > 2000 * 10**9  # sim time, not wall time
