@@ -115,3 +115,16 @@ def test_closed_loop_no_overshoot_into_the_next_lane_in_a_side_push():
     assert np.hypot(*(plant.pose[:2] - LAWN[-1])) < 0.1
     # Holding the heading of the last leg (westwards); these gains damp yaw (k_d_psi > 0).
     assert abs(math.remainder(plant.pose[2] - math.pi, 2 * math.pi)) < 0.05
+
+
+def test_closed_loop_drives_a_dead_end_spur_and_carries_on():
+    # Out along a spur to its tip, back along it, then on to the next lane (planner spurs).
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [4.0, 0.0], [4.0, 2.0], [10.0, 2.0]])
+    f = PathFollower(path, THESIS_SIMULATION)
+    plant = HullPlant()
+    track, outs = run_closed_loop(f, ThrustAllocator(), plant, 200.0)
+    assert outs[-1].done
+    # The tip was reached (within the search's reach of the sharp corner plus a little).
+    assert track[:, 0].max() > 10.0 - 0.1
+    assert polyline_cross_track(path, track).max() < 0.1
+    assert np.hypot(*(plant.pose[:2] - path[-1])) < 0.05

@@ -183,3 +183,20 @@ def test_speed_profile_slows_to_a_crawl_at_a_sharp_reversal():
     path = ReferencePath.from_waypoints([[0, 0], [5, 0], [2, 0]], 0.5)
     prof = SpeedProfile(path, 0.5, 0.3, 0.3, 0.1, 0.05)
     assert prof(5.0)[0] == pytest.approx(0.025)
+
+
+def test_dead_end_spur_is_driven_to_its_tip_and_back():
+    # A lane that doubles back on itself (the planner makes these for spurs): 0 -> 6 -> 2.
+    path = ReferencePath.from_waypoints([[0.0, 0.0], [6.0, 0.0], [2.0, 0.0]], 0.25)
+    assert len(path._gates) == 1  # the reversal stays sharp
+    s = 4.0
+    # Approaching the tip: the search must not jump onto the way back early.
+    for x in np.linspace(4.0, 6.0 - 0.06, 50):
+        s = path.project(np.array([x, 0.01]), s).s
+        assert s == pytest.approx(x, abs=1e-9)
+    # At the tip (within SHARP_CORNER_REACH) and back: progress moves onto the way back.
+    for x in np.linspace(5.97, 3.0, 60):
+        p = path.project(np.array([x, 0.01]), s)
+        s = p.s
+    assert s == pytest.approx(6.0 + 3.0, abs=1e-6)
+    np.testing.assert_allclose(p.tangent, [-1.0, 0.0])

@@ -20,7 +20,11 @@ nearest point may jump lanes. ``ReferencePath.project`` searches only the arc-le
 ``[s_hint - back, s_hint + ahead]`` around the current progress; called every control cycle
 with the previous result as the hint, it follows the local minimum of the distance and never
 jumps to a piece of path that is more than ``ahead`` metres further along (the lane-to-lane
-turn alone is about w long).
+turn alone is about w long). Two rules make it well defined at corners left sharp: the search
+does not look past a sharp corner until the progress is within ``SHARP_CORNER_REACH`` of it (so
+the boat drives into a dead-end spur's tip instead of turning early), and equally near points on
+two pieces (a path that doubles back on itself) resolve to the later one (so the boat, once at
+the tip, follows the way back instead of being pulled forward again).
 """
 
 from __future__ import annotations
@@ -35,6 +39,10 @@ import numpy as np
 POINT_TOLERANCE = 1e-6
 #: Corners whose fillet radius would be below this (m) stay sharp.
 MIN_FILLET_RADIUS = 1e-3
+#: The nearest-point search passes a sharp corner only once the progress is this close (m).
+SHARP_CORNER_REACH = 0.05
+#: Nearest points on different pieces closer in distance than this (m) tie: the later wins.
+TIE_TOLERANCE = 1e-6
 
 LINE = 0
 ARC = 1
@@ -153,6 +161,14 @@ class ReferencePath:
         rel = start - center
         self.theta0 = np.arctan2(rel[:, 1], rel[:, 0])
         self._s0_list = s0.tolist()
+        # Arc lengths of the joints where the tangent jumps (corners left sharp).
+        gates = []
+        for k in range(len(kind) - 1):
+            end_dir = self._eval(k, float(length[k]))[2:4]
+            next_dir = self._eval(k + 1, 0.0)[2:4]
+            if end_dir[0] * next_dir[0] + end_dir[1] * next_dir[1] < 1.0 - 1e-9:
+                gates.append(float(s0[k + 1]))
+        self._gates = gates
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -295,21 +311,32 @@ class ReferencePath:
 
     # ------------------------------------------------------------------ nearest point
     def project(
-        self, position: np.ndarray, s_hint: float, back: float = 0.5, ahead: float = 1.0
+        self,
+        position: np.ndarray,
+        s_hint: float,
+        back: float = 0.5,
+        ahead: float = 1.0,
+        stop_at_sharp_corners: bool = True,
     ) -> Projection:
         """Nearest point to ``position`` (map, m), arc length in [s_hint - back, s_hint + ahead].
 
         ``back`` and ``ahead`` are metres of arc length. Call it every cycle with the previous
         ``Projection.s`` as ``s_hint`` so that the search follows the boat along the path.
+        ``stop_at_sharp_corners``: do not search past a sharp corner the progress has not reached
+        (for steering; a distance measurement turns it off).
         """
         px, py = float(position[0]), float(position[1])
         lo = max(0.0, s_hint - back)
         hi = min(self.length, s_hint + ahead)
+        g = bisect.bisect_right(self._gates, s_hint + SHARP_CORNER_REACH)
+        if stop_at_sharp_corners and g < len(self._gates):
+            hi = min(hi, self._gates[g])  # not past a sharp corner the boat has not reached
         if hi < lo:  # hint beyond the end: look at the end
             lo = hi
         k0, k1 = self.element_at(lo), self.element_at(hi)
         best = None
         best_d2 = math.inf
+        best_d = math.inf
         for k in range(k0, k1 + 1):
             s0 = self.s0[k]
             a = max(0.0, lo - s0)
@@ -335,8 +362,10 @@ class ReferencePath:
             for sig, interior in candidates:
                 qx, qy, tx, ty, kap = self._eval(k, sig)
                 d2 = (px - qx) ** 2 + (py - qy) ** 2
-                if d2 < best_d2 - 1e-18:
-                    best_d2 = d2
+                d = math.sqrt(d2)
+                tie_to_later = best is not None and best[0] < k and d <= best_d + TIE_TOLERANCE
+                if d2 < best_d2 - 1e-18 or tie_to_later:
+                    best_d2, best_d = d2, d
                     best = (k, sig, qx, qy, tx, ty, kap, interior)
         assert best is not None  # the window always holds at least one piece
         k, sig, qx, qy, tx, ty, kap, interior = best
@@ -376,7 +405,7 @@ def polyline_cross_track(
     out = np.empty(len(track_xy))
     s = 0.0
     for i, p in enumerate(np.asarray(track_xy, dtype=float)):
-        proj = path.project(p, s, back, ahead)
+        proj = path.project(p, s, back, ahead, stop_at_sharp_corners=False)
         s = proj.s
         out[i] = proj.distance
     return out
