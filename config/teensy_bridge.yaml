@@ -5,7 +5,7 @@ teensy_bridge:
     device: /dev/ttyACM0          # udev: a /dev/serial/by-id/... path on the boat
     baud: 115200                  # USB CDC ignores it; a UART does not
     frame_rate_hz: 50.0           # keep-alive frames; each new command is also sent at once
-    command_timeout_s: 0.15       # neutral after this silence (+ one frame period < 0.2 s)
+    command_timeout_s: 0.12       # neutral after this silence (+ one 20 ms frame period < 0.2 s)
     require_arm: false            # true: neutral until thrusters/arm (SetBool) is called
     heartbeat_timeout_s: 2.0      # link ERROR without a Teensy heartbeat for this long
     heartbeat_warn_s: 1.2         # link WARN: one heartbeat late

@@ -105,3 +105,30 @@ def test_bad_parameters_exit_2_with_one_line(node_process, exe, params, message)
     out = proc.output()
     assert proc.stop() == 2
     assert message in out and "Traceback" not in out, out
+
+
+def test_standin_on_an_existing_serial_device(tmp_path, node_process):
+    """--device mode: the stand-in opens a serial path; here the test is the bridge's side."""
+    from drivers_support import read_records
+    from usv_drivers.mavlink_codec import MavlinkCodec
+
+    from usv_drivers import teensy_protocol as proto
+
+    peer = PtyPeer(tmp_path / "ttyTeensy")
+    record = tmp_path / "dev.jsonl"
+    try:
+        standin = node_process("usv_drivers", "teensy_standin",
+                               args=["--device", str(peer.link), "--record", str(record)])
+        assert standin.wait_for_output("listening", 10.0), standin.output()
+        bridge_side, rx = MavlinkCodec(1, 191), MavlinkCodec(1, 191)
+        kinds: set[str] = set()
+        deadline = time.monotonic() + 5.0
+        while not {"HEARTBEAT", "SERVO_OUTPUT_RAW"} <= kinds:
+            assert time.monotonic() < deadline, kinds
+            peer.write(bridge_side.encode(proto.override_message([1600, 1500, 1400, 1500])))
+            time.sleep(0.02)
+            kinds |= {m.get_type() for m in rx.decode(peer.read())}
+        frames = [r["pulse_us"] for r in read_records(record) if r["event"] == "frame"]
+        assert [1600, 1500, 1400, 1500] in frames
+    finally:
+        peer.close()

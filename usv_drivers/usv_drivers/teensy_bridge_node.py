@@ -51,7 +51,7 @@ class BridgeConfig:
         default=proto.FRAME_RATE_HZ, metadata={"doc": "keep-alive override frame rate, Hz"}
     )
     command_timeout_s: float = field(
-        default=0.15, metadata={"doc": "neutral when no valid command for this long, s"}
+        default=0.12, metadata={"doc": "neutral when no valid command for this long, s"}
     )
     require_arm: bool = field(
         default=False,

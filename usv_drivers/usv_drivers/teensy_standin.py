@@ -135,20 +135,60 @@ class _PtyEndpoint:
 
 
 class _DeviceEndpoint:
+    """An existing serial device; reopened (every 0.5 s) if it goes away."""
+
     def __init__(self, device: str) -> None:
         import serial  # only this mode needs pyserial
 
-        self.port = serial.Serial(device, 115200, timeout=0)
-        self.fd = self.port.fileno()
+        self._serial = serial
+        self.device = device
+        self.port = None
+        self.fd = None
+        self._open()
+        if self.port is None:
+            raise OSError(f"{device}: cannot open")
+
+    @property
+    def healthy(self) -> bool:
+        return self.port is not None
+
+    def _open(self) -> None:
+        try:
+            self.port = self._serial.Serial(self.device, 115200, timeout=0)
+            self.fd = self.port.fileno()
+        except (self._serial.SerialException, OSError):
+            self.port, self.fd = None, None
+
+    def reopen(self) -> None:
+        time.sleep(0.5)
+        self._open()
+
+    def _lost(self) -> None:
+        print(f"teensy_standin: {self.device} lost, reopening", file=sys.stderr, flush=True)
+        try:
+            self.port.close()
+        except (self._serial.SerialException, OSError, AttributeError):
+            pass
+        self.port, self.fd = None, None
 
     def read(self) -> bytes:
-        return self.port.read(4096)
+        try:
+            return self.port.read(4096)
+        except (self._serial.SerialException, OSError, TypeError, AttributeError):
+            self._lost()
+            return b""
 
     def write(self, data: bytes) -> None:
-        self.port.write(data)
+        if self.port is None:
+            return
+        try:
+            self.port.write(data)
+        except (self._serial.SerialException, OSError, TypeError, AttributeError):
+            self._lost()
 
     def close(self) -> None:
-        self.port.close()
+        if self.port is not None:
+            self.port.close()
 
 
 class _UdpEndpoint:
@@ -234,6 +274,9 @@ def run(args: argparse.Namespace) -> int:
 
     mode = (state.silent, state.garbage)
     while not state.stop:
+        if not getattr(endpoint, "healthy", True):
+            endpoint.reopen()
+            continue
         if (state.silent, state.garbage) != mode:
             mode = (state.silent, state.garbage)
             recorder.write("mode", silent=state.silent, garbage=state.garbage)
@@ -246,6 +289,8 @@ def run(args: argparse.Namespace) -> int:
             ready, _, _ = select.select([endpoint.fd], [], [], min(timeout, 0.05))
         except InterruptedError:
             continue
+        except (OSError, ValueError, TypeError):  # the device's fd went away
+            ready = [endpoint.fd]  # read() notices and marks it lost
         if ready:
             data = endpoint.read()
             t_rx = time.monotonic()
