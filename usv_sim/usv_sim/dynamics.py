@@ -187,13 +187,13 @@ def rk4_step(
     """One classical Runge-Kutta step of ``dt`` (s) with inputs held; plain floats."""
     k1 = _derivative(s, cmd, p, f)
     h = 0.5 * dt
-    k2 = _derivative([a + h * b for a, b in zip(s, k1, strict=True)], cmd, p, f)
-    k3 = _derivative([a + h * b for a, b in zip(s, k2, strict=True)], cmd, p, f)
-    k4 = _derivative([a + dt * b for a, b in zip(s, k3, strict=True)], cmd, p, f)
+    k2 = _derivative([a + h * b for a, b in zip(s, k1, strict=False)], cmd, p, f)
+    k3 = _derivative([a + h * b for a, b in zip(s, k2, strict=False)], cmd, p, f)
+    k4 = _derivative([a + dt * b for a, b in zip(s, k3, strict=False)], cmd, p, f)
     w = dt / 6.0
     return [
         a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-        for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4, strict=True)
+        for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4, strict=False)
     ]
 
 
@@ -242,6 +242,9 @@ class HullSimulator:
         self._wind = environment.wind_velocity
         self._last_cmd: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         self._has_disturbance = any(v > 0.0 for v in environment.disturbance_std)
+        self._steady_current = not any(environment.current_variation)
+        self._current = environment.current_at(0.0)
+        self._forcing: Forcing | None = None
 
     @property
     def time(self) -> float:
@@ -271,6 +274,11 @@ class HullSimulator:
 
     def forcing(self) -> Forcing:
         """The external inputs of the step about to be taken."""
+        if self._steady_current:  # reused: one object per disturbance draw, not per step
+            f = self._forcing
+            if f is None or f.disturbance is not self._disturbance:
+                f = self._forcing = Forcing(self._current, self._wind, self._disturbance)
+            return f
         return Forcing(self.environment.current_at(self.time), self._wind, self._disturbance)
 
     def step(self, thruster_command: Sequence[float] | np.ndarray) -> HullState:
