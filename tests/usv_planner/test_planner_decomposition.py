@@ -190,6 +190,25 @@ def test_convex_polygon_and_triangle_are_one_piece():
         assert len(cells) == 1
 
 
+def test_too_many_vertices_fall_back_to_hertel_mehlhorn_and_say_so(monkeypatch):
+    import usv_planner.decomposition as decomposition
+
+    monkeypatch.setattr(decomposition, "KEIL_MAX_VERTICES", 10)
+    pieces, exact = convex_pieces(clean_polygon(COMB), 1e-9)
+    assert not exact
+    xy = ccw_xy(clean_polygon(COMB))
+    polys = [Polygon(xy[p]) for p in pieces]
+    assert all(_convex(p) for p in polys)
+    assert union_matches(polys, COMB, rtol=1e-12)
+    assert 5 <= len(polys) <= 4 * 5  # Hertel-Mehlhorn: at most 4x the minimum
+    result = decomposition.decompose_region_detailed(COMB, 1.0)
+    assert not result.exact
+    assert union_matches([c.polygon for c in result.cells], COMB)
+    # A convex polygon needs no programme: exact whatever its size.
+    circle = Point(0, 0).buffer(10.0, quad_segs=64)
+    assert convex_pieces(clean_polygon(circle), 1e-9) == ([list(range(256))], True)
+
+
 # ---- clean-up -----------------------------------------------------------------------------
 
 
@@ -202,6 +221,17 @@ def test_clean_up_drops_duplicate_collinear_and_tiny_vertices_but_keeps_the_area
     assert len(clean.exterior.coords) - 1 == 4
     assert clean.area == pytest.approx(messy.area, rel=1e-9)
     assert clean.exterior.is_ccw
+
+
+def test_clean_up_never_grows_the_region_beyond_tol_and_shrinks_it_at_most_inward_tol():
+    # A buffered (rounded) shape: convex arcs may be simplified inward, concave ones not.
+    region = box(0, 0, 40, 20).difference(box(15, 8, 25, 30)).buffer(3.0, quad_segs=32)
+    clean = clean_polygon(region, 1e-9, 0.01)
+    assert len(clean.exterior.coords) < len(region.exterior.coords)
+    assert clean.difference(region).area <= 1e-9 * region.area
+    assert region.hausdorff_distance(clean) <= 0.01 + 1e-9
+    strict = clean_polygon(region, 1e-9)
+    assert strict.symmetric_difference(region).area <= 1e-9 * region.area
 
 
 def test_clean_up_orients_holes_clockwise_so_their_corners_are_reflex():

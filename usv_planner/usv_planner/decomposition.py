@@ -19,6 +19,7 @@ diagonals must clear other vertices and edges by ``CLEAN_RTOL`` x diameter.
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -63,39 +64,59 @@ def _clean_ring(xy: np.ndarray, tol: float, inward_tol: float | None = None) -> 
 
     A vertex goes when the ring without it stays within ``tol`` (m) of the original (Hausdorff,
     counting every vertex dropped nearby so far). ``inward_tol`` (m, >= tol) is a looser bound
-    for removals that only shrink the region (the new edge runs inside it: convex vertices),
-    so the cleaned region never extends more than ``tol`` beyond the original, and lies within
-    ``inward_tol`` of it. Least-deviating vertices go first; at least three are kept.
+    for removals that only shrink the region (every original point concerned lies outside the
+    new edge, as when cutting a convex corner), so the cleaned region never extends more than
+    ``tol`` beyond the original and lies within ``inward_tol`` of it. Least-deviating vertices
+    go first (a heap with lazy updates: O(n log n)); at least three are kept.
     """
     inward_tol = tol if inward_tol is None else max(tol, inward_tol)
-    pts = [np.asarray(p, dtype=float) for p in xy]
-    dropped: list[list[np.ndarray]] = [[] for _ in pts]  # dropped[i]: points between i and i+1
-    while len(pts) > 3:
-        n = len(pts)
-        best, best_dev = -1, math.inf
-        for i in range(n):
-            a, b, c = pts[i - 1], pts[i], pts[(i + 1) % n]
-            cloud = np.array([b, *dropped[i - 1], *dropped[i]])
-            dev = float(_segment_distance(cloud, a, c).max())
-            if dev > inward_tol or dev >= best_dev:
-                continue
-            ac = c - a
-            length = math.hypot(ac[0], ac[1])
-            # Signed offset of the original points to the left of (inside) the new edge a->c.
-            outward = (
-                dev
-                if length == 0.0
-                else float((ac[0] * (cloud[:, 1] - a[1]) - ac[1] * (cloud[:, 0] - a[0])).max())
-                / length
-            )
-            if dev <= tol or outward <= tol:
-                best, best_dev = i, dev
-        if best < 0:
+    n = len(xy)
+    pts = np.asarray(xy, dtype=float)
+    prev = [(i - 1) % n for i in range(n)]
+    nxt = [(i + 1) % n for i in range(n)]
+    alive = [True] * n
+    dropped: list[list[int]] = [[] for _ in range(n)]  # dropped[i]: originals between i, nxt[i]
+    version = [0] * n
+
+    def deviation(i: int) -> float:
+        a, c = pts[prev[i]], pts[nxt[i]]
+        cloud = pts[[i, *dropped[prev[i]], *dropped[i]]]
+        dev = float(_segment_distance(cloud, a, c).max())
+        if dev <= tol:
+            return dev
+        if dev > inward_tol:
+            return math.inf
+        ac = c - a
+        length = math.hypot(ac[0], ac[1])
+        if length == 0.0:
+            return math.inf
+        # Largest offset of the original points to the left of (inside) the new edge a -> c.
+        outward = float((ac[0] * (cloud[:, 1] - a[1]) - ac[1] * (cloud[:, 0] - a[0])).max())
+        return dev if outward / length <= tol else math.inf
+
+    heap = [(deviation(i), i, 0) for i in range(n)]
+    heapq.heapify(heap)
+    count = n
+    while heap and count > 3:
+        dev, i, ver = heapq.heappop(heap)
+        if not alive[i] or ver != version[i]:
+            continue
+        if dev == math.inf:
             break
-        dropped[best - 1] = [*dropped[best - 1], pts[best], *dropped[best]]
-        del pts[best]
-        del dropped[best]
-    return np.asarray(pts, dtype=float)
+        p, q = prev[i], nxt[i]
+        dropped[p] = [*dropped[p], i, *dropped[i]]
+        alive[i] = False
+        nxt[p], prev[q] = q, p
+        count -= 1
+        for j in (p, q):
+            version[j] += 1
+            heapq.heappush(heap, (deviation(j), j, version[j]))
+    start = next(i for i in range(n) if alive[i])
+    order, i = [start], nxt[start]
+    while i != start:
+        order.append(i)
+        i = nxt[i]
+    return pts[order]
 
 
 def clean_polygon(
@@ -120,7 +141,10 @@ def clean_polygon(
 
 
 def _hertel_mehlhorn(polygon: Polygon) -> list[Polygon]:
-    """Convex pieces by greedy diagonal removal from a constrained Delaunay triangulation."""
+    """Convex pieces by Hertel-Mehlhorn: a constrained Delaunay triangulation, then one pass
+    removing every diagonal whose two endpoints stay convex in the union (removal only widens
+    angles, so a diagonal kept once stays needed). At most 4x the minimum piece count; handles
+    holes. The guarded fallback of the exact programme."""
     tris = shapely.constrained_delaunay_triangles(polygon).geoms
     index: dict[tuple[float, float], int] = {}
     pieces: list[list[int] | None] = []
@@ -133,35 +157,33 @@ def _hertel_mehlhorn(polygon: Polygon) -> list[Polygon]:
 
     def convex_at(prev: int, at: int, nxt: int) -> bool:
         a, b, c = coords[prev], coords[at], coords[nxt]
-        return (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]) >= -1e-12
+        u, v = b - a, c - b
+        den = math.hypot(*u) * math.hypot(*v)
+        return den == 0.0 or (u[0] * v[1] - u[1] * v[0]) / den >= -ANGLE_TOL
 
-    changed = True
-    while changed:
-        changed = False
-        owner: dict[tuple[int, int], int] = {}
-        for pi, cyc in enumerate(pieces):
-            if cyc is None:
-                continue
-            for k in range(len(cyc)):
-                owner[(cyc[k], cyc[(k + 1) % len(cyc)])] = pi
-        for (u, v), pa in owner.items():
-            pb = owner.get((v, u))
-            if pb is None or pb == pa or pieces[pa] is None or pieces[pb] is None:
-                continue
-            a, b = pieces[pa], pieces[pb]
-            ia, ib = a.index(u), b.index(v)
-            # a: ... u v ...; b: ... v u ...; merged: a from v round to u, then b between u and v.
-            ring_a = a[ia + 1 :] + a[: ia + 1]  # starts at v, ends at u
-            ring_b = b[ib + 1 :] + b[: ib + 1]  # starts at u, ends at v
-            merged = ring_a + ring_b[1:-1]
-            m = len(merged)
-            iu, iv = merged.index(u), merged.index(v)
-            if convex_at(merged[iu - 1], u, merged[(iu + 1) % m]) and convex_at(
-                merged[iv - 1], v, merged[(iv + 1) % m]
-            ):
-                pieces[pa], pieces[pb] = merged, None
-                changed = True
-                break
+    owner: dict[tuple[int, int], int] = {}
+    for pi, cyc in enumerate(pieces):
+        for k in range(len(cyc)):
+            owner[(cyc[k], cyc[(k + 1) % len(cyc)])] = pi
+    for u, v in [e for e in owner if e[0] < e[1] and (e[1], e[0]) in owner]:
+        pa, pb = owner[(u, v)], owner[(v, u)]
+        if pa == pb:
+            continue
+        a, b = pieces[pa], pieces[pb]
+        ia, ib = a.index(u), b.index(v)
+        # a: ... u v ...; b: ... v u ...; merged: a from v round to u, then b between u and v.
+        ring_a = a[ia + 1 :] + a[: ia + 1]  # starts at v, ends at u
+        ring_b = b[ib + 1 :] + b[: ib + 1]  # starts at u, ends at v
+        merged = ring_a + ring_b[1:-1]
+        m = len(merged)
+        iu, iv = merged.index(u), merged.index(v)
+        if convex_at(merged[iu - 1], u, merged[(iu + 1) % m]) and convex_at(
+            merged[iv - 1], v, merged[(iv + 1) % m]
+        ):
+            pieces[pa], pieces[pb] = merged, None
+            del owner[(u, v)], owner[(v, u)]
+            for k in range(m):
+                owner[(merged[k], merged[(k + 1) % m])] = pa
     return [Polygon(coords[c]) for c in pieces if c is not None]
 
 
@@ -268,8 +290,10 @@ def diagonal_matrix(xy: np.ndarray, reflex: np.ndarray, tol: float) -> np.ndarra
 # --------------------------------------------------------------------------------------------
 
 KEIL_MAX_VERTICES = 400
-"""Above this many vertices (after clean-up) a simple polygon is decomposed by Hertel-Mehlhorn
-(at most 4x the minimum) instead of the exact O(n r^2) programme, to bound planning time."""
+"""Above this many vertices (after clean-up) a non-convex simple polygon is decomposed by
+Hertel-Mehlhorn (at most 4x the minimum) instead of the exact programme, to bound planning
+time (measured here on shallow stars, the worst case seen: n = 200 in 0.4 s, 400 in 2.6 s,
+600 in 8.5 s)."""
 
 
 def _ccw_angle(ux: float, uy: float, vx: float, vy: float) -> float:
@@ -615,6 +639,8 @@ def convex_pieces(polygon: Polygon, tol: float, start: int = 0) -> tuple[list[li
     flag is False.
     """
     xy = exterior_xy(polygon)
+    if not reflex_mask(xy).any():
+        return [list(range(len(xy)))], True
     if len(xy) <= KEIL_MAX_VERTICES:
         try:
             pieces = keil_decomposition(xy, tol, start)
