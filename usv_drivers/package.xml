@@ -19,6 +19,12 @@
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-pymavlink</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>  <!-- mcap chunks (zstd), reader and writer -->
+  <exec_depend>python3-lz4</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>  <!-- rosbag2 metadata, offered QoS profiles -->
+  <exec_depend>python3-matplotlib</exec_depend>  <!-- evaluate: plots -->
+  <exec_depend>usv_planner</exec_depend>  <!-- evaluate: swept fraction (planner API) -->
+  <exec_depend>usv_control</exec_depend>  <!-- evaluate: cross-track error (path projection) -->
 
   <test_depend>python3-pytest</test_depend>
 
