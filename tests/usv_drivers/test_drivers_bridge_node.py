@@ -201,6 +201,18 @@ def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, r
     time.sleep(0.1)
     assert [1791] * 4 in [p for t, p in frames(record, t_arm - 0.1) if t <= t_arm]
 
+    # Disarm (SetBool false) while commands keep coming: neutral until armed again.
+    future = client.call_async(SetBool.Request(data=False))
+    deadline = time.monotonic() + 5.0
+    while not future.done() and time.monotonic() < deadline:
+        h.send([5.0] * 4, 0.02)
+    assert future.done() and future.result().success
+    t_disarmed = time.monotonic()
+    h.send([5.0] * 4, 0.3)
+    time.sleep(0.1)
+    after = frames(record, t_disarmed + 0.03)
+    assert after and all(p == NEUTRAL for _, p in after)
+
 
 def test_bridge_over_udp_loopback_flags_a_stuck_output(tmp_path, node_process, ros_node):
     import socket
