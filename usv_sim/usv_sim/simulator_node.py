@@ -91,7 +91,11 @@ class SimulatorConfig:
         default=0.5, metadata={"doc": "zero thrust after this long without a valid command, s"}
     )
     max_command_age: float = field(
-        default=0.5, metadata={"doc": "reject commands stamped further than this from now, s"}
+        default=2.0,
+        metadata={
+            "doc": "reject commands stamped further than this from sim time, s (a "
+            "plausibility check: wrong clock, old run; the follower guards latency)"
+        },
     )
     max_command_force: float = field(
         default=100.0, metadata={"doc": "reject commands with |force| above this, N"}
