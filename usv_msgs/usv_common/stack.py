@@ -14,7 +14,9 @@ import pathlib
 from dataclasses import dataclass, field
 
 SIM, BOAT = "sim", "boat"
-GAIN_SETS = {"sim": "gains_sim.yaml", "experiment": "gains_experiment.yaml"}
+#: Controller gains: the shipped defaults (config/follower.yaml) or a thesis set (Table 5.1)
+#: layered on top of them.
+GAIN_SETS = {"default": (), "sim": ("gains_sim.yaml",), "experiment": ("gains_experiment.yaml",)}
 
 
 def config_dir() -> pathlib.Path:
@@ -35,7 +37,7 @@ class StackOptions:
 
     profile: str = SIM
     mission_file: str = ""
-    gains: str = "sim"
+    gains: str = "default"
     real_time_factor: float = 10.0
     wind_speed: float = 0.0
     wind_direction: float = 0.0
@@ -98,7 +100,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "usv_drivers",
             "mcap_recorder",
             "mcap_recorder",
-            files("mcap_recorder.yaml"),
+            (),
             {**clock, **({"output": options.bag_output} if options.bag_output else {})},
         ),
     ]
@@ -125,7 +127,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
         ]
     nodes += [
         NodeSpec("usv_estimation", "ekf", "ekf", files("ekf.yaml"), {**clock, **mission}),
-        NodeSpec("usv_control", "thrust_allocator", "thrust_allocator", files("allocator.yaml"), dict(clock)),
+        NodeSpec("usv_control", "thrust_allocator", "thrust_allocator", files("follower.yaml"), dict(clock)),
         NodeSpec(
             "usv_drivers",
             "teensy_bridge",
@@ -133,7 +135,13 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             files("teensy_bridge.yaml"),
             {**clock, "device": options.teensy_device},
         ),
-        NodeSpec("usv_control", "path_follower", "path_follower", files(GAIN_SETS[options.gains]), dict(clock)),
-        NodeSpec("usv_planner", "coverage_planner", "coverage_planner", files("planner.yaml"), {**clock, **mission}),
+        NodeSpec(
+            "usv_control",
+            "path_follower",
+            "path_follower",
+            files("follower.yaml", *GAIN_SETS[options.gains]),
+            dict(clock),
+        ),
+        NodeSpec("usv_planner", "coverage_planner", "coverage_planner", (), {**clock, **mission}),
     ]
     return nodes

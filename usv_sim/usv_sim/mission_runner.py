@@ -35,6 +35,8 @@ from usv_common.stack import GAIN_SETS, StackOptions, stack_nodes, teensy_standi
 
 HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
 HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
+FAILSAFE_GRACE_S = 2.0  # wall s the survivors keep running after a node died, so that the
+#                         fail-safes (not our shutdown) bring the thrusters to neutral, on record
 
 
 @dataclass
@@ -53,22 +55,38 @@ class MissionResult:
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     root = pathlib.Path(os.environ.get("USV_ROOT", pathlib.Path.cwd()))
     parser = argparse.ArgumentParser(
-        prog="mission.sh", description="Run a simulated cleaning mission, every node its own process."
+        prog="mission.sh",
+        description="Run a simulated cleaning mission, every node its own process.",
     )
-    parser.add_argument("--mission", default=str(root / "config" / "missions" / "paper_lake.geojson"),
-                        help="mission GeoJSON (default: the bundled thesis lake)")
+    parser.add_argument(
+        "--mission",
+        default=str(root / "config" / "missions" / "paper_lake.geojson"),
+        help="mission GeoJSON (default: the bundled thesis lake)",
+    )
     parser.add_argument("--out", help="run folder (default: runs/<UTC time>)")
     parser.add_argument("--rtf", type=float, default=10.0, help="real-time factor of the simulator")
-    parser.add_argument("--gains", choices=sorted(GAIN_SETS), default="sim",
-                        help="thesis gain set (Table 5.1)")
-    parser.add_argument("--wind", nargs=2, type=float, metavar=("SPEED_MPS", "DIRECTION_DEG"),
-                        help="wind speed and the compass direction it blows FROM (deg, 0 = north, 90 = east)")
+    parser.add_argument(
+        "--gains", choices=sorted(GAIN_SETS), default="sim", help="thesis gain set (Table 5.1)"
+    )
+    parser.add_argument(
+        "--wind",
+        nargs=2,
+        type=float,
+        metavar=("SPEED_MPS", "DIRECTION_DEG"),
+        help="wind speed and the compass direction it blows FROM (deg, 0 = north, 90 = east)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of disturbances and sensor noise")
-    parser.add_argument("--timeout", type=float, default=0.0,
-                        help="wall-clock limit, s (default: from the planned length and the factor)")
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=0.0,
+        help="wall-clock limit, s (default: from the planned length and the factor)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
-    args.out = pathlib.Path(args.out or root / "runs" / time.strftime("%Y%m%d-%H%M%S", time.gmtime()))
+    args.out = pathlib.Path(
+        args.out or root / "runs" / time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+    )
     return args
 
 
@@ -97,7 +115,9 @@ class Monitor:
 
         self._rclpy = rclpy
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        rclpy.init(
+            context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
+        )
         self.node = rclpy.create_node(
             "mission_monitor",
             context=self.context,
@@ -173,14 +193,22 @@ class MissionRun:
             bag_output=str(self.out / "bag"),
         )
         program = teensy_standin(options, record=str(self.out / "teensy_received.jsonl"))
-        standin = NodeProcess(program.package, program.executable, args=program.args, name=program.name,
-                              log_dir=logs, ros_args=False)
+        standin = NodeProcess(
+            program.package,
+            program.executable,
+            args=program.args,
+            name=program.name,
+            log_dir=logs,
+            ros_args=False,
+        )
         self.processes.append(standin)
         deadline = time.monotonic() + 10.0
         while not os.path.exists(device) and time.monotonic() < deadline:
             time.sleep(0.05)
         if not os.path.exists(device):
-            raise RuntimeError(f"the Teensy stand-in did not create {device}:\n{standin.output()[-1500:]}")
+            raise RuntimeError(
+                f"the Teensy stand-in did not create {device}:\n{standin.output()[-1500:]}"
+            )
         for spec in stack_nodes(options):
             self.processes.append(
                 NodeProcess(
@@ -193,7 +221,9 @@ class MissionRun:
                     log_dir=logs,
                 )
             )
-        self.log(f"started {len(self.processes)} processes: " + ", ".join(p.name for p in self.processes))
+        self.log(
+            f"started {len(self.processes)} processes: " + ", ".join(p.name for p in self.processes)
+        )
 
     def dead(self) -> list[str]:
         return [p.name for p in self.processes if not p.alive()]
@@ -235,6 +265,10 @@ class MissionRun:
             if dead:
                 result.dead_processes = dead
                 result.reason = f"process(es) exited early: {', '.join(dead)}"
+                self.log(
+                    f"{result.reason}; the others keep running {FAILSAFE_GRACE_S:g} s for the fail-safes"
+                )
+                monitor.spin_for(FAILSAFE_GRACE_S)
                 break
             if self.stopping:
                 result.reason = "interrupted"
@@ -249,17 +283,21 @@ class MissionRun:
         return result
 
 
-def _plan(args: argparse.Namespace, out: pathlib.Path):
-    """Plan once here too, with the planner's own writer, for the run folder's plan/ files.
+def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray, str] | None:
+    """Plan once here too, with the planner's command line, for the run folder's plan/ files.
 
-    The coverage_planner node plans the same file independently; both use usv_planner.api.
+    The coverage_planner node plans the same file independently (both use usv_planner.api).
+    Returns (plan statistics, home in map, mission name), or None for a bad mission (the
+    planner has printed the one-line error).
     """
-    from usv_planner import api
-    from usv_planner.cli import write_outputs
+    from usv_planner import cli
+    from usv_planner.api import load_mission
 
-    plan = api.plan_mission_file(args.mission)
-    write_outputs(plan, out / "plan")
-    return plan
+    if cli.main([args.mission, "--out", str(out / "plan")]) != 0:
+        return None
+    mission = load_mission(args.mission)
+    stats = json.loads((out / "plan" / "plan.json").read_text())
+    return stats, np.asarray(mission.home, dtype=float), mission.name
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -269,16 +307,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        plan = _plan(args, out)
-    except ValueError as exc:  # MissionError / PlanningError are ValueErrors with one line
-        print(f"mission: {args.mission}: {exc}", file=sys.stderr)
+    planned = _plan(args, out)
+    if planned is None:
         return 2
-    home = np.asarray(plan.mission.home, dtype=float)
+    stats, home, name = planned
     run = MissionRun(args)
     run.log(
-        f"{plan.mission.name}: {plan.stats['cells']} cells, {plan.stats['turns']} turns, "
-        f"{plan.stats['length_m']:.0f} m; rtf {args.rtf:g}, gains {args.gains}"
+        f"{name}: {stats['cells']} cells, {stats['turns']} turns, "
+        f"{stats['length_m']:.0f} m; rtf {args.rtf:g}, gains {args.gains}"
         + (f", wind {args.wind[0]:g} m/s from {args.wind[1]:g} deg" if args.wind else "")
     )
 
@@ -291,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         run.start()
         monitor = Monitor()
-        result = run.watch(monitor, plan.stats["length_m"])
+        result = run.watch(monitor, stats["length_m"])
     except RuntimeError as exc:
         result = MissionResult(reason=str(exc))
     finally:
@@ -300,7 +336,9 @@ def main(argv: list[str] | None = None) -> int:
         codes = run.stop()
         signal.signal(signal.SIGINT, previous)
     if math.isfinite(result.final_xy[0]):
-        result.returned_home = bool(np.hypot(*(np.asarray(result.final_xy) - home)) <= HOME_TOLERANCE_M)
+        result.returned_home = bool(
+            np.hypot(*(np.asarray(result.final_xy) - home)) <= HOME_TOLERANCE_M
+        )
     unclean = {name: code for name, code in codes.items() if code != 0}
     left = [p.name for p in run.processes if p.alive()]
     run.log(f"stopped: {result.reason}" + (f"; non-zero exits {unclean}" if unclean else ""))
@@ -325,13 +363,22 @@ def main(argv: list[str] | None = None) -> int:
         home_m=[round(float(v), 3) for v in home],
         exit_codes=codes,
         processes_left=left,
-        planned=plan.stats,
+        planned=stats,
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
         requested_rtf=args.rtf,
     )
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    keys = ["completed", "returned_home", "rmse_m", "max_cte_m", "swept_fraction", "sim_time_s", "wall_time_s", "rtf"]
+    keys = [
+        "completed",
+        "returned_home",
+        "rmse_m",
+        "max_cte_m",
+        "swept_fraction",
+        "sim_time_s",
+        "wall_time_s",
+        "rtf",
+    ]
     print(json.dumps({k: summary.get(k) for k in keys}))
     run.log(f"run folder: {out}")
     return 0 if completed else 1

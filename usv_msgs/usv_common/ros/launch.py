@@ -18,7 +18,7 @@ from usv_common.stack import SIM, StackOptions, stack_nodes, teensy_standin
 #: Launch arguments and their defaults (strings, as launch passes them).
 ARGUMENTS = {
     "mission_file": "",
-    "gains": "sim",
+    "gains": "default",
     "real_time_factor": "1.0",
     "wind_speed": "0.0",
     "wind_direction": "0.0",

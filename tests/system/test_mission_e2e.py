@@ -1,0 +1,99 @@
+"""End to end: the main command (scripts/mission.sh) flies a short mission on a small pond,
+every node its own process over DDS; and a node killed mid-mission leaves the boat safe.
+"""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import time
+
+import pytest
+
+from support.nodes import ROOT
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+SMALL_POND = ROOT / "tests" / "data" / "small_pond.geojson"
+NEUTRAL = 1500
+
+
+def start_mission(out: pathlib.Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [str(ROOT / "scripts" / "mission.sh"), "--mission", str(SMALL_POND), "--out", str(out), "--rtf", "10", *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+
+
+def stack_processes(runner_pid: int) -> dict[str, int]:
+    """Executable name -> pid of the runner's children (the stand-in and the nodes)."""
+    out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(runner_pid)], capture_output=True, text=True).stdout
+    procs = {}
+    for line in out.splitlines():
+        pid, args = line.strip().split(None, 1)
+        procs[pathlib.Path(args.split()[0]).name] = int(pid)
+    return procs
+
+
+def no_leftovers(out: pathlib.Path) -> list[str]:
+    """Processes still running that belong to this run (their command line names the run folder)."""
+    ps = subprocess.run(["ps", "-eo", "args="], capture_output=True, text=True).stdout
+    return [line for line in ps.splitlines() if str(out) in line and "pytest" not in line]
+
+
+def test_main_command_completes_a_short_mission(tmp_path):
+    out = tmp_path / "run"
+    proc = start_mission(out)
+    output, _ = proc.communicate(timeout=420)
+    assert proc.returncode == 0, output[-4000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] and summary["returned_home"], summary
+    assert summary["rmse_m"] <= 0.05, summary
+    assert summary["swept_fraction"] >= 0.95, summary
+    assert summary["rtf"] >= 5.0, summary  # achieved; the benchmark measures the bundled lake
+    assert all(code == 0 for code in summary["exit_codes"].values()), summary["exit_codes"]
+    assert summary["processes_left"] == [] and no_leftovers(out) == []
+    assert "% of" in output  # progress was shown
+    for name in ("plan/plan.geojson", "plan/plan.png", "summary.json"):
+        assert (out / name).exists(), name
+    assert list((out / "bag").glob("*.mcap"))
+    assert list(out.glob("*.png")), "evaluation plots"
+
+
+def read_frames(path: pathlib.Path) -> list[dict]:
+    return [e for e in map(json.loads, path.read_text().splitlines()) if e["event"] == "frame"]
+
+
+@pytest.mark.parametrize("victim", ["path_follower", "thrust_allocator"])
+def test_killing_a_node_mid_mission_brings_thrust_to_neutral(tmp_path, victim):
+    out = tmp_path / "run"
+    proc = start_mission(out)
+    lines = []
+    try:
+        for line in proc.stdout:  # wait until the boat is under way
+            lines.append(line)
+            if "% of" in line and float(line.split("]")[1].split("%")[0]) >= 10.0:
+                break
+        procs = stack_processes(proc.pid)
+        assert victim in procs, (procs, "".join(lines)[-3000:])
+        frames_before = read_frames(out / "teensy_received.jsonl")
+        assert any(any(p != NEUTRAL for p in f["pulse_us"]) for f in frames_before), "boat was not driving"
+        killed_at = time.monotonic()
+        os.kill(procs[victim], signal.SIGKILL)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 1, "a mission with a dead node must not report success"
+    frames = [f for f in read_frames(out / "teensy_received.jsonl") if f["t"] > killed_at]
+    neutral_at = next(f["t"] for f in frames if all(p == NEUTRAL for p in f["pulse_us"]))
+    assert neutral_at - killed_at < 0.5, f"neutral {neutral_at - killed_at:.3f} s after the kill"
+    # Neutral is held, not a single frame among driving ones, until the run is stopped.
+    assert all(all(p == NEUTRAL for p in f["pulse_us"]) for f in frames if f["t"] >= neutral_at + 0.05)
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["completed"] and victim in summary["reason"]
+    assert "evaluation_error" not in summary, summary.get("evaluation_error")  # the log is intact
+    assert no_leftovers(out) == []
