@@ -167,7 +167,12 @@ def test_follower_node_follows_stops_on_stale_nan_or_uncertain_odometry(node_pro
 )
 def test_follower_node_reports_an_unusable_path(node_process, ros_node, points, frame, reason):
     rec = Recorder(ros_node)
-    node_process("usv_control", "path_follower", params={"path_source": "path"})
+    proc = node_process(
+        "usv_control",
+        "path_follower",
+        params_files=[CONFIG / "gains_experiment.yaml"],
+        params={"path_source": "path"},
+    )
     pub = ros_node.create_publisher(PathMsg, topics.COVERAGE_PATH, LATCHED)
     pub.publish(make_path(points, frame))
     assert ros_node.spin_until(lambda: last_status(rec, FollowerStatus.STATE_FAULT), 15.0)
@@ -175,6 +180,7 @@ def test_follower_node_reports_an_unusable_path(node_process, ros_node, points, 
     rec.wrench.clear()
     assert ros_node.spin_until(lambda: len(rec.wrench) > 0, 3.0)
     assert rec.wrench[-1].wrench.force.x == 0.0 and rec.wrench[-1].wrench.force.y == 0.0
+    assert "k_f 4," in proc.output()  # the '/**/path_follower' section of the file applied
 
 
 def test_follower_node_runs_on_sim_time(node_process, ros_node):
@@ -214,7 +220,7 @@ def test_follower_node_runs_on_sim_time(node_process, ros_node):
 
 def test_allocator_node_allocates_and_zeroes_bad_or_stale_wrenches(node_process, ros_node):
     rec = Recorder(ros_node)
-    alloc = node_process("usv_control", "thrust_allocator", params={"wrench_timeout": 0.3})
+    alloc = node_process("usv_control", "thrust_allocator", params={"wrench_timeout": 1.0})
     pub = ros_node.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
     b = DEFAULT_VEHICLE.thruster_matrix
 
@@ -243,12 +249,13 @@ def test_allocator_node_allocates_and_zeroes_bad_or_stale_wrenches(node_process,
     assert f.max() <= DEFAULT_VEHICLE.max_forward_thrust + 1e-9
     d = b @ f
     assert d[0] > 30 and abs(d[1]) < 1e-9 and abs(d[2]) < 1e-9
-    # NaN wrench or the wrong frame: zero at once.
+    ros_node.spin_until(lambda: False, 0.3)  # drain
+    # NaN wrench or the wrong frame: zero at once (well before the 1 s watchdog).
     for bad in (wrench(math.nan, 0.0, 0.0), wrench(1.0, 0.0, 0.0, frame="map")):
-        rec.clear()
+        pub.publish(wrench(5.0, 0.0, 0.0))
+        assert ros_node.spin_until(nonzero, 3.0)
         pub.publish(bad)
-        assert ros_node.spin_until(lambda: len(rec.command) > 0, 3.0)
-        assert list(rec.command[-1].force) == [0.0] * 4
+        assert ros_node.spin_until(lambda: not nonzero(), 0.5)
     # Stale: valid wrench once, then silence -> the watchdog zeroes within the timeout.
     pub.publish(wrench(5.0, 0.0, 0.0))
     assert ros_node.spin_until(nonzero, 3.0)
