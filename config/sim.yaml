@@ -26,10 +26,11 @@ simulator:
     datum_lon: 126.952
     # --- thruster commands -------------------------------------------------------------------
     command_timeout: 0.5        # sim s without a valid command -> zero thrust
-    max_command_age: 2.0        # reject stamps older (or newer) than this vs sim time, s: a
-                                # plausibility check (wall-clock stamps, a previous run), not a
-                                # latency guard: at factor 10 on a loaded 2-core machine honest
-                                # commands arrive 0.6-1.7 s (sim) after their stamp
+    max_command_age: 5.0        # reject stamps older (or newer) than this vs sim time, s: a
+                                # plausibility check (wall-clock or unset stamps, a previous
+                                # run), not a latency guard: in the closed loop at factor 10 on
+                                # a loaded 2-core machine honest commands arrive up to 2.6 s
+                                # (sim) after their stamp; the follower guards latency
     max_command_force: 100.0    # N; above = absurd, rejected (10x the 10 N thruster limit);
                                 # below it, forces beyond the thruster limits saturate (physics)
     wait_for_command_publisher: false  # hold sim time at 0 until thrusters/command has a

@@ -172,7 +172,7 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
         msg.header.stamp = stamp if stamp is not None else node.get_clock().now().to_msg()
         pub.publish(msg)
 
-    stale = ThrusterCommand().header.stamp  # 0 s while the sim is at > 2.5 s (limit 2 s)
+    stale = ThrusterCommand().header.stamp  # 0 s while the sim is at > 5.5 s (limit 5 s)
     wall_clock = node.get_clock().now().to_msg()
     wall_clock.sec += 1_700_000_000
     for _ in range(5):
@@ -181,7 +181,7 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
         send([math.inf, 0.0, 0.0, 0.0])
         send([1e9, 0.0, 0.0, 0.0])
         ros_node.spin_until(lambda: False, timeout=0.05)
-    ros_node.spin_until(lambda: rec.sim_time > 2.5)
+    assert ros_node.spin_until(lambda: rec.sim_time > 5.5)
     send([9.0, 9.0, 9.0, 9.0], stale)
     send([9.0, 9.0, 9.0, 9.0], wall_clock)
     t_bad = rec.sim_time
