@@ -281,6 +281,21 @@ def test_fifteen_holes_decompose_into_monotone_cells_in_well_under_ten_seconds()
     assert all(is_monotone(c.polygon, c.sweep_angle) for c in cells)
 
 
+def test_holes_that_cannot_be_cut_fall_back_to_hertel_mehlhorn(monkeypatch):
+    import usv_planner.decomposition as decomposition
+
+    def no_cuts(*_args, **_kwargs):
+        raise RuntimeError("no diagonal cut from a hole found")
+
+    monkeypatch.setattr(decomposition, "split_holes", no_cuts)
+    region = _holey(3, 1)
+    result = decomposition.decompose_region_detailed(region, 1.0)
+    assert not result.exact
+    assert union_matches([c.polygon for c in result.cells], region)
+    assert all(is_monotone(c.polygon, c.sweep_angle) for c in result.cells)
+    assert len(result.cells) <= result.pieces
+
+
 # ---- decompose_region ---------------------------------------------------------------------
 
 

@@ -722,7 +722,7 @@ def decompose_region_detailed(
     for opposite in (True, False) if clean.interiors else (True,):
         try:
             faces = split_holes(clean, opposite)
-        except RuntimeError:
+        except (RuntimeError, shapely.errors.GEOSException):  # no usable cut (degenerate holes)
             continue
         cells, n_pieces, exact = _cells_of_faces(faces, lane_spacing, tol)
         cost = _total_cost(cells, lane_spacing)
@@ -731,6 +731,7 @@ def decompose_region_detailed(
     if best is None:  # no diagonal cuts (degenerate holes): Hertel-Mehlhorn handles holes
         pieces = _hertel_mehlhorn(clean)
         cells = [(q, *min_altitude_direction(q)) for q in pieces]
+        cells = merge_adjacent_cells(cells, lane_spacing, tol)
         best = (None, cells, len(pieces), 1, False)
     _, cells, n_pieces, n_faces, exact = best
     return Decomposition([Cell(p, theta, d) for p, theta, d in cells], n_pieces, n_faces, exact)
