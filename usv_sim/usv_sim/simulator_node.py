@@ -192,6 +192,8 @@ class SimulatorNode(Node):
         self._rejections: dict[str, tuple[float, int]] = {}
         self._timed_out = True
         self._holding = cfg.wait_for_command_publisher
+        # With use_sim_time set on the simulator, its own time source subscribes /clock too.
+        self._own_clock_subscriptions = int(bool(self.get_parameter("use_sim_time").value))
         self._fast = cfg.real_time_factor <= 0.0
         self._anchor: tuple[float, float] | None = None  # (wall s, sim s) of the pacing origin
         self._status = (time.monotonic(), 0.0)
@@ -235,7 +237,7 @@ class SimulatorNode(Node):
         if self._holding:
             if not (
                 self.count_publishers(topics.THRUSTER_COMMAND)
-                and self.count_subscribers(topics.CLOCK)
+                and self.count_subscribers(topics.CLOCK) > self._own_clock_subscriptions
             ):
                 if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
                     self._publish_clock(0)
