@@ -192,6 +192,10 @@ def _hertel_mehlhorn(polygon: Polygon) -> list[Polygon]:
 # --------------------------------------------------------------------------------------------
 
 
+ANGLE_TOL = 1e-9
+"""Sine of an angle below which a turn counts as straight (collinear within rounding)."""
+
+
 def _turn_sines(xy: np.ndarray) -> np.ndarray:
     """sin of the turn at each vertex of a closed ring (>0 left turn, <0 right turn)."""
     e_in = xy - np.roll(xy, 1, axis=0)
@@ -208,10 +212,6 @@ def reflex_mask(xy: np.ndarray) -> np.ndarray:
     around it). Turns whose sine is within ``ANGLE_TOL`` of 0 count as straight, not reflex.
     """
     return _turn_sines(np.asarray(xy, dtype=float)) < -ANGLE_TOL
-
-
-ANGLE_TOL = 1e-9
-"""Sine of an angle below which a turn counts as straight (collinear within rounding)."""
 
 
 def _signs(d: np.ndarray, tol: float) -> np.ndarray:
