@@ -4,7 +4,8 @@ teensy_bridge:
   ros__parameters:
     device: /dev/ttyACM0          # udev: a /dev/serial/by-id/... path on the boat
     baud: 115200                  # USB CDC ignores it; a UART does not
-    frame_rate_hz: 50.0           # keep-alive frames; each new command is also sent at once
+    frame_rate_hz: 50.0           # keep-alive frames; each new command is also sent at once,
+    max_command_rate_hz: 100.0    # up to this rate (faster commands: the timer sends the latest)
     command_timeout_s: 0.12       # neutral after this silence (+ one 20 ms frame period < 0.2 s)
     require_arm: false            # true: neutral until thrusters/arm (SetBool) is called
     heartbeat_timeout_s: 2.0      # link ERROR without a Teensy heartbeat for this long

@@ -234,6 +234,22 @@ def test_bridge_over_udp_loopback_flags_a_stuck_output(tmp_path, node_process, r
     time.sleep(0.1)
     assert [1715] * 4 in [p for t, p in frames(record, t0 - 0.3)]
 
+    # Commands at 400 Hz (a 10x simulation): the wire carries at most 100 + 50 frames a second,
+    # and the latest command still reaches it within a frame period.
+    t_burst = time.monotonic()
+    for i in range(200):
+        force = 1.0 + 0.01 * i
+        msg = ThrusterCommand(force=[force] * 4)
+        msg.header.stamp = ros_node.get_clock().now().to_msg()
+        h.cmd.publish(msg)
+        time.sleep(0.0025)
+    t_last = time.monotonic()
+    time.sleep(0.1)
+    burst = [(t, p) for t, p in frames(record, t_burst) if t <= t_last + 0.03]
+    assert len(burst) <= 150 * (t_last - t_burst) + 5, (len(burst), t_last - t_burst)
+    last_pulses = list(bridge_mapper().map([2.99] * 4).pulse_us)
+    assert last_pulses in [p for _, p in burst]
+
     # Its thruster 3 output is dead (reported 1500 us while 1715 is sent): link WARN says so.
     h.send([2.5, 2.5, 2.5, 2.5], 0.6)
     assert any(d["name"] == "teensy_bridge: link" and d["level"] == 1

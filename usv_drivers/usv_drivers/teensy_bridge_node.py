@@ -50,6 +50,11 @@ class BridgeConfig:
     frame_rate_hz: float = field(
         default=proto.FRAME_RATE_HZ, metadata={"doc": "keep-alive override frame rate, Hz"}
     )
+    max_command_rate_hz: float = field(
+        default=100.0,
+        metadata={"doc": "at most this many command-driven frames per second (the keep-alive "
+                         "timer sends the latest); caps the wire in faster-than-real-time runs, Hz"},
+    )
     command_timeout_s: float = field(
         default=0.12, metadata={"doc": "neutral when no valid command for this long, s"}
     )
@@ -81,7 +86,8 @@ class BridgeConfig:
     )
 
     def __post_init__(self) -> None:
-        for name in ("frame_rate_hz", "command_timeout_s", "reconnect_period_s",
+        for name in ("frame_rate_hz", "max_command_rate_hz", "command_timeout_s",
+                     "reconnect_period_s",
                      "diagnostics_period_s"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
@@ -157,6 +163,7 @@ class TeensyBridge(Node):
         self._stale = 0
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._last_diag = time.monotonic()
+        self._last_command_frame = float("-inf")
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.pub_pwm = self.create_publisher(ThrusterPwm, topics.THRUSTER_PWM, COMMAND)
@@ -223,7 +230,11 @@ class TeensyBridge(Node):
                 f"{DEFAULT_VEHICLE.max_forward_thrust}] N: {list(msg.force)}",
                 throttle_duration_sec=1.0,
             )
-        self._send_frame(now)
+        # Commands faster than max_command_rate_hz (a sim at 10x real time) are not each put on
+        # the wire: the keep-alive timer sends the latest within one frame period.
+        if now - self._last_command_frame >= 1.0 / self.cfg.max_command_rate_hz:
+            self._last_command_frame = now
+            self._send_frame(now)
 
     def _on_stop(self, msg: Bool) -> None:
         with self._lock:
