@@ -52,8 +52,8 @@ class BridgeConfig:
     )
     max_command_rate_hz: float = field(
         default=100.0,
-        metadata={"doc": "at most this many command-driven frames per second (the keep-alive "
-                         "timer sends the latest); caps the wire in faster-than-real-time runs, Hz"},
+        metadata={"doc": "most command-driven frames per second (the keep-alive timer sends "
+                         "the latest); caps the wire in faster-than-real-time runs, Hz"},
     )
     command_timeout_s: float = field(
         default=0.12, metadata={"doc": "neutral when no valid command for this long, s"}
