@@ -664,6 +664,9 @@ KEIL_STARTS = 4
 face is decomposed rooted at up to this many reflex vertices (spread round the ring) and the
 merge with the fewest turns is kept..."""
 
+KEIL_ALL_STARTS_MAX_REFLEX = 12
+"""... or at every reflex vertex when it has at most this many ..."""
+
 KEIL_STARTS_MAX_PIECES = 30
 """... unless the first decomposition has more pieces than this (planning time)."""
 
@@ -753,8 +756,9 @@ def _cells_of_faces(
         xy = exterior_xy(face)
         r = int(reflex_mask(xy).sum())
         best = None
-        for k in range(min(r, KEIL_STARTS) or 1):
-            pieces, face_exact = convex_pieces(face, tol, start=(k * r) // max(1, KEIL_STARTS))
+        starts = r if r <= KEIL_ALL_STARTS_MAX_REFLEX else KEIL_STARTS
+        for k in range(max(1, starts)):
+            pieces, face_exact = convex_pieces(face, tol, start=(k * r) // max(1, starts))
             merged = merge_pieces(xy, pieces, lane_spacing)
             cost = _total_cost([(None, 0.0, mc.altitude) for mc in merged], lane_spacing)
             if best is None or cost < best[0]:
