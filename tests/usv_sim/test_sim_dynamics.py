@@ -216,3 +216,38 @@ def test_bad_inputs_raise_clear_errors():
         EnvironmentConfig(current_velocity=(0.1, 0.2, 0.3))
     with pytest.raises(ValueError, match="wind_speed"):
         EnvironmentConfig(wind_speed=-1.0)
+
+
+def test_wind_force_follows_the_windage_areas():
+    """At rest, 5 m/s wind along the bow then the beam: a = 0.5 rho C_d A w^2 / (m + a)."""
+    for yaw, area, inertia, axis in (
+        (0.0, VEH.windage_area_front, VEH.mass + VEH.added_mass_surge, 3),
+        (-math.pi / 2, VEH.windage_area_side, VEH.mass + VEH.added_mass_sway, 4),
+    ):
+        state = [0.0, 0.0, yaw, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        d = state_derivative(state, np.zeros(4), HullParameters(), Forcing(wind=(5.0, 0.0)))
+        expected = 0.5 * AIR_DENSITY * VEH.wind_drag_coefficient * area * 25.0 / inertia
+        # Wind toward +x (east): surge at yaw 0; at yaw -pi/2 east is the hull's left (+y).
+        assert d[axis] == pytest.approx(expected, rel=1e-12)
+
+
+def test_slowly_varying_current_is_followed_by_a_drifting_hull():
+    env = EnvironmentConfig(
+        current_velocity=(0.1, 0.0), current_variation=(0.0, 0.1), current_period=60.0
+    )
+    assert env.current_at(15.0) == pytest.approx((0.1, 0.1))
+    assert env.current_at(45.0) == pytest.approx((0.1, -0.1))
+    sim = HullSimulator(environment=env)
+    run(sim, np.zeros(4), 120.0)  # settle into the periodic drift
+    x0, y0 = sim.state.x, sim.state.y
+    north, current_north = [], []
+    for _ in range(600):  # one period, 0.1 s samples
+        s = run(sim, np.zeros(4), 0.1)
+        north.append(s.velocity_map[1])
+        current_north.append(env.current_at(sim.time)[1])
+    # Over a period the hull drifts with the mean current, and its north speed swings with
+    # the current's (lagging it by the drag time constant: a passive hull is not a tracer).
+    assert (sim.state.x - x0) / 60.0 == pytest.approx(0.1, abs=0.005)
+    assert abs(sim.state.y - y0) / 60.0 < 0.005
+    assert np.corrcoef(north, current_north)[0, 1] > 0.8
+    assert 0.03 < np.ptp(north) / 2 <= 0.1
