@@ -54,8 +54,10 @@ def test_segments_cover_the_path_end_to_end_and_stats_add_up(plans):
         st = plan.stats
         total = float(np.hypot(*np.diff(plan.path, axis=0).T).sum())
         assert st["length_m"] == pytest.approx(total)
-        assert st["turns"] == sum(1 for s in segs if s.kind == "turn")
-        assert st["turns"] == sum(c.lane_count - 1 for c in plan.cells)
+        # turns = every lane-to-lane connection: inside cells, and from one cell to the next
+        assert st["cell_turns"] == sum(1 for s in segs if s.kind == "turn")
+        assert st["cell_turns"] == sum(c.lane_count - 1 for c in plan.cells)
+        assert st["turns"] == sum(c.lane_count for c in plan.cells) - 1
         assert st["cells"] == len(plan.cells) and st["cpu_s"] > 0
         for s in segs:
             assert (s.cell_id == -1) == (s.kind == "transit")

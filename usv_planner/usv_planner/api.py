@@ -11,8 +11,12 @@ Pipeline (all in the ``map`` frame, metres):
    than s.
 2. Each connected piece of L that free water connects to home is decomposed into cells
    (``usv_planner.decomposition.decompose_region``: Keil's minimal convex decomposition, then MSA
-   merging; each cell has its minimum-altitude sweep angle). Pieces free water cannot connect to
-   home are reported as unreachable targets.
+   merging; each cell has its minimum-altitude sweep angle), and also by
+   ``sweep_cells.sweep_decomposition`` (boustrophedon cells of a single-angle sweep, merged
+   while monotone, and unmerged; they share lanes across holes, which Keil's diagonals cannot);
+   the candidate with the fewest lanes is kept (stats
+   ``decomposition`` counts the pieces each won). Pieces free water cannot connect to home are
+   reported as unreachable targets.
 3. Each cell gets its boustrophedon route for each of its 4 entry corners (``lanes``).
 4. Transit costs are shortest paths in F (``transit``); the tour over cells x corners is solved
    by ``tour.solve_tour`` (exact DP up to ``tour.EXACT_MAX_CELLS`` cells, heuristic above).
@@ -40,6 +44,7 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
 from usv_planner.mission import Mission, MissionError, load_mission
+from usv_planner.sweep_cells import polygons_of, sweep_decomposition
 from usv_planner.tour import EXACT_MAX_CELLS, solve_tour
 from usv_planner.transit import FreeSpace
 
@@ -103,18 +108,6 @@ def _erode(geom, distance: float):
     if geom.is_empty:
         return Polygon()
     return geom.buffer(-distance, join_style="mitre", mitre_limit=10.0)
-
-
-def polygons_of(geom) -> list[Polygon]:
-    """The non-empty polygons of a (multi)polygon or collection."""
-    if geom is None or geom.is_empty:
-        return []
-    if isinstance(geom, Polygon):
-        return [geom]
-    out: list[Polygon] = []
-    for g in getattr(geom, "geoms", []):
-        out.extend(polygons_of(g))
-    return out
 
 
 def _lane_region(mission: Mission, space: FreeSpace) -> list[Polygon]:
@@ -281,12 +274,15 @@ def plan_mission(
     *,
     exact_max_cells: int = EXACT_MAX_CELLS,
     decompose: Callable | None = None,
+    portfolio: bool = True,
 ) -> Plan:
     """Plan a minimum-turn coverage path for ``mission`` (see module doc).
 
     lane_spacing : m; None or <= 0 takes the mission's. start_xy : (2,) m in map, default home.
     safety_distance : m; None takes the mission's. ``decompose(region, lane_spacing)`` returns
     cells with ``polygon``, ``sweep_angle``, ``altitude`` (default: usv_planner.decomposition).
+    ``portfolio``: also try ``sweep_cells.sweep_decomposition`` per piece and keep the one
+    with fewer lanes.
     Raises PlanningError on a request that cannot be planned.
     """
     t0 = time.process_time()
@@ -320,11 +316,31 @@ def plan_mission(
         comp = space.component(np.asarray(piece.representative_point().coords[0]))
         (reachable if comp == home_comp else unreachable_pieces).append(piece)
     cells: list[_CellWork] = []
+    # what the width must sweep outside the lane region: the band next to land and dead zones
+    lane_geom = shapely.union_all(reachable) if reachable else Polygon()
+    exposed = reachable_area(mission, w).difference(lane_geom)
+    exposed = Polygon() if exposed.area < MIN_PIECE_AREA else exposed
+    shapely.prepare(exposed)
+    chosen = {"msa": 0, "sweep": 0, "bcd": 0}
     for region_id, piece in enumerate(reachable):
-        for cell in decompose(piece, w):
-            for poly, angle, alt, lanes in _monotone_cells(cell, w):
-                routes = [route_from_lanes(poly, angle, lanes, c) for c in CORNERS]
-                cells.append(_CellWork(region_id, poly, angle, alt, routes))
+        # Candidate decompositions of the piece; the one with the fewest lanes wins (ties:
+        # fewer cells, then Keil + MSA).
+        options = [("msa", decompose(piece, w))]
+        if portfolio:
+            options.append(("sweep", sweep_decomposition(piece, w, exposed)))
+            options.append(("bcd", sweep_decomposition(piece, w, exposed, merge=False)))
+        best = None
+        for name, cand in options:
+            if cand is None:
+                continue
+            work = [wk for cell in cand for wk in _monotone_cells(cell, w, exposed)]
+            key = (sum(len(wk[3]) for wk in work), len(work))
+            if best is None or key < best[0]:
+                best = (key, name, work)
+        chosen[best[1]] += 1
+        for poly, angle, alt, lanes in best[2]:
+            routes = [route_from_lanes(poly, angle, lanes, c) for c in CORNERS]
+            cells.append(_CellWork(region_id, poly, angle, alt, routes))
 
     unreachable = _unreachable_targets(mission, reachable)
     n = len(cells)
@@ -405,7 +421,9 @@ def plan_mission(
         obstacles.distance(Point(home)) if not obstacles.is_empty else math.inf,
     )
     stats = {
-        "turns": sum(1 for sg in segments if sg.kind == "turn"),
+        # every lane-to-lane connection is a turn, inside a cell or from one cell to the next
+        "turns": max(0, int(sum(c.lane_count for c in planned)) - 1),
+        "cell_turns": sum(1 for sg in segments if sg.kind == "turn"),
         "length_m": float(sum(length.values())),
         "lane_length_m": float(length["lane"]),
         "turn_length_m": float(length["turn"]),
@@ -413,6 +431,7 @@ def plan_mission(
         "cells": n,
         "lanes": int(sum(c.lane_count for c in planned)),
         "regions": len(reachable),
+        "decomposition": chosen,
         "swept_fraction": sweep,
         "cpu_s": time.process_time() - t0,
         "tour_cost_m": float(tour.cost) if tour else 0.0,
@@ -434,23 +453,25 @@ def plan_mission(
     )
 
 
-def _monotone_cells(cell, spacing: float) -> list[tuple[Polygon, float, float, list]]:
+def _monotone_cells(cell, spacing: float, exposed) -> list[tuple[Polygon, float, float, list]]:
     """(polygon, sweep angle, altitude, lanes) of a decomposition cell; a cell some lane crosses
     twice (not sweep-monotone) is split into slabs that every lane crosses once."""
     poly = shapely.geometry.polygon.orient(cell.polygon, 1.0)
     angle = float(cell.sweep_angle) % math.pi
     try:
-        return [(poly, angle, float(cell.altitude), sweep_lanes(poly, angle, spacing))]
+        return [(poly, angle, float(cell.altitude), sweep_lanes(poly, angle, spacing, exposed))]
     except NotMonotoneError:
         out = []
         for slab in _monotone_pieces(poly, angle):
             try:
-                pieces = [(slab, sweep_lanes(slab, angle, spacing))]
+                pieces = [(slab, sweep_lanes(slab, angle, spacing, exposed))]
             except NotMonotoneError:
                 # rounding left a notch in the slab: its triangles are convex
                 tris = polygons_of(shapely.constrained_delaunay_triangles(slab))
                 pieces = [
-                    (t, sweep_lanes(t, angle, spacing)) for t in tris if t.area > MIN_PIECE_AREA
+                    (t, sweep_lanes(t, angle, spacing, exposed))
+                    for t in tris
+                    if t.area > MIN_PIECE_AREA
                 ]
             for piece, lanes in pieces:
                 piece = shapely.geometry.polygon.orient(piece, 1.0)

@@ -104,43 +104,79 @@ def _lane_of(cut, y: float, ring: np.ndarray) -> np.ndarray:
     return np.array([[xs.min(), y], [xs.max(), y]])
 
 
-def sweep_lanes(polygon: Polygon, sweep_angle: float, spacing: float) -> list[np.ndarray]:
+def sweep_lanes(
+    polygon: Polygon, sweep_angle: float, spacing: float, exposed=None
+) -> list[np.ndarray]:
     """The lanes of a cell in the sweep frame, bottom to top: polylines (k, 2), left to right.
 
-    n = ceil(d / w) + 1 lane positions from the cell's lowest to its highest point (altitude d)
-    at spacing D = d / (n - 1) <= w. The middle lanes are straight. The first and last lanes
-    would be mere stubs at a vertex (or at an edge tilted slightly from the lanes), so they
-    follow the cell boundary instead: the cap of the cell below D/2 (resp. above d - D/2), from
-    one side to the other. The width then sweeps w/2 beyond the cell there, and everything
-    between the cap and the next lane. Raises NotMonotoneError when a lane line meets the cell
-    in more than one segment.
+    Each extreme of the cell (lowest and highest point, altitude d apart) is *exposed* when
+    ``exposed`` (map-frame geometry: area the width must sweep outside the lane region, i.e.
+    the band next to land and dead zones) lies within w/2 of it; ``exposed=None`` treats
+    both extremes as exposed. At an exposed extreme the first lane position is the extreme
+    itself, and the lane is realised as a cap: it follows the cell boundary below half the
+    spacing (from one side to the other), so the width sweeps w/2 beyond the cell. At a
+    free extreme (open water, or another cell) a straight lane w/2 inside it sweeps the cell
+    up to its edge, one lane fewer. Between the first and last positions lanes are evenly
+    spaced at <= w, with a lane beside every step of a merged cell. Raises NotMonotoneError
+    when a lane line meets the cell in more than one segment.
     """
     r = _rot(-sweep_angle)
     ring = np.asarray(polygon.exterior.coords) @ r.T
     local = Polygon(ring)
     ymin, ymax = ring[:, 1].min(), ring[:, 1].max()
     xmin, xmax = ring[:, 0].min() - 1.0, ring[:, 0].max() + 1.0
-    n = lane_count(ymax - ymin - 2.0 * EDGE_INSET, spacing)
-    if n == 1:
-        ys = np.array([0.5 * (ymin + ymax)])
+    half = 0.5 * spacing
+    cap_lo = cap_hi = True
+    if exposed is not None and not exposed.is_empty:
+        cap_lo = _is_exposed(local, exposed, sweep_angle, ymin, ymin + half, half)
+        cap_hi = _is_exposed(local, exposed, sweep_angle, ymax - half, ymax, half)
+    elif exposed is not None:
+        cap_lo = cap_hi = False
+    lo = ymin if cap_lo else ymin + half
+    hi = ymax if cap_hi else ymax - half
+    if hi - lo <= EDGE_INSET or ymax - ymin <= 2.0 * EDGE_INSET:
+        if (cap_lo or cap_hi) and ymax - ymin > 2.0 * EDGE_INSET:
+            ys = np.full(2, 0.5 * (ymin + ymax))  # two caps meeting in the middle
+        else:
+            ys = np.array([0.5 * (ymin + ymax)])
     else:
-        breaks = [ymin, *_step_heights(local, ring, spacing, xmin, xmax), ymax]
+        breaks = [
+            lo,
+            *[h for h in _step_heights(local, ring, spacing, xmin, xmax) if lo < h < hi],
+            hi,
+        ]
         parts = []
         for a, b in zip(breaks[:-1], breaks[1:], strict=True):
             k = lane_count(b - a, spacing)
             parts.append(np.linspace(a, b, k) if k > 1 else np.array([a, b]))
         ys = np.unique(np.round(np.concatenate(parts), 9))
-        # the extreme lanes are realised as caps cut at half the spacing
-        ys[0] = ymin + 0.5 * (ys[1] - ys[0])
-        ys[-1] = ymax - 0.5 * (ys[-1] - ys[-2])
-        n = len(ys)
+        # exposed extremes are realised as caps cut at half the spacing
+        if len(ys) >= 2 and cap_lo:
+            ys[0] = ymin + 0.5 * (ys[1] - ys[0])
+        if len(ys) >= 2 and cap_hi:
+            ys[-1] = ymax - 0.5 * (ys[-1] - ys[-2])
     cuts = _cut(local, ys, xmin, xmax)
     lanes = [_lane_of(cut, float(y), ring) for y, cut in zip(ys, cuts, strict=True)]
-    if n >= 2:
+    if len(lanes) >= 2:
         boundary = LineString(ring)
-        lanes[0] = _cap_lane(lanes[0], ring, boundary, below=True)
-        lanes[-1] = _cap_lane(lanes[-1], ring, boundary, below=False)
+        if cap_lo:
+            lanes[0] = _cap_lane(lanes[0], ring, boundary, below=True)
+        if cap_hi:
+            lanes[-1] = _cap_lane(lanes[-1], ring, boundary, below=False)
     return lanes
+
+
+def _is_exposed(local: Polygon, exposed, angle: float, y0: float, y1: float, half: float) -> bool:
+    """Whether ``exposed`` (map frame) lies within w/2 of the cell's part between heights y0
+    and y1 (sweep frame): then the extreme there must be swept beyond the cell."""
+    minx, _, maxx, _ = local.bounds
+    zone = local.intersection(shapely.box(minx - 1.0, y0, maxx + 1.0, y1))
+    if zone.is_empty:
+        return False
+    near = shapely.affinity.rotate(
+        zone.buffer(half, quad_segs=2), angle, origin=(0, 0), use_radians=True
+    )
+    return near.intersection(exposed).area > 1e-3 * half * half
 
 
 def _step_heights(

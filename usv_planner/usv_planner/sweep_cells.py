@@ -1,0 +1,232 @@
+"""Sweep cells: the cells of a boustrophedon sweep at one angle, merged while monotone.
+
+Map frame, metres, angles in rad. ``boustrophedon_cells`` is Choset's boustrophedon cell
+decomposition for lanes at a given angle (cells split at the critical vertices where a lane's
+cross-section splits or merges). ``sweep_decomposition`` is the planner's second candidate
+decomposition next to Keil + MSA (see ``api``): the region's boustrophedon cells at its best
+single angle, merged greedily while the union stays monotone and the lane count does not
+grow, then each cell at its least-altitude monotone direction. On regions with holes it keeps
+the lanes of a single-angle sweep shared across the hole, which Keil's diagonals (no Steiner
+points) cannot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+import shapely.affinity
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.polygon import orient
+
+from usv_planner.lanes import NotMonotoneError, lane_count, sweep_lanes
+from usv_planner.sweep import best_monotone_direction, exterior_xy, is_monotone
+
+#: m a lane-normal backtrack allowed in a merged cell: the slabs are cut 0.1 mm either side of
+#: each critical vertex, which leaves notches of that size.
+MONOTONE_TOL = 1e-3
+MAX_SWEEP_CELLS = 40
+
+
+@dataclass(frozen=True)
+class SweepCell:
+    """A cell with its lane direction (rad, [0, pi)) and altitude (m)."""
+
+    polygon: Polygon
+    sweep_angle: float
+    altitude: float
+
+
+def polygons_of(geom) -> list[Polygon]:
+    """The non-empty polygons of a (multi)polygon or collection."""
+    if geom is None or geom.is_empty:
+        return []
+    if isinstance(geom, Polygon):
+        return [geom]
+    out: list[Polygon] = []
+    for g in getattr(geom, "geoms", []):
+        out.extend(polygons_of(g))
+    return out
+
+
+def _rotate(geom, angle: float):
+    return shapely.affinity.rotate(geom, angle, origin=(0, 0), use_radians=True)
+
+
+def _candidate_angles(poly: Polygon) -> np.ndarray:
+    rings = [np.asarray(r.coords) for r in [poly.exterior, *poly.interiors]]
+    edges = np.concatenate([np.diff(r, axis=0) for r in rings])
+    edges = edges[np.hypot(edges[:, 0], edges[:, 1]) > 1e-6]
+    edge_angles = np.arctan2(edges[:, 1], edges[:, 0]) % math.pi
+    return np.unique(np.round(np.concatenate([edge_angles, np.radians(np.arange(180))]), 9))
+
+
+def survey_lines(poly: Polygon, angle: float, spacing: float) -> list[list[np.ndarray]]:
+    """Lane segments of lines at ``angle`` over ``poly``: per line (bottom to top), the
+    segments in the line's sweep-frame x order, each (2, 2) in the sweep frame."""
+    local = _rotate(poly, -angle)
+    minx, ymin, maxx, ymax = local.bounds
+    n = lane_count(ymax - ymin - 2e-3, spacing)
+    ys = np.array([0.5 * (ymin + ymax)]) if n == 1 else np.linspace(ymin + 1e-3, ymax - 1e-3, n)
+    lines = shapely.linestrings(
+        np.stack(
+            [
+                np.column_stack([np.full(n, minx - 1), ys]),
+                np.column_stack([np.full(n, maxx + 1), ys]),
+            ],
+            1,
+        )
+    )
+    out = []
+    for y, cut in zip(ys, shapely.intersection(lines, local), strict=True):
+        segs = [
+            g for g in getattr(cut, "geoms", [cut]) if isinstance(g, LineString) and g.length > 1e-6
+        ]
+        xs = sorted(
+            (np.asarray(g.coords)[:, 0].min(), np.asarray(g.coords)[:, 0].max()) for g in segs
+        )
+        out.append([np.array([[a, y], [b, y]]) for a, b in xs])
+    return out
+
+
+def best_single_angle(poly: Polygon, spacing: float) -> float:
+    """The angle (rad, [0, pi)) with the fewest lane segments, then the least lane length."""
+    best = None
+    for angle in _candidate_angles(poly):
+        lines = survey_lines(poly, float(angle), spacing)
+        count = sum(len(segs) for segs in lines)
+        key = (count, -float(angle))
+        if best is None or key < best[0]:
+            best = (key, float(angle))
+    return best[1]
+
+
+def _critical_heights(local: Polygon) -> list[float]:
+    """Heights of vertices where a horizontal line's cross-section splits or merges."""
+    out = []
+    for ring in [local.exterior, *local.interiors]:
+        pts = np.asarray(ring.coords)[:-1]
+        y = pts[:, 1]
+        prev, nxt = np.roll(y, 1), np.roll(y, -1)
+        crit = ((prev > y) & (nxt > y)) | ((prev < y) & (nxt < y))
+        out.extend(y[crit])
+    return sorted(set(np.round(out, 9)))
+
+
+def boustrophedon_cells(poly: Polygon, angle: float) -> list[Polygon]:
+    """Choset's boustrophedon decomposition of ``poly`` for lanes at ``angle`` (map frame)."""
+    local = orient(_rotate(poly, -angle), 1.0)
+    minx, ymin, maxx, ymax = local.bounds
+    # cut just either side of each critical vertex: a slab edge through the vertex would
+    # leave the two sides of a hole touching there, as one piece
+    eps = 1e-4
+    inner = [h + d for h in _critical_heights(local) for d in (-eps, eps)]
+    cuts = [ymin, *sorted(h for h in inner if ymin + eps < h < ymax - eps), ymax]
+    slabs: list[list[Polygon]] = []
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        box = shapely.box(minx - 1, a, maxx + 1, b)
+        slabs.append([p for p in polygons_of(local.intersection(box)) if p.area > 1e-9])
+    # merge pieces of consecutive slabs that meet one-to-one (no split or merge event there)
+    cells: list[Polygon] = []
+    open_cells: list[tuple[Polygon, Polygon]] = []  # (growing cell, its top slab piece)
+    for slab in slabs:
+        new_open = []
+        below = [top for _, top in open_cells]
+        for piece in slab:
+            touch = [k for k, t in enumerate(below) if t.intersection(piece).length > 1e-6]
+            if len(touch) == 1:
+                k = touch[0]
+                ups = [q for q in slab if below[k].intersection(q).length > 1e-6]
+                if len(ups) == 1:
+                    cell = shapely.union_all([open_cells[k][0], piece])
+                    new_open.append((cell, piece))
+                    below[k] = Polygon()
+                    continue
+            new_open.append((piece, piece))
+        for k, (cell, _) in enumerate(open_cells):
+            if not below[k].is_empty:
+                cells.append(cell)
+        open_cells = new_open
+    cells.extend(cell for cell, _ in open_cells)
+    out = []
+    for c in cells:
+        for p in polygons_of(c):
+            out.append(orient(_rotate(p.simplify(1e-9), angle), 1.0))
+    return out
+
+
+def _altitude(poly: Polygon, angle: float) -> float:
+    local = _rotate(poly, -angle)
+    return local.bounds[3] - local.bounds[1]
+
+
+def _lanes_needed(cell: Polygon, angle: float, spacing: float, exposed) -> float:
+    """Lanes ``sweep_lanes`` puts in the cell (inf if some lane would cross it twice)."""
+    try:
+        return len(sweep_lanes(cell, angle, spacing, exposed))
+    except NotMonotoneError:
+        return math.inf
+
+
+def merge_monotone(
+    cells: list[Polygon], angle: float, spacing: float, exposed=None
+) -> list[Polygon]:
+    """Greedily merge adjacent cells while the union stays monotone for ``angle`` and its
+    lanes (as ``sweep_lanes`` places them) are no more than the two cells'; biggest saving
+    first."""
+    cells = [orient(c, 1.0) for c in cells]
+    costs = [_lanes_needed(c, angle, spacing, exposed) for c in cells]
+    while len(cells) > 1:
+        best = None
+        for i in range(len(cells)):
+            for j in range(i + 1, len(cells)):
+                if cells[i].intersection(cells[j]).length <= 1e-6:
+                    continue
+                union = shapely.union_all([cells[i], cells[j]])
+                if not isinstance(union, Polygon) or union.interiors:
+                    continue
+                union = orient(union.simplify(1e-7), 1.0)
+                if not is_monotone(union, angle, tol=MONOTONE_TOL):
+                    continue
+                saving = costs[i] + costs[j] - _lanes_needed(union, angle, spacing, exposed)
+                if saving >= 0 and (best is None or saving > best[0]):
+                    best = (saving, i, j, union)
+        if best is None:
+            break
+        _, i, j, union = best
+        cells = [c for k, c in enumerate(cells) if k not in (i, j)] + [union]
+        costs = [c for k, c in enumerate(costs) if k not in (i, j)]
+        costs.append(_lanes_needed(union, angle, spacing, exposed))
+    return cells
+
+
+def _own_angle(cell: Polygon, angle: float, spacing: float, exposed) -> SweepCell:
+    """The cell at the sweep's angle, or at its least-altitude monotone direction if that
+    needs fewer lanes."""
+    own = SweepCell(cell, angle % math.pi, _altitude(cell, angle))
+    best = best_monotone_direction(exterior_xy(cell), tol=MONOTONE_TOL)
+    if best is None:
+        return own
+    other = SweepCell(cell, best[0] % math.pi, best[1])
+    n_own = _lanes_needed(cell, own.sweep_angle, spacing, exposed)
+    n_other = _lanes_needed(cell, other.sweep_angle, spacing, exposed)
+    return other if n_other < n_own else own
+
+
+def sweep_decomposition(
+    region: Polygon, lane_spacing: float, exposed=None, merge: bool = True
+) -> list[SweepCell] | None:
+    """The planner's sweep candidate (module doc): boustrophedon cells at the region's best
+    single angle, merged while monotone (``merge``), each at its better direction.
+    ``exposed``: as for ``lanes.sweep_lanes``. None when the sweep splits the region into more
+    than ``MAX_SWEEP_CELLS`` cells (a meandering region: no match for Keil + MSA, and the
+    greedy merge is quadratic)."""
+    angle = best_single_angle(region, lane_spacing)
+    cells = boustrophedon_cells(region, angle)
+    if len(cells) > MAX_SWEEP_CELLS:
+        return None
+    if merge:
+        cells = merge_monotone(cells, angle, lane_spacing, exposed)
+    return [_own_angle(c, angle, lane_spacing, exposed) for c in cells]
