@@ -108,10 +108,12 @@ def _critical_heights(local: Polygon) -> list[float]:
     out = []
     for ring in [local.exterior, *local.interiors]:
         pts = np.asarray(ring.coords)[:-1]
-        y = pts[:, 1]
+        # a tiny shear breaks ties along edges parallel to the lanes (one end becomes the
+        # extremum); the height reported is the vertex's own
+        y = pts[:, 1] + 1e-9 * pts[:, 0]
         prev, nxt = np.roll(y, 1), np.roll(y, -1)
         crit = ((prev > y) & (nxt > y)) | ((prev < y) & (nxt < y))
-        out.extend(y[crit])
+        out.extend(pts[crit, 1])
     return sorted(set(np.round(out, 9)))
 
 
