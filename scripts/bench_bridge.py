@@ -4,7 +4,10 @@
 Starts the Teensy stand-in (pty) and the bridge as their own processes, publishes commands with
 a distinct pulse each, and matches each to the first frame carrying that pulse in the stand-in's
 record (receive time on the same CLOCK_MONOTONIC). Prints one JSON line:
-latency_ms_p50, latency_ms_p99, latency_ms_max, samples, lost. Target: p99 < 5 ms.
+latency_ms_p50, latency_ms_p99, latency_ms_max (published -> read by the Teensy side), samples,
+lost; the split publish_to_write_ms_p50/p99 (publish -> the bridge's write, from the stamps of
+thrusters/pwm); host_oversleep_ms_p99/max (how late a 1 ms sleep
+wakes on this host right after: its scheduling noise). Target: latency_ms_p99 < 5 ms.
 Run: scripts/run.sh python scripts/bench_bridge.py [--samples 400] [--rate 50]
 """
 
@@ -32,7 +35,7 @@ from usv_common import topics  # noqa: E402
 from usv_common.launcher import NodeProcess  # noqa: E402
 from usv_common.ros.qos import COMMAND  # noqa: E402
 
-from usv_msgs.msg import ThrusterCommand  # noqa: E402
+from usv_msgs.msg import ThrusterCommand, ThrusterPwm  # noqa: E402
 
 
 def host_oversleep_ms(seconds: float = 2.0) -> dict[str, float]:
@@ -68,23 +71,32 @@ def main() -> None:
                              params_files=[ROOT / "config" / "teensy_bridge.yaml"],
                              params={"device": str(link)})
         pub = node.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
+        written: list[tuple[float, list[int]]] = []  # (wall s of the write, pulses)
+        node.create_subscription(
+            ThrusterPwm, topics.THRUSTER_PWM,
+            lambda m: written.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                                      list(m.pulse_us))), COMMAND)
         deadline = time.monotonic() + 20.0
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         time.sleep(1.0)
         mapper = bridge_mapper()
         sent: list[tuple[float, list[int]]] = []
+        sent_wall: list[float] = []
         period = 1.0 / args.rate
         for i in range(args.samples):
             force = 1.0 + 8.0 * ((i * 37) % 200) / 200.0  # distinct successive pulses
             pulses = list(mapper.map([force] * 4).pulse_us)
             t = time.monotonic()
             msg = ThrusterCommand(force=[force] * 4)
-            msg.header.stamp = node.get_clock().now().to_msg()
+            stamp = node.get_clock().now()
+            msg.header.stamp = stamp.to_msg()
             pub.publish(msg)
             sent.append((t, pulses))
-            executor.spin_once(timeout_sec=0.0)
-            time.sleep(max(0.0, t + period - time.monotonic()))
+            sent_wall.append(stamp.nanoseconds * 1e-9)
+            end = t + period
+            while time.monotonic() < end:  # receive thrusters/pwm meanwhile
+                executor.spin_once(timeout_sec=max(0.0, end - time.monotonic()))
         time.sleep(0.5)
         frames = [(r["rx"], r["pulse_us"]) for r in read_records(record) if r["event"] == "frame"]
         latencies, lost = [], 0
@@ -100,6 +112,13 @@ def main() -> None:
             else:
                 lost += 1
         lat = np.array(latencies)
+        to_write = []
+        for tw, (_, pulses) in zip(sent_wall, sent, strict=True):
+            match = next((ts for ts, p in written if p == pulses and ts >= tw - 1e-3), None)
+            if match is not None:
+                to_write.append((match - tw) * 1e3)
+        to_write_a = np.array(to_write) if to_write else np.array([np.nan])
+
         host = host_oversleep_ms()
         print(json.dumps({
             "bench": "bridge_command_to_wire",
@@ -108,6 +127,8 @@ def main() -> None:
             "latency_ms_max": round(float(lat.max()), 3),
             "samples": int(lat.size),
             "lost": lost,
+            "publish_to_write_ms_p50": round(float(np.percentile(to_write_a, 50)), 3),
+            "publish_to_write_ms_p99": round(float(np.percentile(to_write_a, 99)), 3),
             "rate_hz": args.rate,
             **host,
         }))
