@@ -18,6 +18,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -124,7 +125,16 @@ class McapReplay(Node):
         )
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._play, name="mcap_replay", daemon=True)
-        self._thread.start()
+        # Started from the executor (first timer tick), never before it spins: a short bag
+        # must not end the context before the node's main loop exists.
+        self._start_timer = self.create_timer(
+            0.01, self._start_playing, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
+
+    def _start_playing(self) -> None:
+        self._start_timer.cancel()
+        if self._thread.ident is None and not self._stop.is_set():  # never started yet
+            self._thread.start()
 
     # ------------------------------------------------------------------ sink
     def _publisher_for(self, out_topic: str, channel, schema):
@@ -228,6 +238,7 @@ class McapReplay(Node):
 
     def on_shutdown(self) -> None:
         self._stop.set()
+        self._start_timer.cancel()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
 
