@@ -6,7 +6,8 @@
 Per scenario: the planner's turns, lengths, cells, swept fraction and CPU seconds; the same for
 baseline (a) (survey: whole piece at its best single angle) and (b) (boustrophedon cell
 decomposition, per-cell best angle); and the tour heuristic's gap to the exact optimum on the
-same cells (exact DP forced up to 16 cells). Then "stress" lines: a region with 15 island holes
+same cells (exact DP forced up to 16 cells); then the heuristic's gap on random instances of
+10-16 cells; then "stress" lines: a region with 15 island holes
 and one with 40 reflex vertices. Run once (2-core machine); it takes about a minute.
 """
 
@@ -24,6 +25,7 @@ from usv_common.geodesy import LocalFrame
 from usv_planner.api import plan_mission
 from usv_planner.baselines import bcd_plan, survey_plan
 from usv_planner.mission import MissionError, load_mission
+from usv_planner.tour import solve_exact, solve_heuristic
 
 KEYS = (
     "turns",
@@ -113,6 +115,57 @@ def _stress_file(kind: str, directory: str) -> pathlib.Path:
     return path
 
 
+def _tour_instance(rng: np.random.Generator, n: int):
+    """Rectangular cells scattered over 400 m x 400 m, corners = rectangle corners."""
+    centre = rng.uniform(0, 400, (n, 2))
+    half = rng.uniform(3, 20, (n, 2))
+    signs = np.array([(-1, -1), (1, -1), (-1, 1), (1, 1)])
+    corners = centre[:, None, :] + signs[None] * half[:, None, :]
+    lanes = rng.integers(1, 12, n)
+    flip = np.array(
+        [[(k ^ 2 ^ (1 if lanes[i] % 2 else 0)) % 4 for k in range(4)] for i in range(n)]
+    )
+    exits = corners[np.arange(n)[:, None], flip]
+    cover = (2 * half[:, 0] * lanes)[:, None] + rng.uniform(0, 5, (n, 4))
+    home = rng.uniform(0, 400, 2)
+    start = np.linalg.norm(corners - home, axis=2) + cover
+    step = (
+        np.linalg.norm(exits[:, :, None, None] - corners[None, None], axis=-1) + cover[None, None]
+    )
+    for i in range(n):
+        step[i, :, i, :] = np.inf
+    return start, step, np.linalg.norm(exits - home, axis=2)
+
+
+def tour_gap_lines() -> list[dict]:
+    """The tour heuristic against the exact DP on random instances of 10-16 cells."""
+    rng = np.random.default_rng(2024)
+    out = []
+    for n in (10, 12, 14, 16):
+        gaps, t_exact, t_heur = [], 0.0, 0.0
+        for _ in range(5):
+            costs = _tour_instance(rng, n)
+            t0 = time.process_time()
+            exact = solve_exact(*costs)
+            t1 = time.process_time()
+            heur = solve_heuristic(*costs)
+            t2 = time.process_time()
+            gaps.append(heur.cost / exact.cost - 1.0)
+            t_exact += t1 - t0
+            t_heur += t2 - t1
+        out.append(
+            {
+                "tour_gap_random": n,
+                "instances": 5,
+                "max_gap": round(max(gaps), 6),
+                "mean_gap": round(float(np.mean(gaps)), 6),
+                "exact_cpu_s": round(t_exact / 5, 4),
+                "heuristic_cpu_s": round(t_heur / 5, 4),
+            }
+        )
+    return out
+
+
 def main(argv: list[str]) -> int:
     if len(argv) != 1:
         print("usage: bench_planner.py DIR", file=sys.stderr)
@@ -133,6 +186,8 @@ def main(argv: list[str]) -> int:
         totals["bcd"] += line["baseline_bcd"]["turns"]
         print(json.dumps(line), flush=True)
     print(json.dumps({"summary": "turn totals", **totals}), flush=True)
+    for line in tour_gap_lines():
+        print(json.dumps(line), flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         for kind in ("15_holes", "star_40_reflex"):
             t0 = time.process_time()

@@ -113,3 +113,23 @@ def test_start_pose_and_bad_requests(tmp_path):
         plan_mission(m, safety_distance=-1.0)
     wide = plan_mission(m, lane_spacing=4.0)
     assert wide.lane_spacing == 4.0 and wide.stats["turns"] < plan.stats["turns"]
+
+
+def test_home_inside_the_safety_margin_only_has_its_own_legs_there(tmp_path):
+    # home 0.4 m from the south shore (y = -50): the path leaves and returns by a straight leg
+    m = load_mission(write(tmp_path, mission_doc(home=(0.0, -49.6))))
+    plan = plan_mission(m)
+    assert plan.stats["home_clearance_m"] == pytest.approx(0.4, abs=1e-3)
+    np.testing.assert_allclose(plan.path[0], m.home, atol=1e-6)
+    np.testing.assert_allclose(plan.path[-1], m.home, atol=1e-6)
+    inner = LineString(plan.path[1:-1])
+    assert m.water.exterior.distance(inner) >= m.safety_distance - 1e-6
+    assert plan.stats["swept_fraction"] >= 0.99
+
+
+def test_target_covered_by_a_dead_zone_plans_an_empty_tour(tmp_path):
+    doc = mission_doc(targets=[rect(-60, -20, -20, 20)], dead_zones=[rect(-70, -30, -10, 30)])
+    plan = plan_mission(load_mission(write(tmp_path, doc)))
+    assert plan.stats["cells"] == 0 and plan.stats["turns"] == 0
+    assert plan.unreachable_targets == ()
+    assert len(plan.path) >= 1 and plan.stats["swept_fraction"] == 1.0
