@@ -8,7 +8,8 @@ from drivers_support import bridge_mapper
 from hypothesis import given
 from hypothesis import strategies as st
 from usv_common.vehicle import DEFAULT_VEHICLE
-from usv_drivers.bridge import BridgeCore, FeedbackCheck, Level, LinkMonitor
+from usv_drivers.bridge import BridgeCore, FeedbackCheck, LinkMonitor
+from usv_drivers.health import Level
 from usv_drivers.pwm import (
     PULSE_NEUTRAL_US,
     CommandError,

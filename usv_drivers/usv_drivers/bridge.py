@@ -19,17 +19,9 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import IntEnum
 
+from usv_drivers.health import Level
 from usv_drivers.pwm import PwmFrame, PwmMapper
-
-
-class Level(IntEnum):
-    """diagnostic_msgs/DiagnosticStatus levels."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
 
 
 @dataclass

@@ -26,7 +26,7 @@ from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
 
 from usv_drivers import ros_util
-from usv_drivers.bridge import Level
+from usv_drivers.health import Level
 from usv_drivers.imu_convert import frd_to_flu, ned_frd_to_enu_flu, scaled_imu_to_si
 from usv_drivers.link import LinkRunner, make_transport
 from usv_drivers.mavlink_codec import MavlinkCodec, mavlink

@@ -27,7 +27,7 @@ from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
 
 from usv_drivers import ros_util
-from usv_drivers.bridge import Level
+from usv_drivers.health import Level
 from usv_drivers.link import LinkRunner, make_transport
 from usv_drivers.nmea import Gga, NmeaStream, Rmc
 
@@ -191,8 +191,8 @@ class RtkGps(Node):
             counts = dict(self.stream.counts)
             dropped = self.stream.dropped
             last_error = self.stream.last_error
-            gga, age, rmc, fixes = self._last_gga, now - self._last_gga_time, self._last_rmc, \
-                self._fixes
+            gga, rmc, fixes = self._last_gga, self._last_rmc, self._fixes
+            age = now - self._last_gga_time
         new_dropped, self._dropped_reported = dropped - self._dropped_reported, dropped
         source = self.cfg.replay_file or self.cfg.device
         connected = True
@@ -207,7 +207,12 @@ class RtkGps(Node):
             fix_level, fix_text = Level.ERROR, "device not connected"
         elif gga is None or age > self.cfg.fix_timeout_s:
             fix_level = Level.WARN if self._replay_done else Level.ERROR
-            fix_text = "replay finished" if self._replay_done else "no GGA received"
+            if self._replay_done:
+                fix_text = "replay finished"
+            elif gga is None:
+                fix_text = "no GGA received yet"
+            else:
+                fix_text = f"no GGA for {age:.1f} s"
         elif not gga.has_position or gga.quality in gnss.NO_POSITION:
             fix_level, fix_text = Level.ERROR, f"no fix ({gga.quality.name})"
         else:

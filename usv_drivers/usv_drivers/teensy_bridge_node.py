@@ -30,7 +30,8 @@ from usv_common.vehicle import DEFAULT_VEHICLE
 
 from usv_drivers import ros_util
 from usv_drivers import teensy_protocol as proto
-from usv_drivers.bridge import BridgeCore, FeedbackCheck, Level, LinkMonitor
+from usv_drivers.bridge import BridgeCore, FeedbackCheck, LinkMonitor
+from usv_drivers.health import Level
 from usv_drivers.link import LinkRunner, make_transport
 from usv_drivers.mavlink_codec import MavlinkCodec
 from usv_drivers.pwm import CurveTable, PwmFrame, PwmMapper, ThrusterCurve, sqrt_law_table
