@@ -424,3 +424,33 @@ def test_bad_options_and_remaps():
         PlayOptions(start_offset=-1.0)
     with pytest.raises(ValueError, match="from:=to"):
         parse_remaps(["nonsense"])
+
+
+def test_unchunked_and_lz4_files_are_read(tmp_path):
+    """rosbag2's 'fastwrite' preset writes no chunks; others use lz4: both read the same."""
+    from mcap.writer import CompressionType, Writer
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Imu
+
+    defs = MessageDefinitionSource()
+    text = defs.full_text("sensor_msgs/msg/Imu").encode()
+    for name, kwargs in (
+        ("flat", {"use_chunking": False}),
+        ("lz4", {"compression": CompressionType.LZ4, "chunk_size": 2048}),
+    ):
+        path = tmp_path / f"{name}.mcap"
+        with open(path, "wb") as f:
+            w = Writer(f, **kwargs)
+            w.start(profile="ros2", library="test")
+            sid = w.register_schema("sensor_msgs/msg/Imu", "ros2msg", text)
+            cid = w.register_channel("/imu/data", "cdr", sid, {"offered_qos_profiles": ""})
+            for i in range(50):
+                m = Imu()
+                m.angular_velocity.z = float(i)
+                w.add_message(cid, 1000 + i, serialize_message(m), 1000 + i)
+            w.finish()
+        f = McapFile(path)
+        msgs = list(f.messages())
+        assert len(msgs) == 50 and f.complete and not f.faults, (name, f.faults)
+        assert [m.log_time for m in msgs] == list(range(1000, 1050))
+        assert msgs[0].schema.name == "sensor_msgs/msg/Imu"

@@ -127,25 +127,29 @@ def test_replay_skips_unknown_types_and_plays_the_rest(tmp_path, node_process, r
     _no_traceback(out2)
 
 
-@pytest.mark.parametrize(
-    ("content", "fault"),
-    [
-        (b"", "empty file (0 bytes)"),
-        (b"\x89MCAP0\r\n", "holds no messages"),
-        (b"not an mcap file at all", "not an mcap file (bad magic bytes)"),
-        (None, "no such file or bag directory"),
-    ],
-)
-def test_replay_unreadable_file_is_one_line_exit_2(tmp_path, node_process, content, fault):
-    p = tmp_path / "bad.mcap"
-    if content is not None:
-        p.write_bytes(content)
-    proc = node_process("usv_drivers", "mcap_replay", params={"bag": str(p)})
-    proc.proc.wait(15)
-    out = proc.output()
-    assert proc.stop() == 2, out
-    assert fault in out and str(p) in out
-    _no_traceback(out)
+BAD_FILES = [
+    (b"", "empty file (0 bytes)"),
+    (b"\x89MCAP0\r\n", "holds no messages"),
+    (b"not an mcap file at all", "not an mcap file (bad magic bytes)"),
+    (None, "no such file or bag directory"),
+]
+
+
+def test_replay_unreadable_files_are_one_line_exit_2(tmp_path, node_process):
+    procs = []
+    for k, (content, fault) in enumerate(BAD_FILES):  # all at once: startup dominates
+        p = tmp_path / f"bad{k}.mcap"
+        if content is not None:
+            p.write_bytes(content)
+        procs.append((p, fault, node_process("usv_drivers", "mcap_replay", params={"bag": str(p)})))
+    for p, fault, proc in procs:
+        proc.proc.wait(30)
+        out = proc.output()
+        assert proc.stop() == 2, out
+        assert fault in out and str(p) in out
+        lines = [line for line in out.splitlines() if line.strip()]
+        assert len(lines) == 1, out  # one line, no traceback
+        _no_traceback(out)
 
 
 def test_replay_truncated_file_plays_what_is_recoverable(tmp_path, node_process, ros_node):

@@ -14,7 +14,7 @@ from usv_common.ros import qos
 
 pytestmark = pytest.mark.ros
 
-DURATION = 4.0
+DURATION = 3.0
 
 
 def _odometry_sink(ros_node):
@@ -116,5 +116,5 @@ def test_rosbags_bag_replays_into_ekf_like_live(tmp_path, node_process, ros_node
     assert dist.max() < 0.01, dist.max()
     assert np.max(np.abs(a[:, 2] - b[:, 2])) < 1e-4  # yaw, rad
     assert np.max(np.abs(a[:, 3] - b[:, 3])) < 0.01  # forward speed, m/s
-    # And the filter did something: the boat moved ~2 m east-north-east.
-    assert 1.0 < np.hypot(a[-1, 0], a[-1, 1]) < 3.0
+    # And the filter did something: the boat moved ~1.5 m east-north-east.
+    assert 0.7 < np.hypot(a[-1, 0], a[-1, 1]) < 2.0
