@@ -13,6 +13,8 @@ Per gain file, one JSON line:
                           (progress-aware nearest point), every control cycle from start to done
   max_xte_m, ...          largest cross-track error (m)
   cycle_ms_median, _p99   follower.update + allocator.allocate wall time per cycle (ms)
+  cycle_cpu_ms_...        the same in thread CPU time (ms): without the preemption a shared
+                          machine adds to the wall-time tail
   end_error_m, ...        distance from home 5 s after the follower reported done (m)
   at_home                 both runs done and ended within 0.1 m of home
 Usage: scripts/run.sh python scripts/bench_control.py [--gains config/a.yaml ...]
@@ -79,15 +81,16 @@ def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> di
     allocator = ThrustAllocator()
     steps = int(round(1.0 / (CONTROL_HZ * DT)))
     nominal = follower.length / gains.eta
-    track, cycle_ns = [], []
+    track, cycle_ns, cpu_ns = [], [], []
     done_at = None
     state = sim.state
     while sim.time < 3.0 * nominal + 120.0:
         vel = state.velocity_map
-        t0 = time.perf_counter_ns()
+        t0, c0 = time.perf_counter_ns(), time.thread_time_ns()
         out = follower.update(sim.time, state.x, state.y, state.yaw, vel[0], vel[1], state.r)
         forces = allocator.allocate(out.wrench).forces
         cycle_ns.append(time.perf_counter_ns() - t0)
+        cpu_ns.append(time.thread_time_ns() - c0)
         if done_at is None:
             track.append((state.x, state.y))
             if out.done:
@@ -104,6 +107,7 @@ def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> di
         "mission_s": done_at if done_at is not None else math.nan,
         "end_error_m": float(math.hypot(state.x - home[0], state.y - home[1])),
         "cycle_ns": cycle_ns,
+        "cpu_ns": cpu_ns,
     }
 
 
@@ -126,6 +130,7 @@ def main() -> None:
         a = run(plan, gains, calm)
         b = run(plan, gains, windy)
         ms = np.array(a["cycle_ns"] + b["cycle_ns"]) * 1e-6
+        cpu_ms = np.array(a["cpu_ns"] + b["cpu_ns"]) * 1e-6
         line = {
             "bench": "control",
             "gains": str(gains_file.relative_to(ROOT) if gains_file.is_absolute() else gains_file),
@@ -138,6 +143,8 @@ def main() -> None:
             "max_xte_wind_m": round(b["max_xte_m"], 4),
             "cycle_ms_median": round(float(np.median(ms)), 4),
             "cycle_ms_p99": round(float(np.percentile(ms, 99)), 4),
+            "cycle_cpu_ms_median": round(float(np.median(cpu_ms)), 4),
+            "cycle_cpu_ms_p99": round(float(np.percentile(cpu_ms, 99)), 4),
             "cycles": int(ms.size),
             "mission_s": round(a["mission_s"], 1),
             "mission_wind_s": round(b["mission_s"], 1),

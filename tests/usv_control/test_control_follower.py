@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from control_plant import HullPlant, lawnmower, run_closed_loop
 from usv_control.allocation import ThrustAllocator
-from usv_control.follower import FollowerState, PathFollower
+from usv_control.follower import FollowerState, PathFollower, predict_pose
 from usv_control.gains import THESIS_EXPERIMENT, THESIS_SIMULATION, FollowerGains
 from usv_control.path import polyline_cross_track
 
@@ -128,3 +128,9 @@ def test_closed_loop_drives_a_dead_end_spur_and_carries_on():
     assert track[:, 0].max() > 10.0 - 0.1
     assert polyline_cross_track(path, track).max() < 0.1
     assert np.hypot(*(plant.pose[:2] - path[-1])) < 0.05
+
+
+def test_predict_pose_moves_the_odometry_to_now():
+    x, y, yaw = predict_pose(1.0, 2.0, 0.5, 0.4, -0.2, 0.1, 0.25)
+    assert (x, y, yaw) == pytest.approx((1.1, 1.95, 0.525))
+    assert predict_pose(1.0, 2.0, 0.5, 0.4, -0.2, 0.1, 0.0) == (1.0, 2.0, 0.5)

@@ -79,6 +79,14 @@ class FollowerOutput:
     message: str = ""
 
 
+def predict_pose(
+    x: float, y: float, yaw: float, vx: float, vy: float, yaw_rate: float, age: float
+) -> tuple[float, float, float]:
+    """Pose (map m, m, rad) ``age`` seconds after a measured one, at constant velocity (vx, vy
+    m/s in map) and yaw rate (rad/s): compensates the odometry's transport delay."""
+    return x + vx * age, y + vy * age, yaw + yaw_rate * age
+
+
 class PathFollower:
     """Follows one path from its start to its end, then holds there."""
 

@@ -31,7 +31,7 @@ from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, LATCHED
 
-from usv_control.follower import FollowerOutput, FollowerState, PathFollower
+from usv_control.follower import FollowerOutput, FollowerState, PathFollower, predict_pose
 from usv_control.gains import FollowerGains
 from usv_msgs.msg import CoveragePlan, FollowerStatus
 
@@ -49,6 +49,10 @@ class FollowerNodeConfig(FollowerGains):
     )
     max_position_std: float = field(
         default=0.5, metadata={"doc": "larger odometry position std stops the boat, m"}
+    )
+    latency_compensation: bool = field(
+        default=True,
+        metadata={"doc": "predict the odometry pose to now from its stamp (constant velocity)"},
     )
     path_source: str = field(
         default="plan",
@@ -253,7 +257,12 @@ class PathFollowerNode(Node):
                 f"odometry too uncertain: position std {odom.position_std:.2f} m"
                 f" (limit {self.cfg.max_position_std:g} m)"
             )
-        return f.update(now, odom.x, odom.y, odom.yaw, odom.vx, odom.vy, odom.yaw_rate)
+        x, y, yaw = odom.x, odom.y, odom.yaw
+        if self.cfg.latency_compensation:
+            # Stamps and now are on the same clock (sim time with use_sim_time).
+            latency = min(max(now - odom.stamp, 0.0), self.cfg.odom_timeout)
+            x, y, yaw = predict_pose(x, y, yaw, odom.vx, odom.vy, odom.yaw_rate, latency)
+        return f.update(now, x, y, yaw, odom.vx, odom.vy, odom.yaw_rate)
 
     def _segment_index(self, waypoint: int) -> int:
         if not self.segment_starts or self.source_index is None:
