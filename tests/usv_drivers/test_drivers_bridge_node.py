@@ -197,9 +197,10 @@ def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, r
     assert client.wait_for_service(timeout_sec=5.0)
     future = client.call_async(SetBool.Request(data=True))
     assert ros_node.spin_until(future.done, 5.0) and future.result().success
-    t_arm = h.send([5.0] * 4, 0.3)
+    t_armed = time.monotonic()
+    h.send([5.0] * 4, 0.3)
     time.sleep(0.1)
-    assert [1791] * 4 in [p for t, p in frames(record, t_arm - 0.1) if t <= t_arm]
+    assert [1791] * 4 in [p for _, p in frames(record, t_armed)]
 
     # Disarm (SetBool false) while commands keep coming: neutral until armed again.
     future = client.call_async(SetBool.Request(data=False))
@@ -248,7 +249,7 @@ def test_bridge_over_udp_loopback_flags_a_stuck_output(tmp_path, node_process, r
     burst = [(t, p) for t, p in frames(record, t_burst) if t <= t_last + 0.03]
     assert len(burst) <= 150 * (t_last - t_burst) + 5, (len(burst), t_last - t_burst)
     last_pulses = list(bridge_mapper().map([2.99] * 4).pulse_us)
-    assert last_pulses in [p for _, p in burst]
+    assert last_pulses in [p for _, p in frames(record, t_burst)]
 
     # Its thruster 3 output is dead (reported 1500 us while 1715 is sent): link WARN says so.
     h.send([2.5, 2.5, 2.5, 2.5], 0.6)

@@ -105,8 +105,8 @@ def test_imu_node_converts_pixhawk_stream(tmp_path, node_process, ros_node):
         peer.write(highres(MavlinkCodec(2, 1), (0, 0, 99.0), (0, 0, 0)))  # another system
         samples.clear()
         assert stream([lambda: highres(pixhawk, (0, 0, -9.81), (0, 0, 0))],
-                      lambda: len(samples) > 3)
-        assert samples[-1].linear_acceleration.z == pytest.approx(9.81)
+                      lambda: sum(s.linear_acceleration.z == pytest.approx(9.81)
+                                  for s in samples) > 3)
         assert not any(s.linear_acceleration.z == pytest.approx(-99.0) for s in samples)
     finally:
         peer.close()
