@@ -13,6 +13,8 @@ import os
 import pathlib
 from dataclasses import dataclass, field
 
+from usv_common import topics
+
 SIM, BOAT = "sim", "boat"
 #: Controller gains: the shipped defaults (config/follower.yaml) or a thesis set (Table 5.1)
 #: layered on top of them.
@@ -101,7 +103,13 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "mcap_recorder",
             "mcap_recorder",
             (),
-            {**clock, **({"output": options.bag_output} if options.bag_output else {})},
+            {
+                **clock,
+                **({"output": options.bag_output} if options.bag_output else {}),
+                # /clock is not recorded (as rosbag2): replay regenerates it from log time,
+                # and at a real-time factor of 10 it would be the busiest topic.
+                "topics": [t for t in topics.ALL if t != topics.CLOCK],
+            },
         ),
     ]
     if sim:
@@ -114,6 +122,8 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                 {
                     **mission,
                     "real_time_factor": float(options.real_time_factor),
+                    # Wait for the control loop rather than outrun it on a busy machine.
+                    "max_command_lead": 0.1,
                     "seed": int(options.seed),
                     "environment.wind_speed": float(options.wind_speed),
                     "environment.wind_direction": float(options.wind_direction),

@@ -66,7 +66,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", help="run folder (default: runs/<UTC time>)")
     parser.add_argument("--rtf", type=float, default=10.0, help="real-time factor of the simulator")
     parser.add_argument(
-        "--gains", choices=sorted(GAIN_SETS), default="sim", help="thesis gain set (Table 5.1)"
+        "--gains",
+        choices=sorted(GAIN_SETS),
+        default="default",
+        help="controller gains: the shipped default (config/follower.yaml) or a thesis set (Table 5.1)",
     )
     parser.add_argument(
         "--wind",
@@ -102,15 +105,17 @@ def wind_toward_rad(from_compass_deg: float) -> float:
 
 
 class Monitor:
-    """An rclpy node in this process that follows the mission over DDS (sim time)."""
+    """An rclpy node in this process that follows the mission over DDS.
+
+    Sim time comes from the ground truth's stamps: no /clock subscription, which at a factor
+    of 10 would be this process' busiest topic.
+    """
 
     def __init__(self) -> None:
         import rclpy
-        from rclpy.parameter import Parameter
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
         from nav_msgs.msg import Odometry
-        from rosgraph_msgs.msg import Clock
         from usv_msgs.msg import FollowerStatus
 
         self._rclpy = rclpy
@@ -118,11 +123,7 @@ class Monitor:
         rclpy.init(
             context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
         )
-        self.node = rclpy.create_node(
-            "mission_monitor",
-            context=self.context,
-            parameter_overrides=[Parameter("use_sim_time", value=True)],
-        )
+        self.node = rclpy.create_node("mission_monitor", context=self.context)
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.status: FollowerStatus | None = None
         self.pose: tuple[float, float] | None = None
@@ -132,7 +133,6 @@ class Monitor:
         self.cte_max = 0.0
         self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
         self.node.create_subscription(Odometry, topics.GROUND_TRUTH, self._on_truth, qos)
-        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, qos)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -145,9 +145,7 @@ class Monitor:
 
     def _on_truth(self, msg) -> None:
         self.pose = (msg.pose.pose.position.x, msg.pose.pose.position.y)
-
-    def _on_clock(self, msg) -> None:
-        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     @property
     def cte_rms(self) -> float:
@@ -351,6 +349,11 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # an unreadable log must not hide the run's own result
         summary["evaluation_error"] = f"{type(exc).__name__}: {exc}"
     completed = result.completed and result.returned_home and not left
+    summary.update(
+        # Against the planned path, from the ground truth (the evaluation's figures).
+        rmse_m=summary.get("cross_track_rmse_m"),
+        max_cte_m=summary.get("cross_track_max_m"),
+    )
     summary.update(
         completed=completed,
         returned_home=result.returned_home,

@@ -133,6 +133,8 @@ class CommandGate:
         self._zero = (0.0,) * limits.count
         self._last = self._zero
         self._received_at: float | None = None
+        #: Stamp (sim s) of the newest accepted command, None before the first.
+        self.newest_stamp: float | None = None
 
     def offer(self, forces: Sequence[float], stamp: float, now: float) -> Rejection | None:
         """Offer a command (forces N, header stamp s) at sim time ``now`` (s).
@@ -166,6 +168,7 @@ class CommandGate:
             )
         self._last = tuple(values.tolist())
         self._received_at = now
+        self.newest_stamp = stamp if self.newest_stamp is None else max(self.newest_stamp, stamp)
         return None
 
     def timed_out(self, now: float) -> bool:

@@ -110,6 +110,21 @@ class SimulatorConfig:
     status_period: float = field(
         default=10.0, metadata={"doc": "wall seconds between achieved-factor logs"}
     )
+    max_command_lead: float = field(
+        default=0.0,
+        metadata={
+            "doc": "once commands flow, sim time runs at most this far ahead of the newest "
+            "valid command's stamp: the sim waits for the control loop, so the loop's latency "
+            "in sim time stays bounded at any factor and machine load; 0 = off, s"
+        },
+    )
+    lead_wait_timeout: float = field(
+        default=0.5,
+        metadata={
+            "doc": "wall s the sim waits for a command before running on regardless (a dead "
+            "controller must not freeze the world; the command timeout then zeroes thrust)"
+        },
+    )
 
     def __post_init__(self) -> None:
         for name in (
@@ -119,6 +134,8 @@ class SimulatorConfig:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.max_steps_per_tick < 1:
             raise ValueError("max_steps_per_tick must be >= 1")
+        if self.max_command_lead < 0.0 or self.lead_wait_timeout <= 0.0:
+            raise ValueError("max_command_lead must be >= 0 and lead_wait_timeout > 0")
         if self.batch_time < self.dt:
             raise ValueError(f"batch_time {self.batch_time} s must be >= dt {self.dt} s")
 
@@ -198,6 +215,8 @@ class SimulatorNode(Node):
         self._anchor: tuple[float, float] | None = None  # (wall s, sim s) of the pacing origin
         self._status = (time.monotonic(), 0.0)
         self._last_hold_clock = 0.0
+        self._last_command_wall = -math.inf
+        self._waits = 0  # ticks spent waiting for the control loop (max_command_lead)
         self._publish_clock(0)
         # A fixed SIM-time batch per tick makes command latency, counted in sim time, the same
         # at every factor (what keeps use_sim_time nodes' behaviour factor-independent).
@@ -219,6 +238,8 @@ class SimulatorNode(Node):
         rejection = self.gate.offer(msg.force, stamp, self.sim.time)
         if rejection is not None:
             self._log_rejection(rejection.kind, rejection.reason)
+        else:
+            self._last_command_wall = time.monotonic()
 
     def _log_rejection(self, kind: str, reason: str) -> None:
         """Warn once per kind per REJECTION_LOG_PERIOD wall seconds, counting the suppressed."""
@@ -261,6 +282,9 @@ class SimulatorNode(Node):
                 self._anchor = (now, sim.time + steps * sim.hull.dt)  # fall behind, no burst
             if steps <= 0:
                 return
+        steps = self._limit_lead(steps, now)
+        if steps <= 0:
+            return
         command = self.gate.command(sim.time)
         timed_out = self.gate.timed_out(sim.time)
         if timed_out != self._timed_out:
@@ -276,14 +300,30 @@ class SimulatorNode(Node):
             self._publish(out)
         self._report(now)
 
+    def _limit_lead(self, steps: int, now: float) -> int:
+        """Steps allowed by max_command_lead: never more than the lead past the newest command."""
+        lead, newest = self.cfg.max_command_lead, self.gate.newest_stamp
+        if lead <= 0.0 or newest is None or now - self._last_command_wall > self.cfg.lead_wait_timeout:
+            return steps
+        dt = self.sim.hull.dt
+        allowed = int(math.floor((newest + lead - self.sim.time) / dt + 1e-9))
+        if allowed < steps:
+            steps = max(allowed, 0)
+            self._waits += 1
+            if self._anchor is not None:  # pace on from here: waiting must not cause a burst
+                self._anchor = (now, self.sim.time + steps * dt)
+        return steps
+
     def _report(self, now: float) -> None:
         wall0, sim0 = self._status
         if now - wall0 >= self.cfg.status_period:
             factor = (self.sim.time - sim0) / (now - wall0)
+            waits = f", waited for the control loop in {self._waits} ticks" if self._waits else ""
             self.get_logger().info(
-                f"sim time {self.sim.time:.1f} s, achieved real-time factor {factor:.2f}"
+                f"sim time {self.sim.time:.1f} s, achieved real-time factor {factor:.2f}{waits}"
             )
             self._status = (now, self.sim.time)
+            self._waits = 0
 
     # -- output --------------------------------------------------------------------------------
     def _publish(self, out: StepOutput) -> None:
