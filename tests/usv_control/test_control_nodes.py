@@ -9,6 +9,7 @@ import pytest
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from support.nodes import CONFIG
 from usv_common import topics
@@ -224,10 +225,10 @@ def test_allocator_node_allocates_and_zeroes_bad_or_stale_wrenches(node_process,
     pub = ros_node.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
     b = DEFAULT_VEHICLE.thruster_matrix
 
-    def wrench(fx, fy, tz, frame="base_link"):
+    def wrench(fx, fy, tz, frame="base_link", age=0.0):
         msg = WrenchStamped()
         msg.header.frame_id = frame
-        msg.header.stamp = ros_node.get_clock().now().to_msg()
+        msg.header.stamp = (ros_node.get_clock().now() - Duration(seconds=age)).to_msg()
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = fx, fy, tz
         return msg
 
@@ -251,7 +252,12 @@ def test_allocator_node_allocates_and_zeroes_bad_or_stale_wrenches(node_process,
     assert d[0] > 30 and abs(d[1]) < 1e-9 and abs(d[2]) < 1e-9
     ros_node.spin_until(lambda: False, 0.3)  # drain
     # NaN wrench or the wrong frame: zero at once (well before the 1 s watchdog).
-    for bad in (wrench(math.nan, 0.0, 0.0), wrench(1.0, 0.0, 0.0, frame="map")):
+    bad_wrenches = (
+        wrench(math.nan, 0.0, 0.0),
+        wrench(1.0, 0.0, 0.0, frame="map"),
+        wrench(1.0, 0.0, 0.0, age=10.0),
+    )
+    for bad in bad_wrenches:
         pub.publish(wrench(5.0, 0.0, 0.0))
         assert ros_node.spin_until(nonzero, 3.0)
         pub.publish(bad)
@@ -261,4 +267,5 @@ def test_allocator_node_allocates_and_zeroes_bad_or_stale_wrenches(node_process,
     assert ros_node.spin_until(nonzero, 3.0)
     assert ros_node.spin_until(lambda: not nonzero(), 3.0)
     out = alloc.output()
-    assert "not finite" in out and "not base_link" in out and "Traceback" not in out
+    assert "not finite" in out and "not base_link" in out and "stamped 10." in out
+    assert "Traceback" not in out

@@ -4,8 +4,9 @@ Each valid geometry_msgs/WrenchStamped (frame base_link; force.x, force.y, torqu
 is allocated at once (usv_control.allocation: null space first, then direction-preserving
 scaling within the forward/reverse limits) and published as usv_msgs/ThrusterCommand in the
 thruster order of usv_common.vehicle. A wrench that is not finite or not in base_link gives zero
-thrust at once; when no valid wrench has come for ``wrench_timeout`` (node clock, so sim time
-with ``use_sim_time``) a watchdog publishes zero thrust at ``watchdog_hz``.
+thrust at once, and so does one stamped more than ``wrench_timeout`` away from now (an
+unstamped one is accepted); when no valid wrench has come for ``wrench_timeout`` (node clock,
+so sim time with ``use_sim_time``) a watchdog publishes zero thrust at ``watchdog_hz``.
 """
 
 from __future__ import annotations
@@ -91,6 +92,12 @@ class ThrustAllocatorNode(Node):
         frame = msg.header.frame_id
         if not (frame in ("", frames.BASE_LINK) or frame.endswith("/" + frames.BASE_LINK)):
             self._throttled("frame", f"wrench rejected: frame '{frame}' is not base_link")
+            self._zero()
+            return
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        age = self._now() - stamp
+        if stamp > 0.0 and abs(age) > self.cfg.wrench_timeout:  # unstamped (0) is accepted
+            self._throttled("old", f"wrench rejected: stamped {age:.2f} s from now; zero thrust")
             self._zero()
             return
         w = msg.wrench
