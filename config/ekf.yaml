@@ -17,6 +17,8 @@ ekf:
     gps_lever_arm: [0.0, 0.0, 0.0]   # RTK antenna; must match the boat (sim: gps.antenna_x/y,
                                      #   antenna_height is the height above water, not base_link)
     imu_position: [0.0, 0.0, 0.0]    # Pixhawk; x, y remove the centripetal term of an offset IMU
+    tilt_smoothing_s: 0.5            # s, roll/pitch for levelling: gyro-integrated, pulled to the
+                                     #   IMU attitude (averages its noise; 0 = attitude as is)
 
     # --- process noise ---------------------------------------------------------------------------
     accel_noise_floor: 0.02     # m/s^2, lowest per-sample accelerometer sigma believed

@@ -15,8 +15,10 @@ Figures (errors of base_link against the ground truth at every IMU epoch):
   outage_max_err_m          worst position error during the outage
   outage_max_nsigma         worst sqrt(e^T P^-1 e) during the outage (<= 3.44 = 3-sigma-equivalent
                             for 2 dof, 99.7 %) - does the reported covariance cover the error
+  outage_end_err_m          position error just before the first fix after the outage
   reconverge_s              time from the first fix after the outage until the error stays below
-                            ``--converged-m`` (0.05 m, 2.5 RTK sigmas) for the rest of the window
+                            ``--converged-m`` (0.05 m, 2.5 RTK sigmas) for the next 10 s
+                            (0.0: the first fix already brings it below)
   jump_rejected             every jumped fix gated and the error stayed below 0.5 m (as an
                             outage of that length: the filter dead-reckons through it)
   predict_us, update_us     mean wall time per IMU sample (validation + predict + the 10 Hz
@@ -168,6 +170,7 @@ def main() -> int:
     after = (t >= outage[1]) & (t < outage[1] + 10.0)
     bad = np.nonzero(after & (err >= args.converged_m))[0]
     reconverge = float(t[bad[-1]] - outage[1] + 0.01) if len(bad) else 0.0
+    before_return = np.nonzero(t < outage[1])[0]
     in_jump = (t >= jump[0]) & (t < jump[1] + 1.0)
     result = {
         "bench": "ekf",
@@ -178,6 +181,7 @@ def main() -> int:
         "pos_max_m": round(float(err[steady].max()), 4),
         "outage_max_err_m": round(float(err[in_out].max()), 3) if in_out.any() else None,
         "outage_max_nsigma": round(float(nsig[in_out].max()), 2) if in_out.any() else None,
+        "outage_end_err_m": round(float(err[before_return[-1]]), 3) if len(before_return) else None,
         "reconverge_s": round(reconverge, 2),
         "jump_m": 5.0,
         "jump_s": args.jump_duration,

@@ -292,3 +292,24 @@ def test_odometry_twist_is_in_base_link_and_covariances_consistent():
     assert np.hypot(*np.subtract(od.velocity_map, v)) < 0.05
     for cov in (od.pose_covariance.reshape(6, 6), od.twist_covariance.reshape(6, 6)):
         assert np.allclose(cov, cov.T) and np.linalg.eigvalsh(cov).min() > 0.0
+
+
+def test_tilt_smoother_follows_rolling_without_lag_and_averages_noise():
+    from usv_estimation.estimator import TiltSmoother
+
+    rng = np.random.default_rng(1)
+    smoother = TiltSmoother(tau=0.5)
+    amp, w, sigma = math.radians(5.0), 2 * math.pi / 1.5, 0.005  # waves: 5 deg at 1.5 s
+    errs, raw = [], []
+    for k in range(1, 1001):
+        t = 0.01 * k
+        roll, roll_rate = amp * math.sin(w * t), amp * w * math.cos(w * t)
+        meas = roll + rng.normal(0.0, sigma)
+        r, p, factor = smoother.update(t, meas, 0.0, (roll_rate, 0.0, 0.0))
+        if t > 2.0:
+            errs.append(r - roll)
+            raw.append(meas - roll)
+    # Noise averaged, and no lag: a lag of only 10 ms would alone cost 0.0026 rad RMS here.
+    assert np.std(raw) == pytest.approx(sigma, rel=0.1)
+    assert np.sqrt(np.mean(np.square(errs))) < 0.3 * sigma
+    assert factor == pytest.approx(0.01 / 1.01, rel=0.05)  # the variance it reports shrinks

@@ -73,8 +73,11 @@ def bad_messages(t: float):
     return [nan_imu, zero_cov, old_imu, future_imu], [unknown, neg_cov, inf_fix]
 
 
-def drive(ros_node, clock_pub, t0: float, duration: float, sim: bool, bad_every: int = 0):
-    """Publish a 100 Hz IMU and a 10 Hz GPS (and /clock if ``sim``) for ``duration`` s."""
+def drive(
+    ros_node, clock_pub, t0: float, duration: float, sim: bool, bad_every: int = 0, until=None
+):
+    """Publish a 100 Hz IMU and a 10 Hz GPS (and /clock if ``sim``) for ``duration`` s, then on
+    (up to 15 s more, for a loaded machine) until ``until()`` holds."""
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, NavSatFix
 
@@ -82,7 +85,9 @@ def drive(ros_node, clock_pub, t0: float, duration: float, sim: bool, bad_every:
     gps_pub = ros_node.create_publisher(NavSatFix, topics.GPS_FIX, SENSOR)
     start = time.monotonic()
     k = 0
-    while time.monotonic() - start < duration:
+    while time.monotonic() - start < duration or (
+        until is not None and not until() and time.monotonic() - start < duration + 15.0
+    ):
         t = t0 + 0.01 * k if sim else ros_node.get_clock().now().nanoseconds * 1e-9
         if sim:
             c = Clock()
@@ -145,7 +150,9 @@ def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_no
     assert ekf.wait_for_output("odometry at", timeout=20.0), ekf.output()
     received = collect_odometry(ros_node)
     t0 = ros_node.get_clock().now().nanoseconds * 1e-9
-    drive(ros_node, None, t0, duration=4.0, sim=False, bad_every=20)
+    drive(
+        ros_node, None, t0, duration=4.0, sim=False, bad_every=20, until=lambda: len(received) > 40
+    )
     assert ros_node.spin_until(lambda: len(received) >= 20, timeout=5.0), ekf.output()
     assert ekf.alive()
     faults = odometry_faults(received[-1], t0)
@@ -160,9 +167,10 @@ def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_no
         "latitude/longitude not finite",
     ):
         assert words in out, out  # fmt: skip
-    # Throttled: some twenty of each fault were sent; each kind is logged once per 5 s.
-    assert out.count("angular_velocity is not a finite") == 1
-    assert out.count("dropped: imu:") <= 4 and out.count("dropped: gps:") <= 3
+    # Throttled: twenty or more of each fault were sent; each kind is logged once per 5 s.
+    # (4 s of driving, 20 s on a loaded machine at most: 1 to 4 lines of each kind.)
+    assert 1 <= out.count("angular_velocity is not a finite") <= 4
+    assert out.count("dropped: imu:") <= 16 and out.count("dropped: gps:") <= 12
 
 
 def test_runs_on_sim_time(node_process, ros_node):
@@ -175,7 +183,7 @@ def test_runs_on_sim_time(node_process, ros_node):
     received = collect_odometry(ros_node)
     clock_pub = ros_node.create_publisher(Clock, topics.CLOCK, 10)
     t0 = 1000.0  # sim time far from wall time: stamps must follow the clock, not the wall
-    drive(ros_node, clock_pub, t0, duration=3.0, sim=True)
+    drive(ros_node, clock_pub, t0, duration=3.0, sim=True, until=lambda: len(received) > 40)
     assert ros_node.spin_until(lambda: len(received) >= 20, timeout=5.0), ekf.output()
     faults = odometry_faults(received[-1], t0)
     assert not faults, (faults, ekf.output())

@@ -57,6 +57,11 @@ class EkfConfig:
         "IMU position in base_link [x, y, z], m (x, y used for centripetal compensation)",
         [0.0, 0.0, 0.0],
     )
+    tilt_smoothing_s: float = _doc(
+        "time constant blending gyro-integrated roll/pitch with the IMU attitude for levelling, "
+        "s (0: use the attitude as is)",
+        0.5,
+    )
     accel_noise_floor: float = _doc("lowest accelerometer sigma per sample used, m/s^2", 0.02)
     gyro_noise_floor: float = _doc("lowest gyro sigma per sample used, rad/s", 0.001)
     accel_process_psd: float = _doc(
@@ -156,6 +161,7 @@ class EkfConfig:
             "attitude_bias_walk",
             "attitude_period_s",
             "max_gps_lag_s",
+            "tilt_smoothing_s",
         )
         for name in non_negative:
             if not getattr(self, name) >= 0.0:

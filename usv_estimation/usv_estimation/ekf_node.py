@@ -203,17 +203,11 @@ class EkfNode(Node):
         self._was_initialized = self.estimator.initialized
         if outcome.status in ("used", "waiting"):
             return
-        if outcome.status == "no_fix":
-            key, log = f"{stream}:no_fix", self.get_logger().info
-        elif outcome.status == "reanchored":
+        if outcome.status == "reanchored":
             self.get_logger().warning(outcome.reason)
             return
-        elif outcome.status == "gated":
-            key, log = f"{stream}:gated", self.get_logger().warning
-        else:
-            key, log = f"{stream}:invalid", self.get_logger().warning
         # One throttle per kind of fault: the reason without its numbers.
-        key += ":" + _NUMBERS.sub("#", outcome.reason)
+        key = f"{stream}:{outcome.status}:" + _NUMBERS.sub("#", outcome.reason)
         now = time.monotonic()
         if now - self._last_warn.get(key, -math.inf) < WARN_THROTTLE_S:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1
@@ -221,10 +215,13 @@ class EkfNode(Node):
         more = self._suppressed.pop(key, 0)
         self._last_warn[key] = now
         suffix = f" (+{more} more like it in the last {WARN_THROTTLE_S:g} s)" if more else ""
-        label = {"invalid": "dropped", "gated": "rejected outlier", "no_fix": "no fix"}[
-            outcome.status
-        ]
-        log(f"{label}: {outcome.reason}{suffix}")
+        # rclpy fixes the severity per call site: one call per severity.
+        if outcome.status == "no_fix":
+            self.get_logger().info(f"no fix: {outcome.reason}{suffix}")
+        elif outcome.status == "gated":
+            self.get_logger().warning(f"rejected outlier: {outcome.reason}{suffix}")
+        else:
+            self.get_logger().warning(f"dropped: {outcome.reason}{suffix}")
 
     # -- output --------------------------------------------------------------------------------
     def _publish(self) -> None:

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from usv_common.frames import quaternion_to_rpy
+from usv_common.frames import quaternion_to_rpy, wrap_angle
 from usv_common.geodesy import LocalFrame
 from usv_common.gnss import FIX_MODELS, FixQuality, NavSatStatusCode
 
@@ -113,8 +113,51 @@ class ImuInput:
     body_rates: tuple[float, float, float]
 
 
-def imu_input(sample: ImuSample, config: EkfConfig) -> ImuInput:
-    """Reduce a checked IMU sample: roll/pitch/yaw, yaw rate, levelled and CG-referred force."""
+class TiltSmoother:
+    """Complementary filter of roll and pitch: gyro-integrated, pulled towards the IMU's attitude
+    with time constant ``tau`` (s).
+
+    Levelling multiplies every roll/pitch error by g: an autopilot attitude with 0.3 deg of
+    sample noise puts 0.05 m/s^2 of noise into the horizontal force, as much as the
+    accelerometer's own. Integrating the gyro between attitude samples keeps real rolling (waves)
+    without lag and averages that noise over ``tau``; the remaining error variance is about
+    ``var * dt / (2 tau)``. ``tau`` 0 passes the attitude through.
+    """
+
+    def __init__(self, tau: float) -> None:
+        self.tau = tau
+        self._state: tuple[float, float, float] | None = None  # stamp, roll, pitch
+
+    def update(
+        self, stamp: float, roll: float, pitch: float, rates: tuple[float, float, float]
+    ) -> tuple[float, float, float]:
+        """(roll, pitch, variance factor) after the sample at ``stamp`` (s) with body rates."""
+        prev = self._state
+        dt = stamp - prev[0] if prev is not None else 0.0
+        if self.tau <= 0.0 or prev is None or not 0.0 < dt < self.tau:
+            self._state = (stamp, roll, pitch)
+            return roll, pitch, 1.0
+        r0, p0 = prev[1], prev[2]
+        wx, wy, wz = rates
+        sr, cr = math.sin(r0), math.cos(r0)
+        tp = math.tan(max(-1.4, min(1.4, p0)))
+        r_pred = r0 + (wx + (sr * wy + cr * wz) * tp) * dt  # Euler kinematics
+        p_pred = p0 + (cr * wy - sr * wz) * dt
+        a = dt / (self.tau + dt)
+        r = r_pred + a * wrap_angle(roll - r_pred)
+        p = p_pred + a * wrap_angle(pitch - p_pred)
+        self._state = (stamp, r, p)
+        return r, p, a / (2.0 - a)  # steady-state variance ratio of the first-order blend
+
+
+def imu_input(
+    sample: ImuSample, config: EkfConfig, smoother: TiltSmoother | None = None
+) -> ImuInput:
+    """Reduce a checked IMU sample: roll/pitch/yaw, yaw rate, levelled and CG-referred force.
+
+    With a ``smoother``, roll and pitch are its complementary-filtered values (and their
+    variance shrinks accordingly); yaw is always the IMU's own.
+    """
     wx, wy, wz = (float(v) for v in sample.angular_velocity)
     fx, fy, fz = (float(v) for v in sample.linear_acceleration)
     acov = sample.linear_acceleration_covariance
@@ -123,6 +166,9 @@ def imu_input(sample: ImuSample, config: EkfConfig) -> ImuInput:
         roll, pitch, yaw = quaternion_to_rpy(*(float(v) for v in sample.orientation))
         ocov = sample.orientation_covariance
         roll_var, pitch_var = float(ocov[0]), float(ocov[4])
+        if smoother is not None:
+            roll, pitch, factor = smoother.update(sample.stamp, roll, pitch, (wx, wy, wz))
+            roll_var, pitch_var = roll_var * factor, pitch_var * factor
         yaw_var = max(float(ocov[8]), config.min_yaw_sigma**2)
     else:
         roll = pitch = 0.0
@@ -226,6 +272,7 @@ class Estimator:
             c.attitude_gate_d2, c.gate_reset_s, c.attitude_consistency_rad
         )
         self._imu: ImuInput | None = None
+        self._tilt = TiltSmoother(c.tilt_smoothing_s)
         self._imu_period = 0.01  # s, running estimate of the IMU sample interval
         self._last_attitude_update = -math.inf
         self.last_gps_time: float | None = None  # stamp of the last fix used, s
@@ -259,7 +306,7 @@ class Estimator:
         if fault:
             return self._count(Outcome("invalid", f"imu: {fault}"))
         self._check_gap(sample.stamp)
-        new = imu_input(sample, self.config)
+        new = imu_input(sample, self.config, self._tilt)
         prev, self._imu = self._imu, new
         if prev is not None:
             gap = new.stamp - prev.stamp
