@@ -217,12 +217,25 @@ def test_sim_time_run_at_rtf_10_with_config_file(tmp_path, node_process, ros_nod
     never logged before their tick, in order. (The recorder's executor then also handles the
     time source's 1 kHz /clock: it runs behind by up to a few hundred ms of wall time, which
     the log time shows; the stamps keep the exact times.)"""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
     from support.nodes import CONFIG
 
-    clock_pub = ros_node.create_publisher(Clock, "/clock", 10)
-    imu_pub = ros_node.create_publisher(Imu, "imu/data", qos.SENSOR)
+    # Deep reliable queues: this test is about the times recorded, not about throughput on a
+    # loaded machine (scripts/bench_mcap.py measures that).
+    deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+    clock_pub = ros_node.create_publisher(Clock, "/clock", deep)
+    imu_pub = ros_node.create_publisher(Imu, "imu/data", deep)
+    written = [0]
+
+    def on_diag(a):
+        for st in a.status:
+            if st.name == "mcap_recorder":
+                written[0] = int(next(kv.value for kv in st.values if kv.key == "messages"))
+
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos.COMMAND)
     bag = tmp_path / "sim"
     rec = node_process(
         "usv_drivers",
@@ -247,13 +260,16 @@ def test_sim_time_run_at_rtf_10_with_config_file(tmp_path, node_process, ros_nod
         m = Imu()
         m.header.stamp = c.clock
         imu_pub.publish(m)
-    ros_node.spin_until(lambda: False, timeout=0.5)
+    # Stop once the recorder reports it has written them all (a loaded machine may hold a
+    # backlog in its queues; what is still queued at SIGINT is not written, as in rosbag2).
+    assert ros_node.spin_until(lambda: written[0] >= 2 * n, timeout=20.0), written
+    ros_node.spin_until(lambda: False, timeout=1.0)  # the count includes its /diagnostics
     out = rec.output()
     assert rec.stop() == 0, out
     msgs = [m for f in bag_files(bag) for m in McapFile(f).messages()]
     imu = [m for m in msgs if m.channel.topic == "/imu/data"]
     clock = [m for m in msgs if m.channel.topic == "/clock"]
-    assert len(imu) >= 0.99 * n and len(clock) >= 0.99 * n, (len(imu), len(clock))
+    assert len(imu) == n and len(clock) == n, (len(imu), len(clock))
     lag = np.array([(m.log_time - m.publish_time) / 1e9 for m in imu])
     assert np.all(lag > -0.0101), lag.min()  # never before the tick that carried the stamp
     assert np.median(lag) < 5.0, np.median(lag)  # s of sim time = 0.5 s of wall time at 10x

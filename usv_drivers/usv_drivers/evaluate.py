@@ -351,10 +351,7 @@ def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces) -> list[str]:
     ax.set(xlabel="x east (m)", ylabel="y north (m)", title="plan vs. track (map frame)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="best")
-    ax.grid(True, lw=0.3)
-    names.append("plan_vs_track.png")
-    fig.savefig(out / names[-1], dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    names.append(_save(plt, fig, ax, out, "plan_vs_track.png"))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     if len(cte):
@@ -367,10 +364,7 @@ def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces) -> list[str]:
     else:
         ax.text(0.5, 0.5, "no planned path recorded", ha="center", transform=ax.transAxes)
     ax.set(xlabel="time (s)", ylabel="cross-track error (cm)", title="cross-track error")
-    ax.grid(True, lw=0.3)
-    names.append("cross_track_error.png")
-    fig.savefig(out / names[-1], dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    names.append(_save(plt, fig, ax, out, "cross_track_error.png"))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     if len(ft):
@@ -380,11 +374,15 @@ def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces) -> list[str]:
     else:
         ax.text(0.5, 0.5, "no thruster commands recorded", ha="center", transform=ax.transAxes)
     ax.set(xlabel="time (s)", ylabel="force (N)", title="thruster forces")
-    ax.grid(True, lw=0.3)
-    names.append("thruster_forces.png")
-    fig.savefig(out / names[-1], dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    names.append(_save(plt, fig, ax, out, "thruster_forces.png"))
     return names
+
+
+def _save(plt, fig, ax, out: Path, name: str) -> str:
+    ax.grid(True, lw=0.3)
+    fig.savefig(out / name, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return name
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,19 +26,14 @@ import rclpy.logging
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-)
 from usv_common import topics
 from usv_common.ros import qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 
 from usv_drivers import ros_util
-from usv_drivers.mcap_bag import BagWriter, TopicInfo, WriterOptions, qos_dict, request_for_offers
+from usv_drivers.mcap_bag import BagWriter, TopicInfo, WriterOptions, request_for_offers
+from usv_drivers.mcap_rclpy import keep_last, offered_qos
 from usv_drivers.mcap_schema import (
     DefinitionNotFoundError,
     MessageDefinitionSource,
@@ -91,20 +86,6 @@ class RecorderConfig:
             max_bag_size=self.max_bag_size,
             max_bag_duration=self.max_bag_duration,
         )
-
-
-def _qos_to_dict(p: QoSProfile) -> dict:
-    return qos_dict(
-        history=p.history.name.lower(),
-        depth=p.depth,
-        reliability=p.reliability.name.lower(),
-        durability=p.durability.name.lower(),
-        deadline_ns=p.deadline.nanoseconds,
-        lifespan_ns=p.lifespan.nanoseconds,
-        liveliness=p.liveliness.name.lower(),
-        liveliness_lease_duration_ns=p.liveliness_lease_duration.nanoseconds,
-        avoid_ros_namespace_conventions=p.avoid_ros_namespace_conventions,
-    )
 
 
 class McapRecorder(Node):
@@ -177,22 +158,13 @@ class McapRecorder(Node):
             self._rejected[name] = why
             self.get_logger().error(f"topic {name} NOT recorded: {why}")
             return
-        offered = [_qos_to_dict(o.qos_profile) for o in offers if o.topic_type == types[0]]
+        offered = [offered_qos(o.qos_profile) for o in offers if o.topic_type == types[0]]
         hashes = {str(o.topic_type_hash) for o in offers if o.topic_type == types[0]}
         type_hash = hashes.pop() if len(hashes) == 1 else ""
         if not type_hash.startswith("RIHS"):
             type_hash = ""
         reliability, durability = request_for_offers(offered)
-        profile = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=self.cfg.queue_depth,
-            reliability=ReliabilityPolicy.RELIABLE
-            if reliability == "reliable"
-            else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL
-            if durability == "transient_local"
-            else DurabilityPolicy.VOLATILE,
-        )
+        profile = keep_last(reliability, durability, self.cfg.queue_depth)
         self._bag.add_topic(TopicInfo(name, type_name, definition, tuple(offered), type_hash))
         self._header_typed[name] = first_field_is_header(definition)
         self._seq[name] = 0

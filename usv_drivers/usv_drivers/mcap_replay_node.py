@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from usv_common import topics
 from usv_common.ros.node import main_for
@@ -29,6 +29,7 @@ from usv_common.ros.params import ConfigError, declare_config
 
 from usv_drivers.mcap_bag import parse_qos_profiles, replay_offer
 from usv_drivers.mcap_player import NS, Player, PlayOptions, normalize_topic, parse_remaps
+from usv_drivers.mcap_rclpy import keep_last
 from usv_drivers.mcap_reader import McapFile, McapFormatError, RecordedMessage, bag_files
 from usv_drivers.mcap_schema import import_message_class
 
@@ -160,16 +161,7 @@ class McapReplay(Node):
         rel, dur = replay_offer(
             parse_qos_profiles(channel.metadata.get("offered_qos_profiles", ""))
         )
-        profile = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=self.cfg.queue_depth,
-            reliability=ReliabilityPolicy.RELIABLE
-            if rel == "reliable"
-            else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL
-            if dur == "transient_local"
-            else DurabilityPolicy.VOLATILE,
-        )
+        profile = keep_last(rel, dur, self.cfg.queue_depth)
         pub = self.create_publisher(msg_class, key, profile)
         self._pubs[key] = pub
         return pub
