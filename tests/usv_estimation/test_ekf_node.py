@@ -70,7 +70,10 @@ def bad_messages(t: float):
     neg_cov.position_covariance = list(np.diag([-1.0, -1.0, 1.0]).ravel())
     inf_fix = gps_msg(t + 0.005)
     inf_fix.latitude = math.inf
-    return [nan_imu, zero_cov, old_imu, future_imu], [unknown, neg_cov, inf_fix]
+    no_fix = gps_msg(t + 0.006)  # not bad: an outage sample, logged at info level
+    no_fix.status.status = -1
+    no_fix.latitude = no_fix.longitude = no_fix.altitude = math.nan
+    return [nan_imu, zero_cov, old_imu, future_imu], [unknown, neg_cov, inf_fix, no_fix]
 
 
 def drive(
@@ -161,6 +164,7 @@ def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_no
     assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
     out = ekf.output()
     for words in (
+        "no fix: gps: receiver reports no fix",  # info and warnings from one node: rclpy is picky
         "angular_velocity is not a finite",
         "not positive definite",
         "unknown NavSatStatus status 7",
