@@ -145,6 +145,22 @@ def test_follower_node_follows_stops_on_stale_nan_or_uncertain_odometry(node_pro
         lambda: make_odom(ros_node, 2.0, -0.2, std=2.0),
         lambda: last_status(rec) is not None and "too uncertain" in rec.status[-1].message,
     )
+
+    # An unset (zero) orientation -> rejected, stopped.
+    def unset_orientation():
+        msg = make_odom(ros_node, 2.0, -0.2)
+        msg.pose.pose.orientation.w = 0.0
+        return msg
+
+    assert spin_publishing(
+        ros_node,
+        odom_pub,
+        unset_orientation,
+        lambda: last_status(rec) is not None and "no valid odometry" in rec.status[-1].message,
+    )
+    assert spin_publishing(
+        ros_node, odom_pub, odom, lambda: last_status(rec, FollowerStatus.STATE_FOLLOWING)
+    )
     # NaN odometry -> rejected, stopped.
     assert spin_publishing(
         ros_node,
@@ -152,13 +168,14 @@ def test_follower_node_follows_stops_on_stale_nan_or_uncertain_odometry(node_pro
         lambda: make_odom(ros_node, math.nan, 0.0),
         lambda: last_status(rec) is not None and "no valid odometry" in rec.status[-1].message,
     )
+    ros_node.spin_until(lambda: False, 0.2)  # the wrench of that cycle may trail its status
     assert rec.wrench[-1].wrench.force.x == 0.0
     # Good odometry again: following again.
     assert spin_publishing(
         ros_node, odom_pub, odom, lambda: last_status(rec, FollowerStatus.STATE_FOLLOWING)
     )
     out = follower.output()
-    assert "rejected: not finite" in out and "Traceback" not in out
+    assert "rejected: not finite" in out and "not unit" in out and "Traceback" not in out
     assert follower.alive()
 
 

@@ -150,7 +150,11 @@ class PathFollowerNode(Node):
         if key == self.plan_key:
             return  # the same plan delivered again (latched re-delivery): keep going
         self.plan_key = key
-        self.follower = PathFollower(points, self.cfg)
+        try:
+            self.follower = PathFollower(points, self.cfg)
+        except (ValueError, ArithmeticError) as exc:  # the core reports bad paths; belt and braces
+            self.follower = PathFollower([], self.cfg)
+            self.follower.reject(f"{what} unusable: {exc}")
         self.segment_starts = sorted(segment_starts)
         ref = self.follower.path
         if ref is None:
@@ -169,6 +173,10 @@ class PathFollowerNode(Node):
         values = (p.x, p.y, q.x, q.y, q.z, q.w, tw.linear.x, tw.linear.y, tw.angular.z)
         if not all(math.isfinite(v) for v in values):
             self._throttled("odom_nan", "odometry rejected: not finite")
+            self.odom = None
+            return
+        if not 0.5 < q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1.5:
+            self._throttled("odom_quat", "odometry rejected: orientation quaternion not unit")
             self.odom = None
             return
         if not _is_map(msg.header.frame_id) or not _is_base_link(msg.child_frame_id):
