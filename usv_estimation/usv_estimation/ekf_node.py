@@ -25,6 +25,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, NavSatFix
 from usv_common import frames, topics
 from usv_common.geodesy import LocalFrame
@@ -44,6 +45,15 @@ except ImportError:  # pragma: no cover - depends on the installation
 _NUMBERS = re.compile(r"[-+]?\d[\d.e+-]*|nan|inf")
 #: Seconds between two warnings of the same kind (stream, outcome, fault).
 WARN_THROTTLE_S = 5.0
+#: Sensor-data QoS (best effort, volatile) with a deeper queue: a simulator that catches up after
+#: a stall publishes its samples in bursts (at a real-time factor of 10, 100 IMU samples are
+#: 0.1 s of wall time), and every one of them is worth integrating.
+SENSOR_BURST = QoSProfile(
+    history=SENSOR.history,
+    depth=200,
+    reliability=SENSOR.reliability,
+    durability=SENSOR.durability,
+)
 #: The datum of the thesis lake (config/missions/paper_lake.geojson), as the simulator defaults.
 THESIS_DATUM = (37.459, 126.952)
 
@@ -153,8 +163,8 @@ class EkfNode(Node):
             if self.cfg.publish_tf and TransformBroadcaster is not None
             else None
         )
-        self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR)
-        self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR)
+        self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR_BURST)
+        self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR_BURST)
         self._period = 1.0 / self.cfg.publish_rate_hz
         self.create_timer(1.0, self._publish_diagnostics)
         tf_state = "on" if self._tf else "off"
