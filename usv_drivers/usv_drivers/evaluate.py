@@ -51,7 +51,6 @@ _WANTED = {
     topics.THRUSTER_COMMAND: "thrusters",
     topics.FOLLOWER_STATUS: "status",
 }
-_FOLLOWING = 1  # usv_msgs/FollowerStatus.STATE_FOLLOWING
 
 
 class EvaluationError(ValueError):
@@ -282,7 +281,10 @@ def evaluate_run(
     # Cross-track error over the following phase (whole track when no status was recorded).
     t0, t1 = float(t[0]), float(t[-1])
     done_t = next((s[0] for s in run.status if s[2]), None)
-    following = [s[0] for s in run.status if s[1] == _FOLLOWING]
+    from usv_msgs.msg import FollowerStatus
+
+    following_state = FollowerStatus.STATE_FOLLOWING
+    following = [s[0] for s in run.status if s[1] == following_state]
     if following:
         t0 = min(following)
     if done_t is not None:
@@ -303,7 +305,7 @@ def evaluate_run(
     summary["cross_track_rmse_m"] = float(np.sqrt(np.mean(cte**2))) if len(cte) else None
     summary["cross_track_max_m"] = float(np.max(cte)) if len(cte) else None
     if run.status:
-        st = np.array([s[3] for s in run.status if s[1] == _FOLLOWING])
+        st = np.array([s[3] for s in run.status if s[1] == following_state])
         summary["follower_cross_track_rmse_m"] = float(np.sqrt(np.mean(st**2))) if len(st) else None
 
     mission_obj, mission_file, why = _mission_for(run, mission, Path(missions_dir))
