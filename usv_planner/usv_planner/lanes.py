@@ -29,6 +29,9 @@ from shapely.geometry import LineString, Polygon
 CORNERS = (0, 1, 2, 3)
 EDGE_INSET = 1e-3  # m, a lane beside a step edge runs this far from it
 SPAN_TOLERANCE = 1e-3  # m, see lane_count
+#: An extreme is exposed when more than this many w^2 of band lie within w/2 of it: a corner
+#: that just touches the band is not worth a lane (measured: 1.0 keeps every scenario >= 0.99).
+EXPOSED_MIN_AREA = 1.0
 
 
 class NotMonotoneError(ValueError):
@@ -176,7 +179,7 @@ def _is_exposed(local: Polygon, exposed, angle: float, y0: float, y1: float, hal
     near = shapely.affinity.rotate(
         zone.buffer(half, quad_segs=2), angle, origin=(0, 0), use_radians=True
     )
-    return near.intersection(exposed).area > 1e-3 * half * half
+    return near.intersection(exposed).area > EXPOSED_MIN_AREA * (2.0 * half) ** 2
 
 
 def _step_heights(
