@@ -104,6 +104,18 @@ def main() -> int:
     ap.add_argument("--jump-duration", type=float, default=3.0, help="s (< gate_reset_s)")
     ap.add_argument("--converged-m", type=float, default=0.05)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument(
+        "--heading-bias",
+        type=float,
+        default=0.0,
+        help="std (rad) of the IMU's constant heading offset (sim heading_bias_std)",
+    )
+    ap.add_argument(
+        "--imu-drop",
+        type=float,
+        default=0.0,
+        help="fraction of IMU samples lost before the filter (DDS under load), 0..1",
+    )
     args = ap.parse_args()
     outage = (args.outage_at, args.outage_at + 10.0)
     jump = (args.jump_at, args.jump_at + args.jump_duration)
@@ -119,7 +131,9 @@ def main() -> int:
         mode="fixed", antenna_x=LEVER_ARM[0], antenna_y=LEVER_ARM[1], outages=list(outage)
     )
     sim = Simulation(
-        hull, ImuModel(ImuConfig(), seed=args.seed), GpsModel(gps_cfg, frame, seed=args.seed)
+        hull,
+        ImuModel(ImuConfig(heading_bias_std=args.heading_bias), seed=args.seed),
+        GpsModel(gps_cfg, frame, seed=args.seed),
     )
     est = Estimator(EkfConfig(gps_lever_arm=[LEVER_ARM[0], LEVER_ARM[1], 0.0]), frame)
     follower = PathFollower(path)
@@ -130,6 +144,7 @@ def main() -> int:
     imu_wall = gps_wall = 0.0
     n_imu = n_gps = 0
     command = np.zeros(4)
+    drop_rng = np.random.default_rng(args.seed + 1000)
     wall0 = time.perf_counter()
     while args.duration <= 0.0 or sim.time < args.duration:
         st = hull.state
@@ -137,7 +152,7 @@ def main() -> int:
         out = follower.update(sim.time, st.x, st.y, st.yaw, v[0], v[1], st.r)
         command = allocator.allocate(out.wrench).forces
         for step in sim.advance(command, CONTROL_PERIOD_STEPS):
-            if step.imu is not None:
+            if step.imu is not None and drop_rng.random() >= args.imu_drop:
                 s = to_imu(step.imu)
                 t0 = time.perf_counter()
                 est.add_imu(s, s.stamp)
@@ -152,8 +167,8 @@ def main() -> int:
                 n_gps += 1
                 if in_jump:
                     jump_outcomes.append(res.status)
-            if step.imu is not None and est.initialized:
-                od = est.odometry()
+            if step.imu is not None and est.initialized and est.time == step.time:
+                od = est.odometry()  # at every epoch the filter has reached (not dropped ones)
                 e = np.array([od.x - step.state.x, od.y - step.state.y])
                 P = od.pose_covariance.reshape(6, 6)[:2, :2]
                 nsig = math.sqrt(float(e @ np.linalg.solve(P, e)))
@@ -183,6 +198,8 @@ def main() -> int:
         "outage_max_nsigma": round(float(nsig[in_out].max()), 2) if in_out.any() else None,
         "outage_end_err_m": round(float(err[before_return[-1]]), 3) if len(before_return) else None,
         "reconverge_s": round(reconverge, 2),
+        "heading_bias_deg": round(math.degrees(sim.imu.heading_bias), 2),
+        "imu_drop": args.imu_drop,
         "jump_m": 5.0,
         "jump_s": args.jump_duration,
         "jump_rejected": bool(jump_outcomes)

@@ -315,11 +315,10 @@ class Estimator:
         if not self.initialized:
             return self._count(Outcome("waiting", "imu: waiting for the first GPS fix"))
         if new.stamp > self.time:
-            dt = new.stamp - self.time
-            if dt > self.config.imu_timeout_s or prev is None:
-                self._predict(dt, new, imu_ok=False)
+            if new.stamp - self.time > self.config.imu_timeout_s or prev is None:
+                self._predict(new.stamp, new, imu_ok=False)
             else:
-                self._predict(dt, new, prev=prev)
+                self._predict(new.stamp, new, prev=prev)
         if new.yaw is not None and new.stamp - self._last_attitude_update >= (
             self.config.attitude_period_s
         ):
@@ -328,9 +327,10 @@ class Estimator:
         return self._count(USED)
 
     def _predict(
-        self, dt: float, inp: ImuInput, prev: ImuInput | None = None, imu_ok: bool = True
+        self, until: float, inp: ImuInput, prev: ImuInput | None = None, imu_ok: bool = True
     ) -> None:
-        """Advance the filter time by ``dt`` s with ``inp`` (averaged with ``prev`` if given)."""
+        """Advance the filter to time ``until`` (s) with ``inp`` (averaged with ``prev``)."""
+        dt = until - self.time
         if prev is not None:
             rate = 0.5 * (inp.yaw_rate + prev.yaw_rate)
             force = (
@@ -345,7 +345,7 @@ class Estimator:
         gyro_psd = inp.gyro_var * self._imu_period
         for _ in range(steps):
             self.ekf.predict(h, rate, force, accel_psd, gyro_psd, inp.gyro_var, imu_ok)
-        self.time += dt
+        self.time = until
 
     def _attitude_update(self, inp: ImuInput) -> Outcome:
         y, H, d2 = self.ekf.attitude_innovation(inp.yaw, inp.yaw_var)
@@ -387,9 +387,9 @@ class Estimator:
         lag = 0.0
         if sample.stamp > self.time:
             if imu_fresh:
-                self._predict(sample.stamp - self.time, imu)
+                self._predict(sample.stamp, imu)
             else:
-                self._predict(sample.stamp - self.time, imu, imu_ok=False)
+                self._predict(sample.stamp, imu, imu_ok=False)
         else:
             lag = self.time - sample.stamp
             if lag > self.config.max_gps_lag_s:
