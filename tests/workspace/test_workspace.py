@@ -66,3 +66,15 @@ def test_spec_executables_are_declared():
     for package, executables in spec.items():
         missing = executables - set(declared_executables(package))
         assert not missing, f"{package} lacks {sorted(missing)}"
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("package, executable", [("usv_sim", "simulator"), ("usv_control", "path_follower")])
+def test_malformed_params_file_gives_one_line_error_and_exit_2(tmp_path, node_process, package, executable):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("node:\n  ros__parameters:\n    x: [0, 0.5\n")
+    proc = node_process(package, executable, params_files=[bad])
+    assert proc.proc.wait(20) == 2
+    out = proc.output()
+    assert "cannot start" in out and "Traceback" not in out
+    proc.stop()

@@ -19,7 +19,12 @@ from usv_common.ros.params import ConfigError
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Run the node ``factory()`` until shutdown; return the process exit code."""
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # RCLError: unreadable --params-file, malformed --ros-args
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"[FATAL] cannot start: {first}", file=sys.stderr)
+        return 2
     node: Node | None = None
     code = 0
     try:
