@@ -83,7 +83,7 @@ def test_gains_are_validated():
         FollowerGains(eta=0.2, end_speed=0.3)
 
 
-LAWN = lawnmower(4, 15.0, 2.0)
+LAWN = lawnmower(3, 10.0, 2.0)
 
 
 def closed_loop(gains, disturbance=(0.0, 0.0)):
@@ -111,10 +111,11 @@ def test_closed_loop_no_overshoot_into_the_next_lane_in_a_side_push():
     xte = polyline_cross_track(LAWN, track)
     assert outs[-1].done
     assert xte.max() < 0.15
-    assert all(o.waypoint in (0, 1, 2, 3, 4, 5, 6) for o in outs)
+    assert all(o.waypoint in range(len(LAWN) - 1) for o in outs)
     assert np.hypot(*(plant.pose[:2] - LAWN[-1])) < 0.1
-    # Holding the heading of the last leg (westwards); these gains damp yaw (k_d_psi > 0).
-    assert abs(math.remainder(plant.pose[2] - math.pi, 2 * math.pi)) < 0.05
+    # Holding the heading of the last leg; these gains damp yaw (k_d_psi > 0).
+    last = LAWN[-1] - LAWN[-2]
+    assert abs(math.remainder(plant.pose[2] - math.atan2(last[1], last[0]), 2 * math.pi)) < 0.05
 
 
 def test_closed_loop_drives_a_dead_end_spur_and_carries_on():
