@@ -10,7 +10,9 @@ overlaid with config/sim_wind.yaml (5 m/s wind, gusts, surface drift).
 
 Per gain file, one JSON line:
   rmse_m, rmse_wind_m     cross-track RMSE (m) of the true track against the PLANNED polyline
-                          (progress-aware nearest point), every control cycle from start to done
+                          (distance to the leg being driven and its two neighbours, so that a
+                          path doubling back on itself is measured against the right pass),
+                          every control cycle from start to done
   max_xte_m, ...          largest cross-track error (m)
   cycle_ms_median, _p99   follower.update + allocator.allocate wall time per cycle (ms)
   cycle_cpu_ms_...        the same in thread CPU time (ms): without the preemption a shared
@@ -42,7 +44,7 @@ for pkg in ("usv_msgs", "usv_planner", "usv_control", "usv_sim"):
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
 from usv_control.gains import FollowerGains  # noqa: E402
-from usv_control.path import polyline_cross_track  # noqa: E402
+from usv_control.path import leg_cross_track  # noqa: E402
 from usv_planner.api import plan_mission_file  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
 from usv_sim.environment import EnvironmentConfig  # noqa: E402
@@ -83,7 +85,7 @@ def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> di
     allocator = ThrustAllocator()
     steps = int(round(1.0 / (CONTROL_HZ * DT)))
     nominal = follower.length / gains.eta
-    track, cycle_ns, cpu_ns = [], [], []
+    track, legs, cycle_ns, cpu_ns = [], [], [], []
     done_at = None
     state = sim.state
     while sim.time < 3.0 * nominal + 120.0:
@@ -95,13 +97,14 @@ def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> di
         cpu_ns.append(time.thread_time_ns() - c0)
         if done_at is None:
             track.append((state.x, state.y))
+            legs.append(out.waypoint)
             if out.done:
                 done_at = sim.time
         elif sim.time >= done_at + HOLD_AFTER_DONE:
             break
         for _ in range(steps):
             state = sim.step(forces)
-    xte = polyline_cross_track(plan.path, np.array(track))
+    xte = leg_cross_track(plan.path, np.array(track), np.array(legs))
     return {
         "rmse_m": float(np.sqrt(np.mean(xte**2))),
         "max_xte_m": float(xte.max()),

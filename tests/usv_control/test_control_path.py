@@ -10,7 +10,13 @@ from control_plant import lawnmower
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
-from usv_control.path import PathError, ReferencePath, clean_waypoints, polyline_cross_track
+from usv_control.path import (
+    PathError,
+    ReferencePath,
+    clean_waypoints,
+    leg_cross_track,
+    polyline_cross_track,
+)
 from usv_control.profile import SpeedProfile
 
 
@@ -200,3 +206,12 @@ def test_dead_end_spur_is_driven_to_its_tip_and_back():
         s = p.s
     assert s == pytest.approx(6.0 + 3.0, abs=1e-6)
     np.testing.assert_allclose(p.tangent, [-1.0, 0.0])
+
+
+def test_leg_cross_track_measures_against_the_pass_being_driven():
+    # Up a lane and back down one 1 mm beside it, then east: the way back is measured against
+    # the return legs, not the outbound lane (which a window search could cling to).
+    pts = np.array([[0.0, 0.0], [0.0, 10.0], [0.001, 10.0], [0.001, 5.0], [5.0, 5.0]])
+    track = np.array([[0.05, 2.0], [0.03, 9.0], [0.2, 6.0], [3.0, 5.1]])
+    legs = np.array([0, 0, 2, 3])
+    np.testing.assert_allclose(leg_cross_track(pts, track, legs), [0.05, 0.03, 0.199, 0.1])

@@ -409,3 +409,25 @@ def polyline_cross_track(
         s = proj.s
         out[i] = proj.distance
     return out
+
+
+def leg_cross_track(waypoints: np.ndarray, track_xy: np.ndarray, legs: np.ndarray) -> np.ndarray:
+    """Distance (m) of each track point to the planned legs around a known leg index.
+
+    ``legs[i]`` is the leg [waypoint j, waypoint j + 1] the follower steered along at sample i
+    (``FollowerOutput.waypoint``, indices into ``clean_waypoints(waypoints)``); the distance is
+    to that leg and its two neighbours, so a path that doubles back on itself or passes near
+    itself is measured against the pass being driven. Vectorised over the track.
+    """
+    wp = clean_waypoints(waypoints)
+    p = np.asarray(track_xy, dtype=float).reshape(-1, 2)
+    legs = np.asarray(legs, dtype=int).reshape(-1)
+    best = np.full(len(p), np.inf)
+    for offset in (-1, 0, 1):
+        i = np.clip(legs + offset, 0, len(wp) - 2)
+        a, b = wp[i], wp[i + 1]
+        ab = b - a
+        t = np.clip(np.sum((p - a) * ab, axis=1) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+        d = np.hypot(*(p - (a + t[:, None] * ab)).T)
+        np.minimum(best, d, out=best)
+    return best
