@@ -1,11 +1,11 @@
 """Closed loop over DDS at a fast sim clock: simulator -> path_follower -> thrust_allocator.
 
 Every node runs as its own process with use_sim_time; the simulator publishes /clock at a
-real-time factor of 2 (on this shared, loaded 2-core machine a factor of 10 starves the Python
-nodes of CPU for 100-200 ms wall at times, i.e. 1-2 s of sim time without control; the bound
-on the error below leaves room for shorter stalls). The
-follower steers on the simulator's ground truth (remapped onto odometry/filtered), so this
-checks the control nodes' timing and plumbing, not the EKF.
+real-time factor of 10 and waits for the control loop (``max_command_lead``), as the mission
+runs do: without that, on this shared 2-core machine, the Python nodes are at times starved of
+CPU for 100-200 ms wall, i.e. 1-2 s of sim time without control. The follower steers on the
+simulator's ground truth (remapped onto odometry/filtered), so this checks the control nodes'
+timing and plumbing at a fast clock, not the EKF.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ POINTS = [(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)]
 
 def test_nodes_follow_a_path_faster_than_real_time(node_process, ros_node):
     sim_params = {
-        "real_time_factor": 2.0,
+        "real_time_factor": 10.0,
+        "max_command_lead": 0.1,
         "enable_imu": False,
         "enable_gps": False,
         "wait_for_command_publisher": True,
@@ -61,7 +62,7 @@ def test_nodes_follow_a_path_faster_than_real_time(node_process, ros_node):
         p.pose.position.x, p.pose.position.y = x, y
         path.poses.append(p)
     ros_node.create_publisher(PathMsg, topics.COVERAGE_PATH, LATCHED).publish(path)
-    # About 28 s of sim time: some 14 s of wall time.
+    # About 28 s of sim time: a few seconds of wall time.
     assert ros_node.spin_until(lambda: bool(status) and status[-1].done, 60.0), (
         status[-1].message if status else "no status"
     )
@@ -69,6 +70,7 @@ def test_nodes_follow_a_path_faster_than_real_time(node_process, ros_node):
     xy = np.array(track)
     xte = polyline_cross_track(np.array(POINTS), xy)
     assert xte.max() < 0.2, f"cross-track error {xte.max():.3f} m at {xy[xte.argmax()]}"
-    assert math.hypot(*(xy[-1] - POINTS[-1])) < 0.3
+    # Holding: the boat settles on the end point.
+    assert ros_node.spin_until(lambda: math.hypot(*(np.array(track[-1]) - POINTS[-1])) < 0.05, 10.0)
     # Stamped in sim time: more seconds than the test's wall time.
     assert status[-1].header.stamp.sec >= 15
