@@ -19,3 +19,4 @@ mcap_recorder:
     max_bag_duration: 0.0       # s of log time per file before splitting; 0 = no time split
     discovery_period: 0.5       # s between polls for new topics (steady clock)
     queue_depth: 1000           # subscription history depth, messages (absorbs bursts)
+    drain_batch: 100            # messages taken from a topic's queue per callback (1 = executor only)

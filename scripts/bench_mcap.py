@@ -60,12 +60,17 @@ def _messages():
     ]
 
 
-def bench_recorder(node, executor, rate: float, seconds: float, work: Path) -> dict:
+def bench_recorder(
+    node, executor, rate: float, seconds: float, work: Path, params: dict | None = None
+) -> dict:
     specs = _messages()
     pubs = [(node.create_publisher(type(m), t, q), m, share) for t, q, m, share in specs]
     bag = work / "bench_bag"
     rec = NodeProcess(
-        "usv_drivers", "mcap_recorder", params={"output": str(bag)}, log_dir=work / "rec"
+        "usv_drivers",
+        "mcap_recorder",
+        params={"output": str(bag), **(params or {})},
+        log_dir=work / "rec",
     )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not all(
@@ -171,6 +176,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rate", type=float, default=2000.0, help="messages per second offered")
     parser.add_argument("--seconds", type=float, default=5.0, help="length of each run, s")
+    parser.add_argument(
+        "--drain-batch", type=int, default=None, help="recorder drain_batch (default: its own)"
+    )
     args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node("bench_mcap")
@@ -180,7 +188,9 @@ def main() -> int:
         with tempfile.TemporaryDirectory(prefix="bench_mcap-") as tmp:
             work = Path(tmp)
             result = {"bench": "mcap", "rate": args.rate, "seconds": args.seconds}
-            result.update(bench_recorder(node, executor, args.rate, args.seconds, work))
+            params = {} if args.drain_batch is None else {"drain_batch": args.drain_batch}
+            result.update(params)
+            result.update(bench_recorder(node, executor, args.rate, args.seconds, work, params))
             result.update(bench_replay(node, executor, args.seconds, work))
     finally:
         executor.shutdown()

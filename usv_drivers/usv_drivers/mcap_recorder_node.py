@@ -6,9 +6,11 @@ CDR bytes go to the file without a decode and re-encode, and with a QoS matching
 ones (rosbag2's rule, :func:`usv_drivers.mcap_bag.request_for_offers`). A topic whose type has
 no ``.msg`` definition to write as its schema is reported (log and /diagnostics) and skipped.
 
-Times: log_time = receive time on the node's clock (sim time under ``use_sim_time``; until the
-first /clock arrives, the header stamp or the previous log time stands in); publish_time =
-header stamp for types that start with a std_msgs/Header, else the receive time.
+Times: log_time = receive time on the node's clock (sim time under ``use_sim_time``, then never
+earlier than the last recorded /clock or the message's stamp; until the first /clock arrives,
+the header stamp or the previous log time stands in); publish_time = header stamp for types
+that start with a std_msgs/Header, else the receive time. Each callback drains what else is
+queued on its topic (``drain_batch``), which saves the executor's per-message cost.
 
 The file stays valid on SIGINT and SIGTERM (``on_shutdown`` finishes it) and after SIGKILL or a
 crash loses at most the open chunk (closed every ``flush_interval`` s or ``chunk_size`` bytes;
@@ -73,12 +75,16 @@ class RecorderConfig:
     queue_depth: int = field(
         default=1000, metadata={"doc": "subscription history depth (absorbs bursts), messages"}
     )
+    drain_batch: int = field(
+        default=100,
+        metadata={"doc": "messages taken from a topic's queue per callback (1 = executor only)"},
+    )
 
     def __post_init__(self) -> None:
         if not self.all_topics and not self.topics:
             raise ValueError("topics is empty and all_topics is false: nothing to record")
-        if self.discovery_period <= 0 or self.queue_depth < 1:
-            raise ValueError("discovery_period must be > 0 and queue_depth >= 1")
+        if self.discovery_period <= 0 or self.queue_depth < 1 or self.drain_batch < 1:
+            raise ValueError("discovery_period must be > 0, queue_depth and drain_batch >= 1")
         WriterOptions(  # validates the writer's fields with one message each
             chunk_size=self.chunk_size,
             compression=self.compression,
@@ -113,6 +119,9 @@ class McapRecorder(Node):
         self._rejected: dict[str, str] = {}  # topic -> why it is not recorded
         self._write_errors = 0
         self._last_log_ns = 0
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._clock_topic = topics.CLOCK
+        self._clock_seen = 0  # ns, latest recorded /clock (sim time)
         self._last_error_log = 0.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discover_timer = self.create_timer(
@@ -182,8 +191,34 @@ class McapRecorder(Node):
 
     # ------------------------------------------------------------------ messages
     def _on_message(self, topic: str, data: bytes) -> None:
+        """Record ``data``, then take what else is queued on the topic (up to drain_batch).
+
+        Taking queued messages here, instead of one per executor cycle, saves the executor's
+        per-message overhead (wait set, task): the recorder keeps up at several times the rate.
+        """
+        self._record(topic, data)
+        sub = self._subs.get(topic)
+        for _ in range(self.cfg.drain_batch - 1):
+            if sub is None:
+                return
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            self._record(topic, taken[0])
+
+    def _record(self, topic: str, data: bytes) -> None:
         now = self.get_clock().now().nanoseconds
         stamp = cdr_header_stamp_ns(data) if self._header_typed[topic] else None
+        if self._sim_time:
+            # The time source's /clock callback waits in the executor while a queue is
+            # drained, so the node clock may lag the data: a message is never received before
+            # the /clock we recorded or its own stamp (sim time), within 1 s ahead.
+            if topic == self._clock_topic:
+                self._clock_seen = max(self._clock_seen, cdr_header_stamp_ns(data) or 0)
+            now = max(now, self._clock_seen)
+            if stamp and 0 < stamp - now < 1_000_000_000:
+                now = stamp
         if now <= 0:  # sim time before the first /clock
             now = stamp if stamp else self._last_log_ns
         self._last_log_ns = now
@@ -227,7 +262,7 @@ class McapRecorder(Node):
 
     def on_shutdown(self) -> None:
         # The context is already shut down here: log without the node's /rosout publisher.
-        log = rclpy.logging.get_logger(self.get_name())
+        log = rclpy.logging.get_logger(f"{self.get_name()}.bag")
         try:
             meta = self._bag.close()
         except OSError as exc:
