@@ -138,9 +138,12 @@ def bench_replay(node, executor, seconds: float, work: Path) -> dict:
     def on_msg(m):
         arrivals.append((time.monotonic(), m.header.stamp.sec + m.header.stamp.nanosec * 1e-9))
 
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # measure, not drop
     subs = [
-        node.create_subscription(Imu, topics.IMU, on_msg, qos.COMMAND),
-        node.create_subscription(NavSatFix, topics.GPS_FIX, on_msg, qos.COMMAND),
+        node.create_subscription(Imu, topics.IMU, on_msg, deep),
+        node.create_subscription(NavSatFix, topics.GPS_FIX, on_msg, deep),
     ]
     rep = NodeProcess(
         "usv_drivers",
