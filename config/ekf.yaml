@@ -56,5 +56,6 @@ ekf:
     max_gps_lag_s: 1.0          # fix up to 1 s behind the filter: lag-compensated update (at a
                                 #   real-time factor 10, 50 ms wall of DDS skew is 0.5 s sim)
     max_future_s: 0.5           # stamps further ahead of the node clock are dropped
-    max_age_s: 2.0              # stamps older than this behind the node clock are dropped
+    max_age_s: 5.0              # stamps older than this behind the node clock are dropped (sim s:
+                                #   0.5 s of wall backlog at a real-time factor 10)
     heave_sigma: 0.05           # m, reported z sigma (water plane, not estimated)

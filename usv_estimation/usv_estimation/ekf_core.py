@@ -117,7 +117,11 @@ class EkfConfig:
         1.0,
     )
     max_future_s: float = _doc("stamps further ahead of the clock than this are dropped, s", 0.5)
-    max_age_s: float = _doc("stamps older than this behind the clock are dropped, s", 2.0)
+    max_age_s: float = _doc(
+        "stamps older than this behind the clock are dropped, s (a node catching up on a "
+        "backlog at a real-time factor of 10 is 0.2 s of wall time behind per 2 s)",
+        5.0,
+    )
     heave_sigma: float = _doc("sigma reported for z (the water plane, not estimated), m", 0.05)
 
     def __post_init__(self) -> None:
