@@ -39,12 +39,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 import shapely.affinity
+import shapely.errors
 import shapely.ops
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
 from usv_planner.mission import Mission, MissionError, load_mission
-from usv_planner.sweep_cells import polygons_of, sweep_decomposition
+from usv_planner.sweep_cells import grid_decomposition, polygons_of, sweep_decomposition
 from usv_planner.tour import EXACT_MAX_CELLS, solve_tour
 from usv_planner.transit import FreeSpace
 
@@ -52,6 +53,9 @@ EROSION_MARGIN = 1e-3  # m added to the safety distance in the erosions (numeric
 MIN_PIECE_AREA = 1e-4  # m^2: lane-region slivers below this are numerical dust
 JOIN_TOLERANCE = 1e-6  # m: consecutive path pieces meeting within this share a point
 SWEPT_QUAD_SEGS = 16  # arc resolution of the buffers in swept_fraction
+#: The single-angle grid candidate must sweep at least this fraction of its piece's reachable
+#: area (its lanes take no caps and no lane beside steps, unlike the other candidates').
+GRID_MIN_COVERAGE = 0.993
 
 
 class PlanningError(ValueError):
@@ -223,7 +227,24 @@ def swept_fraction(
         swept = Point(track[0]).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS)
     else:
         swept = LineString(track).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS)
-    return float(min(1.0, swept.intersection(region).area / region.area))
+    return float(min(1.0, overlap_area(swept, region) / region.area))
+
+
+def overlap_area(a, b) -> float:
+    """Area (m^2) of a ∩ b; on a GEOS robustness failure, again after make_valid, then on a
+    1 um precision grid."""
+    try:
+        return float(a.intersection(b).area)
+    except shapely.errors.GEOSException:
+        pass
+    a, b = shapely.make_valid(a), shapely.make_valid(b)
+    try:
+        return float(a.intersection(b).area)
+    except shapely.errors.GEOSException:
+        grid = 1e-6
+        return float(
+            shapely.set_precision(a, grid).intersection(shapely.set_precision(b, grid)).area
+        )
 
 
 # --------------------------------------------------------------------------- planning
@@ -318,10 +339,11 @@ def plan_mission(
     cells: list[_CellWork] = []
     # what the width must sweep outside the lane region: the band next to land and dead zones
     lane_geom = shapely.union_all(reachable) if reachable else Polygon()
-    exposed = reachable_area(mission, w).difference(lane_geom)
+    reach = reachable_area(mission, w)
+    exposed = reach.difference(lane_geom)
     exposed = Polygon() if exposed.area < MIN_PIECE_AREA else exposed
     shapely.prepare(exposed)
-    chosen = {"msa": 0, "sweep": 0, "bcd": 0}
+    chosen = {"msa": 0, "sweep": 0, "bcd": 0, "grid": 0}
     for region_id, piece in enumerate(reachable):
         # Candidate decompositions of the piece; the one with the fewest lanes wins (ties:
         # fewer cells, then Keil + MSA).
@@ -329,11 +351,14 @@ def plan_mission(
         if portfolio:
             options.append(("sweep", sweep_decomposition(piece, w, exposed)))
             options.append(("bcd", sweep_decomposition(piece, w, exposed, merge=False)))
+            options.append(("grid", grid_decomposition(piece, w)))
         best = None
         for name, cand in options:
             if cand is None:
                 continue
             work = [wk for cell in cand for wk in _monotone_cells(cell, w, exposed)]
+            if name == "grid" and _piece_coverage(work, piece, w, reach) < GRID_MIN_COVERAGE:
+                continue  # the shared grid leaves too much unswept near this piece's edges
             key = (sum(len(wk[3]) for wk in work), len(work))
             if best is None or key < best[0]:
                 best = (key, name, work)
@@ -458,18 +483,21 @@ def _monotone_cells(cell, spacing: float, exposed) -> list[tuple[Polygon, float,
     twice (not sweep-monotone) is split into slabs that every lane crosses once."""
     poly = shapely.geometry.polygon.orient(cell.polygon, 1.0)
     angle = float(cell.sweep_angle) % math.pi
+    heights = getattr(cell, "lane_heights", None)  # a shared lane grid, if the cell has one
     try:
-        return [(poly, angle, float(cell.altitude), sweep_lanes(poly, angle, spacing, exposed))]
+        return [
+            (poly, angle, float(cell.altitude), sweep_lanes(poly, angle, spacing, exposed, heights))
+        ]
     except NotMonotoneError:
         out = []
         for slab in _monotone_pieces(poly, angle):
             try:
-                pieces = [(slab, sweep_lanes(slab, angle, spacing, exposed))]
+                pieces = [(slab, sweep_lanes(slab, angle, spacing, exposed, heights))]
             except NotMonotoneError:
                 # rounding left a notch in the slab: its triangles are convex
                 tris = polygons_of(shapely.constrained_delaunay_triangles(slab))
                 pieces = [
-                    (t, sweep_lanes(t, angle, spacing, exposed))
+                    (t, sweep_lanes(t, angle, spacing, exposed, heights))
                     for t in tris
                     if t.area > MIN_PIECE_AREA
                 ]
@@ -478,6 +506,25 @@ def _monotone_cells(cell, spacing: float, exposed) -> list[tuple[Polygon, float,
                 local = shapely.affinity.rotate(piece, -angle, origin=(0, 0), use_radians=True)
                 out.append((piece, angle, local.bounds[3] - local.bounds[1], lanes))
         return out
+
+
+def _piece_coverage(work, piece: Polygon, width: float, reach) -> float:
+    """Fraction of the reachable area near ``piece`` that the cells' routes sweep."""
+    region = reach.intersection(piece.buffer(width))
+    if region.area <= 0.0:
+        return 1.0
+    lines = [
+        LineString(route_from_lanes(poly, angle, lanes, 0).points)
+        for poly, angle, _, lanes in work
+        if sum(len(lane) for lane in lanes) > 1
+    ]
+    if not lines:
+        return 0.0
+    try:
+        swept = shapely.union_all([ln.buffer(0.5 * width, quad_segs=4) for ln in lines])
+        return overlap_area(swept, region) / region.area
+    except shapely.errors.GEOSException:
+        return 0.0  # a degenerate overlay even on the grid: judge it as not covering
 
 
 def _unreachable_targets(mission: Mission, reachable: list[Polygon]) -> list[str]:

@@ -108,7 +108,7 @@ def _lane_of(cut, y: float, ring: np.ndarray) -> np.ndarray:
 
 
 def sweep_lanes(
-    polygon: Polygon, sweep_angle: float, spacing: float, exposed=None
+    polygon: Polygon, sweep_angle: float, spacing: float, exposed=None, lane_heights=None
 ) -> list[np.ndarray]:
     """The lanes of a cell in the sweep frame, bottom to top: polylines (k, 2), left to right.
 
@@ -120,8 +120,10 @@ def sweep_lanes(
     spacing (from one side to the other), so the width sweeps w/2 beyond the cell. At a
     free extreme (open water, or another cell) a straight lane w/2 inside it sweeps the cell
     up to its edge, one lane fewer. Between the first and last positions lanes are evenly
-    spaced at <= w, with a lane beside every step of a merged cell. Raises NotMonotoneError
-    when a lane line meets the cell in more than one segment.
+    spaced at <= w, with a lane beside every step of a merged cell. ``lane_heights``
+    (sweep-frame y, m) instead puts straight lanes at those heights only (a grid shared by the
+    cells of one single-angle sweep). Raises NotMonotoneError when a lane line meets the cell in
+    more than one segment.
     """
     r = _rot(-sweep_angle)
     ring = np.asarray(polygon.exterior.coords) @ r.T
@@ -129,6 +131,14 @@ def sweep_lanes(
     ymin, ymax = ring[:, 1].min(), ring[:, 1].max()
     xmin, xmax = ring[:, 0].min() - 1.0, ring[:, 0].max() + 1.0
     half = 0.5 * spacing
+    if lane_heights is not None:
+        # straight lanes on a grid shared with the neighbouring cells (one single-angle sweep)
+        grid = np.asarray(lane_heights, dtype=float)
+        ys = grid[(grid > ymin + EDGE_INSET) & (grid < ymax - EDGE_INSET)]
+        if len(ys) == 0:
+            ys = np.array([0.5 * (ymin + ymax)])
+        cuts = _cut(local, ys, xmin, xmax)
+        return [_lane_of(cut, float(y), ring) for y, cut in zip(ys, cuts, strict=True)]
     cap_lo = cap_hi = True
     if exposed is not None and not exposed.is_empty:
         cap_lo = _is_exposed(local, exposed, sweep_angle, ymin, ymin + half, half)

@@ -37,6 +37,7 @@ class SweepCell:
     polygon: Polygon
     sweep_angle: float
     altitude: float
+    lane_heights: tuple[float, ...] | None = None  # sweep-frame lane grid (lanes.sweep_lanes)
 
 
 def polygons_of(geom) -> list[Polygon]:
@@ -232,3 +233,26 @@ def sweep_decomposition(
     if merge:
         cells = merge_monotone(cells, angle, lane_spacing, exposed)
     return [_own_angle(c, angle, lane_spacing, exposed) for c in cells]
+
+
+def centred_heights(poly: Polygon, angle: float, spacing: float) -> np.ndarray:
+    """Sweep-frame heights (m) of ceil(d / w) lines at spacing w, centred on ``poly``'s extent
+    d: the outer lines lie <= w/2 inside the extremes, so the width reaches them."""
+    _, ymin, _, ymax = _rotate(poly, -angle).bounds
+    n = max(1, math.ceil((ymax - ymin) / spacing - 1e-9))
+    margin = 0.5 * ((ymax - ymin) - (n - 1) * spacing)
+    return ymin + margin + spacing * np.arange(n)
+
+
+def grid_decomposition(region: Polygon, lane_spacing: float) -> list[SweepCell] | None:
+    """The single-angle sweep as cells: the region's boustrophedon cells at its best single
+    angle, merged while monotone, every cell keeping that angle and one centred line grid for
+    the whole region, so no lane is added at a cell boundary. None when the sweep makes more
+    than ``MAX_SWEEP_CELLS`` cells."""
+    angle = best_single_angle(region, lane_spacing)
+    cells = boustrophedon_cells(region, angle)
+    if len(cells) > MAX_SWEEP_CELLS:
+        return None
+    heights = tuple(float(y) for y in centred_heights(region, angle, lane_spacing))
+    merged = merge_monotone(cells, angle, lane_spacing)
+    return [SweepCell(c, angle % math.pi, _altitude(c, angle), heights) for c in merged]
