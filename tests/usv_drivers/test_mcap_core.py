@@ -454,3 +454,34 @@ def test_unchunked_and_lz4_files_are_read(tmp_path):
         assert len(msgs) == 50 and f.complete and not f.faults, (name, f.faults)
         assert [m.log_time for m in msgs] == list(range(1000, 1050))
         assert msgs[0].schema.name == "sensor_msgs/msg/Imu"
+
+
+def test_schedule_starts_after_the_skipped_part(run_bag):
+    """Reading up to a start offset takes time: the schedule starts at the first message played,
+    so nothing is late for it (here the fake clock runs 1 ms per message read)."""
+    clock = FakeTime()
+    sink = RecordingSink(clock)
+
+    class SlowFile:
+        def __init__(self, f):
+            self._f = f
+            self.index, self.faults = f.index, f.faults
+
+        def messages(self):
+            for m in self._f.messages():
+                clock.now += 1_000_000
+                yield m
+
+    files = [SlowFile(McapFile(p)) for p in bag_files(run_bag)]
+    player = Player(
+        files,
+        PlayOptions(start_offset=60.0, clock_rate_hz=0.0, progress_period=0.0),
+        sink,
+        clock.now_ns,
+        clock.sleep_until,
+    )
+    stats = player.run()
+    assert stats.published > 100
+    # A few ms (1 per message read, messages sharing a stamp add up) is all the lateness left,
+    # not the seconds spent reading the skipped minute.
+    assert max(stats.lateness_ns) <= 5_000_000, max(stats.lateness_ns)

@@ -174,6 +174,7 @@ class Player:
         wall_start = self._now()
         next_tick = wall_start
         next_progress = wall_start + progress_period
+        started = False  # the schedule starts at the first message after the offset
         latched: dict[str, RecordedMessage] = {}
         span = max(1, self.bag_end - self.play_start)
         count = 0
@@ -218,6 +219,12 @@ class Player:
                     if latch:
                         latched[topic] = m
                     continue
+                if not started:
+                    # Reading up to the offset took time: start the clock now, not before.
+                    started = True
+                    wall_start = self._now()
+                    next_tick = wall_start
+                    next_progress = wall_start + progress_period
                 if latched:
                     for t, lm in latched.items():
                         self._deliver(t, lm, None)
