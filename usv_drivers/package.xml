@@ -26,6 +26,9 @@
   <exec_depend>usv_planner</exec_depend>  <!-- evaluate: swept fraction (planner API) -->
   <exec_depend>usv_control</exec_depend>  <!-- evaluate: cross-track error (path projection) -->
 
+  <exec_depend>ros2launch</exec_depend>  <!-- launch/*.launch.py (apt Jazzy) -->
+  <exec_depend>launch_ros</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

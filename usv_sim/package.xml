@@ -19,6 +19,9 @@
        run time: without it the simulator reads usv.home and usv.datum itself). -->
   <exec_depend>usv_planner</exec_depend>
 
+  <exec_depend>ros2launch</exec_depend>  <!-- launch/*.launch.py (apt Jazzy) -->
+  <exec_depend>launch_ros</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>
