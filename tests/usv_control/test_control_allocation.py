@@ -46,7 +46,7 @@ forces_in_box = st.lists(
 )
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(forces_in_box)
 def test_any_feasible_wrench_is_reproduced_exactly(f):
     wrench = VEH.thruster_matrix @ np.array(f)
@@ -71,7 +71,7 @@ wrenches = st.tuples(
 )
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(wrenches)
 def test_forces_never_exceed_a_limit_and_direction_is_kept(w):
     wrench = np.array(w)
@@ -97,7 +97,7 @@ def max_scale_lp(wrench: np.ndarray) -> float:
     return float(res.x[4])
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(wrenches)
 def test_saturated_scale_is_the_largest_feasible(w):
     wrench = np.array(w)

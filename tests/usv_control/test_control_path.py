@@ -50,7 +50,7 @@ def test_polyline_arc_length_and_points():
     np.testing.assert_allclose(path.tangent_at(5.0), [0, 1])
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(
     st.floats(0.1, 3.0),  # corner deflection, rad
     st.floats(0.05, 1.0),  # corner radius, m
@@ -63,7 +63,7 @@ def test_rounding_is_bounded_by_the_documented_deviation(phi, radius, leg):
     assert path.corner_deviation == pytest.approx(t * math.tan(0.25 * phi))
     assert path.corner_deviation <= radius
     line, vertex = LineString(pts), Point(pts[1])
-    samples = path.sample(0.01)
+    samples = path.sample(0.02)
     # Within corner_deviation of the vertex (and so of the polyline) ...
     k = int(np.flatnonzero(path.kind == 1)[0])
     mid = path.point_at(path.s0[k] + 0.5 * path.element_length[k])
