@@ -45,7 +45,12 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
 from usv_planner.mission import Mission, MissionError, load_mission
-from usv_planner.sweep_cells import grid_decomposition, polygons_of, sweep_decomposition
+from usv_planner.sweep_cells import (
+    best_single_angle,
+    grid_decomposition,
+    polygons_of,
+    sweep_decomposition,
+)
 from usv_planner.tour import EXACT_MAX_CELLS, solve_tour
 from usv_planner.transit import FreeSpace
 
@@ -53,9 +58,9 @@ EROSION_MARGIN = 1e-3  # m added to the safety distance in the erosions (numeric
 MIN_PIECE_AREA = 1e-4  # m^2: lane-region slivers below this are numerical dust
 JOIN_TOLERANCE = 1e-6  # m: consecutive path pieces meeting within this share a point
 SWEPT_QUAD_SEGS = 16  # arc resolution of the buffers in swept_fraction
-#: The single-angle grid candidate must sweep at least this fraction of its piece's reachable
-#: area (its lanes take no caps and no lane beside steps, unlike the other candidates').
-GRID_MIN_COVERAGE = 0.993
+#: A candidate decomposition other than Keil + MSA replaces it only if its routes sweep at
+#: least this fraction of the piece's reachable area (margin over the 0.99 mission target).
+ALT_MIN_COVERAGE = 0.993
 
 
 class PlanningError(ValueError):
@@ -349,17 +354,20 @@ def plan_mission(
         # fewer cells, then Keil + MSA).
         options = [("msa", decompose(piece, w))]
         if portfolio:
-            options.append(("sweep", sweep_decomposition(piece, w, exposed)))
-            options.append(("bcd", sweep_decomposition(piece, w, exposed, merge=False)))
-            options.append(("grid", grid_decomposition(piece, w)))
+            angle = best_single_angle(piece, w)
+            options.append(("sweep", sweep_decomposition(piece, w, exposed, True, angle)))
+            options.append(("bcd", sweep_decomposition(piece, w, exposed, False, angle)))
+            options.append(("grid", grid_decomposition(piece, w, angle)))
         best = None
         for name, cand in options:
             if cand is None:
                 continue
             work = [wk for cell in cand for wk in _monotone_cells(cell, w, exposed)]
-            if name == "grid" and _piece_coverage(work, piece, w, reach) < GRID_MIN_COVERAGE:
-                continue  # the shared grid leaves too much unswept near this piece's edges
             key = (sum(len(wk[3]) for wk in work), len(work))
+            if best is not None and key >= best[0]:
+                continue
+            if name != "msa" and _piece_coverage(work, piece, w, reach) < ALT_MIN_COVERAGE:
+                continue  # fewer lanes, but too much left unswept near this piece's edges
             if best is None or key < best[0]:
                 best = (key, name, work)
         chosen[best[1]] += 1

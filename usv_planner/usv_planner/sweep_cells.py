@@ -64,13 +64,21 @@ def _candidate_angles(poly: Polygon) -> np.ndarray:
     return np.unique(np.round(np.concatenate([edge_angles, np.radians(np.arange(180))]), 9))
 
 
+def survey_heights(poly: Polygon, angle: float, spacing: float) -> np.ndarray:
+    """Sweep-frame heights (m) of a single-angle sweep's lines: ceil(d / w) + 1 lines from
+    1 mm inside the lowest to 1 mm inside the highest point of ``poly``."""
+    _, ymin, _, ymax = _rotate(poly, -angle).bounds
+    n = lane_count(ymax - ymin - 2e-3, spacing)
+    return np.array([0.5 * (ymin + ymax)]) if n == 1 else np.linspace(ymin + 1e-3, ymax - 1e-3, n)
+
+
 def survey_lines(poly: Polygon, angle: float, spacing: float) -> list[list[np.ndarray]]:
     """Lane segments of lines at ``angle`` over ``poly``: per line (bottom to top), the
     segments in the line's sweep-frame x order, each (2, 2) in the sweep frame."""
     local = _rotate(poly, -angle)
-    minx, ymin, maxx, ymax = local.bounds
-    n = lane_count(ymax - ymin - 2e-3, spacing)
-    ys = np.array([0.5 * (ymin + ymax)]) if n == 1 else np.linspace(ymin + 1e-3, ymax - 1e-3, n)
+    minx, _, maxx, _ = local.bounds
+    ys = survey_heights(poly, angle, spacing)
+    n = len(ys)
     lines = shapely.linestrings(
         np.stack(
             [
@@ -93,11 +101,25 @@ def survey_lines(poly: Polygon, angle: float, spacing: float) -> list[list[np.nd
 
 
 def best_single_angle(poly: Polygon, spacing: float) -> float:
-    """The angle (rad, [0, pi)) with the fewest lane segments, then the least lane length."""
+    """The angle (rad, [0, pi)) whose single-angle sweep has the fewest lane segments (ties:
+    the larger angle), over 1-degree steps and every edge direction."""
     best = None
     for angle in _candidate_angles(poly):
-        lines = survey_lines(poly, float(angle), spacing)
-        count = sum(len(segs) for segs in lines)
+        local = _rotate(poly, -float(angle))
+        minx, _, maxx, _ = local.bounds
+        ys = survey_heights(poly, float(angle), spacing)
+        n = len(ys)
+        lines = shapely.linestrings(
+            np.stack(
+                [
+                    np.column_stack([np.full(n, minx - 1), ys]),
+                    np.column_stack([np.full(n, maxx + 1), ys]),
+                ],
+                1,
+            )
+        )
+        parts = shapely.get_parts(shapely.intersection(lines, local))
+        count = int(np.count_nonzero(shapely.length(parts) > 1e-6))
         key = (count, -float(angle))
         if best is None or key < best[0]:
             best = (key, float(angle))
@@ -219,14 +241,20 @@ def _own_angle(cell: Polygon, angle: float, spacing: float, exposed) -> SweepCel
 
 
 def sweep_decomposition(
-    region: Polygon, lane_spacing: float, exposed=None, merge: bool = True
+    region: Polygon,
+    lane_spacing: float,
+    exposed=None,
+    merge: bool = True,
+    angle: float | None = None,
 ) -> list[SweepCell] | None:
     """The planner's sweep candidate (module doc): boustrophedon cells at the region's best
     single angle, merged while monotone (``merge``), each at its better direction.
-    ``exposed``: as for ``lanes.sweep_lanes``. None when the sweep splits the region into more
+    ``exposed``: as for ``lanes.sweep_lanes``; ``angle``: the sweep's (default
+    ``best_single_angle``). None when the sweep splits the region into more
     than ``MAX_SWEEP_CELLS`` cells (a meandering region: no match for Keil + MSA, and the
     greedy merge is quadratic)."""
-    angle = best_single_angle(region, lane_spacing)
+    if angle is None:
+        angle = best_single_angle(region, lane_spacing)
     cells = boustrophedon_cells(region, angle)
     if len(cells) > MAX_SWEEP_CELLS:
         return None
@@ -244,12 +272,15 @@ def centred_heights(poly: Polygon, angle: float, spacing: float) -> np.ndarray:
     return ymin + margin + spacing * np.arange(n)
 
 
-def grid_decomposition(region: Polygon, lane_spacing: float) -> list[SweepCell] | None:
+def grid_decomposition(
+    region: Polygon, lane_spacing: float, angle: float | None = None
+) -> list[SweepCell] | None:
     """The single-angle sweep as cells: the region's boustrophedon cells at its best single
     angle, merged while monotone, every cell keeping that angle and one centred line grid for
     the whole region, so no lane is added at a cell boundary. None when the sweep makes more
     than ``MAX_SWEEP_CELLS`` cells."""
-    angle = best_single_angle(region, lane_spacing)
+    if angle is None:
+        angle = best_single_angle(region, lane_spacing)
     cells = boustrophedon_cells(region, angle)
     if len(cells) > MAX_SWEEP_CELLS:
         return None
