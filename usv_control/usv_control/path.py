@@ -393,21 +393,38 @@ class ReferencePath:
 
 
 def polyline_cross_track(
-    waypoints: np.ndarray, track_xy: np.ndarray, back: float = 1.0, ahead: float = 3.0
+    waypoints: np.ndarray,
+    track_xy: np.ndarray,
+    back: float = 1.0,
+    ahead: float = 3.0,
+    reacquire: float = 1.0,
 ) -> np.ndarray:
     """Distance (m) of each point of a driven track to a polyline, progress-aware.
 
     The track (K, 2), sampled densely (successive points less than ``ahead`` m apart along the
     path), is walked in order, each point projected near the previous one's progress, as the
-    follower does; used to measure cross-track error against the *planned* polyline.
+    follower does; used to measure cross-track error against the *planned* polyline. Where the
+    windowed distance exceeds ``reacquire`` m and the nearest point of the whole polyline is
+    closer by more than half of that, the walk re-acquires there (after an excursion the
+    window would otherwise stay behind the boat for ever).
     """
     path = ReferencePath.from_waypoints(waypoints, 0.0)
+    wp = clean_waypoints(waypoints)
+    a, ab = wp[:-1], np.diff(wp, axis=0)
+    ab2 = np.maximum(np.sum(ab * ab, axis=1), 1e-18)
+    s_start = np.concatenate(([0.0], np.cumsum(np.sqrt(ab2))[:-1]))
     out = np.empty(len(track_xy))
     s = 0.0
     for i, p in enumerate(np.asarray(track_xy, dtype=float)):
         proj = path.project(p, s, back, ahead, stop_at_sharp_corners=False)
-        s = proj.s
-        out[i] = proj.distance
+        s, d = proj.s, proj.distance
+        if d > reacquire:
+            t = np.clip(np.sum((p - a) * ab, axis=1) / ab2, 0.0, 1.0)
+            dist = np.hypot(*(p - (a + t[:, None] * ab)).T)
+            k = int(np.argmin(dist))
+            if dist[k] < d - 0.5 * reacquire:
+                s, d = float(s_start[k] + t[k] * np.sqrt(ab2[k])), float(dist[k])
+        out[i] = d
     return out
 
 

@@ -124,6 +124,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "real_time_factor": float(options.real_time_factor),
                     # Wait for the control loop rather than outrun it on a busy machine.
                     "max_command_lead": 0.1,
+                    "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
                     "environment.wind_speed": float(options.wind_speed),
                     "environment.wind_direction": float(options.wind_direction),

@@ -118,6 +118,13 @@ class SimulatorConfig:
             "in sim time stays bounded at any factor and machine load; 0 = off, s"
         },
     )
+    lead_estimate_topic: str = field(
+        default="",
+        metadata={
+            "doc": "with max_command_lead: also wait for this nav_msgs/Odometry topic (e.g. "
+            "odometry/filtered), so the estimator is inside the bound too; '' = commands only"
+        },
+    )
     lead_wait_timeout: float = field(
         default=0.5,
         metadata={
@@ -195,6 +202,11 @@ class SimulatorNode(Node):
         self.create_subscription(
             ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND
         )
+        self._newest_estimate: float | None = None
+        if cfg.lead_estimate_topic and cfg.max_command_lead > 0.0:
+            self.create_subscription(
+                Odometry, cfg.lead_estimate_topic, self._on_estimate, SENSOR
+            )
         self._publish_no_fix = cfg.publish_no_fix
         self._imu_msg = Imu()
         self._imu_msg.header.frame_id = frames.IMU_LINK
@@ -216,6 +228,7 @@ class SimulatorNode(Node):
         self._status = (time.monotonic(), 0.0)
         self._last_hold_clock = 0.0
         self._last_command_wall = -math.inf
+        self._last_estimate_wall = -math.inf
         self._waits = 0  # ticks spent waiting for the control loop (max_command_lead)
         self._publish_clock(0)
         # A fixed SIM-time batch per tick makes command latency, counted in sim time, the same
@@ -240,6 +253,12 @@ class SimulatorNode(Node):
             self._log_rejection(rejection.kind, rejection.reason)
         else:
             self._last_command_wall = time.monotonic()
+
+    def _on_estimate(self, msg: Odometry) -> None:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if math.isfinite(stamp) and stamp <= self.sim.time + 1.0:  # ignore other clocks
+            self._newest_estimate = max(stamp, self._newest_estimate or 0.0)
+            self._last_estimate_wall = time.monotonic()
 
     def _log_rejection(self, kind: str, reason: str) -> None:
         """Warn once per kind per REJECTION_LOG_PERIOD wall seconds, counting the suppressed."""
@@ -301,10 +320,22 @@ class SimulatorNode(Node):
         self._report(now)
 
     def _limit_lead(self, steps: int, now: float) -> int:
-        """Steps allowed by max_command_lead: never more than the lead past the newest command."""
-        lead, newest = self.cfg.max_command_lead, self.gate.newest_stamp
-        if lead <= 0.0 or newest is None or now - self._last_command_wall > self.cfg.lead_wait_timeout:
+        """Steps allowed by max_command_lead: never more than the lead past the newest command
+        (and the newest estimate, with lead_estimate_topic) that still arrives."""
+        lead, wait = self.cfg.max_command_lead, self.cfg.lead_wait_timeout
+        if lead <= 0.0:
             return steps
+        bounds = [
+            stamp
+            for stamp, seen in (
+                (self.gate.newest_stamp, self._last_command_wall),
+                (self._newest_estimate, self._last_estimate_wall),
+            )
+            if stamp is not None and now - seen <= wait
+        ]
+        if not bounds:
+            return steps
+        newest = min(bounds)
         dt = self.sim.hull.dt
         allowed = int(math.floor((newest + lead - self.sim.time) / dt + 1e-9))
         if allowed < steps:
