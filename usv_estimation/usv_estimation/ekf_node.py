@@ -35,6 +35,7 @@ from usv_common.ros.qos import COMMAND, SENSOR
 
 from usv_estimation.ekf_core import EkfConfig
 from usv_estimation.estimator import Estimator, OdometryEstimate, Outcome
+from usv_estimation.reorder import ReorderBuffer
 from usv_estimation.validation import GpsSample, ImuSample
 
 try:  # on the boat (apt ROS); not available as a wheel here
@@ -73,8 +74,17 @@ class EkfNodeConfig:
     )
     map_frame: str = field(default=frames.MAP, metadata={"doc": "odometry frame_id"})
     base_frame: str = field(default=frames.BASE_LINK, metadata={"doc": "odometry child_frame_id"})
+    reorder_delay_s: float = field(
+        default=0.05,
+        metadata={
+            "doc": "hold samples this long (stamp time) to feed IMU and GPS in stamp order; "
+            "the odometry runs this far behind the newest sample; 0 = off, s"
+        },
+    )
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.reorder_delay_s <= 1.0:
+            raise ValueError(f"reorder_delay_s must be in [0, 1] s, got {self.reorder_delay_s}")
         if not (0.0 < self.publish_rate_hz <= 1000.0):
             raise ValueError(f"publish_rate_hz must be in (0, 1000], got {self.publish_rate_hz}")
         if not self.map_frame or not self.base_frame:
@@ -150,6 +160,7 @@ class EkfNode(Node):
             except ValueError as exc:
                 raise ConfigError(f"parameters 'datum_lat'/'datum_lon': {exc}") from None
         self.estimator = Estimator(self.ekf_cfg, frame)
+        self._reorder = ReorderBuffer(self.cfg.reorder_delay_s, self.ekf_cfg.max_future_s)
         self._last_published: float | None = None
         self._last_warn: dict[str, float] = {}
         self._suppressed: dict[str, int] = {}
@@ -187,7 +198,7 @@ class EkfNode(Node):
         except (ValueError, TypeError, IndexError) as exc:
             self._report(Outcome("invalid", f"imu: cannot read message: {exc}"), "imu")
             return
-        self._report(self.estimator.add_imu(sample, self._now()), "imu")
+        self._feed(sample.stamp, ("imu", sample))
 
     def _on_gps(self, msg: NavSatFix) -> None:
         try:
@@ -195,7 +206,14 @@ class EkfNode(Node):
         except (ValueError, TypeError, IndexError) as exc:
             self._report(Outcome("invalid", f"gps: cannot read message: {exc}"), "gps")
             return
-        self._report(self.estimator.add_gps(sample, self._now()), "gps")
+        self._feed(sample.stamp, ("gps", sample))
+
+    def _feed(self, stamp: float, item: tuple[str, object]) -> None:
+        """Through the reorder buffer into the filter, in stamp order."""
+        now = self._now()
+        for _, (stream, sample) in self._reorder.push(stamp, item, now):
+            add = self.estimator.add_imu if stream == "imu" else self.estimator.add_gps
+            self._report(add(sample, now), stream)
 
     def _report(self, outcome: Outcome, stream: str) -> None:
         if self.estimator.resets != self._resets_seen:
