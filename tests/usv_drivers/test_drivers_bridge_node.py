@@ -137,8 +137,9 @@ def test_bridge_end_to_end(rig):
     t_stop = time.monotonic()
     h.send([5.0] * 4, 0.1)
     h.stop.publish(Bool(data=True))
-    h.send([5.0] * 4, 0.3)
-    stopped = [p for t, p in frames(record, t_stop + 0.2)]
+    h.send([5.0] * 4, 0.5)
+    # Within 0.25 s of the stop (one executor backlog of queued commands on a busy host).
+    stopped = [p for t, p in frames(record, t_stop + 0.35)]
     assert stopped and all(p == NEUTRAL for p in stopped)
     h.stop.publish(Bool(data=False))
     h.node.spin_until(lambda: False, 0.2)

@@ -37,6 +37,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():  # a real fault: let it show
+            raise
+        # SIGINT/SIGTERM shut the context down while a message was being taken: a clean exit.
     finally:
         if node is not None:
             hook = getattr(node, "on_shutdown", None)
