@@ -28,26 +28,65 @@ def start_mission(out: pathlib.Path, *extra: str) -> subprocess.Popen:
     )
 
 
+def descendants(root: int) -> dict[int, str]:
+    """pid -> command line of every process below ``root`` (the nodes run in own sessions)."""
+    rows = subprocess.run(["ps", "-ww", "-eo", "pid=,ppid=,args="], capture_output=True, text=True).stdout
+    children: dict[int, list[tuple[int, str]]] = {}
+    for line in rows.splitlines():
+        pid, ppid, args = line.strip().split(None, 2)
+        children.setdefault(int(ppid), []).append((int(pid), args))
+    found, todo = {}, [root]
+    while todo:
+        for pid, args in children.get(todo.pop(), []):
+            found[pid] = args
+            todo.append(pid)
+    return found
+
+
 def stack_processes(runner_pid: int) -> dict[str, int]:
-    """Executable name -> pid of the runner's children (the stand-in and the nodes)."""
-    out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(runner_pid)], capture_output=True, text=True).stdout
+    """Executable name -> pid of the stand-in and the nodes started by the mission runner."""
     procs = {}
-    for line in out.splitlines():
-        pid, args = line.strip().split(None, 1)
-        procs[pathlib.Path(args.split()[0]).name] = int(pid)
+    for pid, args in descendants(runner_pid).items():
+        words = args.split()
+        exe = next((w for w in words if "/lib/usv_" in w), None)
+        if exe:
+            procs[pathlib.Path(exe).name] = pid
     return procs
+
+
+def stop_run(proc: subprocess.Popen) -> None:
+    """Make sure nothing of a run survives a failing test: SIGTERM (clean stop), then SIGKILL."""
+    if proc.poll() is None:
+        below = descendants(proc.pid)
+        for pid, args in below.items():
+            if "mission_runner" in args:
+                os.kill(pid, signal.SIGTERM)
+        try:
+            proc.wait(60)
+        except subprocess.TimeoutExpired:
+            pass
+        for pid in descendants(proc.pid) | below:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
 
 
 def no_leftovers(out: pathlib.Path) -> list[str]:
     """Processes still running that belong to this run (their command line names the run folder)."""
-    ps = subprocess.run(["ps", "-eo", "args="], capture_output=True, text=True).stdout
+    ps = subprocess.run(["ps", "-ww", "-eo", "args="], capture_output=True, text=True).stdout
     return [line for line in ps.splitlines() if str(out) in line and "pytest" not in line]
 
 
 def test_main_command_completes_a_short_mission(tmp_path):
     out = tmp_path / "run"
     proc = start_mission(out)
-    output, _ = proc.communicate(timeout=420)
+    try:
+        output, _ = proc.communicate(timeout=420)
+    finally:
+        stop_run(proc)
     assert proc.returncode == 0, output[-4000:]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] and summary["returned_home"], summary
@@ -85,8 +124,7 @@ def test_killing_a_node_mid_mission_brings_thrust_to_neutral(tmp_path, victim):
         os.kill(procs[victim], signal.SIGKILL)
         rest, _ = proc.communicate(timeout=120)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+        stop_run(proc)
     assert proc.returncode == 1, "a mission with a dead node must not report success"
     frames = [f for f in read_frames(out / "teensy_received.jsonl") if f["t"] > killed_at]
     neutral_at = next(f["t"] for f in frames if all(p == NEUTRAL for p in f["pulse_us"]))
