@@ -22,19 +22,20 @@ def test_sim_time_waits_for_commands_then_runs_on_without_them(node_process, ros
     node_process(
         "usv_sim",
         "simulator",
-        params={"real_time_factor": 5.0, "max_command_lead": 0.1, "lead_wait_timeout": 1.0,
+        params={"real_time_factor": 2.0, "max_command_lead": 0.1, "lead_wait_timeout": 2.0,
                 "enable_imu": False, "enable_gps": False},
     )
     assert ros_node.spin_until(lambda: clock and clock[-1] >= 0.5, timeout=20.0)
-    stamp = clock[-1]
+    # Stamped 0.5 s ahead, so that the hold point lies ahead of the sim even if delivery is slow.
+    stamp = clock[-1] + 0.5
     command = ThrusterCommand(force=[0.0] * 4)
     command.header.stamp.sec, command.header.stamp.nanosec = int(stamp), int((stamp % 1) * 1e9)
     pub.publish(command)
     # Within the wait timeout sim time stops at the newest command's stamp + the lead ...
-    ros_node.spin_until(lambda: False, timeout=0.7)
+    ros_node.spin_until(lambda: False, timeout=1.2)  # free-running: 2.4 s of sim time
     assert stamp + 0.05 <= clock[-1] <= stamp + 0.1 + 1e-6, (stamp, clock[-1])
     held = clock[-1]
-    # ... and after it (no command for 1 s wall) the simulator runs on at its factor.
+    # ... and after it (no command for 2 s wall) the simulator runs on at its factor.
     assert ros_node.spin_until(lambda: clock[-1] > held + 1.0, timeout=5.0)
 
 
