@@ -37,10 +37,12 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception:
-        if rclpy.ok():  # a real fault: let it show
+    except Exception as exc:
+        # SIGINT/SIGTERM while a message was being taken: rclpy 7.1 then raises from
+        # take_message ("Unable to convert call argument"), sometimes before the context
+        # reports the shutdown. That is a clean exit; anything else is a real fault.
+        if rclpy.ok() and "Unable to convert call argument" not in str(exc):
             raise
-        # SIGINT/SIGTERM shut the context down while a message was being taken: a clean exit.
     finally:
         if node is not None:
             hook = getattr(node, "on_shutdown", None)
