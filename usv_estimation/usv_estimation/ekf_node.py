@@ -35,7 +35,7 @@ from usv_common.ros.qos import COMMAND, SENSOR
 
 from usv_estimation.ekf_core import EkfConfig
 from usv_estimation.estimator import Estimator, OdometryEstimate, Outcome
-from usv_estimation.reorder import ReorderBuffer
+from usv_estimation.reorder import ImuClockedMerge
 from usv_estimation.validation import GpsSample, ImuSample
 
 try:  # on the boat (apt ROS); not available as a wheel here
@@ -74,17 +74,17 @@ class EkfNodeConfig:
     )
     map_frame: str = field(default=frames.MAP, metadata={"doc": "odometry frame_id"})
     base_frame: str = field(default=frames.BASE_LINK, metadata={"doc": "odometry child_frame_id"})
-    reorder_delay_s: float = field(
-        default=0.05,
+    fix_hold_s: float = field(
+        default=0.5,
         metadata={
-            "doc": "hold samples this long (stamp time) to feed IMU and GPS in stamp order; "
-            "the odometry runs this far behind the newest sample; 0 = off, s"
+            "doc": "a fix stamped ahead of the newest IMU sample waits for the IMU to reach it, "
+            "at most this long (stamp time); the IMU passes at once, s"
         },
     )
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.reorder_delay_s <= 1.0:
-            raise ValueError(f"reorder_delay_s must be in [0, 1] s, got {self.reorder_delay_s}")
+        if not 0.0 < self.fix_hold_s <= 5.0:
+            raise ValueError(f"fix_hold_s must be in (0, 5] s, got {self.fix_hold_s}")
         if not (0.0 < self.publish_rate_hz <= 1000.0):
             raise ValueError(f"publish_rate_hz must be in (0, 1000], got {self.publish_rate_hz}")
         if not self.map_frame or not self.base_frame:
@@ -160,7 +160,7 @@ class EkfNode(Node):
             except ValueError as exc:
                 raise ConfigError(f"parameters 'datum_lat'/'datum_lon': {exc}") from None
         self.estimator = Estimator(self.ekf_cfg, frame)
-        self._reorder = ReorderBuffer(self.cfg.reorder_delay_s, self.ekf_cfg.max_future_s)
+        self._merge = ImuClockedMerge(self.cfg.fix_hold_s)
         self._last_published: float | None = None
         self._last_warn: dict[str, float] = {}
         self._suppressed: dict[str, int] = {}
@@ -198,7 +198,7 @@ class EkfNode(Node):
         except (ValueError, TypeError, IndexError) as exc:
             self._report(Outcome("invalid", f"imu: cannot read message: {exc}"), "imu")
             return
-        self._feed(sample.stamp, ("imu", sample))
+        self._feed(self._merge.imu(sample.stamp, sample))
 
     def _on_gps(self, msg: NavSatFix) -> None:
         try:
@@ -206,14 +206,16 @@ class EkfNode(Node):
         except (ValueError, TypeError, IndexError) as exc:
             self._report(Outcome("invalid", f"gps: cannot read message: {exc}"), "gps")
             return
-        self._feed(sample.stamp, ("gps", sample))
+        self._feed(self._merge.fix(sample.stamp, sample))
 
-    def _feed(self, stamp: float, item: tuple[str, object]) -> None:
-        """Through the reorder buffer into the filter, in stamp order."""
+    def _feed(self, due: list[tuple[str, float, object]]) -> None:
+        """Samples the merge releases, into the filter in stamp order."""
         now = self._now()
-        for _, (stream, sample) in self._reorder.push(stamp, item, now):
-            add = self.estimator.add_imu if stream == "imu" else self.estimator.add_gps
-            self._report(add(sample, now), stream)
+        for kind, _, sample in due:
+            if kind == "imu":
+                self._report(self.estimator.add_imu(sample, now), "imu")
+            else:
+                self._report(self.estimator.add_gps(sample, now), "gps")
 
     def _report(self, outcome: Outcome, stream: str) -> None:
         if self.estimator.resets != self._resets_seen:
@@ -299,6 +301,8 @@ class EkfNode(Node):
     def _publish_diagnostics(self) -> None:
         est = self.estimator
         now = self._now()
+        if now is not None:  # fixes held for an IMU that stopped together with the GPS
+            self._feed(self._merge.expire(now))
         status = DiagnosticStatus(name=f"{self.get_name()}: state estimation", hardware_id="ekf")
         gps_age = (
             now - est.last_gps_time if now is not None and est.last_gps_time is not None else None
@@ -319,6 +323,7 @@ class EkfNode(Node):
             values["position_sigma_m"] = f"{math.sqrt(max(cov[0], cov[7])):.3f}"
             values["yaw_sigma_deg"] = f"{math.degrees(math.sqrt(cov[35])):.2f}"
         values.update({f"samples_{k}": str(v) for k, v in sorted(est.counts.items())})
+        values["fixes_waiting_for_imu_max"] = str(self._merge.held_max)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
