@@ -44,12 +44,19 @@ def test_lanes_are_spaced_at_most_w_and_the_route_sweeps_the_cell(seed, angle, s
         assert route.pieces[0][1] == 0 and route.pieces[-1][2] == len(route.points) - 1
         for (_, _, e), (_, s2, _) in zip(route.pieces[:-1], route.pieces[1:], strict=True):
             assert e == s2
-    swept = LineString(cell_route(cell, angle, spacing, 0).points).buffer(spacing / 2)
-    # Only crescents between lane ends on edges oblique to the lanes stay unswept. They grow with
-    # the lane spacing relative to the cell: hypothesis found 0.970 for a narrow cell with 4 m
-    # lanes at 2.0 rad (seed 10000), so the bound is 0.96 for arbitrary cells; the whole plans
-    # of every scenario are held to 0.99 in test_planner_api.
-    assert swept.intersection(cell).area / cell.area > 0.96
+    # Lane ends on edges oblique to the lanes get excursions along the boundary, so the
+    # crescents between them are swept too (without: 0.970 for seed 10000, 4 m lanes at
+    # 2.0 rad); the whole plans of every scenario are held to 0.99 in test_planner_api.
+    for corner in CORNERS:
+        swept = LineString(cell_route(cell, angle, spacing, corner).points).buffer(spacing / 2)
+        assert swept.intersection(cell).area / cell.area > 0.99
+
+
+def test_the_narrow_oblique_cell_hypothesis_found_is_swept():
+    cell = convex_cell(10_000)
+    for corner in CORNERS:
+        swept = LineString(cell_route(cell, 2.0, 4.0, corner).points).buffer(2.0)
+        assert swept.intersection(cell).area / cell.area > 0.99
 
 
 def test_rectangle_lanes_alternate_and_exit_follows_the_lane_count():

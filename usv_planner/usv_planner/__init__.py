@@ -1,1 +1,2 @@
-"""Coverage planner: mission loading, minimal convex decomposition (Keil), MSA merging (Huang), asymmetric TSP tour, boustrophedon lanes."""
+"""Coverage planner: mission loading, minimal convex decomposition (Keil), MSA merging (Huang),
+asymmetric TSP tour, boustrophedon lanes."""

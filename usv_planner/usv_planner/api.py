@@ -13,11 +13,14 @@ Pipeline (all in the ``map`` frame, metres):
    (``usv_planner.decomposition.decompose_region``: Keil's minimal convex decomposition, then MSA
    merging; each cell has its minimum-altitude sweep angle), and also by
    ``sweep_cells.sweep_decomposition`` (boustrophedon cells of a single-angle sweep, merged
-   while monotone, and unmerged; they share lanes across holes, which Keil's diagonals cannot);
+   while monotone, and unmerged; they share lanes across holes, which Keil's diagonals cannot)
+   and ``sweep_cells.grid_decompositions`` (the whole piece at one angle on one line grid,
+   split only where a lane is interrupted, for the few grids with the fewest lane segments);
    the candidate with the fewest lanes is kept (stats
    ``decomposition`` counts the pieces each won). Pieces free water cannot connect to home are
    reported as unreachable targets.
-3. Each cell gets its boustrophedon route for each of its 4 entry corners (``lanes``).
+3. Each cell gets its boustrophedon route for each of its 4 entry corners (``lanes``), with
+   excursions along sides oblique to the lanes (``lanes.lane_end_excursions``).
 4. Transit costs are shortest paths in F (``transit``); the tour over cells x corners is solved
    by ``tour.solve_tour`` (exact DP up to ``tour.EXACT_MAX_CELLS`` cells, heuristic above).
 5. The path: start -> transit -> cell routes joined by transits -> home.
@@ -47,7 +50,7 @@ from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_l
 from usv_planner.mission import Mission, MissionError, load_mission
 from usv_planner.sweep_cells import (
     best_single_angle,
-    grid_decomposition,
+    grid_decompositions,
     polygons_of,
     sweep_decomposition,
 )
@@ -357,7 +360,7 @@ def plan_mission(
             angle = best_single_angle(piece, w)
             options.append(("sweep", sweep_decomposition(piece, w, exposed, True, angle)))
             options.append(("bcd", sweep_decomposition(piece, w, exposed, False, angle)))
-            options.append(("grid", grid_decomposition(piece, w, angle)))
+            options.extend(("grid", cand) for cand in grid_decompositions(piece, w))
         best = None
         for name, cand in options:
             if cand is None:
@@ -372,7 +375,7 @@ def plan_mission(
                 best = (key, name, work)
         chosen[best[1]] += 1
         for poly, angle, alt, lanes in best[2]:
-            routes = [route_from_lanes(poly, angle, lanes, c) for c in CORNERS]
+            routes = [route_from_lanes(poly, angle, lanes, c, w) for c in CORNERS]
             cells.append(_CellWork(region_id, poly, angle, alt, routes))
 
     unreachable = _unreachable_targets(mission, reachable)
@@ -522,7 +525,7 @@ def _piece_coverage(work, piece: Polygon, width: float, reach) -> float:
     if region.area <= 0.0:
         return 1.0
     lines = [
-        LineString(route_from_lanes(poly, angle, lanes, 0).points)
+        LineString(route_from_lanes(poly, angle, lanes, 0, width).points)
         for poly, angle, _, lanes in work
         if sum(len(lane) for lane in lanes) > 1
     ]

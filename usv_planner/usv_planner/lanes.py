@@ -258,49 +258,199 @@ def _turn(ring: np.ndarray, boundary: LineString, p: np.ndarray, q: np.ndarray) 
     return arcs[int(np.argmin(lengths))]
 
 
+def _outward_reach(chain: np.ndarray, out: float, reach: float) -> np.ndarray:
+    """The excursion along ``chain`` (sweep frame; chain[0] a lane end on the side ``out``,
+    -1 left / +1 right): its points up to the last one beyond the lane end in the lane
+    direction, or none when every such point lies within ``reach`` (w/2) of the lane end (its
+    end disc sweeps them)."""
+    beyond = (chain[1:, 0] - chain[0, 0]) * out > 1e-6
+    if not np.any(beyond):
+        return chain[:0]
+    last = int(np.flatnonzero(beyond)[-1]) + 1
+    near = np.hypot(*(chain[1 : last + 1] - chain[0]).T) <= reach
+    return chain[:0] if np.all(near) else chain[1 : last + 1]
+
+
+def _side_chain(ring: np.ndarray, boundary: LineString, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The boundary from lane end p to lane end q (sweep frame) that stays between their heights
+    (the cell's side between two consecutive lanes): [p, vertices..., q]; empty if no arc
+    does."""
+    lo, hi = min(p[1], q[1]) - 1e-6, max(p[1], q[1]) + 1e-6
+    fwd, bwd = _ring_arcs(
+        ring, boundary.project(shapely.Point(p)), boundary.project(shapely.Point(q))
+    )
+    best = None
+    for arc in (fwd, bwd):
+        if len(arc) == 0 or bool(np.all((arc[:, 1] >= lo) & (arc[:, 1] <= hi))):
+            chain = np.vstack([p, arc.reshape(-1, 2), q])
+            if best is None or _polyline_length(chain) < _polyline_length(best):
+                best = chain
+    return best if best is not None else np.empty((0, 2))
+
+
+def _cut_at_height(chain: np.ndarray, y: float) -> np.ndarray:
+    """The part of ``chain`` (y monotone from chain[0]) from its start to height y."""
+    ys = chain[:, 1]
+    sign = 1.0 if ys[-1] >= ys[0] else -1.0
+    for k in range(1, len(chain)):
+        if (ys[k] - y) * sign >= 0.0:
+            a, b = chain[k - 1], chain[k]
+            t = 0.0 if b[1] == a[1] else (y - a[1]) / (b[1] - a[1])
+            return np.vstack([chain[:k], a + min(max(t, 0.0), 1.0) * (b - a)])
+    return chain
+
+
+def _cap_chain(ring: np.ndarray, end: np.ndarray, other: np.ndarray, below: bool) -> np.ndarray:
+    """The boundary beyond an extreme straight lane from its end ``end`` towards its other end:
+    the arc below (``below``) or above the lane, [end, vertices...] (sweep frame)."""
+    boundary = LineString(ring)
+    y = end[1]
+    a, b = boundary.project(shapely.Point(end)), boundary.project(shapely.Point(other))
+    for arc in _ring_arcs(ring, a, b):
+        side = arc[:, 1] - y if len(arc) else np.zeros(0)
+        if len(arc) and (np.all(side <= 1e-9) if below else np.all(side >= -1e-9)):
+            return np.vstack([end, arc])
+    return end[None]
+
+
+def lane_end_excursions(
+    ring: np.ndarray, lanes: list[np.ndarray], gap_side: list[int], spacing: float
+) -> list[list[list[np.ndarray]]]:
+    """Where a cell's side is oblique to the lanes, the boundary between the ends of two
+    consecutive lanes on the side where no turn joins them bulges beyond both ends: the
+    crescent there lies farther than w/2 from either lane. An *excursion* sweeps it: from the
+    lane end along the cell boundary to the height half-way to the next lane (and, beyond a
+    straight extreme lane, along the cap), ending at the last point beyond the lane end.
+
+    ``ring``: the cell boundary, ``lanes``: its lanes bottom to top (sweep frame);
+    ``gap_side[i]``: 0 (left) or 1 (right), the side where lanes i and i+1 are not joined.
+    Returns ``out[i][side]``: the excursions (point arrays from the lane end outwards,
+    excluding it) at that end of lane i. ``spacing`` w is the cleaning width.
+    """
+    n = len(lanes)
+    out: list[list[list[np.ndarray]]] = [[[], []] for _ in range(n)]
+    if n == 0:
+        return out
+    boundary = LineString(ring)
+    reach = 0.5 * spacing
+    ends = [(lane[0], lane[-1]) for lane in lanes]
+    for i in range(n - 1):
+        side = gap_side[i]
+        sign = -1.0 if side == 0 else 1.0
+        p, q = ends[i][side], ends[i + 1][side]
+        chain = _side_chain(ring, boundary, p, q)
+        if len(chain) < 2:
+            continue
+        mid = 0.5 * (p[1] + q[1])
+        lower = _outward_reach(_cut_at_height(chain, mid), sign, reach)
+        upper = _outward_reach(_cut_at_height(chain[::-1], mid), sign, reach)
+        if len(lower):
+            out[i][side].append(lower)
+        if len(upper):
+            out[i + 1][side].append(upper)
+    for k, below in ((0, True), (n - 1, False)):
+        lane = lanes[k]
+        if len(lane) != 2 or np.allclose(lane[0], lane[1]):
+            continue  # a cap lane already follows the boundary beyond it
+        for side, sign in ((0, -1.0), (1, 1.0)):
+            end, other = (lane[0], lane[-1]) if side == 0 else (lane[-1], lane[0])
+            leg = _outward_reach(_cap_chain(ring, end, other, below), sign, reach)
+            if len(leg):
+                out[k][side].append(leg)
+    return out
+
+
 def cell_route(polygon: Polygon, sweep_angle: float, spacing: float, corner: int) -> CellRoute:
     """The boustrophedon route through a cell entered at ``corner`` (0..3, see module doc)."""
     lanes = sweep_lanes(polygon, sweep_angle, spacing)
-    return route_from_lanes(polygon, sweep_angle, lanes, corner)
+    return route_from_lanes(polygon, sweep_angle, lanes, corner, spacing)
+
+
+def _out_and_back(end: np.ndarray, legs: list[np.ndarray]) -> list[np.ndarray]:
+    """Points of excursions from ``end`` and back to it (end itself excluded)."""
+    pts: list[np.ndarray] = []
+    for leg in legs:
+        pts.extend(leg)
+        pts.extend(leg[-2::-1])
+        pts.append(end)
+    return pts
 
 
 def route_from_lanes(
-    polygon: Polygon, sweep_angle: float, lanes: list[np.ndarray], corner: int
+    polygon: Polygon,
+    sweep_angle: float,
+    lanes: list[np.ndarray],
+    corner: int,
+    spacing: float | None = None,
 ) -> CellRoute:
-    """Order precomputed sweep-frame ``lanes`` for ``corner`` and join them by boundary turns."""
+    """Order precomputed sweep-frame ``lanes`` for ``corner`` and join them by boundary turns.
+
+    With the cleaning width ``spacing`` (m), lane ends on sides oblique to the lanes get
+    their excursions (``lane_end_excursions``): out and back along the boundary within a turn
+    (the turn's reversal moves to the excursion's tip), one way at the route's entry and exit.
+    """
     if corner not in CORNERS:
         raise ValueError(f"corner must be 0..3, got {corner}")
     r = _rot(-sweep_angle)
     ring = np.asarray(polygon.exterior.coords) @ r.T
     boundary = LineString(ring)
-    order = lanes[::-1] if corner & 1 else lanes
-    forward = not (corner & 2)
+    n = len(lanes)
+    idx = list(range(n))[::-1] if corner & 1 else list(range(n))
+    forward0 = not (corner & 2)
+    # the run of visit k goes left to right iff forward; the turn after it is on its exit side
+    exit_side = {idx[k]: (1 if (forward0 ^ (k % 2 == 1)) else 0) for k in range(n)}
+    if spacing is not None and n:
+        gap_side = []
+        for i in range(n - 1):
+            # lanes i, i+1 are consecutive visits; the turn between them is on the side where
+            # the earlier visit exits, the gap on the other
+            first = i + 1 if corner & 1 else i
+            gap_side.append(1 - exit_side[first])
+        excursions = lane_end_excursions(ring, lanes, gap_side, spacing)
+    else:
+        excursions = [[[], []] for _ in range(n)]
     points: list[np.ndarray] = []
     pieces: list[tuple[str, int, int]] = []
     lane_len = turn_len = 0.0
-    for k, lane in enumerate(order):
-        run = lane if forward else lane[::-1]
+    for k, i in enumerate(idx):
+        lane = lanes[i]
+        out_side = exit_side[i]
+        in_side = 1 - out_side
+        run = lane if out_side == 1 else lane[::-1]
+        ex_in = excursions[i][in_side]
         if k > 0:
-            arc = _turn(ring, boundary, points[-1], run[0])
+            prev = idx[k - 1]
             start = len(points) - 1
-            points.extend(arc)
+            points.extend(_out_and_back(points[-1], excursions[prev][exit_side[prev]]))
+            points.extend(_turn(ring, boundary, points[-1], run[0]))
             points.append(run[0])
+            points.extend(_out_and_back(run[0], ex_in))
             turn = np.asarray(points[start:])
             turn_len += float(np.hypot(*np.diff(turn, axis=0).T).sum())
             pieces.append(("turn", start, len(points) - 1))
             start = len(points) - 1
         else:
-            points.append(run[0])
+            # the route starts at the tip of the entry excursion, one way
+            if ex_in:
+                points.extend(ex_in[0][::-1])
+                points.append(run[0])
+                points.extend(_out_and_back(run[0], ex_in[1:]))
+            else:
+                points.append(run[0])
             start = 0
         points.extend(run[1:])
-        lane_len += float(np.hypot(*np.diff(run, axis=0).T).sum())
+        if k == n - 1 and excursions[i][out_side]:
+            legs = excursions[i][out_side]
+            points.extend(_out_and_back(run[-1], legs[:-1]))
+            points.extend(legs[-1])
+        seg = np.asarray(points[start:])
+        lane_len += float(np.hypot(*np.diff(seg, axis=0).T).sum())
         pieces.append(("lane", start, len(points) - 1))
-        forward = not forward
     local = np.asarray(points)
     return CellRoute(
         points=local @ _rot(sweep_angle).T,
         pieces=tuple(pieces),
-        lane_count=len(order),
+        lane_count=n,
         lane_length=lane_len,
         turn_length=turn_len,
     )

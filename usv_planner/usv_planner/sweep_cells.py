@@ -7,7 +7,10 @@ decomposition next to Keil + MSA (see ``api``): the region's boustrophedon cells
 single angle, merged greedily while the union stays monotone and the lane count does not
 grow, then each cell at its least-altitude monotone direction. On regions with holes it keeps
 the lanes of a single-angle sweep shared across the hole, which Keil's diagonals (no Steiner
-points) cannot.
+points) cannot. ``grid_decompositions`` is the third: the whole region at one angle on one
+line grid (``grid_scan`` picks the angles and grid offsets with the fewest lane segments), its
+boustrophedon cells merged while monotone, so a lane is split only where a hole or notch
+interrupts it.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from usv_planner.sweep import best_monotone_direction, exterior_xy, is_monotone
 #: each critical vertex, which leaves notches of that size.
 MONOTONE_TOL = 1e-3
 MAX_SWEEP_CELLS = 40
+GRID_PHASES = 8  # offsets of the line grid tried per angle (grid_scan)
+GRID_TRIES = 4  # grids with the fewest lane segments built as candidate decompositions
 
 
 @dataclass(frozen=True)
@@ -187,22 +192,22 @@ def _altitude(poly: Polygon, angle: float) -> float:
     return local.bounds[3] - local.bounds[1]
 
 
-def _lanes_needed(cell: Polygon, angle: float, spacing: float, exposed) -> float:
+def _lanes_needed(cell: Polygon, angle: float, spacing: float, exposed, heights=None) -> float:
     """Lanes ``sweep_lanes`` puts in the cell (inf if some lane would cross it twice)."""
     try:
-        return len(sweep_lanes(cell, angle, spacing, exposed))
+        return len(sweep_lanes(cell, angle, spacing, exposed, heights))
     except NotMonotoneError:
         return math.inf
 
 
 def merge_monotone(
-    cells: list[Polygon], angle: float, spacing: float, exposed=None
+    cells: list[Polygon], angle: float, spacing: float, exposed=None, heights=None
 ) -> list[Polygon]:
     """Greedily merge adjacent cells while the union stays monotone for ``angle`` and its
-    lanes (as ``sweep_lanes`` places them) are no more than the two cells'; biggest saving
-    first."""
+    lanes (as ``sweep_lanes`` places them, on the grid ``heights`` if given) are no more than
+    the two cells'; biggest saving first."""
     cells = [orient(c, 1.0) for c in cells]
-    costs = [_lanes_needed(c, angle, spacing, exposed) for c in cells]
+    costs = [_lanes_needed(c, angle, spacing, exposed, heights) for c in cells]
     while len(cells) > 1:
         best = None
         for i in range(len(cells)):
@@ -215,7 +220,9 @@ def merge_monotone(
                 union = orient(union.simplify(1e-7), 1.0)
                 if not is_monotone(union, angle, tol=MONOTONE_TOL):
                     continue
-                saving = costs[i] + costs[j] - _lanes_needed(union, angle, spacing, exposed)
+                saving = (
+                    costs[i] + costs[j] - _lanes_needed(union, angle, spacing, exposed, heights)
+                )
                 if saving >= 0 and (best is None or saving > best[0]):
                     best = (saving, i, j, union)
         if best is None:
@@ -223,7 +230,7 @@ def merge_monotone(
         _, i, j, union = best
         cells = [c for k, c in enumerate(cells) if k not in (i, j)] + [union]
         costs = [c for k, c in enumerate(costs) if k not in (i, j)]
-        costs.append(_lanes_needed(union, angle, spacing, exposed))
+        costs.append(_lanes_needed(union, angle, spacing, exposed, heights))
     return cells
 
 
@@ -263,27 +270,68 @@ def sweep_decomposition(
     return [_own_angle(c, angle, lane_spacing, exposed) for c in cells]
 
 
-def centred_heights(poly: Polygon, angle: float, spacing: float) -> np.ndarray:
-    """Sweep-frame heights (m) of ceil(d / w) lines at spacing w, centred on ``poly``'s extent
-    d: the outer lines lie <= w/2 inside the extremes, so the width reaches them."""
-    _, ymin, _, ymax = _rotate(poly, -angle).bounds
-    n = max(1, math.ceil((ymax - ymin) / spacing - 1e-9))
-    margin = 0.5 * ((ymax - ymin) - (n - 1) * spacing)
-    return ymin + margin + spacing * np.arange(n)
+def grid_scan(
+    poly: Polygon, spacing: float, phases: int = GRID_PHASES
+) -> list[tuple[int, float, float]]:
+    """Line grids over ``poly``: (lane segments, angle rad, first line height m), fewest
+    segments first (ties: larger angle, lower first line).
+
+    For every candidate angle (1-degree steps and every edge direction) the grid has
+    n = ceil(d / w) lines at spacing w over the altitude d, with its first line at one of
+    ``phases`` offsets that keep both outer lines within w/2 of the extremes (so the width
+    reaches them). A line's segments are half its crossings with the boundary (vectorised
+    over every angle and offset)."""
+    rings = [np.asarray(r.coords)[:, :2] for r in [poly.exterior, *poly.interiors]]
+    a = np.concatenate([r[:-1] for r in rings])
+    b = np.concatenate([r[1:] for r in rings])
+    out = []
+    frac = (np.arange(phases) + 0.5) / phases
+    for angle in _candidate_angles(poly):
+        angle = float(angle)
+        nx, ny = -math.sin(angle), math.cos(angle)
+        ya, yb = a[:, 0] * nx + a[:, 1] * ny, b[:, 0] * nx + b[:, 1] * ny
+        ymin, ymax = float(min(ya.min(), yb.min())), float(max(ya.max(), yb.max()))
+        d = ymax - ymin
+        n = max(1, math.ceil(d / spacing - 1e-9))
+        lo = max(ymin, ymax - 0.5 * spacing - (n - 1) * spacing)
+        hi = min(ymin + 0.5 * spacing, ymax - (n - 1) * spacing)
+        y0 = lo + max(hi - lo, 0.0) * frac  # (P,)
+        ys = y0[:, None] + spacing * np.arange(n)[None, :]  # (P, n)
+        crossings = (ya[:, None, None] < ys[None]) != (yb[:, None, None] < ys[None])
+        segments = crossings.sum(axis=(0, 2)) // 2  # (P,)
+        out.extend((int(c), angle, float(y)) for c, y in zip(segments, y0, strict=True))
+    out.sort(key=lambda t: (t[0], -t[1], t[2]))
+    return out
 
 
-def grid_decomposition(
-    region: Polygon, lane_spacing: float, angle: float | None = None
-) -> list[SweepCell] | None:
-    """The single-angle sweep as cells: the region's boustrophedon cells at its best single
-    angle, merged while monotone, every cell keeping that angle and one centred line grid for
-    the whole region, so no lane is added at a cell boundary. None when the sweep makes more
-    than ``MAX_SWEEP_CELLS`` cells."""
-    if angle is None:
-        angle = best_single_angle(region, lane_spacing)
-    cells = boustrophedon_cells(region, angle)
-    if len(cells) > MAX_SWEEP_CELLS:
-        return None
-    heights = tuple(float(y) for y in centred_heights(region, angle, lane_spacing))
-    merged = merge_monotone(cells, angle, lane_spacing)
-    return [SweepCell(c, angle % math.pi, _altitude(c, angle), heights) for c in merged]
+def grid_decompositions(
+    region: Polygon, lane_spacing: float, tries: int = GRID_TRIES
+) -> list[list[SweepCell]]:
+    """Single-angle sweeps as cells, one candidate per line grid: the ``tries`` grids of
+    ``grid_scan`` with the fewest lane segments (distinct angles first). Each candidate is
+    the region's boustrophedon cells at the grid's angle, merged while monotone (and the grid
+    lanes do not grow), every cell keeping that angle and the one grid, so a lane interrupted
+    by a hole or notch is split there and nowhere else. Grids whose sweep makes more than
+    ``MAX_SWEEP_CELLS`` cells are skipped (a meandering region: no match for Keil + MSA)."""
+    scans = grid_scan(region, lane_spacing)
+    picked: list[tuple[int, float, float]] = []
+    for scan in scans:  # distinct angles first, then second offsets of the best angles
+        if all(abs(scan[1] - p[1]) > 1e-9 for p in picked):
+            picked.append(scan)
+        if len(picked) >= tries:
+            break
+    cells_at: dict[float, list[Polygon] | None] = {}
+    out = []
+    for _, angle, y0 in picked:
+        if angle not in cells_at:
+            cells = boustrophedon_cells(region, angle)
+            cells_at[angle] = cells if len(cells) <= MAX_SWEEP_CELLS else None
+        cells = cells_at[angle]
+        if cells is None:
+            continue
+        _, ymin, _, ymax = _rotate(region, -angle).bounds
+        n = max(1, math.ceil((ymax - ymin) / lane_spacing - 1e-9))
+        heights = tuple(float(y0 + lane_spacing * k) for k in range(n))
+        merged = merge_monotone(cells, angle, lane_spacing, heights=heights)
+        out.append([SweepCell(c, angle % math.pi, _altitude(c, angle), heights) for c in merged])
+    return out
