@@ -17,7 +17,9 @@ from usv_planner.lanes import CORNERS, cell_route, route_from_lanes, sweep_lanes
 from usv_planner.sweep import is_monotone
 from usv_planner.sweep_cells import (
     MONOTONE_TOL,
+    _exposed_edges,
     _rotate,
+    forced_heights,
     grid_decompositions,
     grid_scan,
 )
@@ -136,3 +138,45 @@ def test_excursions_keep_the_route_inside_a_non_convex_monotone_cell(angle):
         route = route_from_lanes(cell, angle, lanes, corner, 1.5)
         assert cell.buffer(1e-6).covers(LineString(route.points))
         assert shapely.get_num_coordinates(LineString(route.points)) >= 2 * len(lanes)
+
+
+def test_forced_grid_runs_a_lane_beside_an_exposed_edge_parallel_to_the_lanes():
+    # a 30 m x 10 m region with a net notch from the top (x 10..20 down to y = 6); the band
+    # inside the notch must be swept from the region, so a lane runs just below y = 6
+    region = orient(
+        Polygon([(0, 0), (30, 0), (30, 10), (20, 10), (20, 6), (10, 6), (10, 10), (0, 10)]), 1.0
+    )
+    band = shapely.box(10, 6, 20, 10).difference(shapely.box(11, 7, 19, 10))
+    spacing = 2.0
+    heights = np.array(forced_heights(region, 0.0, spacing, band))
+    assert np.any(np.abs(heights - 6.0) < 0.01) and np.all(np.abs(heights - 6.0) > 1e-4)
+    assert np.all(np.diff(heights) > 0) and np.all(np.diff(heights) <= spacing + 1e-9)
+    assert heights[0] - 0.0 <= 0.5 * spacing + 1e-9 and 10.0 - heights[-1] <= 0.5 * spacing + 1e-9
+    edges = _exposed_edges(region, spacing, band)
+    assert edges and abs(math.sin(edges[0][0])) < 1e-9 and edges[0][1] == pytest.approx(10.0)
+    # nothing exposed: ceil(d / w) lines, the outer ones w/2 inside the extremes
+    free = np.array(forced_heights(region, 0.0, spacing, None))
+    np.testing.assert_allclose(free, [1, 3, 5, 7, 9])
+    # the candidate built on that grid tiles the region with monotone cells and its lanes
+    # sweep the notch band
+    cands = grid_decompositions(region, spacing, exposed=band)
+    forced = [c for c in cands if 6.0 - 2e-3 in [round(h, 9) for h in c[0].lane_heights]]
+    assert forced
+    for cells in forced:
+        assert union_matches([c.polygon for c in cells], region)
+        assert all(is_monotone(c.polygon, c.sweep_angle, tol=MONOTONE_TOL) for c in cells)
+        lines = [
+            LineString(
+                route_from_lanes(
+                    c.polygon,
+                    c.sweep_angle,
+                    sweep_lanes(c.polygon, c.sweep_angle, spacing, None, c.lane_heights),
+                    0,
+                    spacing,
+                ).points
+            )
+            for c in cells
+        ]
+        swept = shapely.union_all([ln.buffer(0.5 * spacing) for ln in lines])
+        strip = shapely.box(10, 6, 20, 7)
+        assert swept.intersection(strip).area / strip.area > 0.99

@@ -360,7 +360,8 @@ def plan_mission(
             angle = best_single_angle(piece, w)
             options.append(("sweep", sweep_decomposition(piece, w, exposed, True, angle)))
             options.append(("bcd", sweep_decomposition(piece, w, exposed, False, angle)))
-            options.extend(("grid", cand) for cand in grid_decompositions(piece, w))
+            grids = grid_decompositions(piece, w, exposed=exposed)
+            options.extend(("grid", cand) for cand in grids)
         best = None
         for name, cand in options:
             if cand is None:

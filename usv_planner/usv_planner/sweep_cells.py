@@ -24,7 +24,7 @@ import shapely.affinity
 from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
 
-from usv_planner.lanes import NotMonotoneError, lane_count, sweep_lanes
+from usv_planner.lanes import EDGE_INSET, NotMonotoneError, _is_exposed, lane_count, sweep_lanes
 from usv_planner.sweep import best_monotone_direction, exterior_xy, is_monotone
 
 #: m a lane-normal backtrack allowed in a merged cell: the slabs are cut 0.1 mm either side of
@@ -33,6 +33,7 @@ MONOTONE_TOL = 1e-3
 MAX_SWEEP_CELLS = 40
 GRID_PHASES = 8  # offsets of the line grid tried per angle (grid_scan)
 GRID_TRIES = 4  # grids with the fewest lane segments built as candidate decompositions
+EXPOSED_EDGE_ANGLES = 2  # directions of the longest exposed edges tried as grid angles
 
 
 @dataclass(frozen=True)
@@ -304,8 +305,97 @@ def grid_scan(
     return out
 
 
+def _exposed_edges(region: Polygon, spacing: float, exposed) -> list[tuple[float, float, float]]:
+    """Edges of ``region`` whose outside band (w/2 wide) is mostly ``exposed`` (to be swept
+    beyond the region: land or a dead zone there): (direction rad [0, pi), length m,
+    exposed band area m^2), longest first."""
+    if exposed is None or exposed.is_empty:
+        return []
+    region = orient(region, 1.0)  # interior on the left of every ring's edges
+    rings = [np.asarray(r.coords)[:, :2] for r in [region.exterior, *region.interiors]]
+    a = np.concatenate([r[:-1] for r in rings])
+    b = np.concatenate([r[1:] for r in rings])
+    length = np.hypot(*(b - a).T)
+    keep = length > 0.1 * spacing
+    a, b, length = a[keep], b[keep], length[keep]
+    if len(a) == 0:
+        return []
+    # single-sided buffer with a negative distance: the band on the right, outside the region
+    bands = shapely.buffer(
+        shapely.linestrings(np.stack([a, b], 1)), -0.5 * spacing, single_sided=True
+    )
+    area = shapely.area(shapely.intersection(bands, exposed))
+    hit = area > 0.5 * 0.5 * spacing * length  # at least half the band is exposed
+    d = b - a
+    direction = np.arctan2(d[:, 1], d[:, 0]) % math.pi
+    out = [
+        (float(t), float(n), float(x))
+        for t, n, x, h in zip(direction, length, area, hit, strict=True)
+        if h
+    ]
+    return sorted(out, key=lambda e: -e[1])
+
+
+def forced_heights(
+    region: Polygon, angle: float, spacing: float, exposed, edges=None
+) -> tuple[float, ...]:
+    """Sweep-frame heights (m) of one line grid over ``region`` at ``angle`` that sweeps the
+    bands the region leaves exposed: a line just inside every exposed edge parallel to the
+    lanes (beside a net or a dock), at an exposed extreme the extreme itself, at a free one
+    w/2 inside it, and between consecutive such heights evenly spaced lines at <= w (the
+    lane placement of ``lanes.sweep_lanes``, for the whole region at once)."""
+    local = orient(_rotate(region, -angle), 1.0)
+    _, ymin, _, ymax = local.bounds
+    half = 0.5 * spacing
+    inset = 2.0 * EDGE_INSET
+    has_exposed = exposed is not None and not exposed.is_empty
+    lo_exp = has_exposed and _is_exposed(local, exposed, angle, ymin, ymin + half, half)
+    hi_exp = has_exposed and _is_exposed(local, exposed, angle, ymax - half, ymax, half)
+    lo = ymin + (inset if lo_exp else half)
+    hi = ymax - (inset if hi_exp else half)
+    if hi - lo <= inset:
+        return (0.5 * (ymin + ymax),)
+    forced = []
+    edges = _exposed_edges(region, spacing, exposed) if edges is None else edges
+    if any(abs(math.sin(t - angle)) < 1e-6 for t, _, _ in edges):
+        rings = [np.asarray(r.coords)[:, :2] for r in [local.exterior, *local.interiors]]
+        for ring in rings:
+            for p, q in zip(ring[:-1], ring[1:], strict=True):
+                dx, dy = q - p
+                if abs(dy) > 1e-6 * max(abs(dx), 1e-12) or abs(dx) <= 0.1 * spacing:
+                    continue
+                # interior on the left: above a +x edge, below a -x edge
+                y = p[1] + (inset if dx > 0 else -inset)
+                band = shapely.box(min(p[0], q[0]), p[1] - half, max(p[0], q[0]), p[1])
+                if dx < 0:
+                    band = shapely.box(min(p[0], q[0]), p[1], max(p[0], q[0]), p[1] + half)
+                band = _rotate(band, angle)
+                if band.intersection(exposed).area > 0.5 * band.area and lo < y < hi:
+                    forced.append(float(y))
+    breaks = sorted({round(v, 9) for v in [lo, *forced, hi]})
+    parts = []
+    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+        k = lane_count(b - a, spacing)
+        parts.append(np.linspace(a, b, max(k, 2)))
+    return tuple(float(y) for y in np.unique(np.round(np.concatenate(parts), 9)))
+
+
+def _grid_candidate(
+    region: Polygon, angle: float, heights: tuple[float, ...], spacing: float, cells_at: dict
+) -> list[SweepCell] | None:
+    """The region's boustrophedon cells at ``angle`` merged while monotone, on one grid."""
+    if angle not in cells_at:
+        cells = boustrophedon_cells(region, angle)
+        cells_at[angle] = cells if len(cells) <= MAX_SWEEP_CELLS else None
+    cells = cells_at[angle]
+    if cells is None:
+        return None
+    merged = merge_monotone(cells, angle, spacing, heights=heights)
+    return [SweepCell(c, angle % math.pi, _altitude(c, angle), heights) for c in merged]
+
+
 def grid_decompositions(
-    region: Polygon, lane_spacing: float, tries: int = GRID_TRIES
+    region: Polygon, lane_spacing: float, tries: int = GRID_TRIES, exposed=None
 ) -> list[list[SweepCell]]:
     """Single-angle sweeps as cells, one candidate per line grid: the ``tries`` grids of
     ``grid_scan`` with the fewest lane segments (distinct angles first). Each candidate is
@@ -323,15 +413,24 @@ def grid_decompositions(
     cells_at: dict[float, list[Polygon] | None] = {}
     out = []
     for _, angle, y0 in picked:
-        if angle not in cells_at:
-            cells = boustrophedon_cells(region, angle)
-            cells_at[angle] = cells if len(cells) <= MAX_SWEEP_CELLS else None
-        cells = cells_at[angle]
-        if cells is None:
-            continue
         _, ymin, _, ymax = _rotate(region, -angle).bounds
         n = max(1, math.ceil((ymax - ymin) / lane_spacing - 1e-9))
         heights = tuple(float(y0 + lane_spacing * k) for k in range(n))
-        merged = merge_monotone(cells, angle, lane_spacing, heights=heights)
-        out.append([SweepCell(c, angle % math.pi, _altitude(c, angle), heights) for c in merged])
+        cand = _grid_candidate(region, angle, heights, lane_spacing, cells_at)
+        if cand is not None:
+            out.append(cand)
+    # grids that sweep the exposed bands: at the best angles and along the longest exposed
+    # edges (a net or dock edge parallel to the lanes gets a lane beside it)
+    edges = _exposed_edges(region, lane_spacing, exposed)
+    angles = [p[1] for p in picked[:2]]
+    for t, _, _ in edges:
+        if all(abs(math.sin(t - a)) > 1e-6 for a in angles):
+            angles.append(t)
+        if len(angles) >= 2 + EXPOSED_EDGE_ANGLES:
+            break
+    for angle in angles:
+        heights = forced_heights(region, angle, lane_spacing, exposed, edges)
+        cand = _grid_candidate(region, angle, heights, lane_spacing, cells_at)
+        if cand is not None:
+            out.append(cand)
     return out
