@@ -34,6 +34,14 @@ SPAN_TOLERANCE = 1e-3  # m, see lane_count
 EXPOSED_MIN_AREA = 1.0
 
 
+#: An excursion is made where the boundary beyond a lane end reaches farther than this many
+#: lane spacings from it. Measured on the scenarios: 0.5 (just outside the end's w/2 disc)
+#: sweeps 0.998-1.0 of every plan but lengthens paths by 4-8 %; 1.0 keeps the same turns,
+#: >= 0.997 swept and about half that extra length; without excursions 08_big_lake and
+#: paper_lake each need a turn more (their single-grid candidates sweep < 0.993).
+EXCURSION_REACH = 1.0
+
+
 class NotMonotoneError(ValueError):
     """A lane crosses the cell in more than one segment (the cell is not sweep-monotone)."""
 
@@ -261,8 +269,8 @@ def _turn(ring: np.ndarray, boundary: LineString, p: np.ndarray, q: np.ndarray) 
 def _outward_reach(chain: np.ndarray, out: float, reach: float) -> np.ndarray:
     """The excursion along ``chain`` (sweep frame; chain[0] a lane end on the side ``out``,
     -1 left / +1 right): its points up to the last one beyond the lane end in the lane
-    direction, or none when every such point lies within ``reach`` (w/2) of the lane end (its
-    end disc sweeps them)."""
+    direction, or none when every such point lies within ``reach`` (m) of the lane end (the
+    lane end's disc and its neighbours' bands sweep them, up to small crescents)."""
     beyond = (chain[1:, 0] - chain[0, 0]) * out > 1e-6
     if not np.any(beyond):
         return chain[:0]
@@ -320,7 +328,8 @@ def lane_end_excursions(
     consecutive lanes on the side where no turn joins them bulges beyond both ends: the
     crescent there lies farther than w/2 from either lane. An *excursion* sweeps it: from the
     lane end along the cell boundary to the height half-way to the next lane (and, beyond a
-    straight extreme lane, along the cap), ending at the last point beyond the lane end.
+    straight extreme lane, along the cap), ending at the last point beyond the lane end; made
+    where that boundary reaches farther than ``EXCURSION_REACH`` x w from the lane end.
 
     ``ring``: the cell boundary, ``lanes``: its lanes bottom to top (sweep frame);
     ``gap_side[i]``: 0 (left) or 1 (right), the side where lanes i and i+1 are not joined.
@@ -332,7 +341,7 @@ def lane_end_excursions(
     if n == 0:
         return out
     boundary = LineString(ring)
-    reach = 0.5 * spacing
+    reach = EXCURSION_REACH * spacing
     ends = [(lane[0], lane[-1]) for lane in lanes]
     for i in range(n - 1):
         side = gap_side[i]
