@@ -17,9 +17,10 @@ from usv_planner.lanes import CORNERS, cell_route, route_from_lanes, sweep_lanes
 from usv_planner.sweep import is_monotone
 from usv_planner.sweep_cells import (
     MONOTONE_TOL,
-    _exposed_edges,
     _rotate,
+    exposed_edges,
     forced_heights,
+    forced_scan,
     grid_decompositions,
     grid_scan,
 )
@@ -64,12 +65,16 @@ def test_grid_scan_counts_the_segments_a_line_grid_cuts(poly, spacing, hole):
 
 
 @settings(max_examples=20, deadline=None)
-@given(simple_polygons(max_n=12), st.floats(0.8, 3.0), st.booleans())
-def test_grid_candidates_tile_the_region_with_monotone_cells_on_one_grid(poly, spacing, hole):
+@given(simple_polygons(max_n=12), st.floats(0.8, 3.0), st.booleans(), st.booleans())
+def test_grid_candidates_tile_the_region_with_monotone_cells_on_one_grid(
+    poly, spacing, hole, shore
+):
     if hole:
         poly = _holed(poly, 0.3 * math.sqrt(poly.area))
-    candidates = grid_decompositions(poly, spacing)
-    assert candidates
+    # ``shore``: land all round, so the exposed-band grids are built too
+    exposed = poly.buffer(0.5 * spacing).difference(poly) if shore else None
+    candidates = grid_decompositions(poly, spacing, exposed=exposed)
+    assert len(candidates) >= 1 + bool(shore)
     for cells in candidates:
         assert union_matches([c.polygon for c in cells], poly, rtol=1e-6)
         angles = {round(c.sweep_angle, 12) for c in cells}
@@ -152,8 +157,12 @@ def test_forced_grid_runs_a_lane_beside_an_exposed_edge_parallel_to_the_lanes():
     assert np.any(np.abs(heights - 6.0) < 0.01) and np.all(np.abs(heights - 6.0) > 1e-4)
     assert np.all(np.diff(heights) > 0) and np.all(np.diff(heights) <= spacing + 1e-9)
     assert heights[0] - 0.0 <= 0.5 * spacing + 1e-9 and 10.0 - heights[-1] <= 0.5 * spacing + 1e-9
-    edges = _exposed_edges(region, spacing, band)
-    assert edges and abs(math.sin(edges[0][0])) < 1e-9 and edges[0][1] == pytest.approx(10.0)
+    edges = exposed_edges(region, spacing, band)
+    assert edges and abs(math.sin(edges[0].direction)) < 1e-9
+    assert edges[0].length == pytest.approx(10.0)
+    # the scan counts the segments that grid cuts
+    scan = dict((a, c) for c, a in forced_scan(region, spacing, band, edges))
+    assert scan[0.0] == _segments(region, 0.0, heights)
     # nothing exposed: ceil(d / w) lines, the outer ones w/2 inside the extremes
     free = np.array(forced_heights(region, 0.0, spacing, None))
     np.testing.assert_allclose(free, [1, 3, 5, 7, 9])

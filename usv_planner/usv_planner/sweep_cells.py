@@ -33,7 +33,6 @@ MONOTONE_TOL = 1e-3
 MAX_SWEEP_CELLS = 40
 GRID_PHASES = 8  # offsets of the line grid tried per angle (grid_scan)
 GRID_TRIES = 4  # grids with the fewest lane segments built as candidate decompositions
-EXPOSED_EDGE_ANGLES = 2  # directions of the longest exposed edges tried as grid angles
 
 
 @dataclass(frozen=True)
@@ -305,10 +304,20 @@ def grid_scan(
     return out
 
 
-def _exposed_edges(region: Polygon, spacing: float, exposed) -> list[tuple[float, float, float]]:
-    """Edges of ``region`` whose outside band (w/2 wide) is mostly ``exposed`` (to be swept
-    beyond the region: land or a dead zone there): (direction rad [0, pi), length m,
-    exposed band area m^2), longest first."""
+@dataclass(frozen=True)
+class ExposedEdge:
+    """An edge of a region whose outside band (w/2 wide) is mostly exposed: to be swept beyond
+    the region (land or a dead zone there). Map frame; the region's interior is on the left
+    of a -> b."""
+
+    a: np.ndarray
+    b: np.ndarray
+    direction: float  # rad, [0, pi)
+    length: float  # m
+
+
+def exposed_edges(region: Polygon, spacing: float, exposed) -> list[ExposedEdge]:
+    """The exposed edges of ``region`` (longer than w/10), longest first."""
     if exposed is None or exposed.is_empty:
         return []
     region = orient(region, 1.0)  # interior on the left of every ring's edges
@@ -321,23 +330,43 @@ def _exposed_edges(region: Polygon, spacing: float, exposed) -> list[tuple[float
     if len(a) == 0:
         return []
     # single-sided buffer with a negative distance: the band on the right, outside the region
-    bands = shapely.buffer(
-        shapely.linestrings(np.stack([a, b], 1)), -0.5 * spacing, single_sided=True
-    )
+    lines = shapely.linestrings(np.stack([a, b], 1))
+    bands = shapely.buffer(lines, -0.5 * spacing, single_sided=True)
     area = shapely.area(shapely.intersection(bands, exposed))
-    hit = area > 0.5 * 0.5 * spacing * length  # at least half the band is exposed
+    hit = np.flatnonzero(area > 0.5 * 0.5 * spacing * length)  # half the band exposed
     d = b - a
     direction = np.arctan2(d[:, 1], d[:, 0]) % math.pi
-    out = [
-        (float(t), float(n), float(x))
-        for t, n, x, h in zip(direction, length, area, hit, strict=True)
-        if h
+    out = [ExposedEdge(a[k], b[k], float(direction[k]), float(length[k])) for k in hit]
+    return sorted(out, key=lambda e: -e.length)
+
+
+def _fill(breaks: list[float], spacing: float) -> np.ndarray:
+    """Lines at every break height and evenly spaced at <= w between consecutive breaks."""
+    breaks = sorted({round(v, 9) for v in breaks})
+    if len(breaks) == 1:
+        return np.array(breaks)
+    parts = [
+        np.linspace(a, b, max(lane_count(b - a, spacing), 2))
+        for a, b in zip(breaks[:-1], breaks[1:], strict=True)
     ]
-    return sorted(out, key=lambda e: -e[1])
+    return np.unique(np.round(np.concatenate(parts), 9))
+
+
+def _edge_heights(edges: list[ExposedEdge], angle: float) -> list[float]:
+    """Sweep-frame heights (m) of lanes just inside the exposed edges parallel to ``angle``."""
+    t = np.array([math.cos(angle), math.sin(angle)])
+    n = np.array([-math.sin(angle), math.cos(angle)])
+    inset = 2.0 * EDGE_INSET
+    out = []
+    for e in edges:
+        if abs(math.sin(e.direction - angle)) < 1e-6:
+            # interior on the left: above an edge running along +t, below one along -t
+            out.append(float(e.a @ n) + (inset if (e.b - e.a) @ t > 0 else -inset))
+    return out
 
 
 def forced_heights(
-    region: Polygon, angle: float, spacing: float, exposed, edges=None
+    region: Polygon, angle: float, spacing: float, exposed, edges: list[ExposedEdge] | None = None
 ) -> tuple[float, ...]:
     """Sweep-frame heights (m) of one line grid over ``region`` at ``angle`` that sweeps the
     bands the region leaves exposed: a line just inside every exposed edge parallel to the
@@ -355,29 +384,44 @@ def forced_heights(
     hi = ymax - (inset if hi_exp else half)
     if hi - lo <= inset:
         return (0.5 * (ymin + ymax),)
-    forced = []
-    edges = _exposed_edges(region, spacing, exposed) if edges is None else edges
-    if any(abs(math.sin(t - angle)) < 1e-6 for t, _, _ in edges):
-        rings = [np.asarray(r.coords)[:, :2] for r in [local.exterior, *local.interiors]]
-        for ring in rings:
-            for p, q in zip(ring[:-1], ring[1:], strict=True):
-                dx, dy = q - p
-                if abs(dy) > 1e-6 * max(abs(dx), 1e-12) or abs(dx) <= 0.1 * spacing:
-                    continue
-                # interior on the left: above a +x edge, below a -x edge
-                y = p[1] + (inset if dx > 0 else -inset)
-                band = shapely.box(min(p[0], q[0]), p[1] - half, max(p[0], q[0]), p[1])
-                if dx < 0:
-                    band = shapely.box(min(p[0], q[0]), p[1], max(p[0], q[0]), p[1] + half)
-                band = _rotate(band, angle)
-                if band.intersection(exposed).area > 0.5 * band.area and lo < y < hi:
-                    forced.append(float(y))
-    breaks = sorted({round(v, 9) for v in [lo, *forced, hi]})
-    parts = []
-    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
-        k = lane_count(b - a, spacing)
-        parts.append(np.linspace(a, b, max(k, 2)))
-    return tuple(float(y) for y in np.unique(np.round(np.concatenate(parts), 9)))
+    edges = exposed_edges(region, spacing, exposed) if edges is None else edges
+    forced = [y for y in _edge_heights(edges, angle) if lo < y < hi]
+    return tuple(float(y) for y in _fill([lo, *forced, hi], spacing))
+
+
+def forced_scan(
+    region: Polygon, spacing: float, exposed, edges: list[ExposedEdge]
+) -> list[tuple[int, float]]:
+    """(lane segments, angle rad) of the ``forced_heights`` grids at every candidate angle,
+    fewest first (ties: larger angle). A scan: an extreme counts as exposed when a vertex
+    within w/2 of it lies within w/2 of ``exposed`` (the grid built afterwards uses the exact
+    test), and segments are half the crossings with the boundary."""
+    rings = [np.asarray(r.coords)[:, :2] for r in [region.exterior, *region.interiors]]
+    a = np.concatenate([r[:-1] for r in rings])
+    b = np.concatenate([r[1:] for r in rings])
+    half = 0.5 * spacing
+    inset = 2.0 * EDGE_INSET
+    if exposed is not None and not exposed.is_empty:
+        near = shapely.distance(shapely.points(a), exposed) < half
+    else:
+        near = np.zeros(len(a), bool)
+    out = []
+    for angle in _candidate_angles(region):
+        angle = float(angle)
+        nx, ny = -math.sin(angle), math.cos(angle)
+        ya, yb = a[:, 0] * nx + a[:, 1] * ny, b[:, 0] * nx + b[:, 1] * ny
+        ymin, ymax = float(ya.min()), float(ya.max())
+        lo = ymin + (inset if np.any(near & (ya <= ymin + half)) else half)
+        hi = ymax - (inset if np.any(near & (ya >= ymax - half)) else half)
+        if hi - lo <= inset:
+            ys = np.array([0.5 * (ymin + ymax)])
+        else:
+            forced = [y for y in _edge_heights(edges, angle) if lo < y < hi]
+            ys = _fill([lo, *forced, hi], spacing)
+        crossings = (ya[:, None] < ys[None]) != (yb[:, None] < ys[None])
+        out.append((int(crossings.sum()) // 2, angle))
+    out.sort(key=lambda t: (t[0], -t[1]))
+    return out
 
 
 def _grid_candidate(
@@ -394,41 +438,40 @@ def _grid_candidate(
     return [SweepCell(c, angle % math.pi, _altitude(c, angle), heights) for c in merged]
 
 
+def _distinct_angles(scans, count: int) -> list:
+    picked: list = []
+    for scan in scans:
+        if all(abs(scan[1] - p[1]) > 1e-9 for p in picked):
+            picked.append(scan)
+        if len(picked) >= count:
+            break
+    return picked
+
+
 def grid_decompositions(
     region: Polygon, lane_spacing: float, tries: int = GRID_TRIES, exposed=None
 ) -> list[list[SweepCell]]:
-    """Single-angle sweeps as cells, one candidate per line grid: the ``tries`` grids of
-    ``grid_scan`` with the fewest lane segments (distinct angles first). Each candidate is
-    the region's boustrophedon cells at the grid's angle, merged while monotone (and the grid
+    """Single-angle sweeps as cells, one candidate per line grid. Each candidate is the
+    region's boustrophedon cells at the grid's angle, merged while monotone (and the grid
     lanes do not grow), every cell keeping that angle and the one grid, so a lane interrupted
-    by a hole or notch is split there and nowhere else. Grids whose sweep makes more than
-    ``MAX_SWEEP_CELLS`` cells are skipped (a meandering region: no match for Keil + MSA)."""
-    scans = grid_scan(region, lane_spacing)
-    picked: list[tuple[int, float, float]] = []
-    for scan in scans:  # distinct angles first, then second offsets of the best angles
-        if all(abs(scan[1] - p[1]) > 1e-9 for p in picked):
-            picked.append(scan)
-        if len(picked) >= tries:
-            break
+    by a hole or notch is split there and nowhere else. The grids: the ``tries`` of
+    ``grid_scan`` with the fewest lane segments (distinct angles), and the ``tries`` of
+    ``forced_scan`` (grids that also sweep the bands ``exposed`` beyond the region). Grids
+    whose sweep makes more than ``MAX_SWEEP_CELLS`` cells are skipped (a meandering region:
+    no match for Keil + MSA)."""
     cells_at: dict[float, list[Polygon] | None] = {}
     out = []
-    for _, angle, y0 in picked:
+    for _, angle, y0 in _distinct_angles(grid_scan(region, lane_spacing), tries):
         _, ymin, _, ymax = _rotate(region, -angle).bounds
         n = max(1, math.ceil((ymax - ymin) / lane_spacing - 1e-9))
         heights = tuple(float(y0 + lane_spacing * k) for k in range(n))
         cand = _grid_candidate(region, angle, heights, lane_spacing, cells_at)
         if cand is not None:
             out.append(cand)
-    # grids that sweep the exposed bands: at the best angles and along the longest exposed
-    # edges (a net or dock edge parallel to the lanes gets a lane beside it)
-    edges = _exposed_edges(region, lane_spacing, exposed)
-    angles = [p[1] for p in picked[:2]]
-    for t, _, _ in edges:
-        if all(abs(math.sin(t - a)) > 1e-6 for a in angles):
-            angles.append(t)
-        if len(angles) >= 2 + EXPOSED_EDGE_ANGLES:
-            break
-    for angle in angles:
+    if exposed is None or exposed.is_empty:
+        return out
+    edges = exposed_edges(region, lane_spacing, exposed)
+    for _, angle in _distinct_angles(forced_scan(region, lane_spacing, exposed, edges), tries):
         heights = forced_heights(region, angle, lane_spacing, exposed, edges)
         cand = _grid_candidate(region, angle, heights, lane_spacing, cells_at)
         if cand is not None:
