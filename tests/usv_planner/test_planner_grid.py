@@ -17,12 +17,15 @@ from usv_planner.lanes import CORNERS, cell_route, route_from_lanes, sweep_lanes
 from usv_planner.sweep import is_monotone
 from usv_planner.sweep_cells import (
     MONOTONE_TOL,
+    _candidate_angles,
     _rotate,
+    best_single_angle,
     exposed_edges,
     forced_heights,
     forced_scan,
     grid_decompositions,
     grid_scan,
+    survey_lines,
 )
 
 # a square with a square hole: lanes of one grid are split at the hole and nowhere else
@@ -189,3 +192,13 @@ def test_forced_grid_runs_a_lane_beside_an_exposed_edge_parallel_to_the_lanes():
         swept = shapely.union_all([ln.buffer(0.5 * spacing) for ln in lines])
         strip = shapely.box(10, 6, 20, 7)
         assert swept.intersection(strip).area / strip.area > 0.99
+
+
+@settings(max_examples=8, deadline=None)
+@given(simple_polygons(max_n=10), st.floats(0.8, 3.0))
+def test_best_single_angle_has_the_fewest_survey_segments(poly, spacing):
+    def segments(angle: float) -> int:
+        return sum(len(line) for line in survey_lines(poly, angle, spacing))
+
+    best = segments(best_single_angle(poly, spacing))
+    assert best == min(segments(float(a)) for a in _candidate_angles(poly))

@@ -73,6 +73,10 @@ def survey_heights(poly: Polygon, angle: float, spacing: float) -> np.ndarray:
     """Sweep-frame heights (m) of a single-angle sweep's lines: ceil(d / w) + 1 lines from
     1 mm inside the lowest to 1 mm inside the highest point of ``poly``."""
     _, ymin, _, ymax = _rotate(poly, -angle).bounds
+    return _survey_ys(ymin, ymax, spacing)
+
+
+def _survey_ys(ymin: float, ymax: float, spacing: float) -> np.ndarray:
     n = lane_count(ymax - ymin - 2e-3, spacing)
     return np.array([0.5 * (ymin + ymax)]) if n == 1 else np.linspace(ymin + 1e-3, ymax - 1e-3, n)
 
@@ -106,28 +110,23 @@ def survey_lines(poly: Polygon, angle: float, spacing: float) -> list[list[np.nd
 
 
 def best_single_angle(poly: Polygon, spacing: float) -> float:
-    """The angle (rad, [0, pi)) whose single-angle sweep has the fewest lane segments (ties:
-    the larger angle), over 1-degree steps and every edge direction."""
+    """The angle (rad, [0, pi)) whose single-angle sweep (``survey_heights``) has the fewest
+    lane segments (ties: the larger angle), over 1-degree steps and every edge direction. A
+    line's segments are half its crossings with the boundary (vectorised)."""
+    rings = [np.asarray(r.coords)[:, :2] for r in [poly.exterior, *poly.interiors]]
+    a = np.concatenate([r[:-1] for r in rings])
+    b = np.concatenate([r[1:] for r in rings])
     best = None
     for angle in _candidate_angles(poly):
-        local = _rotate(poly, -float(angle))
-        minx, _, maxx, _ = local.bounds
-        ys = survey_heights(poly, float(angle), spacing)
-        n = len(ys)
-        lines = shapely.linestrings(
-            np.stack(
-                [
-                    np.column_stack([np.full(n, minx - 1), ys]),
-                    np.column_stack([np.full(n, maxx + 1), ys]),
-                ],
-                1,
-            )
-        )
-        parts = shapely.get_parts(shapely.intersection(lines, local))
-        count = int(np.count_nonzero(shapely.length(parts) > 1e-6))
-        key = (count, -float(angle))
+        angle = float(angle)
+        nx, ny = -math.sin(angle), math.cos(angle)
+        ya, yb = a[:, 0] * nx + a[:, 1] * ny, b[:, 0] * nx + b[:, 1] * ny
+        ymin, ymax = float(ya.min()), float(ya.max())
+        ys = _survey_ys(ymin, ymax, spacing)
+        count = int(((ya[:, None] < ys) != (yb[:, None] < ys)).sum()) // 2
+        key = (count, -angle)
         if best is None or key < best[0]:
-            best = (key, float(angle))
+            best = (key, angle)
     return best[1]
 
 
