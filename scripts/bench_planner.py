@@ -9,6 +9,12 @@ decomposition, per-cell best angle); and the tour heuristic's gap to the exact o
 same cells (exact DP forced up to 16 cells); then the heuristic's gap on random instances of
 10-16 cells; then "stress" lines: a region with 15 island holes
 and one with 40 reflex vertices. Run once (2-core machine); it takes about a minute.
+
+Turns compare like for like only at like coverage: every line reports each planner's swept
+fraction, and the summary names the scenarios where the survey baseline sweeps less than the
+0.99 target (on the paper lake 0.949: it leaves the crescents between line ends on sides
+oblique to its lines and the bands beside the nets, which the planner's lane-end excursions
+and lanes beside exposed edges sweep).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from usv_planner.baselines import bcd_plan, survey_plan
 from usv_planner.mission import MissionError, load_mission
 from usv_planner.tour import solve_exact, solve_heuristic
 
+SWEPT_TARGET = 0.99  # the planner's swept-fraction target (issue 3)
 KEYS = (
     "turns",
     "length_m",
@@ -175,6 +182,7 @@ def main(argv: list[str]) -> int:
         print(f"bench_planner: no *.geojson in {argv[0]}", file=sys.stderr)
         return 2
     totals = {"ours": 0, "survey": 0, "bcd": 0}
+    all_hold, under = True, []  # under: scenarios where the survey sweeps < the 0.99 target
     for path in files:
         try:
             line = scenario_line(path)
@@ -184,8 +192,17 @@ def main(argv: list[str]) -> int:
         totals["ours"] += line["turns"]
         totals["survey"] += line["baseline_survey"]["turns"]
         totals["bcd"] += line["baseline_bcd"]["turns"]
+        all_hold &= line["fewer_or_equal_turns"]
+        if line["baseline_survey"]["swept_fraction"] < SWEPT_TARGET:
+            under.append(path.stem)
         print(json.dumps(line), flush=True)
-    print(json.dumps({"summary": "turn totals", **totals}), flush=True)
+    summary = {
+        "summary": "turn totals",
+        **totals,
+        "every_scenario_fewer_or_equal": all_hold,
+        "survey_swept_below_target": under,
+    }
+    print(json.dumps(summary), flush=True)
     for line in tour_gap_lines():
         print(json.dumps(line), flush=True)
     with tempfile.TemporaryDirectory() as tmp:
