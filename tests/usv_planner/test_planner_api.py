@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
+import shapely.errors
 from planner_helpers import mission_doc, rect, write
 from shapely.geometry import LineString, Point
 from support.nodes import MISSIONS
 from usv_planner.api import PlanningError, plan_mission, swept_fraction
+from usv_planner.baselines import bcd_plan, survey_plan
 from usv_planner.mission import load_mission
 
 SCENARIOS = sorted(MISSIONS.glob("*.geojson"))
@@ -133,3 +136,27 @@ def test_target_covered_by_a_dead_zone_plans_an_empty_tour(tmp_path):
     assert plan.stats["cells"] == 0 and plan.stats["turns"] == 0
     assert plan.unreachable_targets == ()
     assert len(plan.path) >= 1 and plan.stats["swept_fraction"] == 1.0
+
+
+@pytest.mark.parametrize("name", ["paper_lake", "05_three_holes"])
+def test_fewer_or_equal_turns_than_both_baselines_at_the_swept_target(plans, name):
+    # the two lakes where the planner had more turns than the survey baseline before the
+    # single-grid candidates and excursions (bench_planner measures all scenarios)
+    plan = plans[name]
+    survey = survey_plan(plan.mission)
+    bcd = bcd_plan(plan.mission).stats
+    assert plan.stats["swept_fraction"] >= 0.99
+    assert plan.stats["turns"] <= min(survey["turns"], bcd["turns"])
+
+
+def test_an_alternative_failing_in_geos_leaves_keil_and_msa(tmp_path, monkeypatch):
+    import usv_planner.api as api
+
+    def broken(*_args, **_kwargs):
+        raise shapely.errors.GEOSException("TopologyException: side location conflict")
+
+    m = load_mission(write(tmp_path, mission_doc(dead_zones=[rect(-45, 0, -35, 25)])))
+    monkeypatch.setattr(api, "grid_decompositions", broken)
+    monkeypatch.setattr(api, "sweep_decomposition", broken)
+    plan = plan_mission(m)
+    assert plan.stats["decomposition"]["msa"] == 1 and plan.stats["swept_fraction"] >= 0.99

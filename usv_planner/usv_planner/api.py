@@ -357,21 +357,22 @@ def plan_mission(
         # fewer cells, then Keil + MSA).
         options = [("msa", decompose(piece, w))]
         if portfolio:
-            angle = best_single_angle(piece, w)
-            options.append(("sweep", sweep_decomposition(piece, w, exposed, True, angle)))
-            options.append(("bcd", sweep_decomposition(piece, w, exposed, False, angle)))
-            grids = grid_decompositions(piece, w, exposed=exposed)
-            options.extend(("grid", cand) for cand in grids)
+            options.extend(_alternatives(piece, w, exposed))
         best = None
         for name, cand in options:
             if cand is None:
                 continue
-            work = [wk for cell in cand for wk in _monotone_cells(cell, w, exposed)]
-            key = (sum(len(wk[3]) for wk in work), len(work))
-            if best is not None and key >= best[0]:
-                continue
-            if name != "msa" and _piece_coverage(work, piece, w, reach) < ALT_MIN_COVERAGE:
-                continue  # fewer lanes, but too much left unswept near this piece's edges
+            try:
+                work = [wk for cell in cand for wk in _monotone_cells(cell, w, exposed)]
+                key = (sum(len(wk[3]) for wk in work), len(work))
+                if best is not None and key >= best[0]:
+                    continue
+                if name != "msa" and _piece_coverage(work, piece, w, reach) < ALT_MIN_COVERAGE:
+                    continue  # fewer lanes, but too much left unswept near this piece's edges
+            except (shapely.errors.GEOSException, ValueError):
+                if name == "msa":
+                    raise
+                continue  # an alternative degenerate in floating point: Keil + MSA stands
             if best is None or key < best[0]:
                 best = (key, name, work)
         chosen[best[1]] += 1
@@ -488,6 +489,23 @@ def plan_mission(
         unreachable_targets=tuple(unreachable),
         lane_region=MultiPolygon(reachable) if reachable else Polygon(),
     )
+
+
+def _alternatives(piece: Polygon, spacing: float, exposed) -> list[tuple[str, list | None]]:
+    """The portfolio's alternatives to Keil + MSA for one piece (module doc, step 2). One
+    that fails on degenerate geometry (a GEOS error) is left out: Keil + MSA always stands."""
+    out: list[tuple[str, list | None]] = []
+    try:
+        angle = best_single_angle(piece, spacing)
+        out.append(("sweep", sweep_decomposition(piece, spacing, exposed, True, angle)))
+        out.append(("bcd", sweep_decomposition(piece, spacing, exposed, False, angle)))
+    except (shapely.errors.GEOSException, ValueError):
+        pass
+    try:
+        out.extend(("grid", c) for c in grid_decompositions(piece, spacing, exposed=exposed))
+    except (shapely.errors.GEOSException, ValueError):
+        pass
+    return out
 
 
 def _monotone_cells(cell, spacing: float, exposed) -> list[tuple[Polygon, float, float, list]]:
