@@ -3,18 +3,43 @@
 A bad configuration ends the process with a one-line error and exit code 2, not a traceback.
 A node may define ``on_shutdown()`` (e.g. the Teensy bridge sends neutral PWM); it is called
 once, after spinning stops and before the node is destroyed.
+
+The executor is rclpy's EventsExecutor where the installed rclpy has it (Jazzy 7.1.x ships it
+as ``rclpy.experimental``): its event queue and timers live in C++, so a message or a /clock
+tick costs a fraction of the Python wait-set executor's, which is what lets eight nodes run a
+simulation ten times faster than real time on two cores. ``USV_EXECUTOR=single`` selects the
+SingleThreadedExecutor (also the fallback on an rclpy without it).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from usv_common.ros.params import ConfigError
+
+#: Environment variable choosing the executor: "events" (default) or "single".
+EXECUTOR_ENV = "USV_EXECUTOR"
+
+
+def make_executor(context: rclpy.context.Context | None = None) -> Executor:
+    """The stack's executor (see the module docstring), on ``context`` (default: global)."""
+    choice = os.environ.get(EXECUTOR_ENV, "events").strip().lower()
+    if choice not in ("events", "single"):
+        raise ConfigError(f"{EXECUTOR_ENV} must be 'events' or 'single', got {choice!r}")
+    if choice == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -28,10 +53,13 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     node: Node | None = None
     code = 0
     try:
+        executor = make_executor()
         node = factory()
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        # spin_once in a loop, not spin(): the EventsExecutor's spin() stays in C++ and never
+        # lets Python run the SIGINT handler; each return here does.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.2)
     except ConfigError as exc:
         rclpy.logging.get_logger("usv").fatal(str(exc))
         code = 2
