@@ -5,7 +5,9 @@
 # k_i_psi N m/(rad s), k_d_psi N m s/rad.
 /**/path_follower:
   ros__parameters:
-    rate_hz: 50.0              # control rate (node clock: sim time with use_sim_time)
+    rate_hz: 25.0              # most control cycles per second (one per odometry message, 25 Hz)
+    watchdog_hz: 10.0          # node-clock cycles when no odometry comes (zero wrench, status)
+    status_rate_hz: 10.0       # follower/status, and at once on a change of state
     odom_timeout: 0.5          # s; older odometry -> zero wrench (STOPPED)
     max_position_std: 0.5      # m; a less certain position -> zero wrench (STOPPED)
     path_source: plan          # coverage/plan (usv_msgs/CoveragePlan); 'path' = coverage/path

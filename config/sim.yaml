@@ -11,8 +11,8 @@ simulator:
     max_steps_per_tick: 100     # cap per tick; when behind, the sim slows instead of bursting
     fast_batch_time: 0.1        # sim s per tick when real_time_factor <= 0 (= command latency)
     dt: 0.01                    # RK4 physics step (s); every rate below must divide 1/dt
-    clock_hz: 100.0             # /clock in sim time: 2 updates per period of a 50 Hz timer
-    ground_truth_hz: 50.0       # sim/ground_truth (nav_msgs/Odometry, map -> base_link)
+    clock_hz: 20.0              # /clock in sim time: the loop runs on data; clocks only time out
+    ground_truth_hz: 20.0       # sim/ground_truth (nav_msgs/Odometry, map -> base_link): evaluation
     enable_imu: true            # imu/data, 100 Hz (imu.rate_hz)
     enable_gps: true            # gps/fix, 10 Hz (gps.rate_hz)
     publish_no_fix: true        # outages: publish STATUS_NO_FIX fixes (false: publish nothing)

@@ -3,8 +3,8 @@
 
 In-process, no DDS: the planner's paper-lake plan (usv_planner.api.plan_mission_file), the
 simulator core (usv_sim.dynamics.HullSimulator, 0.01 s RK4 steps) and the control cores
-(PathFollower.update + ThrustAllocator.allocate at 50 Hz, forces held between cycles), with
-feedback from the TRUE state. Environments come from the simulator's own parameter files:
+(PathFollower.update + ThrustAllocator.allocate at the rate_hz of config/follower.yaml, forces
+held between cycles), with feedback from the TRUE state. Environments come from the simulator's own parameter files:
 "calm" = config/sim.yaml (its default disturbance: light chop, no wind), "wind" = sim.yaml
 overlaid with config/sim_wind.yaml (5 m/s wind, gusts, surface drift).
 
@@ -50,7 +50,7 @@ from usv_sim.dynamics import HullSimulator  # noqa: E402
 from usv_sim.environment import EnvironmentConfig  # noqa: E402
 
 MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
-CONTROL_HZ = 50.0
+SHIPPED = ROOT / "config" / "follower.yaml"  # the control rate the boat runs at (rate_hz)
 DT = 0.01
 HOLD_AFTER_DONE = 5.0  # s of station keeping checked at the end
 AT_HOME_TOLERANCE = 0.1  # m
@@ -83,7 +83,8 @@ def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> di
     sim = HullSimulator(environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0)
     follower = PathFollower(plan.path, gains)
     allocator = ThrustAllocator()
-    steps = int(round(1.0 / (CONTROL_HZ * DT)))
+    control_hz = float(node_params(SHIPPED, "path_follower")["rate_hz"])
+    steps = int(round(1.0 / (control_hz * DT)))
     nominal = follower.length / gains.eta
     track, legs, cycle_ns, cpu_ns = [], [], [], []
     done_at = None

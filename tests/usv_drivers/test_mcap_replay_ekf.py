@@ -102,7 +102,7 @@ def test_rosbags_bag_replays_into_ekf_like_live(tmp_path, node_process, ros_node
     assert ekf2.stop() == 0, out2
 
     common = sorted(set(live) & set(replayed))
-    assert len(live) > 100 and len(replayed) > 100, (len(live), len(replayed))
+    assert len(live) > 50 and len(replayed) > 50, (len(live), len(replayed))  # 3 s at 25 Hz
     # Most outputs fall on the same filter times (the EKF stamps odometry with its filter time).
     assert len(common) >= 0.8 * min(len(live), len(replayed)), (len(common), len(live))
     a = np.array([live[t] for t in common])

@@ -9,6 +9,7 @@ import re
 import time
 
 import pytest
+import yaml
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -111,9 +112,12 @@ def test_simulator_publishes_sensors_truth_and_clock(node_process, ros_node):
     ) == (pytest.approx(0.5))
     truth_dt = {round(seconds(b.header.stamp) - seconds(a.header.stamp), 9)
                 for a, b in zip(rec.truth, rec.truth[1:], strict=False)}  # fmt: skip
-    # 50 Hz; reliable, yet a test process that falls behind may lose some from its history.
-    assert all(abs(dt / 0.02 - round(dt / 0.02)) < 1e-6 for dt in truth_dt), truth_dt
-    assert min(truth_dt) == pytest.approx(0.02)
+    # At ground_truth_hz of sim.yaml; reliable, yet a test process that falls behind may lose
+    # some from its history.
+    period = 1.0 / yaml.safe_load((CONFIG / "sim.yaml").read_text())["simulator"][
+        "ros__parameters"]["ground_truth_hz"]
+    assert all(abs(dt / period - round(dt / period)) < 1e-6 for dt in truth_dt), truth_dt
+    assert min(truth_dt) == pytest.approx(period)
 
     # IMU: imu_link, gravity on +z, stamps on the 100 Hz grid of sim time.
     assert len(rec.imu) >= 250
@@ -142,7 +146,7 @@ def test_simulator_publishes_sensors_truth_and_clock(node_process, ros_node):
             assert math.hypot(float(x) - hx, float(y) - hy) < 0.1
     assert any(3.0 <= seconds(m.header.stamp) < 4.0 for m in rec.gps)
 
-    # /clock: 100 Hz sim, monotonic; the factor achieved is measured, not assumed.
+    # /clock: monotonic; the factor achieved is measured, not assumed.
     sims = [c[0] for c in rec.clock]
     assert all(b > a for a, b in zip(sims, sims[1:], strict=False))
     (s0, w0), (s1, w1) = rec.clock[len(rec.clock) // 4], rec.clock[-1]
@@ -161,6 +165,7 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
             "real_time_factor": 5.0,
             "enable_gps": False,
             "enable_imu": False,
+            "ground_truth_hz": 50.0,  # fine samples for the coasting check
             "wait_for_command_publisher": True,
             "use_sim_time": True,  # as a launch file may set everywhere: pacing is wall time
         },
@@ -290,7 +295,7 @@ def test_use_sim_time_nodes_behave_the_same_at_factor_1_and_10(node_process, ros
     in 2 s, at most one missing, not counting periods the test process slept through (its
     /clock stream jumps over the whole period: rcl then skips the tick, as it must; seen on this
     shared 2-core machine at factor 10, where a period is 10 ms wall). Measured: 19-20 ticks
-    at both factors, most on time, some one to six 10 ms clock quanta late. Hull driven by the
+    at both factors, most on time, some one or more clock quanta late. Hull driven by the
     commands: x at 2 s (about 1 m) within 25 cm (measured 0-9 cm, once 19.6 cm in a fresh-clone
     CI run): the first command's wall transport delay (1-20 ms on a loaded machine) is factor
     times more sim time at factor 10 (missions remove it with max_command_lead),

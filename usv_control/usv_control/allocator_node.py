@@ -3,7 +3,7 @@
 Each valid geometry_msgs/WrenchStamped (frame base_link; force.x, force.y, torque.z used)
 is allocated at once (usv_control.allocation: null space first, then direction-preserving
 scaling within the forward/reverse limits) and published as usv_msgs/ThrusterCommand in the
-thruster order of usv_common.vehicle. A wrench that is not finite or not in base_link gives zero
+thruster order of usv_common.vehicle, with the wrench's stamp (the node clock if unstamped). A wrench that is not finite or not in base_link gives zero
 thrust at once, and so does one stamped more than ``wrench_timeout`` away from now (an
 unstamped one is accepted); when no valid wrench has come for ``wrench_timeout`` (node clock,
 so sim time with ``use_sim_time``) a watchdog publishes zero thrust at ``watchdog_hz``.
@@ -78,9 +78,11 @@ class ThrustAllocatorNode(Node):
             else:
                 self.get_logger().warning(text)
 
-    def _publish(self, forces: np.ndarray) -> None:
+    def _publish(self, forces: np.ndarray, stamp=None) -> None:
+        """``stamp``: the wrench's (the command is for the time the wrench was computed for);
+        None (watchdog, rejections): the node clock."""
         msg = ThrusterCommand()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         msg.header.frame_id = frames.BASE_LINK
         msg.force = [float(f) for f in forces]
         self.pub.publish(msg)
@@ -116,7 +118,7 @@ class ThrustAllocatorNode(Node):
                 f"thrust saturated: delivering {100 * res.scale:.0f} % of the demanded wrench",
                 "info",
             )
-        self._publish(res.forces)
+        self._publish(res.forces, msg.header.stamp if stamp > 0.0 else None)
 
     def on_watchdog(self) -> None:
         now = self._now()

@@ -1,10 +1,14 @@
-"""ROS 2 node ``path_follower``: plan + odometry -> body wrench, at a fixed rate (sim time aware).
+"""ROS 2 node ``path_follower``: plan + odometry -> body wrench, on each odometry (sim time aware).
 
 Subscribes ``coverage/plan`` (usv_msgs/CoveragePlan, latched) or, with ``path_source: path``,
 ``coverage/path`` (nav_msgs/Path, latched), and ``odometry/filtered`` (nav_msgs/Odometry, pose
-in map, twist in base_link). Publishes ``cmd_wrench`` (geometry_msgs/WrenchStamped, base_link)
-and ``follower/status`` (usv_msgs/FollowerStatus) every cycle of a ``rate_hz`` timer on the
-node's clock, so with ``use_sim_time`` it runs on /clock.
+in map, twist in base_link). A control cycle runs on each odometry message (at most ``rate_hz``
+by the odometry stamps) and publishes ``cmd_wrench`` (geometry_msgs/WrenchStamped, base_link)
+stamped with the time it was computed for (the odometry stamp, or the node clock if later):
+no timer phase between the estimate and the command, and no dependence on how finely /clock
+ticks. ``follower/status`` (usv_msgs/FollowerStatus) follows at ``status_rate_hz`` and at once
+on every change of state or message. A ``watchdog_hz`` timer on the node clock runs the cycle
+when no odometry has come since its last tick, so the zero wrench and the status still flow.
 
 Zero wrench, with the reason in the status, when: no path yet (IDLE), the path is unusable
 (FAULT), no odometry yet, odometry older than ``odom_timeout`` (node clock), its position
@@ -25,6 +29,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
+from rclpy.time import Time
 from usv_common import frames, topics
 from usv_common.frames import quaternion_to_yaw
 from usv_common.ros.node import main_for
@@ -43,7 +48,18 @@ LOG_PERIOD = 2.0
 class FollowerNodeConfig(FollowerGains):
     """The follower's gains (FollowerGains) plus the node's own parameters."""
 
-    rate_hz: float = field(default=50.0, metadata={"doc": "control rate on the node clock, Hz"})
+    rate_hz: float = field(
+        default=25.0, metadata={"doc": "most control cycles per second, by odometry stamps, Hz"}
+    )
+    watchdog_hz: float = field(
+        default=10.0,
+        metadata={"doc": "node-clock check that cycles (zero wrench, status) without odometry, Hz"},
+    )
+    status_rate_hz: float = field(
+        default=10.0,
+        metadata={"doc": "follower/status rate (and at once on a change of state), Hz; "
+                         "at most rate_hz"},
+    )
     odom_timeout: float = field(
         default=0.5, metadata={"doc": "older odometry stops the boat (node clock), s"}
     )
@@ -63,6 +79,14 @@ class FollowerNodeConfig(FollowerGains):
         super().__post_init__()
         if not self.rate_hz > 0.0:
             raise ValueError(f"rate_hz must be > 0, got {self.rate_hz}")
+        if not 0.0 < self.watchdog_hz <= self.rate_hz:
+            raise ValueError(
+                f"watchdog_hz must be in (0, rate_hz = {self.rate_hz}], got {self.watchdog_hz}"
+            )
+        if not 0.0 < self.status_rate_hz <= self.rate_hz:
+            raise ValueError(
+                f"status_rate_hz must be in (0, rate_hz = {self.rate_hz}], got {self.status_rate_hz}"
+            )
         if not self.odom_timeout > 0.0:
             raise ValueError(f"odom_timeout must be > 0, got {self.odom_timeout}")
         if not self.max_position_std > 0.0:
@@ -102,6 +126,9 @@ class PathFollowerNode(Node):
         self.plan_key: tuple | None = None
         self.odom: _Odom | None = None
         self.last_state: FollowerState | None = None
+        self._last_cycle_stamp = -math.inf  # odometry stamp of the last odometry-driven cycle
+        self._odometry_cycles = 0  # since the last watchdog tick
+        self._last_status: tuple[float, tuple] | None = None  # (node clock s, what it said)
         self._last_log: dict[str, float] = {}
         if self.cfg.path_source == "plan":
             self.create_subscription(CoveragePlan, topics.COVERAGE_PLAN, self.on_plan, LATCHED)
@@ -112,9 +139,10 @@ class PathFollowerNode(Node):
         self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, COMMAND)
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
         self.status_pub = self.create_publisher(FollowerStatus, topics.FOLLOWER_STATUS, COMMAND)
-        self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self.on_timer)
+        self.create_timer(1.0 / self.cfg.watchdog_hz, self.on_watchdog)
         self.get_logger().info(
-            f"path_follower: {self.cfg.rate_hz:g} Hz, path from {source}, eta {self.cfg.eta:g} m/s,"
+            f"path_follower: on odometry (<= {self.cfg.rate_hz:g} Hz), path from {source}, "
+            f"eta {self.cfg.eta:g} m/s,"
             f" k_f {self.cfg.k_f:g}, corner radius {self.cfg.corner_radius:g} m"
         )
 
@@ -210,12 +238,23 @@ class PathFollowerNode(Node):
             yaw_rate=tw.angular.z,
             position_std=math.sqrt(max(var, 0.0)),
         )
+        if stamp - self._last_cycle_stamp >= 0.999 / self.cfg.rate_hz:
+            self._last_cycle_stamp = stamp
+            self._odometry_cycles += 1
+            self.control(self.odom.received)
 
     # ------------------------------------------------------------------ control cycle
-    def on_timer(self) -> None:
-        now = self._now()
-        out = self._cycle(now)
-        stamp = self.get_clock().now().to_msg()
+    def on_watchdog(self) -> None:
+        """Cycle on the node clock only when no odometry drove one since the last tick."""
+        if self._odometry_cycles == 0:
+            self.control(self._now())
+        self._odometry_cycles = 0
+
+    def control(self, now: float) -> None:
+        """One cycle at node-clock time ``now`` (s): wrench, status, logs."""
+        t = self._control_time(now)
+        out = self._cycle(now, t)
+        stamp = Time(nanoseconds=round(t * 1e9)).to_msg()
         wrench = WrenchStamped()
         wrench.header.stamp = stamp
         wrench.header.frame_id = frames.BASE_LINK
@@ -223,6 +262,24 @@ class PathFollowerNode(Node):
         wrench.wrench.force.y = float(out.wrench[1])
         wrench.wrench.torque.z = float(out.wrench[2])
         self.wrench_pub.publish(wrench)
+        self._log_transition(out)
+        if self._status_due(t, out):
+            self._publish_status(stamp, out)
+
+    def _status_due(self, now: float, out: FollowerOutput) -> bool:
+        """At status_rate_hz (control time ``now``), and at once when state or message change."""
+        said = (out.state, out.done, out.message)
+        last = self._last_status
+        if (
+            last is not None
+            and last[1] == said
+            and 0.0 <= now - last[0] < 0.999 / self.cfg.status_rate_hz
+        ):
+            return False
+        self._last_status = (now, said)
+        return True
+
+    def _publish_status(self, stamp, out: FollowerOutput) -> None:
         status = FollowerStatus()
         status.header.stamp = stamp
         status.header.frame_id = frames.MAP
@@ -237,9 +294,13 @@ class PathFollowerNode(Node):
         status.speed = float(out.speed)
         status.message = out.message
         self.status_pub.publish(status)
-        self._log_transition(out)
 
-    def _cycle(self, now: float) -> FollowerOutput:
+    def _control_time(self, now: float) -> float:
+        """The time a cycle computes for (s): the odometry stamp, or ``now`` if later."""
+        odom = self.odom
+        return max(now, odom.stamp) if odom is not None else now
+
+    def _cycle(self, now: float, t: float) -> FollowerOutput:
         f = self.follower
         if f is None:
             source = (
@@ -268,9 +329,9 @@ class PathFollowerNode(Node):
         x, y, yaw = odom.x, odom.y, odom.yaw
         if self.cfg.latency_compensation:
             # Stamps and now are on the same clock (sim time with use_sim_time).
-            latency = min(max(now - odom.stamp, 0.0), self.cfg.odom_timeout)
+            latency = min(t - odom.stamp, self.cfg.odom_timeout)
             x, y, yaw = predict_pose(x, y, yaw, odom.vx, odom.vy, odom.yaw_rate, latency)
-        return f.update(now, x, y, yaw, odom.vx, odom.vy, odom.yaw_rate)
+        return f.update(t, x, y, yaw, odom.vx, odom.vy, odom.yaw_rate)
 
     def _segment_index(self, waypoint: int) -> int:
         if not self.segment_starts or self.source_index is None:

@@ -68,7 +68,7 @@ class EkfNodeConfig:
     )
     datum_lat: float = field(default=THESIS_DATUM[0], metadata={"doc": "map datum latitude, deg"})
     datum_lon: float = field(default=THESIS_DATUM[1], metadata={"doc": "map datum longitude, deg"})
-    publish_rate_hz: float = field(default=50.0, metadata={"doc": "odometry rate, Hz (node clock)"})
+    publish_rate_hz: float = field(default=25.0, metadata={"doc": "odometry rate, Hz (stamp grid)"})
     publish_tf: bool = field(
         default=True, metadata={"doc": "broadcast map -> base_link (when tf2_ros is installed)"}
     )

@@ -52,8 +52,8 @@ class Simulation:
         hull: HullSimulator,
         imu: ImuModel | None,
         gps: GpsModel | None,
-        clock_hz: float = 100.0,
-        ground_truth_hz: float = 50.0,
+        clock_hz: float = 20.0,
+        ground_truth_hz: float = 20.0,
     ) -> None:
         self.hull = hull
         self.imu = imu

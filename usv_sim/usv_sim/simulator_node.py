@@ -11,9 +11,11 @@ time (the physics lives in usv_sim.simulation, not here). The node never paces o
 it is the source of /clock, so it works whether or not ``use_sim_time`` is set on it. When it
 cannot keep up it re-anchors instead of bursting to catch up, and logs the achieved factor.
 
-/clock rate (``clock_hz``, default 100 Hz sim): a downstream 50 Hz sim-time timer sees two
-clock updates per period, so it fires on time to one clock quantum (10 ms sim); at factor 10
-that is 1000 clock messages per wall second to each use_sim_time node.
+/clock rate (``clock_hz``, default 20 Hz sim): the stack's loop runs on data (the EKF on the IMU,
+the follower on odometry, the allocator on wrenches), so /clock only times out and stamps, and
+a sim-time timer fires on time to one clock quantum (50 ms sim). Every use_sim_time node takes
+every /clock message: at factor 10 the rate costs 10 x clock_hz callbacks per wall second in
+each node, which is why it is no finer.
 """
 
 from __future__ import annotations
@@ -70,8 +72,8 @@ class SimulatorConfig:
         metadata={"doc": "sim s per tick when real_time_factor <= 0 (command latency), s"},
     )
     dt: float = field(default=0.01, metadata={"doc": "physics step (RK4), s"})
-    clock_hz: float = field(default=100.0, metadata={"doc": "/clock rate in sim time, Hz"})
-    ground_truth_hz: float = field(default=50.0, metadata={"doc": "sim/ground_truth rate, Hz"})
+    clock_hz: float = field(default=20.0, metadata={"doc": "/clock rate in sim time, Hz"})
+    ground_truth_hz: float = field(default=20.0, metadata={"doc": "sim/ground_truth rate, Hz"})
     enable_imu: bool = field(default=True, metadata={"doc": "publish imu/data"})
     enable_gps: bool = field(default=True, metadata={"doc": "publish gps/fix"})
     publish_no_fix: bool = field(
@@ -125,6 +127,14 @@ class SimulatorConfig:
             "odometry/filtered), so the estimator is inside the bound too; '' = commands only"
         },
     )
+    lead_startup_factor: float = field(
+        default=1.0,
+        metadata={
+            "doc": "with lead_estimate_topic: the real-time factor until the first estimate "
+            "arrives, so that the estimator's start-up (DDS discovery, first fix) costs its "
+            "wall time of unattended drift, not factor times that"
+        },
+    )
     lead_wait_timeout: float = field(
         default=0.5,
         metadata={
@@ -143,6 +153,8 @@ class SimulatorConfig:
             raise ValueError("max_steps_per_tick must be >= 1")
         if self.max_command_lead < 0.0 or self.lead_wait_timeout <= 0.0:
             raise ValueError("max_command_lead must be >= 0 and lead_wait_timeout > 0")
+        if not self.lead_startup_factor > 0.0:
+            raise ValueError(f"lead_startup_factor must be > 0, got {self.lead_startup_factor}")
         if self.batch_time < self.dt:
             raise ValueError(f"batch_time {self.batch_time} s must be >= dt {self.dt} s")
 
@@ -230,6 +242,7 @@ class SimulatorNode(Node):
         self._last_command_wall = -math.inf
         self._last_estimate_wall = -math.inf
         self._waits = 0  # ticks spent waiting for the control loop (max_command_lead)
+        self._running_since: tuple[float, float] | None = None  # (wall s, sim s), start-up pace
         self._publish_clock(0)
         # A fixed SIM-time batch per tick makes command latency, counted in sim time, the same
         # at every factor (what keeps use_sim_time nodes' behaviour factor-independent).
@@ -325,6 +338,13 @@ class SimulatorNode(Node):
         lead, wait = self.cfg.max_command_lead, self.cfg.lead_wait_timeout
         if lead <= 0.0:
             return steps
+        dt = self.sim.hull.dt
+        if self.cfg.lead_estimate_topic and self._newest_estimate is None:
+            if self._running_since is None:
+                self._running_since = (now, self.sim.time)
+            wall0, sim0 = self._running_since
+            limit = sim0 + (now - wall0) * self.cfg.lead_startup_factor
+            steps = min(steps, max(int(math.floor((limit - self.sim.time) / dt + 1e-9)), 0))
         bounds = [
             stamp
             for stamp, seen in (
@@ -336,7 +356,6 @@ class SimulatorNode(Node):
         if not bounds:
             return steps
         newest = min(bounds)
-        dt = self.sim.hull.dt
         allowed = int(math.floor((newest + lead - self.sim.time) / dt + 1e-9))
         if allowed < steps:
             steps = max(allowed, 0)
