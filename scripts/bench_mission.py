@@ -26,8 +26,8 @@ KEYS = ["completed", "returned_home", "rmse_m", "max_cte_m", "swept_fraction", "
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("missions", nargs="*", default=[str(ROOT / "config" / "missions" / "paper_lake.geojson")])
-    parser.add_argument("--rtf", type=float, default=10.0)
-    parser.add_argument("--gains", default="sim")
+    parser.add_argument("--rtf", type=float, default=20.0, help="pacing factor (as mission.sh)")
+    parser.add_argument("--gains", default="default", help="default|sim|experiment")
     parser.add_argument("--wind", nargs=2, type=float)
     args = parser.parse_args()
     failures = 0

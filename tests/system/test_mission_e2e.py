@@ -20,7 +20,7 @@ NEUTRAL = 1500
 
 def start_mission(out: pathlib.Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [str(ROOT / "scripts" / "mission.sh"), "--mission", str(SMALL_POND), "--out", str(out), "--rtf", "10", *extra],
+        [str(ROOT / "scripts" / "mission.sh"), "--mission", str(SMALL_POND), "--out", str(out), "--rtf", "20", *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -91,7 +91,7 @@ def test_main_command_completes_a_short_mission(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] and summary["returned_home"], summary
     assert summary["rmse_m"] <= 0.05, summary
-    assert summary["swept_fraction"] >= 0.95, summary
+    assert summary["swept_fraction"] >= 0.98, summary
     assert summary["rtf"] >= 2.0, summary  # achieved (the loop, not the sim, sets it); see bench_mission
     assert all(code == 0 for code in summary["exit_codes"].values()), summary["exit_codes"]
     assert summary["processes_left"] == [] and no_leftovers(out) == []

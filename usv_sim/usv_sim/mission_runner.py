@@ -64,7 +64,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="mission GeoJSON (default: the bundled thesis lake)",
     )
     parser.add_argument("--out", help="run folder (default: runs/<UTC time>)")
-    parser.add_argument("--rtf", type=float, default=10.0, help="real-time factor of the simulator")
+    parser.add_argument(
+        "--rtf", type=float, default=20.0,
+        help="the simulator's pacing factor (default 20); the control loop's lockstep "
+        "(max_command_lead) sets the factor achieved, reported as rtf",
+    )
     parser.add_argument(
         "--gains",
         choices=sorted(GAIN_SETS),
@@ -114,6 +118,7 @@ class Monitor:
     def __init__(self) -> None:
         import rclpy
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from usv_common.ros.node import make_executor
 
         from nav_msgs.msg import Odometry
         from usv_msgs.msg import FollowerStatus
@@ -133,7 +138,7 @@ class Monitor:
         self.cte_max = 0.0
         self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
         self.node.create_subscription(Odometry, topics.GROUND_TRUTH, self._on_truth, qos)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
     def _on_status(self, msg) -> None:
