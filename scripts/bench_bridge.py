@@ -8,6 +8,9 @@ latency_ms_p50, latency_ms_p99, latency_ms_max (published -> read by the Teensy 
 lost; the split publish_to_write_ms_p50/p99 (publish -> the bridge's write, from the stamps of
 thrusters/pwm); host_oversleep_ms_p99/max (how late a 1 ms sleep
 wakes on this host right after: its scheduling noise). Target: latency_ms_p99 < 5 ms.
+On a virtual machine whose vCPUs the host deschedules now and then (a bare 2 ms sleep loop then
+sees 30-225 ms gaps, every process at once), those stalls make the tail: a high
+host_oversleep_ms_max next to a high p99 says so; measure again when it is quiet.
 Run: scripts/run.sh python scripts/bench_bridge.py [--samples 400] [--rate 50]
 """
 
