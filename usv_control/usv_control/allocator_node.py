@@ -3,10 +3,11 @@
 Each valid geometry_msgs/WrenchStamped (frame base_link; force.x, force.y, torque.z used)
 is allocated at once (usv_control.allocation: null space first, then direction-preserving
 scaling within the forward/reverse limits) and published as usv_msgs/ThrusterCommand in the
-thruster order of usv_common.vehicle, with the wrench's stamp (the node clock if unstamped). A wrench that is not finite or not in base_link gives zero
-thrust at once, and so does one stamped more than ``wrench_timeout`` away from now (an
-unstamped one is accepted); when no valid wrench has come for ``wrench_timeout`` (node clock,
-so sim time with ``use_sim_time``) a watchdog publishes zero thrust at ``watchdog_hz``.
+thruster order of usv_common.vehicle, with the wrench's stamp (the node clock if unstamped).
+A wrench that is not finite or not in base_link gives zero thrust at once, and so does one
+stamped more than ``wrench_timeout`` away from now (an unstamped one is accepted); when no valid
+wrench has come for ``wrench_timeout`` (node clock, so sim time with ``use_sim_time``) a
+watchdog publishes zero thrust at ``watchdog_hz``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from usv_common import frames, topics
@@ -78,7 +80,7 @@ class ThrustAllocatorNode(Node):
             else:
                 self.get_logger().warning(text)
 
-    def _publish(self, forces: np.ndarray, stamp=None) -> None:
+    def _publish(self, forces: np.ndarray, stamp: TimeMsg | None = None) -> None:
         """``stamp``: the wrench's (the command is for the time the wrench was computed for);
         None (watchdog, rejections): the node clock."""
         msg = ThrusterCommand()

@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
@@ -85,7 +86,8 @@ class FollowerNodeConfig(FollowerGains):
             )
         if not 0.0 < self.status_rate_hz <= self.rate_hz:
             raise ValueError(
-                f"status_rate_hz must be in (0, rate_hz = {self.rate_hz}], got {self.status_rate_hz}"
+                f"status_rate_hz must be in (0, rate_hz = {self.rate_hz}], "
+                f"got {self.status_rate_hz}"
             )
         if not self.odom_timeout > 0.0:
             raise ValueError(f"odom_timeout must be > 0, got {self.odom_timeout}")
@@ -128,7 +130,7 @@ class PathFollowerNode(Node):
         self.last_state: FollowerState | None = None
         self._last_cycle_stamp = -math.inf  # odometry stamp of the last odometry-driven cycle
         self._odometry_cycles = 0  # since the last watchdog tick
-        self._last_status: tuple[float, tuple] | None = None  # (node clock s, what it said)
+        self._last_status: tuple[float, tuple] | None = None  # (control time s, what it said)
         self._last_log: dict[str, float] = {}
         if self.cfg.path_source == "plan":
             self.create_subscription(CoveragePlan, topics.COVERAGE_PLAN, self.on_plan, LATCHED)
@@ -266,20 +268,20 @@ class PathFollowerNode(Node):
         if self._status_due(t, out):
             self._publish_status(stamp, out)
 
-    def _status_due(self, now: float, out: FollowerOutput) -> bool:
-        """At status_rate_hz (control time ``now``), and at once when state or message change."""
+    def _status_due(self, t: float, out: FollowerOutput) -> bool:
+        """At status_rate_hz of control time ``t`` (s), and at once when state or message change."""
         said = (out.state, out.done, out.message)
         last = self._last_status
         if (
             last is not None
             and last[1] == said
-            and 0.0 <= now - last[0] < 0.999 / self.cfg.status_rate_hz
+            and 0.0 <= t - last[0] < 0.999 / self.cfg.status_rate_hz
         ):
             return False
-        self._last_status = (now, said)
+        self._last_status = (t, said)
         return True
 
-    def _publish_status(self, stamp, out: FollowerOutput) -> None:
+    def _publish_status(self, stamp: TimeMsg, out: FollowerOutput) -> None:
         status = FollowerStatus()
         status.header.stamp = stamp
         status.header.frame_id = frames.MAP

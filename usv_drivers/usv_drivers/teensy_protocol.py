@@ -63,28 +63,26 @@ def pulses_of_override(msg) -> tuple[int, ...] | None:
     return None
 
 
-def bridge_heartbeat(armed: bool) -> mavlink.MAVLink_heartbeat_message:
-    """The bridge's 1 Hz heartbeat; SAFETY_ARMED in base_mode while it commands thrust."""
+def _heartbeat(mav_type: int, active: bool) -> mavlink.MAVLink_heartbeat_message:
+    """A MAVLink 2 (version 3) heartbeat: SAFETY_ARMED and ACTIVE while ``active``."""
     return mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+        mav_type,
         mavlink.MAV_AUTOPILOT_INVALID,
-        mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0,
+        mavlink.MAV_MODE_FLAG_SAFETY_ARMED if active else 0,
         0,
-        mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY,
+        mavlink.MAV_STATE_ACTIVE if active else mavlink.MAV_STATE_STANDBY,
         3,
     )
+
+
+def bridge_heartbeat(armed: bool) -> mavlink.MAVLink_heartbeat_message:
+    """The bridge's 1 Hz heartbeat; SAFETY_ARMED in base_mode while it commands thrust."""
+    return _heartbeat(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, armed)
 
 
 def teensy_heartbeat(driving: bool) -> mavlink.MAVLink_heartbeat_message:
     """The Teensy's 1 Hz heartbeat; ACTIVE while it drives commanded pulses."""
-    return mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_SERVO,
-        mavlink.MAV_AUTOPILOT_INVALID,
-        mavlink.MAV_MODE_FLAG_SAFETY_ARMED if driving else 0,
-        0,
-        mavlink.MAV_STATE_ACTIVE if driving else mavlink.MAV_STATE_STANDBY,
-        3,
-    )
+    return _heartbeat(mavlink.MAV_TYPE_SERVO, driving)
 
 
 def feedback_message(

@@ -331,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
         run.start()
         monitor = Monitor()
         result = run.watch(monitor, stats["length_m"])
-    except RuntimeError as exc:
+    except (RuntimeError, ValueError) as exc:  # ValueError: e.g. a bad USV_EXECUTOR
         result = MissionResult(reason=str(exc))
     finally:
         if monitor is not None:

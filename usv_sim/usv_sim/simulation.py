@@ -17,6 +17,11 @@ import numpy as np
 from usv_sim.dynamics import HullSimulator, HullState
 from usv_sim.sensors import GpsModel, GpsSample, ImuModel, ImuSample
 
+#: /clock rate, sim time (Hz): the stack's loop runs on data, the clock only times out and stamps.
+CLOCK_HZ = 20.0
+#: sim/ground_truth rate, sim time (Hz): what the evaluation reads.
+GROUND_TRUTH_HZ = 20.0
+
 
 def steps_per_period(dt: float, rate_hz: float, what: str) -> int:
     """Steps of ``dt`` (s) between outputs at ``rate_hz``; ValueError unless a whole number."""
@@ -52,8 +57,8 @@ class Simulation:
         hull: HullSimulator,
         imu: ImuModel | None,
         gps: GpsModel | None,
-        clock_hz: float = 20.0,
-        ground_truth_hz: float = 20.0,
+        clock_hz: float = CLOCK_HZ,
+        ground_truth_hz: float = GROUND_TRUTH_HZ,
     ) -> None:
         self.hull = hull
         self.imu = imu

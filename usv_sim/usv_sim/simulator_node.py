@@ -43,7 +43,14 @@ from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
 from usv_sim.mission_home import MissionHomeError, mission_start
 from usv_sim.sensors import GpsConfig, GpsModel, GpsSample, ImuConfig, ImuModel, ImuSample
-from usv_sim.simulation import CommandGate, CommandLimits, Simulation, StepOutput
+from usv_sim.simulation import (
+    CLOCK_HZ,
+    GROUND_TRUTH_HZ,
+    CommandGate,
+    CommandLimits,
+    Simulation,
+    StepOutput,
+)
 
 #: Wall seconds between two logs of the same kind of command rejection.
 REJECTION_LOG_PERIOD = 2.0
@@ -72,8 +79,10 @@ class SimulatorConfig:
         metadata={"doc": "sim s per tick when real_time_factor <= 0 (command latency), s"},
     )
     dt: float = field(default=0.01, metadata={"doc": "physics step (RK4), s"})
-    clock_hz: float = field(default=20.0, metadata={"doc": "/clock rate in sim time, Hz"})
-    ground_truth_hz: float = field(default=20.0, metadata={"doc": "sim/ground_truth rate, Hz"})
+    clock_hz: float = field(default=CLOCK_HZ, metadata={"doc": "/clock rate in sim time, Hz"})
+    ground_truth_hz: float = field(
+        default=GROUND_TRUTH_HZ, metadata={"doc": "sim/ground_truth rate, Hz"}
+    )
     enable_imu: bool = field(default=True, metadata={"doc": "publish imu/data"})
     enable_gps: bool = field(default=True, metadata={"doc": "publish gps/fix"})
     publish_no_fix: bool = field(
