@@ -1,226 +1,208 @@
 #!/usr/bin/env python3
-"""Coverage-planner benchmark: one JSON line per scenario file in DIR, plus stress lines.
+"""Coverage-planner benchmark on lakes it was not tuned on, scored by the independent yardstick.
 
-    scripts/run.sh python scripts/bench_planner.py config/missions
+    nice scripts/run.sh python scripts/bench_planner.py [--only NAME ...] [--generated N]
 
-Per scenario: the planner's turns, lengths, cells, swept fraction and CPU seconds; the same for
-baseline (a) (survey: whole piece at its best single angle) and (b) (boustrophedon cell
-decomposition, per-cell best angle); and the tour heuristic's gap to the exact optimum on the
-same cells (exact DP forced up to 16 cells); then the heuristic's gap on random instances of
-10-16 cells; then "stress" lines: a region with 15 island holes
-and one with 40 reflex vertices. Run once (2-core machine); it takes about a minute.
+Corpus: the public lakes (``/work/shared/scenarios`` and ``config/missions``, each file once)
+plus the generated lakes of ``scripts/make_lakes.py`` for the fixed seeds ``SEEDS`` (64 lakes).
+Per lake, one JSON line: the yardstick's (``../shared/yardstick/eval_plan.py``) ``turns``,
+``length_m`` and ``swept`` for the planner (``ours``) and for the survey-grid peer
+(``../shared/yardstick/survey_grid.py``, ``grid``), both scored with ``--safety`` = the
+planner's safety distance (1.0 m: the cleanable area the width can reach while keeping it);
+the planner's minimum clearance (yardstick, m; negative = metres inside land, islands or dead
+zones) and its CPU seconds (``plan_mission``'s own process time). The yardstick programs are
+called as they are, never copied. Then one ``summary`` line with the totals, the ratio of the
+turn totals, the worst lake against the grid (where the grid sweeps >= 0.99), the minimum
+swept fraction and clearance, the maximum CPU seconds, and whether each acceptance figure of
+issue 13 holds; ``ref_loop_s`` (machine reference) is printed first and in the summary.
 
-Turns compare like for like only at like coverage: every line reports each planner's swept
-fraction, and the summary names the scenarios where the survey baseline sweeps less than the
-0.99 target (on the paper lake 0.949: it leaves the crescents between line ends on sides
-oblique to its lines and the bands beside the nets, which the planner's lane-end excursions
-and lanes beside exposed edges sweep).
+The grid peer's results depend only on the mission file: they are cached under ``--cache``
+(default ``.bench_cache/planner``) by the file's SHA-1. Plans are written under ``--keep`` if
+given (else a temporary directory). Takes 20-40 min on the 2-core machine: run it with nice.
 """
 
 from __future__ import annotations
 
+import argparse
+import hashlib
 import json
-import math
+import os
 import pathlib
+import subprocess
 import sys
 import tempfile
 import time
 
-import numpy as np
-from usv_common.geodesy import LocalFrame
-from usv_planner.api import plan_mission
-from usv_planner.baselines import bcd_plan, survey_plan
-from usv_planner.mission import MissionError, load_mission
-from usv_planner.tour import solve_exact, solve_heuristic
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
 
-SWEPT_TARGET = 0.99  # the planner's swept-fraction target (issue 3)
-KEYS = (
-    "turns",
-    "length_m",
-    "lane_length_m",
-    "transit_length_m",
-    "cells",
-    "swept_fraction",
-    "cpu_s",
-)
+from make_lakes import make_lake  # noqa: E402
+from usv_planner.api import PlanningError, plan_mission  # noqa: E402
+from usv_planner.cli import plan_geojson  # noqa: E402
+from usv_planner.mission import DEFAULT_SAFETY_DISTANCE, MissionError, load_mission  # noqa: E402
+
+YARDSTICK = pathlib.Path(os.environ.get("USV_YARDSTICK", ROOT.parent / "shared" / "yardstick"))
+PUBLIC_DIRS = (ROOT.parent / "shared" / "scenarios", ROOT / "config" / "missions")
+#: (seed, count) of the generated lakes: fixed, so that every run scores the same corpus.
+SEEDS = ((1301, 32), (2718, 32))
+SWEPT_MIN = 0.99  # the yardstick's coverage threshold (issue 13)
+TURN_RATIO_MAX = 0.90
+CPU_MAX_S = 10.0
 
 
-def _pick(stats: dict) -> dict:
-    return {k: round(stats[k], 4) if isinstance(stats[k], float) else stats[k] for k in KEYS}
+def ref_loop_s() -> float:
+    """Machine reference: the best of 3 timings of a 10-million-step Python loop (s)."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return round(best, 3)
 
 
-def scenario_line(path: pathlib.Path) -> dict:
-    mission = load_mission(path)
-    plan = plan_mission(mission)
-    line = {"scenario": path.stem, **_pick(plan.stats), "tour_exact": plan.stats["tour_exact"]}
-    heur = plan_mission(mission, exact_max_cells=0)
-    if plan.stats["cells"] <= 16:
-        exact = plan if plan.stats["tour_exact"] else plan_mission(mission, exact_max_cells=16)
-        line["tour_gap"] = round(heur.stats["tour_cost_m"] / exact.stats["tour_cost_m"] - 1.0, 6)
-    line["baseline_survey"] = _pick(survey_plan(mission))
-    line["baseline_bcd"] = _pick(bcd_plan(mission).stats)
-    line["fewer_or_equal_turns"] = line["turns"] <= min(
-        line["baseline_survey"]["turns"], line["baseline_bcd"]["turns"]
+def _yardstick(program: str, *args: str, timeout: float = 900.0) -> dict:
+    out = subprocess.run(
+        [sys.executable, str(YARDSTICK / program), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=str(YARDSTICK),
     )
-    return line
+    if out.returncode != 0:
+        raise RuntimeError(f"{program}: {out.stderr.strip().splitlines()[-1:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _ring(frame: LocalFrame, xy) -> list:
-    xy = np.asarray(xy, float)
-    lat, lon = frame.to_geodetic(xy[:, 0], xy[:, 1])
-    pts = [[float(a), float(b)] for a, b in zip(lon, lat, strict=True)]
-    return pts + [pts[0]]
-
-
-def _stress_file(kind: str, directory: str) -> pathlib.Path:
-    frame = LocalFrame(45.0, 7.0)
-    shore = [(-300, -200), (300, -200), (300, 200), (-300, 200)]
-    holes = []
-    if kind == "15_holes":
-        target = [(-250, -150), (250, -150), (250, 150), (-250, 150)]
-        for i in range(5):
-            for j in range(3):
-                cx, cy = -200 + 100 * i, -100 + 100 * j
-                holes.append(
-                    [(cx - 12, cy - 9), (cx - 12, cy + 9), (cx + 12, cy + 9), (cx + 12, cy - 9)]
-                )
-    else:  # a 40-point star: 40 reflex vertices
-        t = np.arange(80) * math.pi / 40
-        r = np.where(np.arange(80) % 2 == 0, 150.0, 110.0)
-        target = list(zip(r * np.cos(t), r * np.sin(t), strict=True))
-    feats = [
-        {
-            "type": "Feature",
-            "properties": {"role": "shoreline"},
-            "geometry": {
-                "type": "Polygon",
-                "coordinates": [_ring(frame, shore)] + [_ring(frame, h) for h in holes],
-            },
-        },
-        {
-            "type": "Feature",
-            "properties": {"role": "target", "name": kind},
-            "geometry": {
-                "type": "Polygon",
-                "coordinates": [_ring(frame, target)] + [_ring(frame, h) for h in holes],
-            },
-        },
-    ]
-    home = _ring(frame, [(0, -190)])[0]
-    doc = {
-        "type": "FeatureCollection",
-        "usv": {
-            "name": kind,
-            "datum": {"lat": 45.0, "lon": 7.0},
-            "lane_spacing_m": 4.0,
-            "home": home,
-        },
-        "features": feats,
+def _score(mission: pathlib.Path, plan: pathlib.Path) -> dict:
+    ev = _yardstick(
+        "eval_plan.py", str(mission), str(plan), "--safety", str(DEFAULT_SAFETY_DISTANCE)
+    )
+    return {
+        "turns": ev["turns"],
+        "length_m": ev["length_m"],
+        "swept": ev["swept_fraction"],
+        "min_clearance_m": ev["min_clearance_m"],
     }
-    path = pathlib.Path(directory) / f"stress_{kind}.geojson"
-    path.write_text(json.dumps(doc))
-    return path
 
 
-def _tour_instance(rng: np.random.Generator, n: int):
-    """Rectangular cells scattered over 400 m x 400 m, corners = rectangle corners."""
-    centre = rng.uniform(0, 400, (n, 2))
-    half = rng.uniform(3, 20, (n, 2))
-    signs = np.array([(-1, -1), (1, -1), (-1, 1), (1, 1)])
-    corners = centre[:, None, :] + signs[None] * half[:, None, :]
-    lanes = rng.integers(1, 12, n)
-    flip = np.array(
-        [[(k ^ 2 ^ (1 if lanes[i] % 2 else 0)) % 4 for k in range(4)] for i in range(n)]
-    )
-    exits = corners[np.arange(n)[:, None], flip]
-    cover = (2 * half[:, 0] * lanes)[:, None] + rng.uniform(0, 5, (n, 4))
-    home = rng.uniform(0, 400, 2)
-    start = np.linalg.norm(corners - home, axis=2) + cover
-    step = (
-        np.linalg.norm(exits[:, :, None, None] - corners[None, None], axis=-1) + cover[None, None]
-    )
-    for i in range(n):
-        step[i, :, i, :] = np.inf
-    return start, step, np.linalg.norm(exits - home, axis=2)
+def grid_line(mission: pathlib.Path, cache: pathlib.Path) -> dict:
+    """The survey-grid peer on one mission, scored by the yardstick (cached by file hash)."""
+    key = hashlib.sha1(mission.read_bytes()).hexdigest()
+    hit = cache / f"{key}.json"
+    if hit.exists():
+        return json.loads(hit.read_text())
+    with tempfile.TemporaryDirectory() as tmp:
+        _yardstick("survey_grid.py", str(mission), "--out", tmp)
+        score = _score(mission, pathlib.Path(tmp) / "plan.geojson")
+    cache.mkdir(parents=True, exist_ok=True)
+    hit.write_text(json.dumps(score))
+    return score
 
 
-def tour_gap_lines() -> list[dict]:
-    """The tour heuristic against the exact DP on random instances of 10-16 cells."""
-    rng = np.random.default_rng(2024)
-    out = []
-    for n in (10, 12, 14, 16):
-        gaps, t_exact, t_heur = [], 0.0, 0.0
-        for _ in range(5):
-            costs = _tour_instance(rng, n)
-            t0 = time.process_time()
-            exact = solve_exact(*costs)
-            t1 = time.process_time()
-            heur = solve_heuristic(*costs)
-            t2 = time.process_time()
-            gaps.append(heur.cost / exact.cost - 1.0)
-            t_exact += t1 - t0
-            t_heur += t2 - t1
-        out.append(
-            {
-                "tour_gap_random": n,
-                "instances": 5,
-                "max_gap": round(max(gaps), 6),
-                "mean_gap": round(float(np.mean(gaps)), 6),
-                "exact_cpu_s": round(t_exact / 5, 4),
-                "heuristic_cpu_s": round(t_heur / 5, 4),
-            }
-        )
+def ours_line(mission_path: pathlib.Path, out: pathlib.Path) -> dict:
+    mission = load_mission(mission_path)
+    t0 = time.process_time()
+    plan = plan_mission(mission)
+    cpu = time.process_time() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "plan.geojson").write_text(json.dumps(plan_geojson(plan)))
+    score = _score(mission_path, out / "plan.geojson")
+    score["cpu_s"] = round(cpu, 3)
+    score["own_turns"] = plan.stats["turns"]
+    score["unreachable"] = len(plan.unreachable_targets)
+    return score
+
+
+def corpus(tmp: pathlib.Path, generated: int) -> list[tuple[str, pathlib.Path]]:
+    """(source, path) of every lake: the public files (each content once), then generated."""
+    out, seen = [], set()
+    for d in PUBLIC_DIRS:
+        for p in sorted(d.glob("*.geojson")):
+            key = hashlib.sha1(p.read_bytes()).hexdigest()
+            if key not in seen:
+                seen.add(key)
+                out.append(("public", p))
+    gen = tmp / "generated"
+    gen.mkdir(parents=True, exist_ok=True)
+    left = generated
+    for seed, count in SEEDS:
+        for index in range(min(count, left)):
+            doc, _ = make_lake(seed, index)
+            p = gen / f"{doc['usv']['name']}.geojson"
+            p.write_text(json.dumps(doc))
+            out.append((f"seed {seed}", p))
+        left -= min(count, left)
     return out
 
 
-def main(argv: list[str]) -> int:
-    if len(argv) != 1:
-        print("usage: bench_planner.py DIR", file=sys.stderr)
-        return 2
-    files = sorted(pathlib.Path(argv[0]).glob("*.geojson"))
-    if not files:
-        print(f"bench_planner: no *.geojson in {argv[0]}", file=sys.stderr)
-        return 2
-    totals = {"ours": 0, "survey": 0, "bcd": 0}
-    all_hold, under = True, []  # under: scenarios where the survey sweeps < the 0.99 target
-    for path in files:
-        try:
-            line = scenario_line(path)
-        except MissionError as exc:
-            print(json.dumps({"scenario": path.stem, "error": str(exc)}), flush=True)
-            continue
-        totals["ours"] += line["turns"]
-        totals["survey"] += line["baseline_survey"]["turns"]
-        totals["bcd"] += line["baseline_bcd"]["turns"]
-        all_hold &= line["fewer_or_equal_turns"]
-        if line["baseline_survey"]["swept_fraction"] < SWEPT_TARGET:
-            under.append(path.stem)
-        print(json.dumps(line), flush=True)
-    summary = {
-        "summary": "turn totals",
-        **totals,
-        "every_scenario_fewer_or_equal": all_hold,
-        "survey_swept_below_target": under,
+def summarise(lines: list[dict], ref: float) -> dict:
+    ok = [ln for ln in lines if "error" not in ln]
+    ours = sum(ln["ours"]["turns"] for ln in ok)
+    grid = sum(ln["grid"]["turns"] for ln in ok)
+    excess = [
+        (ln["ours"]["turns"] - ln["grid"]["turns"], ln["lake"])
+        for ln in ok
+        if (ln["grid"]["swept"] or 0) >= SWEPT_MIN
+    ]
+    worst = max(excess) if excess else (0, None)
+    min_swept = min((ln["ours"]["swept"] or 0 for ln in ok), default=None)
+    min_clear = min((ln["ours"]["min_clearance_m"] for ln in ok), default=None)
+    max_cpu = max((ln["ours"]["cpu_s"] for ln in ok), default=None)
+    ratio = round(ours / grid, 4) if grid else None
+    return {
+        "summary": "corpus",
+        "lakes": len(lines),
+        "errors": [ln["lake"] for ln in lines if "error" in ln],
+        "turns_ours": ours,
+        "turns_grid": grid,
+        "turn_ratio": ratio,
+        "length_ours_m": round(sum(ln["ours"]["length_m"] for ln in ok), 1),
+        "length_grid_m": round(sum(ln["grid"]["length_m"] for ln in ok), 1),
+        "worst_vs_grid": {"lake": worst[1], "excess_turns": worst[0]},
+        "min_swept": min_swept,
+        "min_clearance_m": min_clear,
+        "max_cpu_s": max_cpu,
+        "holds": {
+            "turn_ratio<=0.90": ratio is not None and ratio <= TURN_RATIO_MAX,
+            "never_more_than_one_turn_above_grid": worst[0] <= 1,
+            "swept>=0.99_everywhere": min_swept is not None and min_swept >= SWEPT_MIN,
+            "no_path_inside_forbidden": min_clear is not None and min_clear >= 0.0,
+            "cpu<10s_everywhere": max_cpu is not None and max_cpu < CPU_MAX_S,
+        },
+        "ref_loop_s": ref,
     }
-    print(json.dumps(summary), flush=True)
-    for line in tour_gap_lines():
-        print(json.dumps(line), flush=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        for kind in ("15_holes", "star_40_reflex"):
-            t0 = time.process_time()
-            plan = plan_mission(load_mission(_stress_file(kind, tmp)))
-            print(
-                json.dumps(
-                    {
-                        "stress": kind,
-                        **_pick(plan.stats),
-                        "total_cpu_s": round(time.process_time() - t0, 3),
-                    }
-                ),
-                flush=True,
-            )
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="coverage planner vs the survey grid, yardstick")
+    ap.add_argument("--generated", type=int, default=sum(c for _, c in SEEDS))
+    ap.add_argument("--only", nargs="*", default=None, help="lake names (file stems) to run")
+    ap.add_argument("--cache", default=str(ROOT / ".bench_cache" / "planner"))
+    ap.add_argument("--keep", default=None, help="write each plan under DIR/<lake>/")
+    a = ap.parse_args(argv)
+    ref = ref_loop_s()
+    print(json.dumps({"ref_loop_s": ref}), flush=True)
+    lines = []
+    with tempfile.TemporaryDirectory() as tmp_s:
+        tmp = pathlib.Path(tmp_s)
+        keep = pathlib.Path(a.keep) if a.keep else tmp / "plans"
+        for source, path in corpus(tmp, a.generated):
+            if a.only and path.stem not in a.only:
+                continue
+            line: dict = {"lake": path.stem, "source": source}
+            try:
+                line["ours"] = ours_line(path, keep / path.stem)
+                line["grid"] = grid_line(path, pathlib.Path(a.cache))
+                line["minus_grid_turns"] = line["ours"]["turns"] - line["grid"]["turns"]
+            except (MissionError, PlanningError, RuntimeError, subprocess.TimeoutExpired) as exc:
+                line["error"] = f"{type(exc).__name__}: {exc}"
+            lines.append(line)
+            print(json.dumps(line), flush=True)
+    print(json.dumps(summarise(lines, ref)), flush=True)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())
