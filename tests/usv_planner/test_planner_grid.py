@@ -17,8 +17,8 @@ from usv_planner.lanes import CORNERS, cell_route, route_from_lanes, sweep_lanes
 from usv_planner.sweep import is_monotone
 from usv_planner.sweep_cells import (
     MONOTONE_TOL,
-    _candidate_angles,
-    _rotate,
+    candidate_angles,
+    rotate_map,
     best_single_angle,
     exposed_edges,
     forced_heights,
@@ -42,7 +42,7 @@ def _holed(poly: Polygon, scale: float) -> Polygon:
 
 
 def _segments(poly: Polygon, angle: float, ys: np.ndarray) -> int:
-    local = _rotate(poly, -angle)
+    local = rotate_map(poly, -angle)
     minx, _, maxx, _ = local.bounds
     count = 0
     for y in ys:
@@ -59,7 +59,7 @@ def test_grid_scan_counts_the_segments_a_line_grid_cuts(poly, spacing, hole):
     scans = grid_scan(poly, spacing, phases=3)
     assert [s[0] for s in scans] == sorted(s[0] for s in scans)
     for count, angle, y0 in scans[:3]:
-        _, ymin, _, ymax = _rotate(poly, -angle).bounds
+        _, ymin, _, ymax = rotate_map(poly, -angle).bounds
         n = max(1, math.ceil((ymax - ymin) / spacing - 1e-9))
         ys = y0 + spacing * np.arange(n)
         # both outer lines within w/2 of the extremes: the width reaches them
@@ -201,4 +201,4 @@ def test_best_single_angle_has_the_fewest_survey_segments(poly, spacing):
         return sum(len(line) for line in survey_lines(poly, angle, spacing))
 
     best = segments(best_single_angle(poly, spacing))
-    assert best == min(segments(float(a)) for a in _candidate_angles(poly))
+    assert best == min(segments(float(a)) for a in candidate_angles(poly))

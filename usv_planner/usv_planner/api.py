@@ -1,29 +1,25 @@
 """The coverage planner's front door: mission -> :class:`Plan` (path, segments, cells, stats).
 
-Pipeline (all in the ``map`` frame, metres):
+Pipeline (``plan_mission``), all in the ``map`` frame, metres, as named stages:
 
-1. Free space F = (water − dead zones) eroded by the safety distance s carries the transits;
-   the lane region L = cleanable ∩ F: the boat's centre may go anywhere in L, so lanes live in
-   L and the cleaning width sweeps w/2 beyond it, which covers the "reachable" area of
-   :func:`swept_fraction` (lanes end on the boundary of L). The erosion uses mitred joins (a
-   conservative polygonal offset: no arc vertices, so no spurious reflex vertices for the
-   decomposition) enlarged by ``EROSION_MARGIN`` so rounding never brings the path closer
-   than s.
-2. Each connected piece of L that free water connects to home is decomposed into cells
-   (``usv_planner.decomposition.decompose_region``: Keil's minimal convex decomposition, then MSA
-   merging; each cell has its minimum-altitude sweep angle), and also by
-   ``sweep_cells.sweep_decomposition`` (boustrophedon cells of a single-angle sweep, merged
-   while monotone, and unmerged; they share lanes across holes, which Keil's diagonals cannot)
-   and ``sweep_cells.grid_decompositions`` (the whole piece at one angle on one line grid,
-   split only where a lane is interrupted, for the few grids with the fewest lane segments);
-   the candidate with the fewest lanes is kept (stats
-   ``decomposition`` counts the pieces each won). Pieces free water cannot connect to home are
-   reported as unreachable targets.
-3. Each cell gets its boustrophedon route for each of its 4 entry corners (``lanes``), with
-   excursions along sides oblique to the lanes (``lanes.lane_end_excursions``).
-4. Transit costs are shortest paths in F (``transit``); the tour over cells x corners is solved
-   by ``tour.solve_tour`` (exact DP up to ``tour.EXACT_MAX_CELLS`` cells, heuristic above).
-5. The path: start -> transit -> cell routes joined by transits -> home.
+1. ``validate_request``: lane spacing, safety distance, start; a job too big for the lane
+   budget (``MAX_LANE_METRES``, ``MAX_LANES``) or a spacing under ``MIN_LANE_SPACING`` is
+   refused at once (PlanningError, one line).
+2. ``free_space_stage``: free space F = (water − dead zones) eroded by the safety distance s
+   (round joins, ``_erode``) carries the transits; the lane region L = cleanable ∩ F: lanes
+   live in L and the cleaning width sweeps w/2 beyond it, which covers the "reachable" area of
+   :func:`swept_fraction`. Its pieces free water connects to home are planned (the others'
+   targets are unreachable); each gets a decomposition outline (``decomposition_outline``:
+   simplified within ``OUTLINE_TOLERANCE`` x w, inside the piece).
+3. ``candidates_stage``: per piece, the safe survey grid always, and Keil + MSA and the sweep
+   and single-grid decompositions where the outline is small (``usv_planner.candidates``).
+4. ``choice_stage``: per piece the candidate with the fewest turns, then the shortest, among
+   those that sweep the coverage target; turns counted as the yardstick counts them.
+5. ``tour_stage``: shortest transits in F (``transit``) between every cell's entries and exits;
+   the tour over cells x entries by ``tour.solve_tour`` (exact DP up to
+   ``tour.EXACT_MAX_CELLS`` cells, heuristic above).
+6. ``path_stage``: start -> transit -> cell routes joined by transits -> home.
+7. ``statistics_stage``: ``plan.json``'s figures (``turns``: heading reversals of the path).
 
 If home (or the start) is itself closer than s to land or a dead zone, the path begins/ends with
 a straight leg to the nearest point of F: the only part of a plan inside the safety margin, and
@@ -46,24 +42,34 @@ import shapely.errors
 import shapely.ops
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
-from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
-from usv_planner.mission import Mission, MissionError, load_mission
-from usv_planner.sweep_cells import (
-    best_single_angle,
-    grid_decompositions,
-    polygons_of,
-    sweep_decomposition,
+from usv_planner.candidates import (
+    DECOMPOSE_MAX_VERTICES,
+    Candidate,
+    CellWork,
+    choose,
+    decomposition_candidates,
+    grid_candidates,
 )
+from usv_planner.lanes import CORNERS
+from usv_planner.mission import Mission, MissionError, load_mission
+from usv_planner.sweep_cells import polygons_of
 from usv_planner.tour import EXACT_MAX_CELLS, solve_tour
 from usv_planner.transit import FreeSpace
+from usv_planner.turns import count_reversals
 
 EROSION_MARGIN = 1e-3  # m added to the safety distance in the erosions (numerical headroom)
+EROSION_QUAD_SEGS = 4
+#: Bad-input limits (``validate_request``): lane spacings under 0.2 m are refused, and so is a
+#: job of more than 400 km of lanes (about 4 days of sweeping at 1.2 m/s) or 20,000 lanes.
+MIN_LANE_SPACING = 0.2  # m
+MAX_LANE_METRES = 400_000.0  # m
+MAX_LANES = 20_000
+#: Decomposition outlines are simplified within this many lane spacings: well under the w/4
+#: the issue allows.
+OUTLINE_TOLERANCE = 0.1
 MIN_PIECE_AREA = 1e-4  # m^2: lane-region slivers below this are numerical dust
 JOIN_TOLERANCE = 1e-6  # m: consecutive path pieces meeting within this share a point
 SWEPT_QUAD_SEGS = 16  # arc resolution of the buffers in swept_fraction
-#: A candidate decomposition other than Keil + MSA replaces it only if its routes sweep at
-#: least this fraction of the piece's reachable area (margin over the 0.99 mission target).
-ALT_MIN_COVERAGE = 0.993
 
 
 class PlanningError(ValueError):
@@ -116,13 +122,18 @@ class Plan:
 
 
 def _erode(geom, distance: float):
-    """Conservative (mitred) erosion; the mitre limit keeps sharp spikes bevelled far out."""
+    """Conservative round erosion: arcs of ``EROSION_QUAD_SEGS`` chords per quarter, the
+    distance enlarged so that every chord keeps ``distance`` (a chord of a quarter's
+    n-th lies cos(pi / 4n) of the radius from the centre). Mitred erosion is not used: on a
+    jagged shore its spikes reach up to 10 x the distance into the water and cut free space
+    into pockets (measured: 20-60 % of a generated lake's free water lost)."""
     if geom.is_empty:
         return Polygon()
-    return geom.buffer(-distance, join_style="mitre", mitre_limit=10.0)
+    grow = 1.0 / math.cos(math.pi / (4 * EROSION_QUAD_SEGS))
+    return geom.buffer(-distance * grow, quad_segs=EROSION_QUAD_SEGS)
 
 
-def _lane_region(mission: Mission, space: FreeSpace) -> list[Polygon]:
+def lane_region_pieces(mission: Mission, space: FreeSpace) -> list[Polygon]:
     """Cleanable area ∩ eroded free space: the safety distance applies to land, islands and
     dead zones only; where a target borders open water the lanes run to its edge, so the gaps
     between lane ends fall outside the cleanable area instead of inside it."""
@@ -131,12 +142,13 @@ def _lane_region(mission: Mission, space: FreeSpace) -> list[Polygon]:
     return [shapely.geometry.polygon.orient(p, 1.0) for p in pieces if p.area > MIN_PIECE_AREA]
 
 
-def free_space(mission: Mission, safety: float) -> FreeSpace:
-    """Free water eroded by the safety distance (plus margin), ready for shortest paths."""
-    return FreeSpace(_erode(mission.free_water, safety + EROSION_MARGIN))
+def free_space(mission: Mission, safety: float, slack: float = 0.0) -> FreeSpace:
+    """Free water eroded by the safety distance (plus margin), ready for shortest paths;
+    ``slack`` as for ``transit.FreeSpace``."""
+    return FreeSpace(_erode(mission.free_water, safety + EROSION_MARGIN), slack)
 
 
-def _anchor(space: FreeSpace, xy: np.ndarray) -> tuple[np.ndarray, int]:
+def anchor_point(space: FreeSpace, xy: np.ndarray) -> tuple[np.ndarray, int]:
     """xy itself if inside the free space, else the nearest point of it; and its component."""
     comp = space.component(xy)
     if comp >= 0:
@@ -151,25 +163,6 @@ def _anchor(space: FreeSpace, xy: np.ndarray) -> tuple[np.ndarray, int]:
     target = min(inner, key=lambda g: g.distance(Point(xy))) if inner else poly
     p = np.asarray(shapely.ops.nearest_points(target, Point(xy))[0].coords[0])
     return p, comp
-
-
-def _monotone_pieces(polygon: Polygon, sweep_angle: float) -> list[Polygon]:
-    """Fallback for a cell that is not sweep-monotone: slabs between its vertices' sweep-frame
-    heights (trapezoids, convex, so every lane crosses each in one segment)."""
-    c, s = math.cos(-sweep_angle), math.sin(-sweep_angle)
-    coords = np.vstack([np.asarray(r.coords) for r in [polygon.exterior, *polygon.interiors]])
-    ys = np.unique(np.round(coords[:, 0] * s + coords[:, 1] * c, 9))
-    local = shapely.affinity.rotate(polygon, -sweep_angle, origin=(0, 0), use_radians=True)
-    minx, _, maxx, _ = local.bounds
-    out = []
-    for y0, y1 in zip(ys[:-1], ys[1:], strict=True):
-        slab = shapely.box(minx - 1, y0, maxx + 1, y1)
-        for piece in polygons_of(local.intersection(slab)):
-            if piece.area > MIN_PIECE_AREA:
-                out.append(
-                    shapely.affinity.rotate(piece, sweep_angle, origin=(0, 0), use_radians=True)
-                )
-    return out
 
 
 def _default_decompose() -> Callable:
@@ -255,7 +248,7 @@ def overlap_area(a, b) -> float:
         )
 
 
-# --------------------------------------------------------------------------- planning
+# --------------------------------------------------------------------------- planning stages
 
 
 class _PathBuilder:
@@ -286,13 +279,273 @@ class _PathBuilder:
         self.segments.append(Segment(kind, cell_id, start, end, length))
 
 
-@dataclass
-class _CellWork:
-    region_id: int
-    polygon: Polygon
-    sweep_angle: float
-    altitude: float
-    routes: list[CellRoute]
+@dataclass(frozen=True, eq=False)
+class _Request:
+    """Stage 1's output: the mission with the safety distance used, lane spacing w (m), home
+    and start (m, map)."""
+
+    mission: Mission
+    width: float
+    safety: float
+    home: np.ndarray
+    start: np.ndarray
+
+
+@dataclass(eq=False)
+class _Space:
+    """Stage 2's output: free space, anchors of start and home in it, the lane-region pieces
+    free water connects to home, and their decomposition outlines."""
+
+    space: FreeSpace
+    start_anchor: np.ndarray
+    home_anchor: np.ndarray
+    pieces: list[Polygon]
+    outlines: list[Polygon]
+    exposed: object
+    reach: object
+
+
+def validate_request(
+    mission: Mission,
+    lane_spacing: float | None,
+    start_xy: np.ndarray | None,
+    safety_distance: float | None,
+) -> _Request:
+    """Stage 1, validate: lane spacing, safety distance, start, and the size of the job.
+
+    Refused (PlanningError, one line) before any geometry work: a spacing under
+    ``MIN_LANE_SPACING``, or one that needs more than ``MAX_LANE_METRES`` of lanes (cleanable
+    area / w) or ``MAX_LANES`` lanes (the cleanable pieces' widths / w)."""
+    w = mission.lane_spacing if lane_spacing is None or lane_spacing <= 0 else float(lane_spacing)
+    if not math.isfinite(w):
+        raise PlanningError(f"lane spacing must be finite, got {lane_spacing}")
+    if w < MIN_LANE_SPACING:
+        raise PlanningError(f"lane spacing {w:g} m is under the minimum {MIN_LANE_SPACING} m")
+    s = mission.safety_distance if safety_distance is None else float(safety_distance)
+    if not (math.isfinite(s) and s >= 0):
+        raise PlanningError(f"safety distance must be a finite number >= 0, got {safety_distance}")
+    area = float(mission.cleanable.area)
+    if area / w > MAX_LANE_METRES:
+        raise PlanningError(
+            f"lane spacing {w:g} m needs {area / w / 1000:.0f} km of lanes "
+            f"(cleanable {area:.0f} m^2), over the budget of {MAX_LANE_METRES / 1000:.0f} km"
+        )
+    lanes = sum(
+        min(b[2] - b[0], b[3] - b[1]) / w
+        for b in (p.bounds for p in polygons_of(mission.cleanable))
+    )
+    if lanes > MAX_LANES:
+        raise PlanningError(
+            f"lane spacing {w:g} m needs about {lanes:.0f} lanes, over the budget of {MAX_LANES}"
+        )
+    mission = dataclasses.replace(mission, safety_distance=s, extra={})
+    home = np.asarray(mission.home, dtype=float)
+    start = home if start_xy is None else np.asarray(start_xy, dtype=float).reshape(2)
+    if not np.all(np.isfinite(start)):
+        raise PlanningError("start position must be finite")
+    if start_xy is not None and not mission.free_water.covers(Point(start)):
+        raise PlanningError(
+            f"start ({start[0]:.1f}, {start[1]:.1f}) m is not in free water (land or dead zone)"
+        )
+    return _Request(mission, w, s, home, start)
+
+
+def decomposition_outline(piece: Polygon, width: float) -> Polygon:
+    """The outline a piece is decomposed on: simplified within ``OUTLINE_TOLERANCE`` x w
+    (Douglas-Peucker), so a lane may come that much closer to land than the safety distance
+    (0.5 m at most at w = 5 m: the path never enters land); coverage and clearance are
+    measured on the original."""
+    tol = OUTLINE_TOLERANCE * width
+    simple = piece.simplify(tol)
+    parts = [p for p in polygons_of(simple) if p.area > MIN_PIECE_AREA]
+    if not parts:
+        return piece
+    return shapely.geometry.polygon.orient(max(parts, key=lambda p: p.area), 1.0)
+
+
+def free_space_stage(req: _Request) -> tuple[_Space, list[Polygon]]:
+    """Stage 2, free space: the eroded free water, the lane-region pieces (those free water
+    connects to home, and the others), the band the width must sweep beyond them, and the
+    reachable area coverage is measured on."""
+    space = free_space(req.mission, req.safety, OUTLINE_TOLERANCE * req.width)
+    home_anchor, home_comp = anchor_point(space, req.home)
+    start_anchor, start_comp = anchor_point(space, req.start)
+    if start_comp != home_comp:
+        raise PlanningError("start and home are not connected through free water")
+    reachable, unreachable = [], []
+    for piece in lane_region_pieces(req.mission, space):
+        comp = space.component(np.asarray(piece.representative_point().coords[0]))
+        (reachable if comp == home_comp else unreachable).append(piece)
+    lane_geom = shapely.union_all(reachable) if reachable else Polygon()
+    reach = reachable_area(req.mission, req.width)
+    exposed = reach.difference(lane_geom)
+    exposed = Polygon() if exposed.area < MIN_PIECE_AREA else exposed
+    shapely.prepare(exposed)
+    outlines = [decomposition_outline(p, req.width) for p in reachable]
+    out = _Space(space, start_anchor, home_anchor, reachable, outlines, exposed, reach)
+    return out, unreachable
+
+
+def candidates_stage(
+    req: _Request, sp: _Space, decompose: Callable, portfolio: bool
+) -> list[list[Candidate]]:
+    """Stage 3, candidates per piece: the safe survey grid always, the decompositions where
+    the outline is small enough (``candidates`` module doc)."""
+    out = []
+    for region_id, (piece, outline) in enumerate(zip(sp.pieces, sp.outlines, strict=True)):
+        near = sp.reach.intersection(piece.buffer(req.width, quad_segs=2))
+        cands = grid_candidates(region_id, outline, req.width, sp.space, near)
+        if len(shapely.get_coordinates(outline)) <= DECOMPOSE_MAX_VERTICES:
+            cands += decomposition_candidates(
+                region_id, outline, req.width, sp.exposed, near, decompose, portfolio
+            )
+        out.append(cands)
+    return out
+
+
+def choice_stage(per_piece: list[list[Candidate]]) -> tuple[list[CellWork], dict]:
+    """Stage 4, choice: per piece the candidate of the one objective (``candidates.choose``);
+    the cells of all winners, and how many pieces each kind of candidate won."""
+    cells: list[CellWork] = []
+    won = {"grid": 0, "msa": 0, "sweep": 0, "bcd": 0, "cells": 0}
+    for cands in per_piece:
+        if not cands:
+            continue
+        best = choose(cands)
+        won[best.name] = won.get(best.name, 0) + 1
+        cells.extend(best.cells)
+    return cells, won
+
+
+@dataclass(eq=False)
+class _TourResult:
+    tour: object
+    transits: object
+    entry_idx: np.ndarray
+    exit_idx: np.ndarray
+    start_node: int
+    home_node: int
+
+
+def tour_stage(req: _Request, sp: _Space, cells: list[CellWork], exact_max: int) -> _TourResult:
+    """Stage 5, tour: shortest transits between start, home and every cell's entry and exit,
+    and the order and entries of the cells (``tour.solve_tour``)."""
+    n = len(cells)
+    pts = [sp.start_anchor, sp.home_anchor]
+    for cw in cells:
+        for r in cw.routes:
+            pts.extend([r.entry, r.exit])
+    pts_a = np.asarray(pts)
+    # corners shared by two routes (one's exit is another's entry) become one graph node
+    _, first, inverse = np.unique(
+        np.round(pts_a, 7), axis=0, return_index=True, return_inverse=True
+    )
+    inverse = inverse.ravel()
+    transits = sp.space.shortest_paths(pts_a[first])
+    dist = transits.distance
+    entry_idx = np.array([[inverse[2 + 8 * i + 2 * c] for c in CORNERS] for i in range(n)], int)
+    exit_idx = np.array([[inverse[3 + 8 * i + 2 * c] for c in CORNERS] for i in range(n)], int)
+    entry_idx = entry_idx.reshape(n, len(CORNERS))
+    exit_idx = exit_idx.reshape(n, len(CORNERS))
+    s_t, h_t = int(inverse[0]), int(inverse[1])
+    tour = None
+    if n:
+        cover = np.array([[r.length for r in cw.routes] for cw in cells]).reshape(n, len(CORNERS))
+        start_cost = dist[s_t][entry_idx] + cover
+        step = dist[exit_idx[:, :, None, None], entry_idx[None, None, :, :]] + cover[None, None]
+        for i in range(n):
+            step[i, :, i, :] = np.inf
+        finish = dist[exit_idx, h_t]
+        if not np.all(np.isfinite(start_cost)) or not np.all(np.isfinite(finish)):
+            raise PlanningError("a cell corner cannot be reached through free water")
+        tour = solve_tour(start_cost, step, finish, exact_max)
+    return _TourResult(tour, transits, entry_idx, exit_idx, s_t, h_t)
+
+
+def path_stage(
+    req: _Request, sp: _Space, cells: list[CellWork], tr: _TourResult
+) -> tuple[np.ndarray, list[Segment], list[PlannedCell]]:
+    """Stage 6, path: start -> transit -> each cell's route -> ... -> home, as one polyline
+    with its lane / turn / transit segments. Always at least two positions."""
+    builder = _PathBuilder()
+    if np.hypot(*(req.start - sp.start_anchor)) > JOIN_TOLERANCE:
+        builder.add("transit", -1, np.array([req.start, sp.start_anchor]))
+    current = tr.start_node
+    planned: list[PlannedCell] = []
+    if tr.tour is not None:
+        for visit, (i, c) in enumerate(zip(tr.tour.order, tr.tour.corners, strict=True)):
+            route = cells[i].routes[c]
+            builder.add("transit", -1, tr.transits.path(current, tr.entry_idx[i, c]))
+            for kind, a, b in route.pieces:
+                builder.add(kind, visit if kind != "transit" else -1, route.points[a : b + 1])
+            current = tr.exit_idx[i, c]
+            cw = cells[i]
+            planned.append(
+                PlannedCell(
+                    id=visit,
+                    region_id=cw.region_id,
+                    polygon=cw.polygon,
+                    sweep_angle=cw.sweep_angle,
+                    altitude=cw.altitude,
+                    lane_count=route.lane_count,
+                    visit_order=visit,
+                    entry_corner=c,
+                )
+            )
+    builder.add("transit", -1, tr.transits.path(current, tr.home_node))
+    if np.hypot(*(req.home - sp.home_anchor)) > JOIN_TOLERANCE:
+        builder.add("transit", -1, np.array([sp.home_anchor, req.home]))
+    points = builder.points or [req.start]
+    if len(points) < 2:
+        # nothing to sweep and home = start: a path that stays put, still a valid LineString
+        points = [points[0], req.home]
+    return np.asarray(points), builder.segments, planned
+
+
+def statistics_stage(
+    req: _Request,
+    path: np.ndarray,
+    segments: list[Segment],
+    planned: list[PlannedCell],
+    tr: _TourResult,
+    pieces: int,
+    won: dict,
+    unreachable: list[str],
+    cpu_s: float,
+) -> dict:
+    """Stage 7, statistics: ``plan.json``'s figures. ``turns`` counts the path's heading
+    reversals as the yardstick does (``turns.count_reversals``); ``cell_turns`` the
+    lane-to-lane turns inside cells."""
+    length = {
+        k: sum(sg.length for sg in segments if sg.kind == k) for k in ("lane", "turn", "transit")
+    }
+    mission = req.mission
+    obstacles = mission.obstacles
+    home_clear = min(
+        mission.water.boundary.distance(Point(req.home)),
+        obstacles.distance(Point(req.home)) if not obstacles.is_empty else math.inf,
+    )
+    tour = tr.tour
+    return {
+        "turns": count_reversals(path, req.width),
+        "cell_turns": sum(1 for sg in segments if sg.kind == "turn"),
+        "length_m": float(sum(length.values())),
+        "lane_length_m": float(length["lane"]),
+        "turn_length_m": float(length["turn"]),
+        "transit_length_m": float(length["transit"]),
+        "cells": len(planned),
+        "lanes": int(sum(c.lane_count for c in planned)),
+        "regions": pieces,
+        "decomposition": won,
+        "swept_fraction": swept_fraction(mission, path, req.width),
+        "cpu_s": time.process_time() - cpu_s,
+        "tour_cost_m": float(tour.cost) if tour else 0.0,
+        "tour_exact": bool(tour.exact) if tour else True,
+        "lane_spacing_m": req.width,
+        "safety_distance_m": req.safety,
+        "home_clearance_m": float(home_clear),
+        "unreachable_targets": list(unreachable),
+    }
 
 
 def plan_mission(
@@ -305,266 +558,41 @@ def plan_mission(
     decompose: Callable | None = None,
     portfolio: bool = True,
 ) -> Plan:
-    """Plan a minimum-turn coverage path for ``mission`` (see module doc).
+    """Plan a minimum-turn coverage path for ``mission`` (see module doc for the stages).
 
     lane_spacing : m; None or <= 0 takes the mission's. start_xy : (2,) m in map, default home.
     safety_distance : m; None takes the mission's. ``decompose(region, lane_spacing)`` returns
     cells with ``polygon``, ``sweep_angle``, ``altitude`` (default: usv_planner.decomposition).
-    ``portfolio``: also try ``sweep_cells.sweep_decomposition`` per piece and keep the one
-    with fewer lanes.
-    Raises PlanningError on a request that cannot be planned.
+    ``portfolio``: besides the grid and ``decompose``, also try the sweep and single-grid
+    decompositions. Raises PlanningError on a request that cannot be planned.
     """
     t0 = time.process_time()
-    w = mission.lane_spacing if lane_spacing is None or lane_spacing <= 0 else float(lane_spacing)
-    if not math.isfinite(w):
-        raise PlanningError(f"lane spacing must be finite, got {lane_spacing}")
-    s = mission.safety_distance if safety_distance is None else float(safety_distance)
-    if not (math.isfinite(s) and s >= 0):
-        raise PlanningError(f"safety distance must be a finite number >= 0, got {safety_distance}")
-    mission = dataclasses.replace(mission, safety_distance=s, extra={})
-    decompose = decompose or _default_decompose()
-    home = np.asarray(mission.home, dtype=float)
-    start = home if start_xy is None else np.asarray(start_xy, dtype=float).reshape(2)
-    if not np.all(np.isfinite(start)):
-        raise PlanningError("start position must be finite")
-    if start_xy is not None and not mission.free_water.covers(Point(start)):
-        raise PlanningError(
-            f"start ({start[0]:.1f}, {start[1]:.1f}) m is not in free water (land or dead zone)"
-        )
-
-    space = free_space(mission, s)
-    home_anchor, home_comp = _anchor(space, home)
-    start_anchor, start_comp = _anchor(space, start)
-    if start_comp != home_comp:
-        raise PlanningError("start and home are not connected through free water")
-
-    # Lane region pieces, reachability, decomposition.
-    pieces = _lane_region(mission, space)
-    reachable, unreachable_pieces = [], []
-    for piece in pieces:
-        comp = space.component(np.asarray(piece.representative_point().coords[0]))
-        (reachable if comp == home_comp else unreachable_pieces).append(piece)
-    cells: list[_CellWork] = []
-    # what the width must sweep outside the lane region: the band next to land and dead zones
-    lane_geom = shapely.union_all(reachable) if reachable else Polygon()
-    reach = reachable_area(mission, w)
-    exposed = reach.difference(lane_geom)
-    exposed = Polygon() if exposed.area < MIN_PIECE_AREA else exposed
-    shapely.prepare(exposed)
-    chosen = {"msa": 0, "sweep": 0, "bcd": 0, "grid": 0}
-    for region_id, piece in enumerate(reachable):
-        # Candidate decompositions of the piece; the one with the fewest lanes wins (ties:
-        # fewer cells, then Keil + MSA).
-        options = [("msa", decompose(piece, w))]
-        if portfolio:
-            options.extend(_alternatives(piece, w, exposed))
-        best = None
-        for name, cand in options:
-            if cand is None:
-                continue
-            try:
-                work = [wk for cell in cand for wk in _monotone_cells(cell, w, exposed)]
-                key = (sum(len(wk[3]) for wk in work), len(work))
-                if best is not None and key >= best[0]:
-                    continue
-                if name != "msa" and _piece_coverage(work, piece, w, reach) < ALT_MIN_COVERAGE:
-                    continue  # fewer lanes, but too much left unswept near this piece's edges
-            except (shapely.errors.GEOSException, ValueError):
-                if name == "msa":
-                    raise
-                continue  # an alternative degenerate in floating point: Keil + MSA stands
-            if best is None or key < best[0]:
-                best = (key, name, work)
-        chosen[best[1]] += 1
-        for poly, angle, alt, lanes in best[2]:
-            routes = [route_from_lanes(poly, angle, lanes, c, w) for c in CORNERS]
-            cells.append(_CellWork(region_id, poly, angle, alt, routes))
-
-    unreachable = _unreachable_targets(mission, reachable)
-    n = len(cells)
-
-    # Transit distances between start, home and every cell's entry/exit corners.
-    pts = [start_anchor, home_anchor]
-    for cw in cells:
-        for r in cw.routes:
-            pts.extend([r.entry, r.exit])
-    pts_a = np.asarray(pts)
-    # corners shared by two routes (one's exit is another's entry) become one graph node
-    _, first, inverse = np.unique(
-        np.round(pts_a, 7), axis=0, return_index=True, return_inverse=True
-    )
-    inverse = inverse.ravel()
-    transits = space.shortest_paths(pts_a[first])
-    dist = transits.distance
-
-    def term(k: int) -> int:
-        return int(inverse[k])
-
-    entry_idx = np.array([[term(2 + 8 * i + 2 * c) for c in CORNERS] for i in range(n)], int)
-    exit_idx = np.array([[term(3 + 8 * i + 2 * c) for c in CORNERS] for i in range(n)], int)
-    cover = np.array([[r.length for r in cw.routes] for cw in cells]).reshape(n, len(CORNERS))
-    s_t, h_t = term(0), term(1)
-    if n:
-        start_cost = dist[s_t][entry_idx] + cover
-        step = dist[exit_idx[:, :, None, None], entry_idx[None, None, :, :]] + cover[None, None]
-        for i in range(n):
-            step[i, :, i, :] = np.inf
-        finish = dist[exit_idx, h_t]
-        if not np.all(np.isfinite(start_cost)) or not np.all(np.isfinite(finish)):
-            raise PlanningError("a cell corner cannot be reached through free water")
-        tour = solve_tour(start_cost, step, finish, exact_max_cells)
-    else:
-        tour = None
-
-    # Assemble the path.
-    builder = _PathBuilder()
-    if np.hypot(*(start - start_anchor)) > JOIN_TOLERANCE:
-        builder.add("transit", -1, np.array([start, start_anchor]))
-    current = s_t
-    planned: list[PlannedCell] = [None] * n  # type: ignore[list-item]
-    if tour is not None:
-        for visit, (i, c) in enumerate(zip(tour.order, tour.corners, strict=True)):
-            route = cells[i].routes[c]
-            builder.add("transit", -1, transits.path(current, entry_idx[i, c]))
-            for kind, a, b in route.pieces:
-                builder.add(kind, visit, route.points[a : b + 1])
-            current = exit_idx[i, c]
-            cw = cells[i]
-            planned[visit] = PlannedCell(
-                id=visit,
-                region_id=cw.region_id,
-                polygon=cw.polygon,
-                sweep_angle=cw.sweep_angle,
-                altitude=cw.altitude,
-                lane_count=route.lane_count,
-                visit_order=visit,
-                entry_corner=c,
-            )
-    builder.add("transit", -1, transits.path(current, h_t))
-    if np.hypot(*(home - home_anchor)) > JOIN_TOLERANCE:
-        builder.add("transit", -1, np.array([home_anchor, home]))
-    if not builder.points:
-        builder.points.append(start)
-    path = np.asarray(builder.points)
-    segments = builder.segments
-
-    length = {
-        k: sum(sg.length for sg in segments if sg.kind == k) for k in ("lane", "turn", "transit")
-    }
-    sweep = swept_fraction(mission, path, w)
-    obstacles = mission.obstacles
-    land = mission.water.boundary
-    home_clear = min(
-        land.distance(Point(home)),
-        obstacles.distance(Point(home)) if not obstacles.is_empty else math.inf,
-    )
-    stats = {
-        # every lane-to-lane connection is a turn, inside a cell or from one cell to the next
-        "turns": max(0, int(sum(c.lane_count for c in planned)) - 1),
-        "cell_turns": sum(1 for sg in segments if sg.kind == "turn"),
-        "length_m": float(sum(length.values())),
-        "lane_length_m": float(length["lane"]),
-        "turn_length_m": float(length["turn"]),
-        "transit_length_m": float(length["transit"]),
-        "cells": n,
-        "lanes": int(sum(c.lane_count for c in planned)),
-        "regions": len(reachable),
-        "decomposition": chosen,
-        "swept_fraction": sweep,
-        "cpu_s": time.process_time() - t0,
-        "tour_cost_m": float(tour.cost) if tour else 0.0,
-        "tour_exact": bool(tour.exact) if tour else True,
-        "lane_spacing_m": w,
-        "safety_distance_m": s,
-        "home_clearance_m": float(home_clear),
-        "unreachable_targets": list(unreachable),
-    }
+    req = validate_request(mission, lane_spacing, start_xy, safety_distance)
+    sp, cut_off = free_space_stage(req)
+    per_piece = candidates_stage(req, sp, decompose or _default_decompose(), portfolio)
+    cells, won = choice_stage(per_piece)
+    tr = tour_stage(req, sp, cells, exact_max_cells)
+    path, segments, planned = path_stage(req, sp, cells, tr)
+    unreachable = unreachable_targets(req.mission, sp.pieces)
+    stats = statistics_stage(req, path, segments, planned, tr, len(sp.pieces), won, unreachable, t0)
     return Plan(
-        mission=mission,
-        lane_spacing=w,
+        mission=req.mission,
+        lane_spacing=req.width,
         path=path,
         segments=segments,
         cells=planned,
         stats=stats,
         unreachable_targets=tuple(unreachable),
-        lane_region=MultiPolygon(reachable) if reachable else Polygon(),
+        lane_region=MultiPolygon(sp.pieces) if sp.pieces else Polygon(),
     )
 
 
-def _alternatives(piece: Polygon, spacing: float, exposed) -> list[tuple[str, list | None]]:
-    """The portfolio's alternatives to Keil + MSA for one piece (module doc, step 2). One
-    that fails on degenerate geometry (a GEOS error) is left out: Keil + MSA always stands."""
-    out: list[tuple[str, list | None]] = []
-    try:
-        angle = best_single_angle(piece, spacing)
-        out.append(("sweep", sweep_decomposition(piece, spacing, exposed, True, angle)))
-        out.append(("bcd", sweep_decomposition(piece, spacing, exposed, False, angle)))
-    except (shapely.errors.GEOSException, ValueError):
-        pass
-    try:
-        out.extend(("grid", c) for c in grid_decompositions(piece, spacing, exposed=exposed))
-    except (shapely.errors.GEOSException, ValueError):
-        pass
-    return out
-
-
-def _monotone_cells(cell, spacing: float, exposed) -> list[tuple[Polygon, float, float, list]]:
-    """(polygon, sweep angle, altitude, lanes) of a decomposition cell; a cell some lane crosses
-    twice (not sweep-monotone) is split into slabs that every lane crosses once."""
-    poly = shapely.geometry.polygon.orient(cell.polygon, 1.0)
-    angle = float(cell.sweep_angle) % math.pi
-    heights = getattr(cell, "lane_heights", None)  # a shared lane grid, if the cell has one
-    try:
-        return [
-            (poly, angle, float(cell.altitude), sweep_lanes(poly, angle, spacing, exposed, heights))
-        ]
-    except NotMonotoneError:
-        out = []
-        for slab in _monotone_pieces(poly, angle):
-            try:
-                pieces = [(slab, sweep_lanes(slab, angle, spacing, exposed, heights))]
-            except NotMonotoneError:
-                # rounding left a notch in the slab: its triangles are convex
-                tris = polygons_of(shapely.constrained_delaunay_triangles(slab))
-                pieces = [
-                    (t, sweep_lanes(t, angle, spacing, exposed, heights))
-                    for t in tris
-                    if t.area > MIN_PIECE_AREA
-                ]
-            for piece, lanes in pieces:
-                piece = shapely.geometry.polygon.orient(piece, 1.0)
-                local = shapely.affinity.rotate(piece, -angle, origin=(0, 0), use_radians=True)
-                out.append((piece, angle, local.bounds[3] - local.bounds[1], lanes))
-        return out
-
-
-def _piece_coverage(work, piece: Polygon, width: float, reach) -> float:
-    """Fraction of the reachable area near ``piece`` that the cells' routes sweep."""
-    region = reach.intersection(piece.buffer(width))
-    if region.area <= 0.0:
-        return 1.0
-    lines = [
-        LineString(route_from_lanes(poly, angle, lanes, 0, width).points)
-        for poly, angle, _, lanes in work
-        if sum(len(lane) for lane in lanes) > 1
-    ]
-    if not lines:
-        return 0.0
-    try:
-        swept = shapely.union_all([ln.buffer(0.5 * width, quad_segs=4) for ln in lines])
-        return overlap_area(swept, region) / region.area
-    except shapely.errors.GEOSException:
-        return 0.0  # a degenerate overlay even on the grid: judge it as not covering
-
-
-def _unreachable_targets(mission: Mission, reachable: list[Polygon]) -> list[str]:
-    """Targets with cleanable area of which no part can be reached from home."""
+def unreachable_targets(mission: Mission, reachable: list[Polygon]) -> list[str]:
+    """Targets of which nothing can be cleaned: no cleanable area (a dead zone covers it),
+    none the safety distance leaves for lanes, or none free water connects to home."""
     names = []
     reach = shapely.union_all(reachable) if reachable else Polygon()
     for name, target in zip(mission.target_names, mission.targets, strict=True):
-        part = target.intersection(mission.cleanable)
-        if part.area <= MIN_PIECE_AREA:
-            continue  # nothing to clean there (dead zones cover it)
         if reach.is_empty or target.intersection(reach).area <= MIN_PIECE_AREA:
             names.append(name)
     return names

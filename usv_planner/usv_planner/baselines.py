@@ -27,19 +27,19 @@ from shapely.geometry import Polygon
 
 from usv_planner.api import (
     Plan,
-    _anchor,
-    _lane_region,
+    anchor_point,
     free_space,
+    lane_region_pieces,
     plan_mission,
     swept_fraction,
 )
 from usv_planner.lanes import NotMonotoneError, sweep_lanes
 from usv_planner.mission import Mission
 from usv_planner.sweep_cells import (
-    _candidate_angles,
-    _rotate,
     best_single_angle,
     boustrophedon_cells,
+    candidate_angles,
+    rotate_map,
     survey_lines,
 )
 
@@ -57,8 +57,8 @@ def survey_plan(mission: Mission, lane_spacing: float | None = None) -> dict:
     w = mission.lane_spacing if lane_spacing is None else float(lane_spacing)
     s = mission.safety_distance
     space = free_space(mission, s)
-    home, _ = _anchor(space, mission.home)
-    pieces = _lane_region(mission, space)
+    home, _ = anchor_point(space, mission.home)
+    pieces = lane_region_pieces(mission, space)
     home_comp = space.component(home)
     pieces = [
         p
@@ -124,8 +124,8 @@ def survey_plan(mission: Mission, lane_spacing: float | None = None) -> dict:
 
 def _per_cell_angle(cell: Polygon, fallback: float) -> BaselineCell:
     best = None
-    for angle in _candidate_angles(cell)[::1]:
-        local = _rotate(cell, -float(angle))
+    for angle in candidate_angles(cell)[::1]:
+        local = rotate_map(cell, -float(angle))
         alt = local.bounds[3] - local.bounds[1]
         if best is not None and alt >= best[0]:
             continue
@@ -135,7 +135,7 @@ def _per_cell_angle(cell: Polygon, fallback: float) -> BaselineCell:
             continue
         best = (alt, float(angle))
     if best is None:
-        local = _rotate(cell, -fallback)
+        local = rotate_map(cell, -fallback)
         best = (local.bounds[3] - local.bounds[1], fallback)
     return BaselineCell(cell, best[1] % math.pi, best[0])
 

@@ -149,8 +149,8 @@ def sweep_lanes(
         return [_lane_of(cut, float(y), ring) for y, cut in zip(ys, cuts, strict=True)]
     cap_lo = cap_hi = True
     if exposed is not None and not exposed.is_empty:
-        cap_lo = _is_exposed(local, exposed, sweep_angle, ymin, ymin + half, half)
-        cap_hi = _is_exposed(local, exposed, sweep_angle, ymax - half, ymax, half)
+        cap_lo = is_exposed(local, exposed, sweep_angle, ymin, ymin + half, half)
+        cap_hi = is_exposed(local, exposed, sweep_angle, ymax - half, ymax, half)
     elif exposed is not None:
         cap_lo = cap_hi = False
     lo = ymin if cap_lo else ymin + half
@@ -187,7 +187,7 @@ def sweep_lanes(
     return lanes
 
 
-def _is_exposed(local: Polygon, exposed, angle: float, y0: float, y1: float, half: float) -> bool:
+def is_exposed(local: Polygon, exposed, angle: float, y0: float, y1: float, half: float) -> bool:
     """Whether ``exposed`` (map frame) lies within w/2 of the cell's part between heights y0
     and y1 (sweep frame): then the extreme there must be swept beyond the cell."""
     minx, _, maxx, _ = local.bounds

@@ -24,7 +24,7 @@ import shapely.affinity
 from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
 
-from usv_planner.lanes import EDGE_INSET, NotMonotoneError, _is_exposed, lane_count, sweep_lanes
+from usv_planner.lanes import EDGE_INSET, NotMonotoneError, is_exposed, lane_count, sweep_lanes
 from usv_planner.sweep import best_monotone_direction, exterior_xy, is_monotone
 
 #: m a lane-normal backtrack allowed in a merged cell: the slabs are cut 0.1 mm either side of
@@ -57,11 +57,11 @@ def polygons_of(geom) -> list[Polygon]:
     return out
 
 
-def _rotate(geom, angle: float):
+def rotate_map(geom, angle: float):
     return shapely.affinity.rotate(geom, angle, origin=(0, 0), use_radians=True)
 
 
-def _candidate_angles(poly: Polygon) -> np.ndarray:
+def candidate_angles(poly: Polygon) -> np.ndarray:
     rings = [np.asarray(r.coords) for r in [poly.exterior, *poly.interiors]]
     edges = np.concatenate([np.diff(r, axis=0) for r in rings])
     edges = edges[np.hypot(edges[:, 0], edges[:, 1]) > 1e-6]
@@ -72,7 +72,7 @@ def _candidate_angles(poly: Polygon) -> np.ndarray:
 def survey_heights(poly: Polygon, angle: float, spacing: float) -> np.ndarray:
     """Sweep-frame heights (m) of a single-angle sweep's lines: ceil(d / w) + 1 lines from
     1 mm inside the lowest to 1 mm inside the highest point of ``poly``."""
-    _, ymin, _, ymax = _rotate(poly, -angle).bounds
+    _, ymin, _, ymax = rotate_map(poly, -angle).bounds
     return _survey_ys(ymin, ymax, spacing)
 
 
@@ -84,7 +84,7 @@ def _survey_ys(ymin: float, ymax: float, spacing: float) -> np.ndarray:
 def survey_lines(poly: Polygon, angle: float, spacing: float) -> list[list[np.ndarray]]:
     """Lane segments of lines at ``angle`` over ``poly``: per line (bottom to top), the
     segments in the line's sweep-frame x order, each (2, 2) in the sweep frame."""
-    local = _rotate(poly, -angle)
+    local = rotate_map(poly, -angle)
     minx, _, maxx, _ = local.bounds
     ys = survey_heights(poly, angle, spacing)
     n = len(ys)
@@ -117,7 +117,7 @@ def best_single_angle(poly: Polygon, spacing: float) -> float:
     a = np.concatenate([r[:-1] for r in rings])
     b = np.concatenate([r[1:] for r in rings])
     best = None
-    for angle in _candidate_angles(poly):
+    for angle in candidate_angles(poly):
         angle = float(angle)
         nx, ny = -math.sin(angle), math.cos(angle)
         ya, yb = a[:, 0] * nx + a[:, 1] * ny, b[:, 0] * nx + b[:, 1] * ny
@@ -146,7 +146,7 @@ def _critical_heights(local: Polygon) -> list[float]:
 
 def boustrophedon_cells(poly: Polygon, angle: float) -> list[Polygon]:
     """Choset's boustrophedon decomposition of ``poly`` for lanes at ``angle`` (map frame)."""
-    local = orient(_rotate(poly, -angle), 1.0)
+    local = orient(rotate_map(poly, -angle), 1.0)
     minx, ymin, maxx, ymax = local.bounds
     # cut just either side of each critical vertex: a slab edge through the vertex would
     # leave the two sides of a hole touching there, as one piece
@@ -182,12 +182,12 @@ def boustrophedon_cells(poly: Polygon, angle: float) -> list[Polygon]:
     out = []
     for c in cells:
         for p in polygons_of(c):
-            out.append(orient(_rotate(p.simplify(1e-9), angle), 1.0))
+            out.append(orient(rotate_map(p.simplify(1e-9), angle), 1.0))
     return out
 
 
 def _altitude(poly: Polygon, angle: float) -> float:
-    local = _rotate(poly, -angle)
+    local = rotate_map(poly, -angle)
     return local.bounds[3] - local.bounds[1]
 
 
@@ -285,7 +285,7 @@ def grid_scan(
     b = np.concatenate([r[1:] for r in rings])
     out = []
     frac = (np.arange(phases) + 0.5) / phases
-    for angle in _candidate_angles(poly):
+    for angle in candidate_angles(poly):
         angle = float(angle)
         nx, ny = -math.sin(angle), math.cos(angle)
         ya, yb = a[:, 0] * nx + a[:, 1] * ny, b[:, 0] * nx + b[:, 1] * ny
@@ -372,13 +372,13 @@ def forced_heights(
     lanes (beside a net or a dock), at an exposed extreme the extreme itself, at a free one
     w/2 inside it, and between consecutive such heights evenly spaced lines at <= w (the
     lane placement of ``lanes.sweep_lanes``, for the whole region at once)."""
-    local = orient(_rotate(region, -angle), 1.0)
+    local = orient(rotate_map(region, -angle), 1.0)
     _, ymin, _, ymax = local.bounds
     half = 0.5 * spacing
     inset = 2.0 * EDGE_INSET
     has_exposed = exposed is not None and not exposed.is_empty
-    lo_exp = has_exposed and _is_exposed(local, exposed, angle, ymin, ymin + half, half)
-    hi_exp = has_exposed and _is_exposed(local, exposed, angle, ymax - half, ymax, half)
+    lo_exp = has_exposed and is_exposed(local, exposed, angle, ymin, ymin + half, half)
+    hi_exp = has_exposed and is_exposed(local, exposed, angle, ymax - half, ymax, half)
     lo = ymin + (inset if lo_exp else half)
     hi = ymax - (inset if hi_exp else half)
     if hi - lo <= inset:
@@ -405,7 +405,7 @@ def forced_scan(
     else:
         near = np.zeros(len(a), bool)
     out = []
-    for angle in _candidate_angles(region):
+    for angle in candidate_angles(region):
         angle = float(angle)
         nx, ny = -math.sin(angle), math.cos(angle)
         ya, yb = a[:, 0] * nx + a[:, 1] * ny, b[:, 0] * nx + b[:, 1] * ny
@@ -461,7 +461,7 @@ def grid_decompositions(
     cells_at: dict[float, list[Polygon] | None] = {}
     out = []
     for _, angle, y0 in _distinct_angles(grid_scan(region, lane_spacing), tries):
-        _, ymin, _, ymax = _rotate(region, -angle).bounds
+        _, ymin, _, ymax = rotate_map(region, -angle).bounds
         n = max(1, math.ceil((ymax - ymin) / lane_spacing - 1e-9))
         heights = tuple(float(y0 + lane_spacing * k) for k in range(n))
         cand = _grid_candidate(region, angle, heights, lane_spacing, cells_at)

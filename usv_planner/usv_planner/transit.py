@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+import shapely.ops
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import MultiPolygon, Point, Polygon
@@ -19,6 +20,13 @@ from shapely.geometry.polygon import orient
 
 VISIBILITY_SLACK = 1e-6  # m: a segment along the boundary still counts as inside
 _CHUNK = 20_000  # segments per vectorised visibility test
+#: At most this many reflex vertices carry the graph: above it (a jagged natural shore has
+#: thousands) the graph is built on a copy of the free space shrunk by g and simplified within
+#: g/2, g doubling from ``GRAPH_SHRINK_M`` until it has few enough. Its vertices lie inside the
+#: free space and every edge is still tested against the true free space, so paths stay safe;
+#: they are at most about 2 g longer than the exact shortest paths per bend.
+MAX_GRAPH_VERTICES = 300
+GRAPH_SHRINK_M = 0.25
 
 
 def _polygons(geom) -> list[Polygon]:
@@ -55,6 +63,10 @@ def reflex_vertices(poly: Polygon) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate(out_v), np.concatenate(out_p), np.concatenate(out_n)
 
 
+def _reflex_count(geom) -> int:
+    return sum(len(reflex_vertices(p)[0]) for p in _polygons(geom))
+
+
 def _tangent_at(u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray) -> np.ndarray:
     """True where line u->v is tangent at vertex u (both neighbours of u on one side)."""
     d = v - u
@@ -66,15 +78,24 @@ def _tangent_at(u: np.ndarray, v: np.ndarray, prev: np.ndarray, nxt: np.ndarray)
 class FreeSpace:
     """Shortest collision-free paths in a polygonal free space (map frame, m).
 
-    ``free`` is the already-eroded free space (Polygon or MultiPolygon).
+    ``free`` is the already-eroded free space (Polygon or MultiPolygon). ``slack`` (m): the
+    segments ``visible`` accepts, and the legs from query points into the graph, may reach
+    this far beyond it (the planner's outline tolerance: lanes on a simplified outline); the
+    graph's own edges stay inside ``free``.
     """
 
-    def __init__(self, free) -> None:
+    def __init__(self, free, slack: float = 0.0, max_vertices: int = MAX_GRAPH_VERTICES) -> None:
+        self._max_vertices = max_vertices
+        self._slack = slack
         self.polygons = _polygons(free)
         self.geometry = MultiPolygon(self.polygons) if self.polygons else MultiPolygon()
-        self._test = self.geometry.buffer(VISIBILITY_SLACK)
+        self._test = self.geometry.buffer(VISIBILITY_SLACK, join_style="mitre")
         shapely.prepare(self._test)
-        parts = [reflex_vertices(p) for p in self.polygons]
+        self._strict = self._test
+        self._parts = [p.buffer(VISIBILITY_SLACK, join_style="mitre") for p in self.polygons]
+        for part in self._parts:
+            shapely.prepare(part)
+        parts = [reflex_vertices(p) for p in self._graph_polygons()]
         if parts:
             self.vertices = np.concatenate([p[0] for p in parts])
             self._prev = np.concatenate([p[1] for p in parts])
@@ -82,17 +103,77 @@ class FreeSpace:
         else:
             self.vertices = self._prev = self._next = np.empty((0, 2))
         self._vv_edges = self._vertex_edges()
+        if slack > 0:
+            self._test = self.geometry.buffer(slack + VISIBILITY_SLACK, quad_segs=2)
+            shapely.prepare(self._test)
+
+    def _graph_polygons(self) -> list[Polygon]:
+        """The polygons whose reflex vertices are the graph's nodes (see MAX_GRAPH_VERTICES)."""
+        out = []
+        for poly in self.polygons:
+            shrink = GRAPH_SHRINK_M
+            current = poly
+            while _reflex_count(current) > self._max_vertices and shrink < 64.0:
+                inner = _polygons(poly.buffer(-shrink, join_style="mitre").simplify(0.5 * shrink))
+                current = MultiPolygon(inner) if inner else Polygon()
+                if current.is_empty:
+                    break
+                shrink *= 2.0
+            out.extend(_polygons(current) if not isinstance(current, Polygon) else [current])
+        return [p for p in out if not p.is_empty]
 
     def component(self, xy: np.ndarray) -> int:
         """Index of the free-space component that covers point xy, or -1."""
         pt = Point(xy)
-        for k, p in enumerate(self.polygons):
-            if p.buffer(VISIBILITY_SLACK).covers(pt):
+        for k, part in enumerate(self._parts):  # strict
+            if part.covers(pt):
                 return k
         return -1
 
+    def path_between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """A shortest free-space polyline a -> b (m): the straight segment where visible."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        if bool(self.visible(a[None], b[None])[0]):
+            return np.array([a, b])
+        paths = self.shortest_paths(np.array([a, b]))
+        if np.isfinite(paths.distance[0, 1]):
+            return paths.path(0, 1)
+        # an end within the slack outside the free space: via its nearest point inside
+        a_in, b_in = self.inside_point(a), self.inside_point(b)
+        paths = self.shortest_paths(np.array([a_in, b_in]))
+        if np.isfinite(paths.distance[0, 1]):
+            middle = paths.path(0, 1)
+        else:
+            middle = self._local_path(a_in, b_in)
+        return np.vstack([a[None], middle, b[None]])
+
+    def _local_path(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """A shortest path on the exact free space around a and b (the coarse graph can miss
+        a pocket of a jagged shore): boxes growing from twice their distance."""
+        span = max(float(np.hypot(*(b - a))), 1.0)
+        for grow in (2.0, 6.0, 20.0):
+            lo, hi = np.minimum(a, b) - grow * span, np.maximum(a, b) + grow * span
+            local = self.geometry.intersection(shapely.box(*lo, *hi))
+            space = FreeSpace(local, self._slack, max_vertices=4 * self._max_vertices)
+            paths = space.shortest_paths(np.array([a, b]))
+            if np.isfinite(paths.distance[0, 1]):
+                return paths.path(0, 1)
+        raise ValueError("no collision-free path between two points of the free space")
+
+    def inside_point(self, xy: np.ndarray) -> np.ndarray:
+        """xy if the free space covers it, else the nearest point just inside it (m)."""
+        xy = np.asarray(xy, float)
+        if self.component(xy) >= 0 or not self.polygons:
+            return xy
+        pt = Point(xy)
+        poly = min(self.polygons, key=lambda g: g.distance(pt))
+        inner = _polygons(poly.buffer(-1e-4, join_style="mitre"))
+        target = min(inner, key=lambda g: g.distance(pt)) if inner else poly
+        return np.asarray(shapely.ops.nearest_points(target, pt)[0].coords[0])
+
     def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Vectorised: True where segment a[k] -> b[k] lies in the free space."""
+        """Vectorised: True where segment a[k] -> b[k] lies in the free space (with the
+        slack)."""
         a = np.atleast_2d(a)
         b = np.atleast_2d(b)
         out = np.zeros(len(a), dtype=bool)
@@ -118,7 +199,7 @@ class FreeSpace:
             v, u, self._prev[j], self._next[j]
         )
         i, j = i[keep], j[keep]
-        vis = self.visible(self.vertices[i], self.vertices[j])
+        vis = self.visible(self.vertices[i], self.vertices[j])  # strict: before the slack
         i, j = i[vis], j[vis]
         return i, j, np.hypot(*(self.vertices[i] - self.vertices[j]).T)
 

@@ -1,0 +1,327 @@
+"""Candidate coverings of one lane-region piece, and the one objective that chooses between them.
+
+Map frame, metres. For every connected piece of the lane region (``api``):
+
+- ``grid``: the safe survey grid (``usv_planner.grid``) at the best scanned angles and both line
+  placements, one route through all its chains. Always built, on any outline.
+- ``msa`` (Keil's minimal convex decomposition + MSA merging), ``sweep`` / ``bcd`` (the
+  boustrophedon cells of a single-angle sweep, merged while monotone or not) and ``cells``
+  (single-grid cells, ``sweep_cells.grid_decompositions``): the decompositions, built where the
+  piece's decomposition outline has at most ``DECOMPOSE_MAX_VERTICES`` vertices (their cost
+  grows with the cube of the reflex vertices; a jagged natural shore has hundreds).
+
+Every candidate is judged by one objective (``choose``): among those that sweep at least
+``COVERAGE_TARGET`` of the reachable area near the piece, the fewest turns, then the shortest
+route; if none does, the best coverage. Turns are counted as the yardstick counts them
+(``turns.count_reversals``: a U-turn, an out-and-back excursion and a spike of a turn along a
+jagged edge are each one) over the candidate's own routes, plus one per connection between
+two of its cells (a transit between cells is a reversal more often than not). So a
+decomposition is kept only where it beats the grid it could have been.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+import shapely.affinity
+import shapely.errors
+from shapely.geometry import LineString, Polygon
+
+from usv_planner.grid import best_grids, grid_route
+from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
+from usv_planner.sweep_cells import (
+    best_single_angle,
+    grid_decompositions,
+    polygons_of,
+    sweep_decomposition,
+)
+from usv_planner.transit import FreeSpace
+from usv_planner.turns import count_reversals
+
+#: The coverage every candidate must reach near its piece: the yardstick's 0.99 plus a margin
+#: for the overlaps at the piece's edges and the rounding of the buffers.
+COVERAGE_TARGET = 0.993
+DECOMPOSE_MAX_VERTICES = 150
+GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidates
+MIN_PIECE_AREA = 1e-4  # m^2
+
+
+@dataclass
+class CellWork:
+    """A cell ready for the tour: its polygon, sweep angle (rad), altitude (m) and the routes
+    for its four entries (``lanes.CORNERS``)."""
+
+    region_id: int
+    polygon: Polygon
+    sweep_angle: float
+    altitude: float
+    routes: list[CellRoute]
+
+
+@dataclass
+class Candidate:
+    """One covering of a piece: its cells and the objective's figures."""
+
+    name: str
+    cells: list[CellWork]
+    turns: int
+    length: float  # m, the cells' routes (transits between cells not included)
+    coverage: float  # of the reachable area near the piece
+
+    def key(self) -> tuple:
+        return (self.turns, self.length)
+
+
+def _reversed(route: CellRoute) -> CellRoute:
+    m = len(route.points) - 1
+    pieces = tuple((k, m - b, m - a) for k, a, b in reversed(route.pieces))
+    return CellRoute(
+        route.points[::-1].copy(), pieces, route.lane_count, route.lane_length, route.turn_length
+    )
+
+
+def coverage_of(lines: list[np.ndarray], region, width: float) -> float:
+    """Fraction of ``region`` swept by the polylines buffered by w/2 with flat caps."""
+    if region.is_empty or region.area <= 0:
+        return 1.0
+    geoms = [LineString(p) for p in lines if len(p) >= 2]
+    if not geoms:
+        return 0.0
+    try:
+        swept = shapely.union_all(shapely.buffer(geoms, 0.5 * width, cap_style="flat", quad_segs=4))
+        return float(swept.intersection(region).area / region.area)
+    except shapely.errors.GEOSException:
+        return 0.0
+
+
+def _with_headlands(route: CellRoute, outline: Polygon, rings: str, space: FreeSpace) -> CellRoute:
+    """``route`` preceded by headland laps: once round the outline's exterior (``rings`` =
+    "exterior") or round every ring ("all"), each lap starting and ending at its vertex
+    nearest to where the boat is, joined by free-space transits. A lap sweeps the band beyond
+    the lane region next to land and the crescents between lane ends on oblique sides, with
+    no reversal where the outline turns gently."""
+    loops = [outline.exterior] + (list(outline.interiors) if rings == "all" else [])
+    pts: list[np.ndarray] = []
+    pieces: list[tuple[str, int, int]] = []
+    lane_len = 0.0
+    target = route.entry
+    ordered = []
+    for ring in loops:
+        xy = np.asarray(ring.coords)[:-1]
+        k = int(np.argmin(np.hypot(*(xy - target).T)))
+        ordered.append(np.vstack([xy[k:], xy[:k], xy[k : k + 1]]))
+    for lap in ordered:
+        if pts:
+            leg = space.path_between(pts[-1], lap[0])
+            a = len(pts) - 1
+            pts.extend(leg[1:])
+            pieces.append(("transit", a, len(pts) - 1))
+            a = len(pts) - 1
+            pts.extend(lap[1:])
+        else:
+            a = 0
+            pts.extend(lap)
+        pieces.append(("lane", a, len(pts) - 1))
+        lane_len += float(np.hypot(*np.diff(lap, axis=0).T).sum())
+    leg = space.path_between(pts[-1], route.entry)
+    a = len(pts) - 1
+    pts.extend(leg[1:])
+    if len(pts) - 1 > a:
+        pieces.append(("transit", a, len(pts) - 1))
+    offset = len(pts) - 1
+    pts.extend(route.points[1:])
+    pieces.extend((kind, i + offset, j + offset) for kind, i, j in route.pieces)
+    points = np.asarray(pts)
+    total = float(np.hypot(*np.diff(points, axis=0).T).sum())
+    lanes = lane_len + route.lane_length
+    return CellRoute(points, tuple(pieces), route.lane_count, lanes, total - lanes)
+
+
+def grid_candidates(
+    region_id: int,
+    outline: Polygon,
+    width: float,
+    space: FreeSpace,
+    near,
+) -> list[Candidate]:
+    """The safe survey grids of a piece (module doc), each also with headland laps round the
+    exterior and round every ring (``_with_headlands``); ``outline``: the piece's
+    decomposition outline, ``near``: the reachable area its coverage is measured on."""
+    out = []
+    minx, miny, maxx, maxy = outline.bounds
+    for grid in best_grids(outline, width, GRID_ANGLES):
+        routes = []
+        for start in ((minx, miny), (maxx, maxy)):
+            r = grid_route(outline, grid, space.visible, space.path_between, np.array(start))
+            if r is not None:
+                routes.append(r)
+        if not routes:
+            continue
+        plain = [
+            CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
+            for r in routes
+        ]
+        variants = [("grid", plain)]
+        for rings in ("exterior", "all") if outline.interiors else ("exterior",):
+            try:
+                laps = [_with_headlands(r, outline, rings, space) for r in plain]
+            except ValueError:  # a lap's transit found no way through free space
+                continue
+            variants.append(("grid", laps))
+        out.extend(
+            _grid_candidate(region_id, outline, grid, width, near, name, cell_routes)
+            for name, cell_routes in variants
+        )
+    return out
+
+
+def _grid_candidate(
+    region_id: int,
+    outline: Polygon,
+    grid,
+    width: float,
+    near,
+    name: str,
+    cell_routes: list[CellRoute],
+) -> Candidate:
+    """One grid route variant as a one-cell candidate: its two starts and their reversals are
+    the cell's four entries."""
+    routes = list(cell_routes)
+    while len(routes) < 2:
+        routes.append(routes[0])
+    routes += [_reversed(r) for r in routes[:2]]
+    local = shapely.affinity.rotate(outline, -grid.angle, origin=(0, 0), use_radians=True)
+    cell = CellWork(region_id, outline, grid.angle, local.bounds[3] - local.bounds[1], routes)
+    best = min(routes[:2], key=lambda r: r.length)
+    return Candidate(
+        name,
+        [cell],
+        count_reversals(best.points, width),
+        best.length,
+        coverage_of([best.points], near, width),
+    )
+
+
+def _monotone_pieces(polygon: Polygon, sweep_angle: float) -> list[Polygon]:
+    """Slabs between a cell's vertices' sweep-frame heights (trapezoids, convex): the fallback
+    for a cell that is not sweep-monotone."""
+    c, s = math.cos(-sweep_angle), math.sin(-sweep_angle)
+    coords = np.vstack([np.asarray(r.coords) for r in [polygon.exterior, *polygon.interiors]])
+    ys = np.unique(np.round(coords[:, 0] * s + coords[:, 1] * c, 9))
+    local = shapely.affinity.rotate(polygon, -sweep_angle, origin=(0, 0), use_radians=True)
+    minx, _, maxx, _ = local.bounds
+    out = []
+    for y0, y1 in zip(ys[:-1], ys[1:], strict=True):
+        slab = shapely.box(minx - 1, y0, maxx + 1, y1)
+        for piece in polygons_of(local.intersection(slab)):
+            if piece.area > MIN_PIECE_AREA:
+                out.append(
+                    shapely.affinity.rotate(piece, sweep_angle, origin=(0, 0), use_radians=True)
+                )
+    return out
+
+
+def monotone_cells(cell, spacing: float, exposed) -> list[tuple[Polygon, float, float, list]]:
+    """(polygon, sweep angle, altitude, lanes) of a decomposition cell; a cell some lane crosses
+    twice (not sweep-monotone) is split into slabs that every lane crosses once."""
+    poly = shapely.geometry.polygon.orient(cell.polygon, 1.0)
+    angle = float(cell.sweep_angle) % math.pi
+    heights = getattr(cell, "lane_heights", None)  # a shared lane grid, if the cell has one
+    try:
+        return [
+            (poly, angle, float(cell.altitude), sweep_lanes(poly, angle, spacing, exposed, heights))
+        ]
+    except NotMonotoneError:
+        out = []
+        for slab in _monotone_pieces(poly, angle):
+            try:
+                pieces = [(slab, sweep_lanes(slab, angle, spacing, exposed, heights))]
+            except NotMonotoneError:
+                # rounding left a notch in the slab: its triangles are convex
+                tris = polygons_of(shapely.constrained_delaunay_triangles(slab))
+                pieces = [
+                    (t, sweep_lanes(t, angle, spacing, exposed, heights))
+                    for t in tris
+                    if t.area > MIN_PIECE_AREA
+                ]
+            for piece, lanes in pieces:
+                piece = shapely.geometry.polygon.orient(piece, 1.0)
+                local = shapely.affinity.rotate(piece, -angle, origin=(0, 0), use_radians=True)
+                out.append((piece, angle, local.bounds[3] - local.bounds[1], lanes))
+        return out
+
+
+def _decompositions(
+    outline: Polygon, width: float, exposed, decompose: Callable, portfolio: bool
+) -> list[tuple[str, list | None]]:
+    """The decompositions of a piece (module doc). One that fails on degenerate geometry (a
+    GEOS error) is left out: the grid always stands."""
+    out: list[tuple[str, list | None]] = []
+    try:
+        out.append(("msa", decompose(outline, width)))
+    except (shapely.errors.GEOSException, ValueError):
+        pass
+    if not portfolio:
+        return out
+    try:
+        angle = best_single_angle(outline, width)
+        out.append(("sweep", sweep_decomposition(outline, width, exposed, True, angle)))
+        out.append(("bcd", sweep_decomposition(outline, width, exposed, False, angle)))
+    except (shapely.errors.GEOSException, ValueError):
+        pass
+    try:
+        out.extend(("cells", c) for c in grid_decompositions(outline, width, exposed=exposed))
+    except (shapely.errors.GEOSException, ValueError):
+        pass
+    return out
+
+
+def decomposition_candidates(
+    region_id: int,
+    outline: Polygon,
+    width: float,
+    exposed,
+    near,
+    decompose: Callable,
+    portfolio: bool = True,
+) -> list[Candidate]:
+    """The decompositions of a piece as candidates (module doc)."""
+    out = []
+    for name, cells in _decompositions(outline, width, exposed, decompose, portfolio):
+        if not cells:
+            continue
+        try:
+            work = [wk for cell in cells for wk in monotone_cells(cell, width, exposed)]
+            built = []
+            for poly, angle, alt, lanes in work:
+                routes = [route_from_lanes(poly, angle, lanes, c, width) for c in CORNERS]
+                built.append(CellWork(region_id, poly, angle, alt, routes))
+        except (shapely.errors.GEOSException, ValueError):
+            continue
+        first = [cw.routes[0] for cw in built]
+        turns = sum(count_reversals(r.points, width) for r in first) + len(built) - 1
+        out.append(
+            Candidate(
+                name,
+                built,
+                turns,
+                float(sum(r.length for r in first)),
+                coverage_of([r.points for r in first], near, width),
+            )
+        )
+    return out
+
+
+def choose(candidates: list[Candidate]) -> Candidate:
+    """The objective (module doc): fewest turns, then shortest, among the candidates that
+    reach ``COVERAGE_TARGET``; else the best coverage."""
+    if not candidates:
+        raise ValueError("no candidate covering")
+    good = [c for c in candidates if c.coverage >= COVERAGE_TARGET]
+    if good:
+        return min(good, key=Candidate.key)
+    return max(candidates, key=lambda c: (c.coverage, -c.turns, -c.length))

@@ -1,0 +1,321 @@
+"""The safe survey grid of one lane-region piece: the candidate that is always there.
+
+Map frame, metres, angles in rad. One sweep angle for the whole piece; parallel lines at
+spacing <= w cut where they leave the piece (``lines_at``), so a lane is split exactly where an
+island, a dead zone or the shore interrupts it. Consecutive lines' segments that overlap one
+to one form a *chain* (a boustrophedon cell on the discrete lines), swept back and forth; two
+lanes of a chain are joined by a straight link, or by an L along the shorter lane and across,
+whichever lies in free space (else the chain ends there). Chains are visited nearest entry
+first and joined by safe transits (straight where free space allows, else shortest paths).
+
+Angles and grids come from a vectorised scan (``scan_grids``): for every 1-degree angle and
+the directions of the longest edges, the number of lane segments (half the line crossings of
+the boundary) on two line placements: ``"edges"`` (ceil(d/w) + 1 lines from one extreme to the
+other: the width sweeps w/2 beyond both, where land or a dead zone is near) and ``"centred"``
+(ceil(d/w) lines, the outer ones w/2 inside the extremes, as ground-station grids place them).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+import shapely.affinity
+from shapely.geometry import Polygon
+
+EXTREME_INSET = 1e-3  # m: the "edges" placement keeps its outer lines this far inside
+LONG_EDGES = 24  # directions of the longest edges scanned besides the 1-degree steps
+MIN_SEGMENT = 1e-6  # m: shorter cuts are touching points, not lanes
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A line grid: ``angle`` (rad, [0, pi)), sweep-frame line heights (m), its scan count."""
+
+    angle: float
+    heights: np.ndarray
+    placement: str
+    segments: int
+
+
+@dataclass(frozen=True)
+class GridRoute:
+    """A route through every chain of one grid (map frame, m): ``points`` (M, 2) and
+    ``pieces`` (kind "lane" | "turn" | "transit", first, last index, inclusive)."""
+
+    points: np.ndarray
+    pieces: tuple[tuple[str, int, int], ...]
+    lane_count: int
+    lane_length: float
+    other_length: float
+    chains: int
+
+
+def _rings(poly: Polygon) -> tuple[np.ndarray, np.ndarray]:
+    rings = [np.asarray(r.coords)[:, :2] for r in [poly.exterior, *poly.interiors]]
+    return np.concatenate([r[:-1] for r in rings]), np.concatenate([r[1:] for r in rings])
+
+
+def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    d = b - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    longest = np.argsort(-length)[:LONG_EDGES]
+    edge = np.arctan2(d[longest, 1], d[longest, 0]) % math.pi
+    return np.unique(np.round(np.concatenate([np.radians(np.arange(180.0)), edge]), 9))
+
+
+def _heights(ymin: float, ymax: float, spacing: float, placement: str) -> np.ndarray:
+    span = ymax - ymin
+    if placement == "edges":
+        n = max(int(math.ceil((span - 2 * EXTREME_INSET) / spacing - 1e-9)) + 1, 1)
+        if n == 1 or span <= 2 * EXTREME_INSET:
+            return np.array([0.5 * (ymin + ymax)])
+        return np.linspace(ymin + EXTREME_INSET, ymax - EXTREME_INSET, n)
+    n = max(int(math.ceil(span / spacing - 1e-9)), 1)
+    step = span / n
+    return ymin + (np.arange(n) + 0.5) * step
+
+
+def scan_grids(poly: Polygon, spacing: float) -> list[Grid]:
+    """Every scanned grid of ``poly`` (module doc), fewest lane segments first (ties: fewer
+    lines, then the larger angle)."""
+    a, b = _rings(poly)
+    out = []
+    for angle in _angles(a, b):
+        nx, ny = -math.sin(angle), math.cos(angle)
+        ya, yb = a[:, 0] * nx + a[:, 1] * ny, b[:, 0] * nx + b[:, 1] * ny
+        lo, hi = np.minimum(ya, yb), np.maximum(ya, yb)
+        ymin, ymax = float(lo.min()), float(hi.max())
+        for placement in ("edges", "centred"):
+            ys = _heights(ymin, ymax, spacing, placement)
+            # crossings of each edge = lines in [lo, hi): counted with sorted heights
+            count = np.searchsorted(ys, hi, side="left") - np.searchsorted(ys, lo, side="left")
+            segments = int(count.sum()) // 2
+            out.append(Grid(float(angle), ys, placement, max(segments, len(ys) > 0)))
+    out.sort(key=lambda g: (g.segments, len(g.heights), -g.angle))
+    return out
+
+
+def best_grids(poly: Polygon, spacing: float, count: int = 2) -> list[Grid]:
+    """The ``count`` best scanned grids with distinct angles, per placement."""
+    picked: list[Grid] = []
+    for g in scan_grids(poly, spacing):
+        same = [p for p in picked if p.placement == g.placement]
+        if len(same) < count and all(abs(p.angle - g.angle) > 1e-9 for p in same):
+            picked.append(g)
+    return picked
+
+
+def lines_at(poly: Polygon, grid: Grid) -> list[np.ndarray]:
+    """Per line (bottom to top), its segments inside ``poly`` as (k, 2) sweep-frame x ranges."""
+    local = shapely.affinity.rotate(poly, -grid.angle, origin=(0, 0), use_radians=True)
+    minx, _, maxx, _ = local.bounds
+    ys = grid.heights
+    n = len(ys)
+    lines = shapely.linestrings(
+        np.stack(
+            [
+                np.column_stack([np.full(n, minx - 1.0), ys]),
+                np.column_stack([np.full(n, maxx + 1.0), ys]),
+            ],
+            1,
+        )
+    )
+    shapely.prepare(local)
+    out = []
+    for cut in shapely.intersection(lines, local):
+        xs = []
+        for part in shapely.get_parts(cut):
+            if part.geom_type != "LineString" or part.length <= MIN_SEGMENT:
+                continue
+            c = shapely.get_coordinates(part)[:, 0]
+            xs.append((float(c.min()), float(c.max())))
+        xs.sort()
+        merged: list[list[float]] = []
+        for x0, x1 in xs:  # pieces of one lane that meet at a boundary vertex
+            if merged and x0 <= merged[-1][1] + 1e-9:
+                merged[-1][1] = max(merged[-1][1], x1)
+            else:
+                merged.append([x0, x1])
+        out.append(np.asarray(merged, dtype=float).reshape(-1, 2))
+    return out
+
+
+@dataclass
+class _Chain:
+    rows: list[int]  # line indices, bottom to top
+    spans: list[tuple[float, float]]  # sweep-frame x range per row
+    links: list[tuple[np.ndarray, np.ndarray]]  # (left, right) link polylines, row k -> k+1
+
+
+def _link_options(p: np.ndarray, q: np.ndarray, left: bool) -> tuple[np.ndarray, np.ndarray]:
+    """A straight link p -> q and an L (along the longer lane to above the shorter one's end,
+    then across): both in the sweep frame."""
+    x = max(p[0], q[0]) if left else min(p[0], q[0])
+    return np.array([p, q]), np.array([p, [x, p[1]], [x, q[1]], q])
+
+
+def chains_of(
+    rows: list[np.ndarray],
+    heights: np.ndarray,
+    to_map: Callable[[np.ndarray], np.ndarray],
+    visible: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> list[_Chain]:
+    """Chains of consecutive lines' segments (module doc); ``visible(a, b)`` (map frame,
+    vectorised) says whether segments lie in free space."""
+    chains: list[_Chain] = []
+    open_: dict[int, int] = {}  # segment index on the previous row -> chain
+    for k, segs in enumerate(rows):
+        new_open: dict[int, int] = {}
+        prev = rows[k - 1] if k else np.empty((0, 2))
+        pairs = []
+        if len(prev) and len(segs):
+            ov = (prev[:, None, 0] < segs[None, :, 1]) & (segs[None, :, 0] < prev[:, None, 1])
+            down, up = ov.sum(axis=1), ov.sum(axis=0)
+            for i, j in zip(*np.nonzero(ov), strict=True):
+                if down[i] == 1 and up[j] == 1 and i in open_:
+                    pairs.append((int(i), int(j)))
+        links = {}
+        if pairs:
+            opts = []
+            for i, j in pairs:
+                y0, y1 = heights[k - 1], heights[k]
+                for side, left in ((0, True), (1, False)):
+                    p = np.array([prev[i, side], y0])
+                    q = np.array([segs[j, side], y1])
+                    opts.append(_link_options(p, q, left))
+            # straight links, then the cross pieces of the L links, all in one test
+            straight = [o[0] for o in opts]
+            cross = [o[1][1:3] for o in opts]
+            segs_map = np.array([to_map(s) for s in straight + cross])
+            ok = visible(segs_map[:, 0], segs_map[:, 1])
+            m = len(opts)
+            for t, (i, j) in enumerate(pairs):
+                chosen = []
+                for side in (0, 1):
+                    u = 2 * t + side
+                    if ok[u]:
+                        chosen.append(opts[u][0])
+                    elif ok[m + u]:
+                        chosen.append(opts[u][1])
+                    else:
+                        chosen = []
+                        break
+                if chosen:
+                    links[j] = (i, chosen)
+        for j in range(len(segs)):
+            span = (float(segs[j, 0]), float(segs[j, 1]))
+            if j in links:
+                i, (left, right) = links[j]
+                c = chains[open_[i]]
+                c.rows.append(k)
+                c.spans.append(span)
+                c.links.append((left, right))
+                new_open[j] = open_[i]
+            else:
+                chains.append(_Chain([k], [span], []))
+                new_open[j] = len(chains) - 1
+        open_ = new_open
+    return chains
+
+
+def _chain_points(chain: _Chain, heights: np.ndarray, from_top: bool, rightward: bool):
+    """Sweep-frame points of a chain's boustrophedon and its pieces (kind, first, last)."""
+    n = len(chain.rows)
+    order = list(range(n))[::-1] if from_top else list(range(n))
+    pts: list[np.ndarray] = []
+    pieces: list[tuple[str, int, int]] = []
+    right = rightward
+    for step, r in enumerate(order):
+        x0, x1 = chain.spans[r]
+        y = heights[chain.rows[r]]
+        run = [np.array([x0, y]), np.array([x1, y])]
+        if not right:
+            run = run[::-1]
+        if step:
+            prev = order[step - 1]
+            side = 1 if not right else 0  # the previous run ended on this side
+            link = chain.links[min(prev, r)][side]
+            if from_top:
+                link = link[::-1]
+            start = len(pts) - 1
+            pts.extend(link[1:-1])
+            pts.append(run[0])
+            pieces.append(("turn", start, len(pts) - 1))
+        else:
+            pts.append(run[0])
+        start = len(pts) - 1
+        pts.append(run[1])
+        pieces.append(("lane", start, len(pts) - 1))
+        right = not right
+    return np.asarray(pts), pieces
+
+
+def grid_route(
+    poly: Polygon,
+    grid: Grid,
+    visible: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    transit: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    start: np.ndarray,
+) -> GridRoute | None:
+    """The grid's route over ``poly`` from the chain entry nearest to ``start`` (map frame):
+    chains nearest entry first, joined by ``transit(a, b)`` (a polyline a -> b in free space).
+    None when the grid cuts no lane."""
+    rows = lines_at(poly, grid)
+    c, s = math.cos(grid.angle), math.sin(grid.angle)
+    rot = np.array([[c, -s], [s, c]])
+
+    def to_map(p: np.ndarray) -> np.ndarray:
+        return np.asarray(p) @ rot.T
+
+    chains = chains_of(rows, grid.heights, to_map, visible)
+    if not chains:
+        return None
+    # the four entries of every chain, in the map frame
+    routes = {}
+    entries = np.zeros((len(chains), 4, 2))
+    for ci, ch in enumerate(chains):
+        for e, (top, rightward) in enumerate(
+            ((False, True), (False, False), (True, True), (True, False))
+        ):
+            r = ch.rows[-1] if top else ch.rows[0]
+            x0, x1 = ch.spans[-1] if top else ch.spans[0]
+            entries[ci, e] = to_map(np.array([x0 if rightward else x1, grid.heights[r]]))
+            routes[ci, e] = (top, rightward)
+    left = np.ones(len(chains), bool)
+    pos = np.asarray(start, dtype=float)
+    pts: list[np.ndarray] = []
+    pieces: list[tuple[str, int, int]] = []
+    lanes = 0
+    lane_len = 0.0
+    while left.any():
+        d = np.hypot(*(entries - pos).transpose(2, 0, 1))
+        d[~left] = np.inf
+        ci, e = np.unravel_index(int(np.argmin(d)), d.shape)
+        left[ci] = False
+        local, cpieces = _chain_points(chains[ci], grid.heights, *routes[ci, e])
+        chain_map = to_map(local)
+        if pts:
+            leg = transit(pts[-1], chain_map[0])
+            start_i = len(pts) - 1
+            pts.extend(leg[1:-1])
+            pts.append(chain_map[0])
+            if len(pts) - 1 > start_i:
+                pieces.append(("transit", start_i, len(pts) - 1))
+        offset = len(pts) - 1 if pts else 0
+        if pts:
+            pts.extend(chain_map[1:])
+        else:
+            pts.extend(chain_map)
+        for kind, a, b in cpieces:
+            pieces.append((kind, a + offset, b + offset))
+            if kind == "lane":
+                lanes += 1
+                lane_len += float(np.hypot(*(chain_map[b] - chain_map[a])))
+        pos = chain_map[-1]
+    points = np.asarray(pts)
+    total = float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
+    return GridRoute(points, tuple(pieces), lanes, lane_len, total - lane_len, len(chains))

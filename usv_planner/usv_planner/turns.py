@@ -1,0 +1,80 @@
+"""Turns as the plan's users count them: heading reversals along a path.
+
+A *reversal* is at least ``REVERSAL_DEG`` of heading change within ``REVERSAL_WINDOW`` x w of
+arc length (w the lane spacing): one per U-turn between lanes, and also one per out-and-back
+excursion at a lane end, or per spike of a turn that follows a jagged boundary. The path is
+sampled every max(w/8, 5 cm) of arc length and scanned from its start; after a reversal the
+scan resumes past it. This is the definition of the independent yardstick
+(``../shared/yardstick/README.md``), implemented here so that the planner's choice between
+candidate routes and its ``turns`` statistic count what the yardstick counts. Map frame, m.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+
+REVERSAL_DEG = 150.0
+REVERSAL_WINDOW = 3.0  # lane spacings of arc
+
+
+def _samples(points: np.ndarray, width: float) -> np.ndarray:
+    line = LineString(points)
+    length = line.length
+    step = max(width / 8.0, 0.05)
+    n = max(int(length / step), 2)
+    return shapely.get_coordinates(
+        shapely.line_interpolate_point(line, np.arange(n + 1) * (length / n))
+    )
+
+
+def count_reversals(points: np.ndarray, width: float) -> int:
+    """Heading reversals (module doc) of the polyline ``points`` (N, 2) m for lane spacing w."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) < 2 or not width > 0:
+        return 0
+    if float(np.hypot(*np.diff(pts, axis=0).T).sum()) <= 1e-9:
+        return 0
+    d = np.diff(_samples(pts, width), axis=0)
+    step = np.hypot(d[:, 0], d[:, 1])
+    keep = step > 1e-9
+    h = np.unwrap(np.arctan2(d[keep, 1], d[keep, 0]))
+    s = np.cumsum(step[keep])
+    if len(h) < 2:
+        return 0
+    thr = math.radians(REVERSAL_DEG)
+    win = REVERSAL_WINDOW * width
+    end = np.searchsorted(s, s + win, side="right") - 1  # last j with s[j] - s[i] <= win
+    # candidates: some heading in the window differs by >= thr (sliding extremes, superset)
+    span = int(np.max(end - np.arange(len(h)))) + 1
+    pad = np.concatenate([h, np.full(span, np.nan)])
+    windows = np.lib.stride_tricks.sliding_window_view(pad, span + 1)[: len(h)]
+    idx = np.arange(span + 1)[None, :]
+    inside = idx <= (end - np.arange(len(h)))[:, None]
+    vals = np.where(inside, windows, np.nan)
+    with np.errstate(invalid="ignore"):
+        dev = np.nanmax(np.abs(vals - h[:, None]), axis=1)
+    candidate = np.flatnonzero(dev >= thr)
+    turns, i, k = 0, 0, 0
+    while k < len(candidate):
+        i = max(i, int(candidate[k]))
+        if candidate[k] < i:
+            k += 1
+            continue
+        j = i
+        found = False
+        while j + 1 < len(h) and s[j + 1] - s[i] <= win:
+            j += 1
+            if abs(h[j] - h[i]) >= thr:
+                found = True
+                break
+        if found:
+            turns += 1
+            i = j + 1
+        else:
+            i += 1
+        k = int(np.searchsorted(candidate, i))
+    return turns
