@@ -115,15 +115,16 @@ def ours_line(mission_path: pathlib.Path, out: pathlib.Path) -> dict:
     return score
 
 
-def corpus(tmp: pathlib.Path, generated: int) -> list[tuple[str, pathlib.Path]]:
-    """(source, path) of every lake: the public files (each content once), then generated."""
-    out, seen = [], set()
+def corpus(tmp: pathlib.Path, generated: int):
+    """(source, path) of every lake: the public files (each content once), then generated
+    (one at a time, so that lines come as lakes are planned)."""
+    seen = set()
     for d in PUBLIC_DIRS:
         for p in sorted(d.glob("*.geojson")):
             key = hashlib.sha1(p.read_bytes()).hexdigest()
             if key not in seen:
                 seen.add(key)
-                out.append(("public", p))
+                yield "public", p
     gen = tmp / "generated"
     gen.mkdir(parents=True, exist_ok=True)
     left = generated
@@ -132,9 +133,8 @@ def corpus(tmp: pathlib.Path, generated: int) -> list[tuple[str, pathlib.Path]]:
             doc, _ = make_lake(seed, index)
             p = gen / f"{doc['usv']['name']}.geojson"
             p.write_text(json.dumps(doc))
-            out.append((f"seed {seed}", p))
+            yield f"seed {seed}", p
         left -= min(count, left)
-    return out
 
 
 def summarise(lines: list[dict], ref: float) -> dict:

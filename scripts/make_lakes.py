@@ -341,9 +341,8 @@ class Lake:
 
     def zigzag(self) -> None:
         rng, w = self.rng, self.spacing
-        teeth = 999  # 4 + 2 * 998 + ... = 2,000 positions with the base
-        pitch = rng.uniform(0.4, 1.2)
-        length = teeth * pitch
+        teeth = 999  # 2 * 999 + 1 zigzag positions + 2 base corners: 2,001 vertices
+        length = min(teeth * rng.uniform(0.4, 1.2), rng.uniform(0.25, 0.5) * self.extent)
         height = rng.uniform(0.08, 0.25) * length + 4 * w
         depth = rng.uniform(0.5, 3.0) * w
         c = self.free_spot(0.5 * math.hypot(length, height + depth) + 2)

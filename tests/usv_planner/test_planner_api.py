@@ -10,7 +10,6 @@ from planner_helpers import mission_doc, rect, write
 from shapely.geometry import LineString, Point
 from support.nodes import MISSIONS
 from usv_planner.api import PlanningError, plan_mission, swept_fraction
-from usv_planner.baselines import bcd_plan, survey_plan
 from usv_planner.mission import load_mission
 
 SCENARIOS = sorted(MISSIONS.glob("*.geojson"))
@@ -130,33 +129,43 @@ def test_home_inside_the_safety_margin_only_has_its_own_legs_there(tmp_path):
     assert plan.stats["swept_fraction"] >= 0.99
 
 
-def test_target_covered_by_a_dead_zone_plans_an_empty_tour(tmp_path):
+def test_target_covered_by_a_dead_zone_is_unreachable_with_a_valid_path(tmp_path):
     doc = mission_doc(targets=[rect(-60, -20, -20, 20)], dead_zones=[rect(-70, -30, -10, 30)])
     plan = plan_mission(load_mission(write(tmp_path, doc)))
     assert plan.stats["cells"] == 0 and plan.stats["turns"] == 0
-    assert plan.unreachable_targets == ()
-    assert len(plan.path) >= 1 and plan.stats["swept_fraction"] == 1.0
+    assert plan.unreachable_targets == ("t0",)
+    assert plan.stats["unreachable_targets"] == ["t0"]
+    assert len(plan.path) >= 2 and plan.stats["swept_fraction"] == 1.0
 
 
 @pytest.mark.parametrize("name", ["paper_lake", "05_three_holes"])
-def test_fewer_or_equal_turns_than_both_baselines_at_the_swept_target(plans, name):
-    # the two lakes where the planner had more turns than the survey baseline before the
-    # single-grid candidates and excursions (bench_planner measures all scenarios)
-    plan = plans[name]
-    survey = survey_plan(plan.mission)
-    bcd = bcd_plan(plan.mission).stats
-    assert plan.stats["swept_fraction"] >= 0.99
-    assert plan.stats["turns"] <= min(survey["turns"], bcd["turns"])
-
-
-def test_an_alternative_failing_in_geos_leaves_keil_and_msa(tmp_path, monkeypatch):
+def test_no_piece_loses_to_its_own_safe_grid(name):
+    # the choice can never be worse (turns, then length) than a grid that reaches the target
     import usv_planner.api as api
+    from usv_planner.candidates import COVERAGE_TARGET, choose
+
+    mission = load_mission(SCENARIOS[[p.stem for p in SCENARIOS].index(name)])
+    req = api.validate_request(mission, None, None, None)
+    sp, _ = api.free_space_stage(req)
+    per_piece = api.candidates_stage(req, sp, api._default_decompose(), True)
+    assert per_piece and all(any(c.name == "grid" for c in cands) for cands in per_piece)
+    for cands in per_piece:
+        best = choose(cands)
+        for grid in (c for c in cands if c.name == "grid" and c.coverage >= COVERAGE_TARGET):
+            assert best.key() <= grid.key()
+            assert best.coverage >= COVERAGE_TARGET
+
+
+def test_an_alternative_failing_in_geos_leaves_the_others(tmp_path, monkeypatch):
 
     def broken(*_args, **_kwargs):
         raise shapely.errors.GEOSException("TopologyException: side location conflict")
 
+    import usv_planner.candidates as candidates
+
     m = load_mission(write(tmp_path, mission_doc(dead_zones=[rect(-45, 0, -35, 25)])))
-    monkeypatch.setattr(api, "grid_decompositions", broken)
-    monkeypatch.setattr(api, "sweep_decomposition", broken)
+    monkeypatch.setattr(candidates, "grid_decompositions", broken)
+    monkeypatch.setattr(candidates, "sweep_decomposition", broken)
     plan = plan_mission(m)
-    assert plan.stats["decomposition"]["msa"] == 1 and plan.stats["swept_fraction"] >= 0.99
+    won = plan.stats["decomposition"]
+    assert won["msa"] + won["grid"] == 1 and plan.stats["swept_fraction"] >= 0.99

@@ -17,14 +17,14 @@ from usv_planner.lanes import CORNERS, cell_route, route_from_lanes, sweep_lanes
 from usv_planner.sweep import is_monotone
 from usv_planner.sweep_cells import (
     MONOTONE_TOL,
-    candidate_angles,
-    rotate_map,
     best_single_angle,
+    candidate_angles,
     exposed_edges,
     forced_heights,
     forced_scan,
     grid_decompositions,
     grid_scan,
+    rotate_map,
     survey_lines,
 )
 

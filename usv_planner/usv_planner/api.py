@@ -59,6 +59,9 @@ from usv_planner.turns import count_reversals
 
 EROSION_MARGIN = 1e-3  # m added to the safety distance in the erosions (numerical headroom)
 EROSION_QUAD_SEGS = 4
+#: GEOS simplifies a jagged input before offsetting it: measured on generated lakes, a round
+#: erosion by d keeps 0.977 d from land at worst; 3 % more of d restores the full distance.
+EROSION_SLACK = 0.03
 #: Bad-input limits (``validate_request``): lane spacings under 0.2 m are refused, and so is a
 #: job of more than 400 km of lanes (about 4 days of sweeping at 1.2 m/s) or 20,000 lanes.
 MIN_LANE_SPACING = 0.2  # m
@@ -126,10 +129,11 @@ def _erode(geom, distance: float):
     distance enlarged so that every chord keeps ``distance`` (a chord of a quarter's
     n-th lies cos(pi / 4n) of the radius from the centre). Mitred erosion is not used: on a
     jagged shore its spikes reach up to 10 x the distance into the water and cut free space
-    into pockets (measured: 20-60 % of a generated lake's free water lost)."""
+    into pockets (measured: 20-60 % of a generated lake's free water lost). ``EROSION_SLACK``
+    covers GEOS's own simplification of the input."""
     if geom.is_empty:
         return Polygon()
-    grow = 1.0 / math.cos(math.pi / (4 * EROSION_QUAD_SEGS))
+    grow = 1.0 / math.cos(math.pi / (4 * EROSION_QUAD_SEGS)) + EROSION_SLACK
     return geom.buffer(-distance * grow, quad_segs=EROSION_QUAD_SEGS)
 
 
@@ -350,13 +354,13 @@ def validate_request(
     return _Request(mission, w, s, home, start)
 
 
-def decomposition_outline(piece: Polygon, width: float) -> Polygon:
-    """The outline a piece is decomposed on: simplified within ``OUTLINE_TOLERANCE`` x w
-    (Douglas-Peucker), so a lane may come that much closer to land than the safety distance
-    (0.5 m at most at w = 5 m: the path never enters land); coverage and clearance are
-    measured on the original."""
+def decomposition_outline(piece: Polygon, width: float, inner) -> Polygon:
+    """The outline a piece is decomposed on: its part in ``inner`` (the free space eroded by
+    a further ``OUTLINE_TOLERANCE`` x w), simplified within as much (Douglas-Peucker), so
+    that lanes on it keep the safety distance; coverage and clearance are measured on the
+    original."""
     tol = OUTLINE_TOLERANCE * width
-    simple = piece.simplify(tol)
+    simple = piece.intersection(inner).simplify(tol)
     parts = [p for p in polygons_of(simple) if p.area > MIN_PIECE_AREA]
     if not parts:
         return piece
@@ -367,7 +371,7 @@ def free_space_stage(req: _Request) -> tuple[_Space, list[Polygon]]:
     """Stage 2, free space: the eroded free water, the lane-region pieces (those free water
     connects to home, and the others), the band the width must sweep beyond them, and the
     reachable area coverage is measured on."""
-    space = free_space(req.mission, req.safety, OUTLINE_TOLERANCE * req.width)
+    space = free_space(req.mission, req.safety)
     home_anchor, home_comp = anchor_point(space, req.home)
     start_anchor, start_comp = anchor_point(space, req.start)
     if start_comp != home_comp:
@@ -381,7 +385,9 @@ def free_space_stage(req: _Request) -> tuple[_Space, list[Polygon]]:
     exposed = reach.difference(lane_geom)
     exposed = Polygon() if exposed.area < MIN_PIECE_AREA else exposed
     shapely.prepare(exposed)
-    outlines = [decomposition_outline(p, req.width) for p in reachable]
+    tol = OUTLINE_TOLERANCE * req.width
+    inner = _erode(req.mission.free_water, req.safety + EROSION_MARGIN + tol)
+    outlines = [decomposition_outline(p, req.width, inner) for p in reachable]
     out = _Space(space, start_anchor, home_anchor, reachable, outlines, exposed, reach)
     return out, unreachable
 

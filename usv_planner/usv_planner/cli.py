@@ -146,7 +146,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{st['cpu_s']:.3f} s CPU -> {args.out}"
     )
     for name in plan.unreachable_targets:
-        print(f"warning: target '{name}' cannot be reached from home", file=sys.stderr)
+        print(
+            f"warning: target '{name}': nothing cleanable can be reached from home "
+            "(listed in unreachable_targets)",
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -29,6 +29,9 @@ from shapely.geometry import Polygon
 EXTREME_INSET = 1e-3  # m: the "edges" placement keeps its outer lines this far inside
 LONG_EDGES = 24  # directions of the longest edges scanned besides the 1-degree steps
 MIN_SEGMENT = 1e-6  # m: shorter cuts are touching points, not lanes
+#: The next chain is the entry nearest by distance + this many lane spacings per heading
+#: reversal the connection makes (``_reverses``): a reversal is worth a short detour.
+REVERSAL_COST = 8.0
 
 
 @dataclass(frozen=True)
@@ -142,6 +145,33 @@ def lines_at(poly: Polygon, grid: Grid) -> list[np.ndarray]:
                 merged.append([x0, x1])
         out.append(np.asarray(merged, dtype=float).reshape(-1, 2))
     return out
+
+
+def _reverses(
+    heading: np.ndarray | None,
+    legs: np.ndarray,
+    dist: np.ndarray,
+    first: np.ndarray,
+    spacing: float,
+) -> np.ndarray:
+    """Whether joining the current lane (unit ``heading``) by a straight leg (``legs``, length
+    ``dist``) to an entry's first lane (unit ``first``) is a heading reversal as
+    ``turns.count_reversals`` counts it: >= 150 deg of turning within 3 w (both bends count
+    together when the leg is shorter than that). Vectorised over the entries."""
+    if heading is None:
+        return np.zeros(dist.shape)
+    thr = math.radians(150.0)
+    safe = np.maximum(dist, 1e-12)[..., None]
+    t = np.where(dist[..., None] > 1e-9, legs / safe, first)
+
+    def signed(u, v):
+        return np.arctan2(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0], (u * v).sum(-1))
+
+    a1 = signed(np.broadcast_to(heading, t.shape), t)
+    a2 = signed(t, first)
+    short = dist < 3.0 * spacing
+    rev = (np.abs(a1) >= thr) | (np.abs(a2) >= thr) | (short & (np.abs(a1 + a2) >= thr))
+    return rev.astype(float)
 
 
 @dataclass
@@ -291,10 +321,25 @@ def grid_route(
     pieces: list[tuple[str, int, int]] = []
     lanes = 0
     lane_len = 0.0
+    # the first lane's direction (map frame) of every entry: +-x' of the sweep frame
+    first_dir = np.array(
+        [
+            [
+                to_map(np.array([1.0 if rt else -1.0, 0.0]))
+                for _, rt in (routes[ci, e] for e in range(4))
+            ]
+            for ci in range(len(chains))
+        ]
+    )
+    heading = None
+    spacing = float(np.min(np.diff(grid.heights))) if len(grid.heights) > 1 else 1.0
     while left.any():
         d = np.hypot(*(entries - pos).transpose(2, 0, 1))
-        d[~left] = np.inf
-        ci, e = np.unravel_index(int(np.argmin(d)), d.shape)
+        cost = d + REVERSAL_COST * spacing * _reverses(
+            heading, entries - pos, d, first_dir, spacing
+        )
+        cost[~left] = np.inf
+        ci, e = np.unravel_index(int(np.argmin(cost)), cost.shape)
         left[ci] = False
         local, cpieces = _chain_points(chains[ci], grid.heights, *routes[ci, e])
         chain_map = to_map(local)
@@ -316,6 +361,9 @@ def grid_route(
                 lanes += 1
                 lane_len += float(np.hypot(*(chain_map[b] - chain_map[a])))
         pos = chain_map[-1]
+        last = chain_map[-1] - chain_map[-2] if len(chain_map) > 1 else None
+        if last is not None and np.hypot(*last) > 1e-9:
+            heading = last / np.hypot(*last)
     points = np.asarray(pts)
     total = float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
     return GridRoute(points, tuple(pieces), lanes, lane_len, total - lane_len, len(chains))
