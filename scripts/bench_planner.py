@@ -18,7 +18,9 @@ issue 13 holds; ``ref_loop_s`` (machine reference) is printed first and in the s
 
 The grid peer's results depend only on the mission file: they are cached under ``--cache``
 (default ``.bench_cache/planner``) by the file's SHA-1. Plans are written under ``--keep`` if
-given (else a temporary directory). Takes 20-40 min on the 2-core machine: run it with nice.
+given (else a temporary directory). Takes about 40 min of CPU: run it with nice, split over
+processes with ``--shard K/N`` if need be, and ``--summarise OUT...`` prints the summary of
+the shards' outputs (``ref_loop_s``: the shards' best).
 """
 
 from __future__ import annotations
@@ -115,21 +117,28 @@ def ours_line(mission_path: pathlib.Path, out: pathlib.Path) -> dict:
     return score
 
 
-def corpus(tmp: pathlib.Path, generated: int):
+def corpus(tmp: pathlib.Path, generated: int, shard: tuple[int, int] = (0, 1)):
     """(source, path) of every lake: the public files (each content once), then generated
-    (one at a time, so that lines come as lakes are planned)."""
+    (one at a time, so that lines come as lakes are planned); lake number i only if
+    i % shard[1] == shard[0]."""
     seen = set()
+    number = -1
     for d in PUBLIC_DIRS:
         for p in sorted(d.glob("*.geojson")):
             key = hashlib.sha1(p.read_bytes()).hexdigest()
             if key not in seen:
                 seen.add(key)
-                yield "public", p
+                number += 1
+                if number % shard[1] == shard[0]:
+                    yield "public", p
     gen = tmp / "generated"
     gen.mkdir(parents=True, exist_ok=True)
     left = generated
     for seed, count in SEEDS:
         for index in range(min(count, left)):
+            number += 1
+            if number % shard[1] != shard[0]:
+                continue
             doc, _ = make_lake(seed, index)
             p = gen / f"{doc['usv']['name']}.geojson"
             p.write_text(json.dumps(doc))
@@ -181,14 +190,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", default=None, help="lake names (file stems) to run")
     ap.add_argument("--cache", default=str(ROOT / ".bench_cache" / "planner"))
     ap.add_argument("--keep", default=None, help="write each plan under DIR/<lake>/")
+    ap.add_argument("--shard", default="0/1", help="K/N: every N-th lake from the K-th")
+    ap.add_argument(
+        "--summarise", nargs="*", default=None, help="only print the summary of these outputs"
+    )
     a = ap.parse_args(argv)
+    if a.summarise is not None:
+        lines, refs = [], []
+        for name in a.summarise:
+            for text in pathlib.Path(name).read_text().splitlines():
+                d = json.loads(text)
+                if "lake" in d:
+                    lines.append(d)
+                elif "ref_loop_s" in d and "summary" not in d:
+                    refs.append(d["ref_loop_s"])
+        print(json.dumps(summarise(lines, min(refs) if refs else None)), flush=True)
+        return 0
+    k, n = (int(v) for v in a.shard.split("/"))
     ref = ref_loop_s()
     print(json.dumps({"ref_loop_s": ref}), flush=True)
     lines = []
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = pathlib.Path(tmp_s)
         keep = pathlib.Path(a.keep) if a.keep else tmp / "plans"
-        for source, path in corpus(tmp, a.generated):
+        for source, path in corpus(tmp, a.generated, (k, n)):
             if a.only and path.stem not in a.only:
                 continue
             line: dict = {"lake": path.stem, "source": source}

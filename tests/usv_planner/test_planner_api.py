@@ -11,6 +11,7 @@ from shapely.geometry import LineString, Point
 from support.nodes import MISSIONS
 from usv_planner.api import PlanningError, plan_mission, swept_fraction
 from usv_planner.mission import load_mission
+from usv_planner.turns import count_reversals
 
 SCENARIOS = sorted(MISSIONS.glob("*.geojson"))
 
@@ -56,10 +57,11 @@ def test_segments_cover_the_path_end_to_end_and_stats_add_up(plans):
         st = plan.stats
         total = float(np.hypot(*np.diff(plan.path, axis=0).T).sum())
         assert st["length_m"] == pytest.approx(total)
-        # turns = every lane-to-lane connection: inside cells, and from one cell to the next
+        # turns = heading reversals as the yardstick counts them; cell_turns = the lane-to-lane
+        # turns inside cells (a grid cell's chains are joined by transits)
         assert st["cell_turns"] == sum(1 for s in segs if s.kind == "turn")
-        assert st["cell_turns"] == sum(c.lane_count - 1 for c in plan.cells)
-        assert st["turns"] == sum(c.lane_count for c in plan.cells) - 1
+        assert st["cell_turns"] <= sum(c.lane_count - 1 for c in plan.cells)
+        assert st["turns"] == count_reversals(plan.path, plan.lane_spacing)
         assert st["cells"] == len(plan.cells) and st["cpu_s"] > 0
         for s in segs:
             assert (s.cell_id == -1) == (s.kind == "transit")

@@ -396,12 +396,16 @@ def candidates_stage(
     req: _Request, sp: _Space, decompose: Callable, portfolio: bool
 ) -> list[list[Candidate]]:
     """Stage 3, candidates per piece: the safe survey grid always, the decompositions where
-    the outline is small enough (``candidates`` module doc)."""
+    the outline is small enough (``candidates`` module doc). ``portfolio=False`` is the
+    baselines' hook (``baselines.bcd_plan``): ``decompose`` alone, on any outline."""
     out = []
     for region_id, (piece, outline) in enumerate(zip(sp.pieces, sp.outlines, strict=True)):
         near = sp.reach.intersection(piece.buffer(req.width, quad_segs=2))
-        cands = grid_candidates(region_id, outline, req.width, sp.space, near)
-        if len(shapely.get_coordinates(outline)) <= DECOMPOSE_MAX_VERTICES:
+        cands = []
+        if portfolio:
+            cands = grid_candidates(region_id, outline, req.width, sp.space, near)
+        small = len(shapely.get_coordinates(outline)) <= DECOMPOSE_MAX_VERTICES
+        if small or not portfolio:
             cands += decomposition_candidates(
                 region_id, outline, req.width, sp.exposed, near, decompose, portfolio
             )
@@ -569,8 +573,9 @@ def plan_mission(
     lane_spacing : m; None or <= 0 takes the mission's. start_xy : (2,) m in map, default home.
     safety_distance : m; None takes the mission's. ``decompose(region, lane_spacing)`` returns
     cells with ``polygon``, ``sweep_angle``, ``altitude`` (default: usv_planner.decomposition).
-    ``portfolio``: besides the grid and ``decompose``, also try the sweep and single-grid
-    decompositions. Raises PlanningError on a request that cannot be planned.
+    ``portfolio``: the survey grid, ``decompose`` and the sweep and single-grid decompositions
+    (default); False: ``decompose`` alone (the baselines). Raises PlanningError on a request
+    that cannot be planned.
     """
     t0 = time.process_time()
     req = validate_request(mission, lane_spacing, start_xy, safety_distance)

@@ -42,9 +42,9 @@ from usv_planner.sweep_cells import (
 from usv_planner.transit import FreeSpace
 from usv_planner.turns import count_reversals
 
-#: The coverage every candidate must reach near its piece: the yardstick's 0.99 plus a margin
-#: for the overlaps at the piece's edges and the rounding of the buffers.
-COVERAGE_TARGET = 0.993
+#: The coverage every candidate must reach near its piece: the yardstick's 0.99, plus 0.001
+#: for the rounding of the buffers.
+COVERAGE_TARGET = 0.991
 DECOMPOSE_MAX_VERTICES = 150
 GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidates
 MIN_PIECE_AREA = 1e-4  # m^2
