@@ -35,7 +35,7 @@ import rclpy  # noqa: E402
 from drivers_support import bridge_mapper, read_records  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from usv_common import topics  # noqa: E402
-from usv_common.launcher import NodeProcess  # noqa: E402
+from usv_bringup.launcher import NodeProcess  # noqa: E402
 from usv_common.ros.qos import COMMAND  # noqa: E402
 
 from usv_msgs.msg import ThrusterCommand, ThrusterPwm  # noqa: E402

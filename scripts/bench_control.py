@@ -38,7 +38,7 @@ import numpy as np
 import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-for pkg in ("usv_msgs", "usv_planner", "usv_control", "usv_sim"):
+for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim"):
     sys.path.insert(0, str(ROOT / pkg))
 
 from usv_control.allocation import ThrustAllocator  # noqa: E402

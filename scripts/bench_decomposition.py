@@ -23,7 +23,7 @@ import numpy as np
 from shapely.geometry import LineString, Point, Polygon, box
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [os.path.join(ROOT, "usv_planner"), os.path.join(ROOT, "usv_msgs")]
+sys.path[:0] = [os.path.join(ROOT, "usv_planner"), os.path.join(ROOT, "usv_common")]
 
 from usv_planner.decomposition import (  # noqa: E402
     clean_polygon,

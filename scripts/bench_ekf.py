@@ -39,7 +39,7 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-for pkg in ("usv_msgs", "usv_estimation", "usv_sim", "usv_control", "usv_planner"):
+for pkg in ("usv_common", "usv_estimation", "usv_sim", "usv_control", "usv_planner"):
     sys.path.insert(0, str(ROOT / pkg))
 
 from usv_common.frames import wrap_angle  # noqa: E402

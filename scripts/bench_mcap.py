@@ -37,9 +37,9 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from usv_common import topics  # noqa: E402
-from usv_common.launcher import NodeProcess  # noqa: E402
+from usv_bringup.launcher import NodeProcess  # noqa: E402
 from usv_common.ros import qos  # noqa: E402
-from usv_drivers.mcap_reader import McapFile, bag_files  # noqa: E402
+from usv_logging.mcap_reader import McapFile, bag_files  # noqa: E402
 
 
 def _messages():
@@ -67,7 +67,7 @@ def bench_recorder(
     pubs = [(node.create_publisher(type(m), t, q), m, share) for t, q, m, share in specs]
     bag = work / "bench_bag"
     rec = NodeProcess(
-        "usv_drivers",
+        "usv_logging",
         "mcap_recorder",
         params={"output": str(bag), **(params or {})},
         log_dir=work / "rec",
@@ -127,8 +127,8 @@ def bench_recorder(
 
 
 def bench_replay(node, executor, seconds: float, work: Path) -> dict:
-    sys.path.insert(0, str(ROOT / "tests" / "usv_drivers"))
-    from mcap_testdata import sensor_run, write_bag
+    sys.path.insert(0, str(ROOT / "tests"))
+    from support.mcap_testdata import sensor_run, write_bag
     from sensor_msgs.msg import Imu, NavSatFix
 
     events = sensor_run(duration=seconds)
@@ -146,7 +146,7 @@ def bench_replay(node, executor, seconds: float, work: Path) -> dict:
         node.create_subscription(NavSatFix, topics.GPS_FIX, on_msg, deep),
     ]
     rep = NodeProcess(
-        "usv_drivers",
+        "usv_logging",
         "mcap_replay",
         params={"bag": str(bag), "wait_for_subscribers": 2, "delay": 0.5},
         log_dir=work / "rep",

@@ -17,7 +17,7 @@ import pathlib
 import sys
 import tempfile
 
-from usv_sim import mission_runner
+from usv_bringup import mission_runner
 
 ROOT = pathlib.Path(os.environ.get("USV_ROOT", pathlib.Path(__file__).resolve().parents[1]))
 KEYS = ["completed", "returned_home", "rmse_m", "max_cte_m", "swept_fraction", "sim_time_s", "wall_time_s", "rtf"]

@@ -23,7 +23,7 @@ import sys
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-for pkg in ("usv_msgs", "usv_sim"):
+for pkg in ("usv_common", "usv_sim"):
     sys.path.insert(0, str(ROOT / pkg))
 
 from usv_common.geodesy import LocalFrame  # noqa: E402
@@ -69,7 +69,7 @@ def node_rtf(factor: float, seconds: float) -> dict:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, NavSatFix
     from usv_common import topics
-    from usv_common.launcher import NodeProcess
+    from usv_bringup.launcher import NodeProcess
     from usv_common.ros.qos import SENSOR
 
     from usv_msgs.msg import ThrusterCommand

@@ -4,4 +4,4 @@
 # Without --mission, the mission is config/missions/<mission_name of the recorded plan>.geojson.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-exec "$ROOT/scripts/run.sh" python -m usv_drivers.evaluate --missions-dir "$ROOT/config/missions" "$@"
+exec "$ROOT/scripts/run.sh" python -m usv_bringup.evaluate --missions-dir "$ROOT/config/missions" "$@"

@@ -6,4 +6,4 @@
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
-exec scripts/run.sh python -m usv_sim.mission_runner "$@"
+exec scripts/run.sh python -m usv_bringup.mission_runner "$@"

@@ -3,11 +3,12 @@
 <package format="3">
   <name>usv_drivers</name>
   <version>0.1.0</version>
-  <description>Hardware drivers (Teensy PWM bridge over MAVLink, Pixhawk IMU, RTK GPS NMEA) and mcap recording and replay.</description>
+  <description>Hardware drivers of the lake-cleaning USV: the Teensy PWM bridge over MAVLink, the Pixhawk IMU, the RTK GPS (NMEA), and a stand-in for the Teensy firmware.</description>
   <maintainer email="usv@example.com">USV lake-cleaning team</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>usv_common</exec_depend>
   <exec_depend>usv_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
@@ -18,16 +19,6 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-pymavlink</exec_depend>
-  <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>  <!-- mcap chunks (zstd), reader and writer -->
-  <exec_depend>python3-lz4</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>  <!-- rosbag2 metadata, offered QoS profiles -->
-  <exec_depend>python3-matplotlib</exec_depend>  <!-- evaluate: plots -->
-  <exec_depend>usv_planner</exec_depend>  <!-- evaluate: swept fraction (planner API) -->
-  <exec_depend>usv_control</exec_depend>  <!-- evaluate: cross-track error (path projection) -->
-
-  <exec_depend>ros2launch</exec_depend>  <!-- launch/*.launch.py (apt Jazzy) -->
-  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -9,13 +9,12 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/launch", ["launch/boat.launch.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Hardware drivers (Teensy PWM bridge over MAVLink, Pixhawk IMU, RTK GPS NMEA) and mcap recording and replay.",
+    description="Hardware drivers (Teensy PWM bridge over MAVLink, Pixhawk IMU, RTK GPS NMEA) and the Teensy firmware stand-in.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
@@ -23,8 +22,8 @@ setup(
             "teensy_standin = usv_drivers.teensy_standin:main",
             "pixhawk_imu = usv_drivers.pixhawk_imu_node:main",
             "rtk_gps = usv_drivers.rtk_gps_node:main",
-            "mcap_recorder = usv_drivers.mcap_recorder_node:main",
-            "mcap_replay = usv_drivers.mcap_replay_node:main",
+            "mcap_recorder = usv_logging.mcap_recorder_node:main",
+            "mcap_replay = usv_logging.mcap_replay_node:main",
         ],
     },
 )

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>usv_common</exec_depend>
   <exec_depend>usv_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -15,7 +16,6 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
-  <exec_depend>usv_planner</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-filterpy</exec_depend>
 

@@ -4,15 +4,13 @@
   <name>usv_msgs</name>
   <version>0.1.0</version>
   <description>
-    Interfaces of the lake-cleaning USV stack (thruster commands, PWM, coverage plans, follower
-    status, the plan-mission service) and usv_common, the pure-Python module that holds the facts
-    every node shares: topic names, frame ids, the geodetic to map conversion and the vehicle model.
+    Interfaces of the lake-cleaning USV stack: thruster commands, PWM, coverage plans, follower
+    status and the plan-mission service.
   </description>
   <maintainer email="usv@example.com">USV lake-cleaning team</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
-  <buildtool_depend>ament_cmake_python</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>std_msgs</depend>
@@ -20,9 +18,6 @@
   <depend>nav_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-pymap3d</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 

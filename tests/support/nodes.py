@@ -1,6 +1,6 @@
 """Paths of the workspace and the node-process launcher used by the tests.
 
-The launcher itself is ``usv_common.launcher`` (shared with scripts/mission.py): it runs
+The launcher itself is ``usv_bringup.launcher`` (shared with scripts/mission.py): it runs
 ``<prefix>/lib/PKG/EXE`` found on AMENT_PREFIX_PATH, exactly what ``ros2 run PKG EXE`` runs.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pathlib
 
-from usv_common.launcher import NodeProcess, executable_path  # noqa: F401  (re-exported)
+from usv_bringup.launcher import NodeProcess, executable_path  # noqa: F401  (re-exported)
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "install"

@@ -10,7 +10,6 @@ import pytest
 from support.nodes import MISSIONS
 from usv_common.geodesy import LocalFrame
 from usv_sim.dynamics import HullSimulator
-from usv_sim.mission_home import MissionHomeError, _read_minimal, mission_start
 from usv_sim.sensors import GpsConfig, GpsModel, ImuModel
 from usv_sim.simulation import CommandGate, CommandLimits, Simulation, steps_per_period
 
@@ -75,41 +74,3 @@ def test_gate_rejects_each_kind_of_bad_command_and_keeps_the_last_valid():
     assert gate.command(10.61) == (0.0,) * 4  # timed out 0.5 s after it arrived
     assert gate.offer([-7.0, 0.0, 0.0, 12.0], 10.6, 10.7) is None  # saturating is physics
     assert gate.command(10.7) == (-7.0, 0.0, 0.0, 12.0) and not gate.timed_out(10.7)
-
-
-def test_mission_start_is_the_mission_home():
-    path = MISSIONS / "paper_lake.geojson"
-    frame, home = mission_start(path)
-    doc = json.loads(path.read_text())
-    lon, lat = doc["usv"]["home"]
-    assert (frame.datum_lat, frame.datum_lon) == (37.459, 126.952)
-    expected = np.array([float(v) for v in frame.to_map(lat, lon)])
-    np.testing.assert_allclose(home, expected, atol=1e-6)
-    # The fallback reader (no planner installed) agrees with the planner's reader.
-    frame2, home2 = _read_minimal(path)
-    assert frame2 == frame
-    np.testing.assert_allclose(home2, home, atol=1e-6)
-
-
-@pytest.mark.parametrize(
-    "content, match",
-    [
-        (None, "not found"),
-        ("{not json", "JSON"),
-        ('{"type": "FeatureCollection"}', "usv"),
-        ('{"usv": {"datum": {"lat": 37.0, "lon": 127.0}, "home": [127.0]}}', "home"),
-        ('{"usv": {"datum": {"lat": 97.0, "lon": 127.0}, "home": [127.0, 37.0]}}', "datum"),
-        ('{"usv": {"datum": {"lat": NaN, "lon": 127.0}, "home": [127.0, 37.0]}}', "JSON"),
-    ],
-)
-def test_bad_mission_files_give_one_line_errors(tmp_path, content, match):
-    path = tmp_path / "m.geojson"
-    if content is not None:
-        path.write_text(content)
-    with pytest.raises(MissionHomeError) as err:
-        _read_minimal(path) if content is not None else mission_start(path)
-    assert "\n" not in str(err.value)
-    if content is not None:  # the planner's reader (when installed) rejects it as well
-        with pytest.raises(MissionHomeError):
-            mission_start(path)
-    assert match.lower() in str(err.value).lower()

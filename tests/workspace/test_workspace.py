@@ -1,4 +1,4 @@
-"""The colcon workspace: six ROS 2 packages, their manifests, and installed executables."""
+"""The colcon workspace: the ROS 2 packages, their manifests, and installed executables."""
 
 import ast
 import pathlib
@@ -8,8 +8,8 @@ import pytest
 
 from support.nodes import INSTALL, ROOT, executable_path
 
-PACKAGES = ["usv_msgs", "usv_planner", "usv_control", "usv_estimation", "usv_drivers", "usv_sim"]
-PYTHON_PACKAGES = PACKAGES[1:]
+PACKAGES = sorted(p.parent.name for p in ROOT.glob("usv_*/package.xml"))
+PYTHON_PACKAGES = [p for p in PACKAGES if p != "usv_msgs"]
 
 
 def declared_executables(package: str) -> list[str]:
@@ -33,7 +33,7 @@ def test_manifest_is_format_3_with_build_type(package):
     assert build_type == ("ament_cmake" if package == "usv_msgs" else "ament_python")
     depends = {e.text for e in root if e.tag.endswith("depend")}
     if package != "usv_msgs":
-        assert {"rclpy", "usv_msgs"} <= depends
+        assert package == "usv_common" or "usv_common" in depends
         assert (ROOT / package / "resource" / package).exists()  # ament index marker
 
 
@@ -60,7 +60,8 @@ def test_spec_executables_are_declared():
         "usv_planner": {"coverage_planner"},
         "usv_control": {"path_follower", "thrust_allocator"},
         "usv_estimation": {"ekf"},
-        "usv_drivers": {"teensy_bridge", "pixhawk_imu", "rtk_gps", "mcap_recorder", "mcap_replay"},
+        "usv_drivers": {"teensy_bridge", "pixhawk_imu", "rtk_gps", "teensy_standin"},
+        "usv_logging": {"mcap_recorder", "mcap_replay", "mcap_recover"},
         "usv_sim": {"simulator"},
     }
     for package, executables in spec.items():
@@ -78,3 +79,14 @@ def test_malformed_params_file_gives_one_line_error_and_exit_2(tmp_path, node_pr
     out = proc.output()
     assert "cannot start" in out and "Traceback" not in out
     proc.stop()
+
+
+def test_bringup_installs_the_top_level_config_and_the_launch_files():
+    share = INSTALL / "usv_bringup" / "share" / "usv_bringup"
+    for path in (ROOT / "config").rglob("*"):
+        if path.is_file():
+            assert (share / path.relative_to(ROOT)).exists(), f"{path} not installed"
+    assert {p.name for p in (share / "launch").glob("*.launch.py")} == {
+        "sim.launch.py",
+        "boat.launch.py",
+    }

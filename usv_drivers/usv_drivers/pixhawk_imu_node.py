@@ -25,7 +25,7 @@ from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
 
-from usv_drivers import ros_util
+from usv_common.ros import diagnostics
 from usv_drivers.health import Level
 from usv_drivers.imu_convert import frd_to_flu, ned_frd_to_enu_flu, scaled_imu_to_si
 from usv_drivers.link import LinkRunner, make_transport
@@ -200,7 +200,7 @@ class PixhawkImu(Node):
             float(v) for v in acc
         )
         out.linear_acceleration_covariance = self._cov_acc
-        ros_util.publish_from_thread(self, self.pub_imu, out)
+        diagnostics.publish_from_thread(self, self.pub_imu, out)
 
     def _request_streams(self) -> None:
         self.get_logger().info(f"connected to {self.cfg.device}")
@@ -248,9 +248,9 @@ class PixhawkImu(Node):
                   "imu_rate_hz": rate, **counts, "bad_frames": bad,
                   "connects": status.connects,
                   "last_error": self._last_error or status.last_error or "none"}
-        self.pub_diag.publish(ros_util.array(
+        self.pub_diag.publish(diagnostics.array(
             self.get_clock().now().to_msg(),
-            [ros_util.status("pixhawk_imu", self.cfg.device, level, message, values)]))
+            [diagnostics.status("pixhawk_imu", self.cfg.device, level, message, values)]))
 
     def _log_link_error(self, error: str) -> None:
         if error and error != self._logged_error:

@@ -26,7 +26,7 @@ from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
 
-from usv_drivers import ros_util
+from usv_common.ros import diagnostics
 from usv_drivers.health import Level
 from usv_drivers.link import LinkRunner, make_transport
 from usv_drivers.nmea import Gga, NmeaStream, Rmc
@@ -156,7 +156,7 @@ class RtkGps(Node):
         with self._lock:
             self._last_gga, self._last_gga_time = sentence, t
             self._fixes += 1
-        ros_util.publish_from_thread(self, self.pub_fix, msg)
+        diagnostics.publish_from_thread(self, self.pub_fix, msg)
 
     def _run_replay(self) -> None:
         """Feed the log line by line, sleeping between epochs by their UTC time differences."""
@@ -251,9 +251,9 @@ class RtkGps(Node):
             "last_error": last_error or "none",
         }
         self._last_diag = now
-        self.pub_diag.publish(ros_util.array(self.get_clock().now().to_msg(), [
-            ros_util.status("rtk_gps: fix", source, fix_level, fix_text, fix_values),
-            ros_util.status("rtk_gps: nmea", source, stream_level, stream_text,
+        self.pub_diag.publish(diagnostics.array(self.get_clock().now().to_msg(), [
+            diagnostics.status("rtk_gps: fix", source, fix_level, fix_text, fix_values),
+            diagnostics.status("rtk_gps: nmea", source, stream_level, stream_text,
                                stream_values),
         ]))
 

@@ -28,7 +28,7 @@ from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND
 from usv_common.vehicle import DEFAULT_VEHICLE
 
-from usv_drivers import ros_util
+from usv_common.ros import diagnostics
 from usv_drivers import teensy_protocol as proto
 from usv_drivers.bridge import BridgeCore, FeedbackCheck, LinkMonitor
 from usv_drivers.health import Level
@@ -363,12 +363,12 @@ class TeensyBridge(Node):
         self._clamped_reported = clamped_now
         self._last_level, self._last_diag = level, now
         self.pub_diag.publish(
-            ros_util.array(
+            diagnostics.array(
                 self.get_clock().now().to_msg(),
                 [
-                    ros_util.status("teensy_bridge: link", self.cfg.device, level, message,
+                    diagnostics.status("teensy_bridge: link", self.cfg.device, level, message,
                                        link_values),
-                    ros_util.status("teensy_bridge: thrusters", self.cfg.device, out_level,
+                    diagnostics.status("teensy_bridge: thrusters", self.cfg.device, out_level,
                                        state, out_values),
                 ],
             )

@@ -29,6 +29,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, NavSatFix
 from usv_common import frames, topics
 from usv_common.geodesy import LocalFrame
+from usv_common.mission_header import MissionFileError, read_header
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
@@ -132,17 +133,11 @@ def gps_sample(msg: NavSatFix) -> GpsSample:
 
 
 def mission_frame(path: str) -> LocalFrame:
-    """The map frame of a mission file (the planner reads the format); ConfigError if it can't."""
+    """The map frame of a mission file (its datum); ConfigError (one line) if it can't be read."""
     try:
-        from usv_planner.mission import load_mission
-    except ImportError:
-        raise ConfigError(
-            "parameter 'mission_file' needs usv_planner installed; set datum_lat/datum_lon"
-        ) from None
-    try:
-        return load_mission(path).frame
-    except Exception as exc:  # MissionError, or any reader fault: one line
-        raise ConfigError(f"parameter 'mission_file': {str(exc).splitlines()[0]}") from None
+        return read_header(path).frame
+    except MissionFileError as exc:
+        raise ConfigError(f"parameter 'mission_file': {exc}") from None
 
 
 class EkfNode(Node):

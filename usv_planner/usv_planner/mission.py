@@ -11,8 +11,6 @@ Geometry is converted to the map frame (ENU at the mission datum) by
 
 from __future__ import annotations
 
-import json
-import math
 import os
 from dataclasses import dataclass, field
 
@@ -21,6 +19,15 @@ import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.validation import explain_validity
 from usv_common.geodesy import LocalFrame
+from usv_common.mission_header import (
+    MissionFileError,
+    fail,
+    header_of,
+    parse_document,
+    position,
+    read_text,
+    to_map,
+)
 
 #: Default distance (m) the boat's centre keeps from land, islands and dead zones. The hull is
 #: 0.80 m x 0.64 m, so its far corner is 0.51 m from the centre; 1.0 m leaves about 0.5 m of
@@ -35,14 +42,11 @@ GEOMETRY_OF_ROLE = {
     "home": "Point",
 }
 MAX_POLYGON_POSITIONS = 20_000  # rule 7
-MAX_DATUM_DISTANCE = 10_000.0  # m, rule 7
-MAX_FILE_BYTES = 50_000_000  # a larger file cannot be a sane mission (and would be slow to read)
 TARGET_TOLERANCE = 0.01  # m: coordinates carry ~1 mm; a target may touch the shore within this
 OVERLAP_TOLERANCE = 0.01  # m^2: two targets sharing an edge overlap by rounding only
 
 
-class MissionError(ValueError):
-    """A mission file is unreadable or breaks a validity rule; the message is one line."""
+MissionError = MissionFileError  # one error type for the header and the features
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,70 +83,39 @@ class Mission:
         return self.water.difference(self.obstacles) if self.dead_zones else self.water
 
 
-def _reject_constant(name: str):
-    raise ValueError(f"{name} is not valid JSON")
-
-
-def _fail(where: str, fault: str) -> MissionError:
-    return MissionError(f"{where}: {fault}")
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _position(where: str, pos, label: str) -> tuple[float, float]:
-    """Rule 5: [lon, lat] or [lon, lat, alt], finite, in range. Returns (lon, lat) degrees."""
-    if not isinstance(pos, list) or len(pos) not in (2, 3) or not all(_is_number(v) for v in pos):
-        raise _fail(where, f"{label} is not 2 or 3 numbers: {json.dumps(pos)[:60]}")
-    if not all(math.isfinite(v) for v in pos):
-        raise _fail(where, f"{label} has a non-finite coordinate")
-    lon, lat = float(pos[0]), float(pos[1])
-    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
-        raise _fail(where, f"{label} out of range: lon {lon}, lat {lat}")
-    return lon, lat
-
-
 class _Reader:
     def __init__(self, label: str, frame: LocalFrame) -> None:
         self.label = label
         self.frame = frame
 
     def to_map(self, where: str, lonlat: np.ndarray) -> np.ndarray:
-        x, y = self.frame.to_map(lonlat[:, 1], lonlat[:, 0])
-        xy = np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
-        far = np.hypot(xy[:, 0], xy[:, 1])
-        if far.max(initial=0.0) > MAX_DATUM_DISTANCE:
-            raise _fail(
-                where, f"a vertex is {far.max() / 1000.0:.1f} km from the datum (max 10 km)"
-            )
-        return xy
+        return to_map(self.frame, where, lonlat)
 
     def polygon(self, where: str, coords) -> Polygon:
         """Rules 5-8 for one Polygon geometry; returns it in the map frame."""
         if not isinstance(coords, list) or not coords:
-            raise _fail(where, "polygon has no rings (empty coordinates)")
+            raise fail(where, "polygon has no rings (empty coordinates)")
         total = sum(len(r) for r in coords if isinstance(r, list))
         if total > MAX_POLYGON_POSITIONS:
-            raise _fail(where, f"polygon has {total} positions (max {MAX_POLYGON_POSITIONS})")
+            raise fail(where, f"polygon has {total} positions (max {MAX_POLYGON_POSITIONS})")
         rings = []
         for k, ring in enumerate(coords):
             if not isinstance(ring, list):
-                raise _fail(where, f"ring {k} is not a list of positions")
+                raise fail(where, f"ring {k} is not a list of positions")
             if len(ring) < 4:
-                raise _fail(where, f"ring {k} has {len(ring)} positions (at least 4)")
+                raise fail(where, f"ring {k} has {len(ring)} positions (at least 4)")
             pts = np.array(
-                [_position(where, p, f"ring {k} position {i}") for i, p in enumerate(ring)]
+                [position(where, p, f"ring {k} position {i}") for i, p in enumerate(ring)]
             )
             if not np.array_equal(pts[0], pts[-1]):
-                raise _fail(where, f"ring {k} is not closed (first position != last)")
+                raise fail(where, f"ring {k} is not closed (first position != last)")
             rings.append(self.to_map(where, pts))
         poly = Polygon(rings[0], rings[1:])
         if not poly.is_valid:
             reason = explain_validity(poly)
-            raise _fail(where, f"polygon is not valid in the map frame: {reason}")
+            raise fail(where, f"polygon is not valid in the map frame: {reason}")
         if poly.area <= 0.0:
-            raise _fail(where, "polygon has zero area")
+            raise fail(where, "polygon has zero area")
         return shapely.geometry.polygon.orient(poly, 1.0)
 
 
@@ -158,44 +131,14 @@ def _feature_label(index: int, feature) -> str:
 
 def parse_mission(text: str, label: str = "mission") -> Mission:
     """Parse and validate mission GeoJSON ``text``; ``label`` names it in errors."""
-    try:
-        doc = json.loads(text, parse_constant=_reject_constant)
-    except ValueError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise _fail(label, f"not valid JSON: {first}") from None
-    except RecursionError:
-        raise _fail(label, "not valid JSON: nested too deeply") from None
-    if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
-        raise _fail(label, "top level is not a GeoJSON FeatureCollection")
-
-    # Rule 2: the usv member.
-    usv = doc.get("usv")
-    if not isinstance(usv, dict):
-        raise _fail(label, "'usv' member is missing or not an object")
-    name = usv.get("name")
-    if not isinstance(name, str) or not name.strip():
-        raise _fail(label, "usv.name must be a non-empty string")
-    datum = usv.get("datum")
-    if (
-        not isinstance(datum, dict)
-        or not _is_number(datum.get("lat"))
-        or not _is_number(datum.get("lon"))
-    ):
-        raise _fail(label, 'usv.datum must be {"lat": number, "lon": number}')
-    try:
-        frame = LocalFrame(float(datum["lat"]), float(datum["lon"]))
-    except ValueError as exc:
-        raise _fail(label, f"usv.datum: {exc}") from None
-    spacing = usv.get("lane_spacing_m")
-    if not _is_number(spacing) or not math.isfinite(spacing) or spacing <= 0.0:
-        raise _fail(label, f"usv.lane_spacing_m must be a finite number > 0, got {spacing!r}")
-    home_lonlat = _position(label, usv.get("home"), "usv.home")
+    doc = parse_document(text, label)
+    header = header_of(doc, label)  # rule 2: the usv member
+    frame, home = header.frame, header.home
 
     features = doc.get("features")
     if not isinstance(features, list):
-        raise _fail(label, "'features' is missing or not a list")
+        raise fail(label, "'features' is missing or not a list")
     reader = _Reader(label, frame)
-    home = reader.to_map(label + ": usv.home", np.array([home_lonlat]))[0]
 
     shorelines: list[Polygon] = []
     targets: list[tuple[str, Polygon, str]] = []
@@ -203,26 +146,26 @@ def parse_mission(text: str, label: str = "mission") -> Mission:
     for i, feature in enumerate(features):
         where = f"{label}: {_feature_label(i, feature)}"
         if not isinstance(feature, dict) or feature.get("type") != "Feature":
-            raise _fail(where, "is not a GeoJSON Feature")
+            raise fail(where, "is not a GeoJSON Feature")
         props = feature.get("properties")
         if not isinstance(props, dict):
-            raise _fail(where, "has no properties object")
+            raise fail(where, "has no properties object")
         role = props.get("role")
         if role not in ROLES:
-            raise _fail(where, f"unknown role {role!r} (expected one of {', '.join(ROLES)})")
+            raise fail(where, f"unknown role {role!r} (expected one of {', '.join(ROLES)})")
         geom = feature.get("geometry")
         gtype = geom.get("type") if isinstance(geom, dict) else None
         if gtype != GEOMETRY_OF_ROLE[role]:
-            raise _fail(
+            raise fail(
                 where, f"geometry {gtype!r} does not match role {role} ({GEOMETRY_OF_ROLE[role]})"
             )
         fname = props.get("name") if isinstance(props.get("name"), str) else f"{role} {i}"
         coords = geom.get("coordinates")
         if role == "home":
-            lonlat = _position(where, coords, "point")
+            lonlat = position(where, coords, "point")
             xy = reader.to_map(where, np.array([lonlat]))[0]
             if np.hypot(*(xy - home)) > 0.1:
-                raise _fail(where, "home point differs from usv.home by more than 0.1 m")
+                raise fail(where, "home point differs from usv.home by more than 0.1 m")
             continue
         poly = reader.polygon(where, coords)
         if role == "shoreline":
@@ -234,9 +177,9 @@ def parse_mission(text: str, label: str = "mission") -> Mission:
 
     # Rule 4.
     if len(shorelines) != 1:
-        raise _fail(label, f"needs exactly one shoreline feature, found {len(shorelines)}")
+        raise fail(label, f"needs exactly one shoreline feature, found {len(shorelines)}")
     if not targets:
-        raise _fail(label, "has no target feature")
+        raise fail(label, "has no target feature")
     water = shorelines[0]
 
     # Rule 9: targets inside the water (touching shore or islands allowed) and disjoint.
@@ -245,22 +188,22 @@ def parse_mission(text: str, label: str = "mission") -> Mission:
     for _, poly, where in targets:
         if not water_tol.covers(poly):
             outside = poly.difference(water).area
-            raise _fail(where, f"target is not inside the water ({outside:.1f} m^2 outside)")
+            raise fail(where, f"target is not inside the water ({outside:.1f} m^2 outside)")
     for a in range(len(targets)):
         for b in range(a + 1, len(targets)):
             overlap = targets[a][1].intersection(targets[b][1]).area
             if overlap > OVERLAP_TOLERANCE:
-                raise _fail(
+                raise fail(
                     targets[b][2], f"overlaps target '{targets[a][0]}' by {overlap:.2f} m^2"
                 )
 
     # Rule 10: home in the water and outside every dead zone.
     home_pt = Point(home)
     if not water.covers(home_pt):
-        raise _fail(label, "usv.home is not in the water")
+        raise fail(label, "usv.home is not in the water")
     for dname, poly in dead:
         if poly.covers(home_pt):
-            raise _fail(label, f"usv.home lies in dead zone '{dname}'")
+            raise fail(label, f"usv.home lies in dead zone '{dname}'")
 
     target_union = shapely.union_all([t[1] for t in targets])
     cleanable = target_union.intersection(water)
@@ -268,9 +211,9 @@ def parse_mission(text: str, label: str = "mission") -> Mission:
         cleanable = cleanable.difference(shapely.union_all([d[1] for d in dead]))
     cleanable = _polygonal(cleanable)
     return Mission(
-        name=name.strip(),
+        name=header.name,
         frame=frame,
-        lane_spacing=float(spacing),
+        lane_spacing=header.lane_spacing,
         home=np.asarray(home, dtype=float),
         water=water,
         targets=tuple(t[1] for t in targets),
@@ -295,19 +238,5 @@ def _polygonal(geom) -> Polygon | MultiPolygon:
 
 def load_mission(path: str | os.PathLike) -> Mission:
     """Read and validate a mission file; raises :class:`MissionError` (one line) on any fault."""
-    label = os.path.basename(os.fspath(path)) or os.fspath(path)
-    try:
-        size = os.path.getsize(path)
-        if size > MAX_FILE_BYTES:
-            raise _fail(label, f"file is {size / 1e6:.0f} MB (max {MAX_FILE_BYTES / 1e6:.0f} MB)")
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except MissionError:
-        raise
-    except OSError as exc:
-        raise _fail(label, f"cannot read: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise _fail(label, "not valid JSON: not UTF-8 text") from None
+    text, label = read_text(path)
     return parse_mission(text, label)

@@ -41,7 +41,7 @@ from usv_common.vehicle import DEFAULT_VEHICLE
 from usv_msgs.msg import ThrusterCommand
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
-from usv_sim.mission_home import MissionHomeError, mission_start
+from usv_common.mission_header import MissionFileError, read_header
 from usv_sim.sensors import GpsConfig, GpsModel, GpsSample, ImuConfig, ImuModel, ImuSample
 from usv_sim.simulation import (
     CLOCK_HZ,
@@ -185,10 +185,10 @@ class SimulatorNode(Node):
         x, y = cfg.x, cfg.y
         if cfg.mission_file:
             try:
-                frame, home = mission_start(cfg.mission_file)
-            except MissionHomeError as exc:
+                header = read_header(cfg.mission_file)
+            except MissionFileError as exc:
                 raise ConfigError(f"parameter 'mission_file': {exc}") from None
-            x, y = float(home[0]), float(home[1])
+            frame, (x, y) = header.frame, map(float, header.home)
         else:
             try:
                 frame = LocalFrame(cfg.datum_lat, cfg.datum_lon)

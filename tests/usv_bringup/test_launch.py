@@ -1,0 +1,127 @@
+"""The ROS 2 launch files start exactly the node graph of usv_bringup.stack, the source the
+main command (scripts/mission.sh) uses too.
+
+launch and launch_ros are not on PyPI, so the test runs each launch file against recording
+stand-ins of the few launch classes it uses and compares what it would start with
+``stack_nodes`` for the same arguments.
+"""
+
+import importlib.util
+import math
+import sys
+import types
+
+import pytest
+
+from support.nodes import ROOT
+from usv_bringup.stack import BOAT, SIM, StackOptions, stack_nodes
+
+
+class Recorded:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+class LaunchConfiguration:
+    def __init__(self, name):
+        self.name = name
+
+
+class Context:
+    def __init__(self, values):
+        self.values = values
+
+    def perform_substitution(self, sub):
+        return self.values[sub.name]
+
+
+@pytest.fixture
+def fake_launch(monkeypatch):
+    classes = {
+        "launch": {"LaunchDescription": type("LaunchDescription", (Recorded,), {})},
+        "launch.actions": {
+            name: type(name, (Recorded,), {})
+            for name in ("DeclareLaunchArgument", "OpaqueFunction", "ExecuteProcess")
+        },
+        "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
+        "launch_ros": {},
+        "launch_ros.actions": {"Node": type("Node", (Recorded,), {})},
+    }
+    for name, members in classes.items():
+        module = types.ModuleType(name)
+        module.__dict__.update(members)
+        monkeypatch.setitem(sys.modules, name, module)
+    monkeypatch.delitem(sys.modules, "usv_bringup.launch_actions", raising=False)
+    yield
+    sys.modules.pop("usv_bringup.launch_actions", None)
+
+
+def run_launch_file(path, values):
+    spec = importlib.util.spec_from_file_location(path.stem.replace(".", "_"), path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    entities = description.args[0]
+    declared = {e.args[0]: e.kwargs["default_value"] for e in entities if type(e).__name__ == "DeclareLaunchArgument"}
+    (opaque,) = [e for e in entities if type(e).__name__ == "OpaqueFunction"]
+    actions = opaque.kwargs["function"](Context({**declared, **values}))
+    return declared, actions
+
+
+@pytest.mark.parametrize(
+    "path, profile",
+    [(ROOT / "usv_bringup" / "launch" / "sim.launch.py", SIM), (ROOT / "usv_bringup" / "launch" / "boat.launch.py", BOAT)],
+)
+def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, profile):
+    values = {"mission_file": "/lakes/paper_lake.geojson", "gains": "experiment", "bag_output": "/tmp/bag"}
+    if profile == SIM:
+        values.update(real_time_factor="10.0", wind_speed="5.0", wind_direction=str(math.pi / 2), seed="3",
+                      teensy_device="/tmp/teensy.pty")
+    declared, actions = run_launch_file(path, values)
+    nodes = [a.kwargs for a in actions if type(a).__name__ == "Node"]
+    options = StackOptions(
+        profile=profile,
+        mission_file=values["mission_file"],
+        gains="experiment",
+        bag_output="/tmp/bag",
+        **(
+            dict(real_time_factor=10.0, wind_speed=5.0, wind_direction=math.pi / 2, seed=3,
+                 teensy_device="/tmp/teensy.pty")
+            if profile == SIM
+            else {"teensy_device": declared["teensy_device"]}
+        ),
+    )
+    expected = stack_nodes(options)
+    assert [(n["package"], n["executable"], n["name"]) for n in nodes] == [
+        (s.package, s.executable, s.name) for s in expected
+    ]
+    for node, spec in zip(nodes, expected, strict=True):
+        assert node["parameters"] == [*spec.params_files, spec.params]
+        assert dict(node["remappings"]) == spec.remaps
+    programs = [a for a in actions if type(a).__name__ == "ExecuteProcess"]
+    if profile == SIM:
+        (standin,) = programs
+        assert standin.kwargs["cmd"][0].endswith("lib/usv_drivers/teensy_standin")
+        assert standin.kwargs["cmd"][1:] == ["--pty-link", "/tmp/teensy.pty"]
+        assert {n["executable"] for n in nodes} >= {"simulator", "ekf", "path_follower"}
+    else:
+        assert not programs
+        assert "simulator" not in {n["executable"] for n in nodes}
+        assert {"pixhawk_imu", "rtk_gps", "teensy_bridge"} <= {n["executable"] for n in nodes}
+        assert all("use_sim_time" not in n["parameters"][-1] for n in nodes)
+
+
+def test_stack_parameter_files_exist():
+    for profile in (SIM, BOAT):
+        for spec in stack_nodes(StackOptions(profile=profile)):
+            for f in spec.params_files:
+                assert (ROOT / "config" / f.split("/config/")[-1]).exists(), f"{spec.name}: {f}"
+
+
+def test_stack_options_reject_bad_values():
+    with pytest.raises(ValueError, match="gains"):
+        StackOptions(gains="fast")
+    with pytest.raises(ValueError, match="real-time factor"):
+        StackOptions(real_time_factor=0.0)
+    with pytest.raises(ValueError, match="profile"):
+        StackOptions(profile="boat2")

@@ -1,0 +1,22 @@
+"""Simulated cleaning mission (apt Jazzy):
+
+    ros2 launch usv_bringup sim.launch.py mission_file:=$PWD/config/missions/paper_lake.geojson
+
+The node list, parameter files, overrides and remappings come from usv_bringup.stack, the source
+scripts/mission.sh uses too, so the two cannot drift apart. Arguments (usv_bringup.launch_actions):
+mission_file, gains (sim | experiment), real_time_factor, wind_speed (m/s), wind_direction (rad,
+map angle the wind blows toward), seed, teensy_device (the stand-in's pty link), bag_output.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+
+from usv_bringup.launch_actions import ARGUMENTS, options_from, stack_actions
+from usv_bringup.stack import SIM
+
+
+def generate_launch_description() -> LaunchDescription:
+    return LaunchDescription(
+        [DeclareLaunchArgument(k, default_value=v) for k, v in ARGUMENTS.items()]
+        + [OpaqueFunction(function=lambda context: stack_actions(options_from(context, SIM)))]
+    )

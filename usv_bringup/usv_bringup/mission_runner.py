@@ -1,0 +1,396 @@
+"""The closed loop, headless: a whole cleaning mission in the simulator, every node its own process.
+
+``scripts/mission.sh`` runs this module. It starts the Teensy stand-in and the nodes of
+``usv_bringup.stack`` (recorder, simulator, ekf, allocator, bridge, follower, planner) exactly as
+``ros2 run`` would, watches ``follower/status`` and ``sim/ground_truth`` over DDS while it prints
+progress, stops every process cleanly when the boat is home (or on a failure or Ctrl-C), and
+evaluates the recorded mcap into a run folder::
+
+    RUN/bag/            the mcap log (rosbag2 layout)
+    RUN/plan/           plan.geojson, plan.json, plan.png (the planner's own outputs)
+    RUN/summary.json    completed, returned_home, rmse_m, max_cte_m, swept_fraction, sim_time_s,
+                        wall_time_s, rtf, ... ; plus the evaluation's plots (PNG)
+    RUN/logs/           one log per process
+
+Exit code 0 only when the mission completed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import pathlib
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from usv_common import topics
+from usv_bringup.launcher import NodeProcess
+from usv_bringup.stack import GAIN_SETS, StackOptions, stack_nodes, teensy_standin
+
+HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
+HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
+FAILSAFE_GRACE_S = 2.0  # wall s the survivors keep running after a node died, so that the
+#                         fail-safes (not our shutdown) bring the thrusters to neutral, on record
+
+
+@dataclass
+class MissionResult:
+    """What the monitor saw (sim time from /clock, positions from the ground truth)."""
+
+    completed: bool = False
+    returned_home: bool = False
+    reason: str = ""
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    final_xy: tuple[float, float] = (math.nan, math.nan)
+    dead_processes: list[str] = field(default_factory=list)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    root = pathlib.Path(os.environ.get("USV_ROOT", pathlib.Path.cwd()))
+    parser = argparse.ArgumentParser(
+        prog="mission.sh",
+        description="Run a simulated cleaning mission, every node its own process.",
+    )
+    parser.add_argument(
+        "--mission",
+        default=str(root / "config" / "missions" / "paper_lake.geojson"),
+        help="mission GeoJSON (default: the bundled thesis lake)",
+    )
+    parser.add_argument("--out", help="run folder (default: runs/<UTC time>)")
+    parser.add_argument(
+        "--rtf", type=float, default=20.0,
+        help="the simulator's pacing factor (default 20); the control loop's lockstep "
+        "(max_command_lead) sets the factor achieved, reported as rtf",
+    )
+    parser.add_argument(
+        "--gains",
+        choices=sorted(GAIN_SETS),
+        default="default",
+        help="controller gains: the shipped default (config/follower.yaml) or a thesis set (Table 5.1)",
+    )
+    parser.add_argument(
+        "--wind",
+        nargs=2,
+        type=float,
+        metavar=("SPEED_MPS", "DIRECTION_DEG"),
+        help="wind speed and the compass direction it blows FROM (deg, 0 = north, 90 = east)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of disturbances and sensor noise")
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=0.0,
+        help="wall-clock limit, s (default: from the planned length and the factor)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    args = parser.parse_args(argv)
+    args.out = pathlib.Path(
+        args.out or root / "runs" / time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+    )
+    return args
+
+
+def wind_toward_rad(from_compass_deg: float) -> float:
+    """Map-frame angle (rad from +x east, CCW) the wind blows toward, from the compass direction
+    it blows from (deg clockwise from north), the way a weather report gives it.
+
+    >>> round(math.degrees(wind_toward_rad(270.0)), 6)  # a west wind blows toward the east
+    0.0
+    """
+    toward_compass = math.radians(from_compass_deg + 180.0)
+    return math.atan2(math.cos(toward_compass), math.sin(toward_compass))
+
+
+class Monitor:
+    """An rclpy node in this process that follows the mission over DDS.
+
+    Sim time comes from the ground truth's stamps: no /clock subscription, which at a factor
+    of 10 would be this process' busiest topic.
+    """
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from usv_common.ros.node import make_executor
+
+        from nav_msgs.msg import Odometry
+        from usv_msgs.msg import FollowerStatus
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(
+            context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
+        )
+        self.node = rclpy.create_node("mission_monitor", context=self.context)
+        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.status: FollowerStatus | None = None
+        self.pose: tuple[float, float] | None = None
+        self.sim_time = 0.0
+        self.cte_sq_sum = 0.0
+        self.cte_count = 0
+        self.cte_max = 0.0
+        self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
+        self.node.create_subscription(Odometry, topics.GROUND_TRUTH, self._on_truth, qos)
+        self.executor = make_executor(self.context)
+        self.executor.add_node(self.node)
+
+    def _on_status(self, msg) -> None:
+        self.status = msg
+        if msg.state == msg.STATE_FOLLOWING and math.isfinite(msg.cross_track_error):
+            self.cte_sq_sum += msg.cross_track_error**2
+            self.cte_count += 1
+            self.cte_max = max(self.cte_max, abs(msg.cross_track_error))
+
+    def _on_truth(self, msg) -> None:
+        self.pose = (msg.pose.pose.position.x, msg.pose.pose.position.y)
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+
+    @property
+    def cte_rms(self) -> float:
+        return math.sqrt(self.cte_sq_sum / self.cte_count) if self.cte_count else math.nan
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)
+
+
+class MissionRun:
+    """Start, watch and stop one simulated mission."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.out: pathlib.Path = args.out
+        self.processes: list[NodeProcess] = []
+        self.stopping = False
+
+    def log(self, text: str) -> None:
+        print(f"[mission] {text}", flush=True)
+
+    # -- processes ----------------------------------------------------------------------------
+    def start(self) -> None:
+        logs = self.out / "logs"
+        logs.mkdir(parents=True, exist_ok=True)
+        device = str(self.out / "teensy.pty")
+        wind = self.args.wind or (0.0, 0.0)
+        options = StackOptions(
+            mission_file=str(pathlib.Path(self.args.mission).resolve()),
+            gains=self.args.gains,
+            real_time_factor=self.args.rtf,
+            wind_speed=wind[0],
+            wind_direction=wind_toward_rad(wind[1]),
+            seed=self.args.seed,
+            teensy_device=device,
+            bag_output=str(self.out / "bag"),
+        )
+        program = teensy_standin(options, record=str(self.out / "teensy_received.jsonl"))
+        standin = NodeProcess(
+            program.package,
+            program.executable,
+            args=program.args,
+            name=program.name,
+            log_dir=logs,
+            ros_args=False,
+        )
+        self.processes.append(standin)
+        deadline = time.monotonic() + 10.0
+        while not os.path.exists(device) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if not os.path.exists(device):
+            raise RuntimeError(
+                f"the Teensy stand-in did not create {device}:\n{standin.output()[-1500:]}"
+            )
+        for spec in stack_nodes(options):
+            self.processes.append(
+                NodeProcess(
+                    spec.package,
+                    spec.executable,
+                    params=spec.params,
+                    params_files=spec.params_files,
+                    remaps=spec.remaps,
+                    name=spec.name,
+                    log_dir=logs,
+                )
+            )
+        self.log(
+            f"started {len(self.processes)} processes: " + ", ".join(p.name for p in self.processes)
+        )
+
+    def dead(self) -> list[str]:
+        return [p.name for p in self.processes if not p.alive()]
+
+    def stop(self) -> dict[str, int]:
+        """Stop in reverse start order (planner first, recorder and stand-in last)."""
+        codes: dict[str, int] = {}
+        for proc in reversed(self.processes):
+            codes[proc.name] = proc.stop(signal.SIGINT, timeout=15.0)
+        return codes
+
+    # -- the run ------------------------------------------------------------------------------
+    def watch(self, monitor: Monitor, plan_length: float) -> MissionResult:
+        result = MissionResult()
+        sim_limit = plan_length / 0.25 + 300.0  # the follower cruises at 0.5 m/s; allow half
+        wall_limit = self.args.timeout or sim_limit / max(self.args.rtf, 1.0) * 2.0 + 120.0
+        start = time.monotonic()
+        last_print = 0.0
+        done_since: float | None = None
+        while True:
+            monitor.spin_for(0.25)
+            wall = time.monotonic() - start
+            status = monitor.status
+            if not self.args.quiet and wall - last_print >= 2.0 and status is not None:
+                last_print = wall
+                rtf = monitor.sim_time / wall if wall > 0 else 0.0
+                self.log(
+                    f"{100.0 * status.progress:5.1f} % of {status.path_length:.0f} m | "
+                    f"cte {status.cross_track_error:+.3f} m (rms {monitor.cte_rms:.3f}) | "
+                    f"sim {monitor.sim_time:6.1f} s | rtf {rtf:4.1f} | {status.message}"
+                )
+            if status is not None and status.done:
+                done_since = monitor.sim_time if done_since is None else done_since
+                if monitor.sim_time - done_since >= HOLD_CONFIRM_S:
+                    result.completed = True
+                    result.reason = "end of path reached"
+                    break
+            dead = self.dead()
+            if dead:
+                result.dead_processes = dead
+                result.reason = f"process(es) exited early: {', '.join(dead)}"
+                self.log(
+                    f"{result.reason}; the others keep running {FAILSAFE_GRACE_S:g} s for the fail-safes"
+                )
+                monitor.spin_for(FAILSAFE_GRACE_S)
+                break
+            if self.stopping:
+                result.reason = "interrupted"
+                break
+            if monitor.sim_time > sim_limit or wall > wall_limit:
+                result.reason = f"timed out (sim {monitor.sim_time:.0f} s, wall {wall:.0f} s)"
+                break
+        result.sim_time_s = monitor.sim_time
+        result.wall_time_s = time.monotonic() - start
+        if monitor.pose is not None:
+            result.final_xy = monitor.pose
+        return result
+
+
+def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray, str] | None:
+    """Plan once here too, with the planner's command line, for the run folder's plan/ files.
+
+    The coverage_planner node plans the same file independently (both use usv_planner.api).
+    Returns (plan statistics, home in map, mission name), or None for a bad mission (the
+    planner has printed the one-line error).
+    """
+    from usv_planner import cli
+    from usv_planner.api import load_mission
+
+    if cli.main([args.mission, "--out", str(out / "plan")]) != 0:
+        return None
+    mission = load_mission(args.mission)
+    stats = json.loads((out / "plan" / "plan.json").read_text())
+    return stats, np.asarray(mission.home, dtype=float), mission.name
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    out: pathlib.Path = args.out
+    if out.exists() and any(out.iterdir()):
+        print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
+        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    planned = _plan(args, out)
+    if planned is None:
+        return 2
+    stats, home, name = planned
+    run = MissionRun(args)
+    run.log(
+        f"{name}: {stats['cells']} cells, {stats['turns']} turns, "
+        f"{stats['length_m']:.0f} m; rtf {args.rtf:g}, gains {args.gains}"
+        + (f", wind {args.wind[0]:g} m/s from {args.wind[1]:g} deg" if args.wind else "")
+    )
+
+    def interrupt(signum, frame):  # first Ctrl-C: stop cleanly; the log stays complete
+        run.stopping = True
+
+    previous = signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
+    monitor = None
+    try:
+        run.start()
+        monitor = Monitor()
+        result = run.watch(monitor, stats["length_m"])
+    except (RuntimeError, ValueError) as exc:  # ValueError: e.g. a bad USV_EXECUTOR
+        result = MissionResult(reason=str(exc))
+    finally:
+        if monitor is not None:
+            monitor.close()
+        codes = run.stop()
+        signal.signal(signal.SIGINT, previous)
+    if math.isfinite(result.final_xy[0]):
+        result.returned_home = bool(
+            np.hypot(*(np.asarray(result.final_xy) - home)) <= HOME_TOLERANCE_M
+        )
+    unclean = {name: code for name, code in codes.items() if code != 0}
+    left = [p.name for p in run.processes if p.alive()]
+    run.log(f"stopped: {result.reason}" + (f"; non-zero exits {unclean}" if unclean else ""))
+
+    summary: dict = {}
+    try:
+        from usv_bringup.evaluate import evaluate_run
+
+        summary.update(evaluate_run(out / "bag", out, mission=args.mission))
+    except Exception as exc:  # an unreadable log must not hide the run's own result
+        summary["evaluation_error"] = f"{type(exc).__name__}: {exc}"
+    completed = result.completed and result.returned_home and not left
+    summary.update(
+        # Against the planned path, from the ground truth (the evaluation's figures).
+        rmse_m=summary.get("cross_track_rmse_m"),
+        max_cte_m=summary.get("cross_track_max_m"),
+    )
+    summary.update(
+        completed=completed,
+        returned_home=result.returned_home,
+        end_of_path=result.completed,
+        reason=result.reason,
+        sim_time_s=round(result.sim_time_s, 3),
+        wall_time_s=round(result.wall_time_s, 3),
+        rtf=round(result.sim_time_s / result.wall_time_s, 2) if result.wall_time_s > 0 else 0.0,
+        final_position_m=[round(float(v), 3) for v in result.final_xy],
+        home_m=[round(float(v), 3) for v in home],
+        exit_codes=codes,
+        processes_left=left,
+        planned=stats,
+        gains=args.gains,
+        wind=list(args.wind) if args.wind else None,
+        requested_rtf=args.rtf,
+    )
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    keys = [
+        "completed",
+        "returned_home",
+        "rmse_m",
+        "max_cte_m",
+        "swept_fraction",
+        "sim_time_s",
+        "wall_time_s",
+        "rtf",
+    ]
+    print(json.dumps({k: summary.get(k) for k in keys}))
+    run.log(f"run folder: {out}")
+    return 0 if completed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,158 @@
+"""The node graph of a run, in one place: which nodes, with which parameter files, overrides
+and remappings, for the simulation and for the boat.
+
+``scripts/mission.sh`` (through ``usv_bringup.mission_runner``) and the ROS 2 launch files
+(``usv_bringup/launch/sim.launch.py``, ``usv_bringup/launch/boat.launch.py``) both build their node
+lists from ``stack_nodes``, so the main command and the launch files cannot drift apart.
+Pure Python: no rclpy, no launch.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from dataclasses import dataclass, field
+
+from usv_common import topics
+
+SIM, BOAT = "sim", "boat"
+#: Controller gains: the shipped defaults (config/follower.yaml) or a thesis set (Table 5.1)
+#: layered on top of them.
+GAIN_SETS = {"default": (), "sim": ("gains_sim.yaml",), "experiment": ("gains_experiment.yaml",)}
+
+
+def config_dir() -> pathlib.Path:
+    """The parameter files: ``$USV_ROOT/config`` in a checkout, else the installed copy."""
+    root = os.environ.get("USV_ROOT")
+    if root and pathlib.Path(root, "config").is_dir():
+        return pathlib.Path(root, "config")
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        candidate = pathlib.Path(prefix, "share", "usv_bringup", "config")
+        if candidate.is_dir():
+            return candidate
+    return pathlib.Path(__file__).resolve().parents[2] / "config"
+
+
+@dataclass(frozen=True)
+class StackOptions:
+    """What a run varies. Units SI; wind_direction in rad (map angle the wind blows toward)."""
+
+    profile: str = SIM
+    mission_file: str = ""
+    gains: str = "default"
+    real_time_factor: float = 10.0
+    wind_speed: float = 0.0
+    wind_direction: float = 0.0
+    seed: int = 0
+    teensy_device: str = "/dev/ttyACM0"
+    bag_output: str = ""
+    config: str = field(default_factory=lambda: str(config_dir()))
+
+    def __post_init__(self) -> None:
+        if self.profile not in (SIM, BOAT):
+            raise ValueError(f"profile must be '{SIM}' or '{BOAT}', got '{self.profile}'")
+        if self.gains not in GAIN_SETS:
+            raise ValueError(f"gains must be one of {sorted(GAIN_SETS)}, got '{self.gains}'")
+        if not self.real_time_factor > 0.0:
+            raise ValueError(f"real-time factor must be > 0, got {self.real_time_factor}")
+        if not 0.0 <= self.wind_speed < 40.0:
+            raise ValueError(f"wind speed must be in [0, 40) m/s, got {self.wind_speed}")
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph, as ``ros2 run package executable --ros-args ...`` would start it."""
+
+    package: str
+    executable: str
+    name: str
+    params_files: tuple[str, ...] = ()
+    params: dict = field(default_factory=dict)
+    remaps: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ProgramSpec:
+    """A plain program of the run (no ROS arguments), e.g. the Teensy stand-in in simulation."""
+
+    package: str
+    executable: str
+    name: str
+    args: tuple[str, ...] = ()
+
+
+def teensy_standin(options: StackOptions, record: str = "") -> ProgramSpec:
+    """The Teensy stand-in that answers the bridge in simulation, on a pty at teensy_device."""
+    args = ("--pty-link", options.teensy_device) + (("--record", record) if record else ())
+    return ProgramSpec("usv_drivers", "teensy_standin", "teensy_standin", args)
+
+
+def stack_nodes(options: StackOptions) -> list[NodeSpec]:
+    """The nodes of a run, in start order (recorder first, so that it misses nothing)."""
+    cfg = pathlib.Path(options.config)
+    sim = options.profile == SIM
+    mission = {"mission_file": options.mission_file} if options.mission_file else {}
+    clock = {"use_sim_time": True} if sim else {}
+
+    def files(*names: str) -> tuple[str, ...]:
+        return tuple(str(cfg / n) for n in names)
+
+    nodes = [
+        NodeSpec(
+            "usv_logging",
+            "mcap_recorder",
+            "mcap_recorder",
+            (),
+            {
+                **clock,
+                **({"output": options.bag_output} if options.bag_output else {}),
+                # /clock is not recorded (as rosbag2): replay regenerates it from log time,
+                # and at a real-time factor of 10 it would be the busiest topic.
+                "topics": [t for t in topics.ALL if t != topics.CLOCK],
+            },
+        ),
+    ]
+    if sim:
+        nodes.append(
+            NodeSpec(
+                "usv_sim",
+                "simulator",
+                "simulator",
+                files("sim.yaml"),
+                {
+                    **mission,
+                    "real_time_factor": float(options.real_time_factor),
+                    # Wait for the control loop rather than outrun it on a busy machine.
+                    "max_command_lead": 0.1,
+                    "lead_estimate_topic": topics.ODOMETRY,
+                    "seed": int(options.seed),
+                    "environment.wind_speed": float(options.wind_speed),
+                    "environment.wind_direction": float(options.wind_direction),
+                },
+            )
+        )
+    else:
+        nodes += [
+            NodeSpec("usv_drivers", "pixhawk_imu", "pixhawk_imu", files("pixhawk_imu.yaml")),
+            NodeSpec("usv_drivers", "rtk_gps", "rtk_gps", files("rtk_gps.yaml")),
+        ]
+    nodes += [
+        NodeSpec("usv_estimation", "ekf", "ekf", files("ekf.yaml"), {**clock, **mission}),
+        NodeSpec("usv_control", "thrust_allocator", "thrust_allocator", files("follower.yaml"), dict(clock)),
+        NodeSpec(
+            "usv_drivers",
+            "teensy_bridge",
+            "teensy_bridge",
+            files("teensy_bridge.yaml"),
+            {**clock, "device": options.teensy_device},
+        ),
+        NodeSpec(
+            "usv_control",
+            "path_follower",
+            "path_follower",
+            files("follower.yaml", *GAIN_SETS[options.gains]),
+            dict(clock),
+        ),
+        NodeSpec("usv_planner", "coverage_planner", "coverage_planner", (), {**clock, **mission}),
+    ]
+    return nodes
