@@ -34,10 +34,10 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 import rclpy  # noqa: E402
 from drivers_support import bridge_mapper, read_records  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from usv_common import topics  # noqa: E402
-from usv_bringup.launcher import NodeProcess  # noqa: E402
-from usv_common.ros.qos import COMMAND  # noqa: E402
 
+from usv_bringup.launcher import NodeProcess  # noqa: E402
+from usv_common import topics  # noqa: E402
+from usv_common.ros.qos import COMMAND  # noqa: E402
 from usv_msgs.msg import ThrusterCommand, ThrusterPwm  # noqa: E402
 
 
@@ -49,8 +49,10 @@ def host_oversleep_ms(seconds: float = 2.0) -> dict[str, float]:
         t = time.monotonic()
         time.sleep(0.001)
         late.append((time.monotonic() - t - 0.001) * 1e3)
-    return {"host_oversleep_ms_p99": round(float(np.percentile(late, 99)), 3),
-            "host_oversleep_ms_max": round(float(np.max(late)), 3)}
+    return {
+        "host_oversleep_ms_p99": round(float(np.percentile(late, 99)), 3),
+        "host_oversleep_ms_max": round(float(np.max(late)), 3),
+    }
 
 
 def main() -> None:
@@ -60,8 +62,9 @@ def main() -> None:
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_bridge-"))
     link, record = tmp / "teensy", tmp / "teensy.jsonl"
-    standin = NodeProcess("usv_drivers", "teensy_standin",
-                          args=["--pty-link", str(link), "--record", str(record)])
+    standin = NodeProcess(
+        "usv_drivers", "teensy_standin", args=["--pty-link", str(link), "--record", str(record)]
+    )
     bridge = None
     rclpy.init()
     node = rclpy.create_node("bench_bridge")
@@ -70,15 +73,22 @@ def main() -> None:
     try:
         if not standin.wait_for_output("listening", 10.0):
             raise SystemExit(f"stand-in did not start: {standin.output()}")
-        bridge = NodeProcess("usv_drivers", "teensy_bridge",
-                             params_files=[ROOT / "config" / "teensy_bridge.yaml"],
-                             params={"device": str(link)})
+        bridge = NodeProcess(
+            "usv_drivers",
+            "teensy_bridge",
+            params_files=[ROOT / "config" / "teensy_bridge.yaml"],
+            params={"device": str(link)},
+        )
         pub = node.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
         written: list[tuple[float, list[int]]] = []  # (wall s of the write, pulses)
         node.create_subscription(
-            ThrusterPwm, topics.THRUSTER_PWM,
-            lambda m: written.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                                      list(m.pulse_us))), COMMAND)
+            ThrusterPwm,
+            topics.THRUSTER_PWM,
+            lambda m: written.append(
+                (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, list(m.pulse_us))
+            ),
+            COMMAND,
+        )
         deadline = time.monotonic() + 20.0
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -123,18 +133,22 @@ def main() -> None:
         to_write_a = np.array(to_write) if to_write else np.array([np.nan])
 
         host = host_oversleep_ms()
-        print(json.dumps({
-            "bench": "bridge_command_to_wire",
-            "latency_ms_p50": round(float(np.percentile(lat, 50)), 3),
-            "latency_ms_p99": round(float(np.percentile(lat, 99)), 3),
-            "latency_ms_max": round(float(lat.max()), 3),
-            "samples": int(lat.size),
-            "lost": lost,
-            "publish_to_write_ms_p50": round(float(np.percentile(to_write_a, 50)), 3),
-            "publish_to_write_ms_p99": round(float(np.percentile(to_write_a, 99)), 3),
-            "rate_hz": args.rate,
-            **host,
-        }))
+        print(
+            json.dumps(
+                {
+                    "bench": "bridge_command_to_wire",
+                    "latency_ms_p50": round(float(np.percentile(lat, 50)), 3),
+                    "latency_ms_p99": round(float(np.percentile(lat, 99)), 3),
+                    "latency_ms_max": round(float(lat.max()), 3),
+                    "samples": int(lat.size),
+                    "lost": lost,
+                    "publish_to_write_ms_p50": round(float(np.percentile(to_write_a, 50)), 3),
+                    "publish_to_write_ms_p99": round(float(np.percentile(to_write_a, 99)), 3),
+                    "rate_hz": args.rate,
+                    **host,
+                }
+            )
+        )
     finally:
         if bridge is not None:
             bridge.stop()

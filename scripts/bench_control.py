@@ -4,7 +4,8 @@
 In-process, no DDS: the planner's paper-lake plan (usv_planner.api.plan_mission_file), the
 simulator core (usv_sim.dynamics.HullSimulator, 0.01 s RK4 steps) and the control cores
 (PathFollower.update + ThrustAllocator.allocate at the rate_hz of config/follower.yaml, forces
-held between cycles), with feedback from the TRUE state. Environments come from the simulator's own parameter files:
+held between cycles), with feedback from the TRUE state. Environments come from the
+simulator's own parameter files:
 "calm" = config/sim.yaml (its default disturbance: light chop, no wind), "wind" = sim.yaml
 overlaid with config/sim_wind.yaml (5 m/s wind, gusts, surface drift).
 

@@ -36,8 +36,9 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from usv_common import topics  # noqa: E402
+
 from usv_bringup.launcher import NodeProcess  # noqa: E402
+from usv_common import topics  # noqa: E402
 from usv_common.ros import qos  # noqa: E402
 from usv_logging.mcap_reader import McapFile, bag_files  # noqa: E402
 
@@ -128,8 +129,9 @@ def bench_recorder(
 
 def bench_replay(node, executor, seconds: float, work: Path) -> dict:
     sys.path.insert(0, str(ROOT / "tests"))
-    from support.mcap_testdata import sensor_run, write_bag
     from sensor_msgs.msg import Imu, NavSatFix
+
+    from support.mcap_testdata import sensor_run, write_bag
 
     events = sensor_run(duration=seconds)
     bag = write_bag(work / "replay_bag", events)

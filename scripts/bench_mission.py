@@ -20,12 +20,23 @@ import tempfile
 from usv_bringup import mission_runner
 
 ROOT = pathlib.Path(os.environ.get("USV_ROOT", pathlib.Path(__file__).resolve().parents[1]))
-KEYS = ["completed", "returned_home", "rmse_m", "max_cte_m", "swept_fraction", "sim_time_s", "wall_time_s", "rtf"]
+KEYS = [
+    "completed",
+    "returned_home",
+    "rmse_m",
+    "max_cte_m",
+    "swept_fraction",
+    "sim_time_s",
+    "wall_time_s",
+    "rtf",
+]
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("missions", nargs="*", default=[str(ROOT / "config" / "missions" / "paper_lake.geojson")])
+    parser.add_argument(
+        "missions", nargs="*", default=[str(ROOT / "config" / "missions" / "paper_lake.geojson")]
+    )
     parser.add_argument("--rtf", type=float, default=20.0, help="pacing factor (as mission.sh)")
     parser.add_argument("--gains", default="default", help="default|sim|experiment")
     parser.add_argument("--wind", nargs=2, type=float)
@@ -33,14 +44,30 @@ def main() -> int:
     failures = 0
     for mission in args.missions:
         out = pathlib.Path(tempfile.mkdtemp(prefix="bench-mission-")) / "run"
-        argv = ["--mission", mission, "--out", str(out), "--rtf", str(args.rtf), "--gains", args.gains, "--quiet"]
+        argv = [
+            "--mission",
+            mission,
+            "--out",
+            str(out),
+            "--rtf",
+            str(args.rtf),
+            "--gains",
+            args.gains,
+            "--quiet",
+        ]
         if args.wind:
             argv += ["--wind", *map(str, args.wind)]
         code = mission_runner.main(argv)
         summary_path = out / "summary.json"
         summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-        line = {"mission": pathlib.Path(mission).stem, **{k: summary.get(k) for k in KEYS},
-                "requested_rtf": args.rtf, "gains": args.gains, "wind": args.wind, "run": str(out)}
+        line = {
+            "mission": pathlib.Path(mission).stem,
+            **{k: summary.get(k) for k in KEYS},
+            "requested_rtf": args.rtf,
+            "gains": args.gains,
+            "wind": args.wind,
+            "run": str(out),
+        }
         print(json.dumps(line), flush=True)
         failures += code != 0
     return 1 if failures else 0

@@ -27,6 +27,7 @@ import tempfile
 import time
 
 import numpy as np
+
 from usv_common.geodesy import LocalFrame
 from usv_planner.api import plan_mission
 from usv_planner.baselines import bcd_plan, survey_plan

@@ -68,10 +68,10 @@ def node_rtf(factor: float, seconds: float) -> dict:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, NavSatFix
-    from usv_common import topics
-    from usv_bringup.launcher import NodeProcess
-    from usv_common.ros.qos import SENSOR
 
+    from usv_bringup.launcher import NodeProcess
+    from usv_common import topics
+    from usv_common.ros.qos import SENSOR
     from usv_msgs.msg import ThrusterCommand
 
     context = rclpy.Context()

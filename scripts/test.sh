@@ -1,7 +1,15 @@
 #!/usr/bin/env bash
-# The test command: set-up (if needed), then the whole suite. Extra arguments go to pytest:
+# The test command: set-up (if needed), the linter and formatter checks, then the whole suite.
+# Extra arguments go to pytest:
 #   scripts/test.sh -k planner -x
-set -euo pipefail
+set -uo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
-exec scripts/run.sh python -m pytest "$@"
+scripts/setup.sh || exit 1
+lint=0
+scripts/run.sh ruff check --quiet . || lint=1
+scripts/run.sh ruff format --check --quiet . || lint=1
+[[ $lint == 0 ]] || echo "test.sh: ruff check / ruff format --check failed (see above)" >&2
+scripts/run.sh python -m pytest "$@"
+status=$?
+exit $(( status != 0 ? status : lint ))

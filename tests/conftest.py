@@ -60,7 +60,9 @@ def ros_node():
 
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node(f"test_{os.getpid()}_{int(time.time() * 1e3) % 100000}", context=context)
+    node = rclpy.create_node(
+        f"test_{os.getpid()}_{int(time.time() * 1e3) % 100000}", context=context
+    )
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
 

@@ -21,7 +21,11 @@ setup(
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Bring-up of the lake-cleaning USV: the node graph of a run, launch files for the simulation and the boat, the simulated-mission runner, offline evaluation of recorded runs, and the parameter files.",
+    description=(
+        "Bring-up of the lake-cleaning USV: the node graph of a run, launch files for the "
+        "simulation and the boat, the simulated-mission runner, offline evaluation of "
+        "recorded runs, and the parameter files."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -14,10 +14,14 @@ setup(
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Facts every node of the lake-cleaning USV shares (topic names, frames, WGS84 to map geodesy, GNSS fix semantics, the vehicle model, the mission-file header reader) and the rclpy helpers of the nodes (typed parameters, QoS, the node main loop, diagnostics).",
+    description=(
+        "Facts every node of the lake-cleaning USV shares (topic names, frames, WGS84 to map "
+        "geodesy, GNSS fix semantics, the vehicle model, the mission-file header reader) and "
+        "the rclpy helpers of the nodes (typed parameters, QoS, the node main loop, "
+        "diagnostics)."
+    ),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-        ],
+        "console_scripts": [],
     },
 )

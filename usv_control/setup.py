@@ -14,7 +14,10 @@ setup(
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Path following (Rezende vector field + feedforward/PID velocity tracking) and thrust allocation for four tilted thrusters.",
+    description=(
+        "Path following (Rezende vector field + feedforward/PID velocity tracking) and thrust"
+        " allocation for four tilted thrusters."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

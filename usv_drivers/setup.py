@@ -14,7 +14,10 @@ setup(
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Hardware drivers (Teensy PWM bridge over MAVLink, Pixhawk IMU, RTK GPS NMEA) and the Teensy firmware stand-in.",
+    description=(
+        "Hardware drivers (Teensy PWM bridge over MAVLink, Pixhawk IMU, RTK GPS NMEA) and the"
+        " Teensy firmware stand-in."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -14,7 +14,10 @@ setup(
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="rosbag2-compatible mcap recording, replay and recovery of lake runs (profile ros2, ros2msg schemas, cdr messages).",
+    description=(
+        "rosbag2-compatible mcap recording, replay and recovery of lake runs (profile ros2, "
+        "ros2msg schemas, cdr messages)."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

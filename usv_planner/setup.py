@@ -14,7 +14,10 @@ setup(
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Coverage planner: mission loading, minimal convex decomposition (Keil), MSA merging (Huang), asymmetric TSP tour, boustrophedon lanes.",
+    description=(
+        "Coverage planner: mission loading, minimal convex decomposition (Keil), MSA merging "
+        "(Huang), asymmetric TSP tour, boustrophedon lanes."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

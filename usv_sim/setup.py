@@ -14,7 +14,10 @@ setup(
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Hull simulator: 3-DOF dynamics, drag, disturbances, wind and current, thrusters, IMU and RTK GPS sensors, sim clock.",
+    description=(
+        "Hull simulator: 3-DOF dynamics, drag, disturbances, wind and current, thrusters, IMU"
+        " and RTK GPS sensors, sim clock."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -14,7 +14,14 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 import usv_msgs.msg
 import usv_msgs.srv
 
-MESSAGE_TYPES = ["ThrusterCommand", "ThrusterPwm", "CoverageCell", "PathSegment", "CoveragePlan", "FollowerStatus"]
+MESSAGE_TYPES = [
+    "ThrusterCommand",
+    "ThrusterPwm",
+    "CoverageCell",
+    "PathSegment",
+    "CoveragePlan",
+    "FollowerStatus",
+]
 
 
 def main() -> int:

@@ -26,6 +26,7 @@ def sensor_run(duration: float = 4.0, imu_hz: float = 100.0, gps_hz: float = 10.
     Fixes fall 5 ms after an IMU sample, so the order of samples is defined by their stamps.
     """
     from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
+
     from usv_common.geodesy import LocalFrame
 
     rng = np.random.default_rng(seed)
@@ -144,6 +145,7 @@ def type_name(msg) -> str:
 def write_bag(path: Path, events, chunk_size: int = 64 * 1024, **options) -> Path:
     """Write events with our BagWriter (log time = publish time = t); returns the bag dir."""
     from rclpy.serialization import serialize_message
+
     from usv_logging.mcap_bag import BagWriter, TopicInfo, WriterOptions, qos_dict
     from usv_logging.mcap_schema import MessageDefinitionSource
 

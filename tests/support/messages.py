@@ -5,7 +5,19 @@ from __future__ import annotations
 import importlib
 import re
 
-_INT_TYPES = {"int8", "int16", "int32", "int64", "uint8", "uint16", "uint32", "uint64", "byte", "char", "octet"}
+_INT_TYPES = {
+    "int8",
+    "int16",
+    "int32",
+    "int64",
+    "uint8",
+    "uint16",
+    "uint32",
+    "uint64",
+    "byte",
+    "char",
+    "octet",
+}
 _FLOAT_TYPES = {"float32", "float64", "double", "float"}
 
 

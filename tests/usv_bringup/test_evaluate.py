@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from support.mcap_testdata import evaluation_run, sensor_run, write_bag
 from usv_bringup.evaluate import EvaluationError, evaluate_run, thruster_effort
 

@@ -62,7 +62,11 @@ def run_launch_file(path, values):
     spec.loader.exec_module(module)
     description = module.generate_launch_description()
     entities = description.args[0]
-    declared = {e.args[0]: e.kwargs["default_value"] for e in entities if type(e).__name__ == "DeclareLaunchArgument"}
+    declared = {
+        e.args[0]: e.kwargs["default_value"]
+        for e in entities
+        if type(e).__name__ == "DeclareLaunchArgument"
+    }
     (opaque,) = [e for e in entities if type(e).__name__ == "OpaqueFunction"]
     actions = opaque.kwargs["function"](Context({**declared, **values}))
     return declared, actions
@@ -70,13 +74,25 @@ def run_launch_file(path, values):
 
 @pytest.mark.parametrize(
     "path, profile",
-    [(ROOT / "usv_bringup" / "launch" / "sim.launch.py", SIM), (ROOT / "usv_bringup" / "launch" / "boat.launch.py", BOAT)],
+    [
+        (ROOT / "usv_bringup" / "launch" / "sim.launch.py", SIM),
+        (ROOT / "usv_bringup" / "launch" / "boat.launch.py", BOAT),
+    ],
 )
 def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, profile):
-    values = {"mission_file": "/lakes/paper_lake.geojson", "gains": "experiment", "bag_output": "/tmp/bag"}
+    values = {
+        "mission_file": "/lakes/paper_lake.geojson",
+        "gains": "experiment",
+        "bag_output": "/tmp/bag",
+    }
     if profile == SIM:
-        values.update(real_time_factor="10.0", wind_speed="5.0", wind_direction=str(math.pi / 2), seed="3",
-                      teensy_device="/tmp/teensy.pty")
+        values.update(
+            real_time_factor="10.0",
+            wind_speed="5.0",
+            wind_direction=str(math.pi / 2),
+            seed="3",
+            teensy_device="/tmp/teensy.pty",
+        )
     declared, actions = run_launch_file(path, values)
     nodes = [a.kwargs for a in actions if type(a).__name__ == "Node"]
     options = StackOptions(
@@ -85,8 +101,13 @@ def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, pro
         gains="experiment",
         bag_output="/tmp/bag",
         **(
-            dict(real_time_factor=10.0, wind_speed=5.0, wind_direction=math.pi / 2, seed=3,
-                 teensy_device="/tmp/teensy.pty")
+            dict(
+                real_time_factor=10.0,
+                wind_speed=5.0,
+                wind_direction=math.pi / 2,
+                seed=3,
+                teensy_device="/tmp/teensy.pty",
+            )
             if profile == SIM
             else {"teensy_device": declared["teensy_device"]}
         ),

@@ -20,7 +20,16 @@ NEUTRAL = 1500
 
 def start_mission(out: pathlib.Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [str(ROOT / "scripts" / "mission.sh"), "--mission", str(SMALL_POND), "--out", str(out), "--rtf", "20", *extra],
+        [
+            str(ROOT / "scripts" / "mission.sh"),
+            "--mission",
+            str(SMALL_POND),
+            "--out",
+            str(out),
+            "--rtf",
+            "20",
+            *extra,
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -30,7 +39,9 @@ def start_mission(out: pathlib.Path, *extra: str) -> subprocess.Popen:
 
 def descendants(root: int) -> dict[int, str]:
     """pid -> command line of every process below ``root`` (the nodes run in own sessions)."""
-    rows = subprocess.run(["ps", "-ww", "-eo", "pid=,ppid=,args="], capture_output=True, text=True).stdout
+    rows = subprocess.run(
+        ["ps", "-ww", "-eo", "pid=,ppid=,args="], capture_output=True, text=True
+    ).stdout
     children: dict[int, list[tuple[int, str]]] = {}
     for line in rows.splitlines():
         pid, ppid, args = line.strip().split(None, 2)
@@ -92,7 +103,9 @@ def test_main_command_completes_a_short_mission(tmp_path):
     assert summary["completed"] and summary["returned_home"], summary
     assert summary["rmse_m"] <= 0.05, summary
     assert summary["swept_fraction"] >= 0.98, summary
-    assert summary["rtf"] >= 2.0, summary  # achieved (the loop, not the sim, sets it); see bench_mission
+    assert summary["rtf"] >= 2.0, (
+        summary
+    )  # achieved (the loop, not the sim, sets it); see bench_mission
     assert all(code == 0 for code in summary["exit_codes"].values()), summary["exit_codes"]
     assert summary["processes_left"] == [] and no_leftovers(out) == []
     assert "% of" in output  # progress was shown
@@ -119,7 +132,9 @@ def test_killing_a_node_mid_mission_brings_thrust_to_neutral(tmp_path, victim):
         procs = stack_processes(proc.pid)
         assert victim in procs, (procs, "".join(lines)[-3000:])
         frames_before = read_frames(out / "teensy_received.jsonl")
-        assert any(any(p != NEUTRAL for p in f["pulse_us"]) for f in frames_before), "boat was not driving"
+        assert any(any(p != NEUTRAL for p in f["pulse_us"]) for f in frames_before), (
+            "boat was not driving"
+        )
         killed_at = time.monotonic()
         os.kill(procs[victim], signal.SIGKILL)
         rest, _ = proc.communicate(timeout=120)
@@ -130,7 +145,9 @@ def test_killing_a_node_mid_mission_brings_thrust_to_neutral(tmp_path, victim):
     neutral_at = next(f["t"] for f in frames if all(p == NEUTRAL for p in f["pulse_us"]))
     assert neutral_at - killed_at < 0.5, f"neutral {neutral_at - killed_at:.3f} s after the kill"
     # Neutral is held, not a single frame among driving ones, until the run is stopped.
-    assert all(all(p == NEUTRAL for p in f["pulse_us"]) for f in frames if f["t"] >= neutral_at + 0.05)
+    assert all(
+        all(p == NEUTRAL for p in f["pulse_us"]) for f in frames if f["t"] >= neutral_at + 0.05
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["completed"] and victim in summary["reason"]
     assert "evaluation_error" not in summary, summary.get("evaluation_error")  # the log is intact

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 from support.nodes import MISSIONS
 from usv_common.mission_header import MissionFileError, read_header
 

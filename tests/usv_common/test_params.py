@@ -48,7 +48,9 @@ def test_defaults_and_descriptions(context):
 
 
 def test_overrides_with_integer_for_float(context):
-    node = make_node(context, {"rate_hz": 20, "gains": [3.0], "topics": ["a", "b"], "device": "udp"})
+    node = make_node(
+        context, {"rate_hz": 20, "gains": [3.0], "topics": ["a", "b"], "device": "udp"}
+    )
     cfg = declare_config(node, DemoConfig)
     assert cfg.rate_hz == 20.0 and isinstance(cfg.rate_hz, float)
     assert cfg.gains == [3.0] and cfg.topics == ["a", "b"] and cfg.device == "udp"

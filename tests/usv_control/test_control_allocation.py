@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
+
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 from usv_control.allocation import ThrustAllocator
 

@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 import yaml
+
 from support.nodes import CONFIG
 from usv_control.follower_node import FollowerNodeConfig
 from usv_control.gains import THESIS_EXPERIMENT, THESIS_SIMULATION

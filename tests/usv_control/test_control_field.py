@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from usv_control.path import ReferencePath
 from usv_control.vector_field import hold_field, path_field, weights
 

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from control_plant import HullPlant, lawnmower, run_closed_loop
+
 from usv_control.allocation import ThrustAllocator
 from usv_control.follower import FollowerState, PathFollower, predict_pose
 from usv_control.gains import THESIS_EXPERIMENT, THESIS_SIMULATION, FollowerGains

@@ -11,12 +11,12 @@ from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
+
 from support.nodes import CONFIG
 from usv_common import topics
 from usv_common.ros.qos import COMMAND, LATCHED
 from usv_common.vehicle import DEFAULT_VEHICLE
 from usv_control.follower import FollowerState
-
 from usv_msgs.msg import CoveragePlan, FollowerStatus, PathSegment, ThrusterCommand
 
 pytestmark = pytest.mark.ros

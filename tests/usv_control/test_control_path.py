@@ -10,6 +10,7 @@ from control_plant import lawnmower
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
+
 from usv_control.path import (
     PathError,
     ReferencePath,

@@ -17,11 +17,11 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
+
 from support.nodes import CONFIG
 from usv_common import topics
 from usv_common.ros.qos import COMMAND, LATCHED
 from usv_control.path import polyline_cross_track
-
 from usv_msgs.msg import FollowerStatus
 
 pytestmark = pytest.mark.ros

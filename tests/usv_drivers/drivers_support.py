@@ -11,6 +11,7 @@ import time
 import tty
 
 import yaml
+
 from usv_drivers.nmea import checksum
 from usv_drivers.pwm import CurveTable, PwmMapper, ThrusterCurve
 

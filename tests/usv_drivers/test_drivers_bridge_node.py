@@ -11,9 +11,9 @@ from drivers_support import CONFIG, bridge_mapper, read_records
 from rclpy.duration import Duration
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
+
 from usv_common import topics
 from usv_common.ros.qos import COMMAND
-
 from usv_msgs.msg import ThrusterCommand, ThrusterPwm
 
 pytestmark = pytest.mark.ros
@@ -36,9 +36,17 @@ class Harness:
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
             if s.name.startswith("teensy_bridge"):
-                self.diag.append((time.monotonic(), {
-                    "name": s.name, "level": s.level[0], "message": s.message,
-                    **{kv.key: kv.value for kv in s.values}}))
+                self.diag.append(
+                    (
+                        time.monotonic(),
+                        {
+                            "name": s.name,
+                            "level": s.level[0],
+                            "message": s.message,
+                            **{kv.key: kv.value for kv in s.values},
+                        },
+                    )
+                )
 
     def send(self, force, duration: float, rate: float = 50.0) -> float:
         """Publish ``force`` at ``rate`` for ``duration`` s; returns the last publish time."""
@@ -60,12 +68,16 @@ class Harness:
 @pytest.fixture
 def rig(tmp_path, node_process, ros_node):
     link, record = tmp_path / "teensy", tmp_path / "teensy.jsonl"
-    standin = node_process("usv_drivers", "teensy_standin",
-                           args=["--pty-link", str(link), "--record", str(record)])
+    standin = node_process(
+        "usv_drivers", "teensy_standin", args=["--pty-link", str(link), "--record", str(record)]
+    )
     assert standin.wait_for_output("listening", 10.0), standin.output()
-    bridge = node_process("usv_drivers", "teensy_bridge",
-                          params_files=[CONFIG / "teensy_bridge.yaml"],
-                          params={"device": str(link)})
+    bridge = node_process(
+        "usv_drivers",
+        "teensy_bridge",
+        params_files=[CONFIG / "teensy_bridge.yaml"],
+        params={"device": str(link)},
+    )
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.cmd.get_subscription_count() > 0, 15.0)
     assert ros_node.spin_until(lambda: h.link_level() == 0, 10.0), h.diag[-3:]
@@ -73,8 +85,11 @@ def rig(tmp_path, node_process, ros_node):
 
 
 def frames(record, since: float = float("-inf")):
-    return [(r["rx"], r["pulse_us"]) for r in read_records(record)
-            if r["event"] == "frame" and r["rx"] >= since]
+    return [
+        (r["rx"], r["pulse_us"])
+        for r in read_records(record)
+        if r["event"] == "frame" and r["rx"] >= since
+    ]
 
 
 def test_bridge_end_to_end(rig):
@@ -116,9 +131,16 @@ def test_bridge_end_to_end(rig):
     assert [1900, 1100, 1500] in [p[:3] for _, p in frames(record, t_clamp)]
     armed = [m for m in h.pwm if m.armed]
     assert armed and list(armed[-1].clamped) == [True, True, False, False]
-    assert h.node.spin_until(lambda: any(
-        d["name"] == "teensy_bridge: thrusters" and d["level"] == 1
-        and int(d["clamped_commands"]) >= 1 for _, d in h.diag if _ > t_clamp), 3.0)
+    assert h.node.spin_until(
+        lambda: any(
+            d["name"] == "teensy_bridge: thrusters"
+            and d["level"] == 1
+            and int(d["clamped_commands"]) >= 1
+            for _, d in h.diag
+            if _ > t_clamp
+        ),
+        3.0,
+    )
 
     # A command stamped long ago (delayed in transport) is stale: rejected, counted, neutral.
     h.node.spin_until(lambda: False, 0.3)  # the clamp commands time out first
@@ -130,8 +152,9 @@ def test_bridge_end_to_end(rig):
         h.node.spin_until(lambda: False, 0.02)
     h.node.spin_until(lambda: False, 0.1)
     assert all(p == NEUTRAL for _, p in frames(record, t_stale))
-    assert h.node.spin_until(lambda: any(
-        int(d.get("stale_commands", 0)) >= 5 for _, d in h.diag), 3.0)
+    assert h.node.spin_until(
+        lambda: any(int(d.get("stale_commands", 0)) >= 5 for _, d in h.diag), 3.0
+    )
 
     # Stop topic: neutral at once although commands keep coming; released: thrust again.
     t_stop = time.monotonic()
@@ -174,19 +197,27 @@ def test_bridge_end_to_end(rig):
 
 def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, ros_node):
     link, record = tmp_path / "teensy", tmp_path / "a.jsonl"
-    first = node_process("usv_drivers", "teensy_standin", args=["--pty-link", str(link)],
-                         name="standin_a")
+    first = node_process(
+        "usv_drivers", "teensy_standin", args=["--pty-link", str(link)], name="standin_a"
+    )
     assert first.wait_for_output("listening", 10.0)
-    node_process("usv_drivers", "teensy_bridge", params_files=[CONFIG / "teensy_bridge.yaml"],
-                 params={"device": str(link), "require_arm": True, "use_sim_time": True})
+    node_process(
+        "usv_drivers",
+        "teensy_bridge",
+        params_files=[CONFIG / "teensy_bridge.yaml"],
+        params={"device": str(link), "require_arm": True, "use_sim_time": True},
+    )
     # On sim time with no /clock at all, frames, timeouts and the link check still run.
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.link_level() == 0, 15.0)
     first.stop()  # the device disappears (USB unplugged)
     assert ros_node.spin_until(lambda: h.link_level() == 2, 3.0)
-    second = node_process("usv_drivers", "teensy_standin",
-                          args=["--pty-link", str(link), "--record", str(record)],
-                          name="standin_b")
+    second = node_process(
+        "usv_drivers",
+        "teensy_standin",
+        args=["--pty-link", str(link), "--record", str(record)],
+        name="standin_b",
+    )
     assert second.wait_for_output("listening", 10.0)
     assert ros_node.spin_until(lambda: h.link_level() == 0, 5.0), h.diag[-2:]
     assert int([d for _, d in h.diag if d["name"] == "teensy_bridge: link"][-1]["connects"]) >= 2
@@ -223,12 +254,18 @@ def test_bridge_over_udp_loopback_flags_a_stuck_output(tmp_path, node_process, r
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     record = tmp_path / "udp.jsonl"
-    standin = node_process("usv_drivers", "teensy_standin",
-                           args=["--udp", f"127.0.0.1:{port}", "--record", str(record),
-                                 "--stuck-thruster", "3"])
+    standin = node_process(
+        "usv_drivers",
+        "teensy_standin",
+        args=["--udp", f"127.0.0.1:{port}", "--record", str(record), "--stuck-thruster", "3"],
+    )
     assert standin.wait_for_output("listening", 10.0)
-    node_process("usv_drivers", "teensy_bridge", params_files=[CONFIG / "teensy_bridge.yaml"],
-                 params={"device": f"udpout:127.0.0.1:{port}"})
+    node_process(
+        "usv_drivers",
+        "teensy_bridge",
+        params_files=[CONFIG / "teensy_bridge.yaml"],
+        params={"device": f"udpout:127.0.0.1:{port}"},
+    )
     h = Harness(ros_node)
     assert ros_node.spin_until(lambda: h.link_level() == 0, 15.0), h.diag[-2:]
     assert ros_node.spin_until(lambda: h.cmd.get_subscription_count() > 0, 5.0)
@@ -254,5 +291,7 @@ def test_bridge_over_udp_loopback_flags_a_stuck_output(tmp_path, node_process, r
 
     # Its thruster 3 output is dead (reported 1500 us while 1715 is sent): link WARN says so.
     h.send([2.5, 2.5, 2.5, 2.5], 0.6)
-    assert any(d["name"] == "teensy_bridge: link" and d["level"] == 1
-               and "outputs" in d["message"] for _, d in h.diag), h.diag[-2:]
+    assert any(
+        d["name"] == "teensy_bridge: link" and d["level"] == 1 and "outputs" in d["message"]
+        for _, d in h.diag
+    ), h.diag[-2:]

@@ -18,6 +18,7 @@ from drivers_support import (
     sentence,
 )
 from sensor_msgs.msg import NavSatFix, NavSatStatus
+
 from usv_common import frames, gnss, topics
 from usv_common.ros.qos import COMMAND, SENSOR
 
@@ -35,8 +36,11 @@ class GpsListener:
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
             if s.name.startswith("rtk_gps"):
-                self.diag[s.name] = {"level": s.level[0], "message": s.message,
-                                     **{kv.key: kv.value for kv in s.values}}
+                self.diag[s.name] = {
+                    "level": s.level[0],
+                    "message": s.message,
+                    **{kv.key: kv.value for kv in s.values},
+                }
 
     def wait_fixes(self, n: int, timeout: float = 5.0) -> bool:
         return self.node.spin_until(lambda: len(self.fixes) >= n, timeout)
@@ -45,8 +49,12 @@ class GpsListener:
 def test_gps_node_over_pty_with_fuzzed_stream(tmp_path, node_process, ros_node):
     peer = PtyPeer(tmp_path / "gps")
     try:
-        node_process("usv_drivers", "rtk_gps", params_files=[CONFIG / "rtk_gps.yaml"],
-                     params={"device": str(peer.link), "diagnostics_period_s": 0.25})
+        node_process(
+            "usv_drivers",
+            "rtk_gps",
+            params_files=[CONFIG / "rtk_gps.yaml"],
+            params={"device": str(peer.link), "diagnostics_period_s": 0.25},
+        )
         gps = GpsListener(ros_node)
         assert ros_node.spin_until(lambda: gps.node.count_publishers(topics.GPS_FIX) > 0, 15.0)
         ros_node.spin_until(lambda: "rtk_gps: nmea" in gps.diag, 5.0)
@@ -86,25 +94,34 @@ def test_gps_node_over_pty_with_fuzzed_stream(tmp_path, node_process, ros_node):
         # Checksum error, truncated line, random bytes: nothing published, each counted.
         count = len(gps.fixes)
         bad = GGA_FIXED.replace(",4,24,", ",4,25,") + GGA_FIXED[:35] + "\r\n"
-        peer.write(bad.encode() + bytes(random.Random(3).getrandbits(8) for _ in range(64))
-                   + b"\r\n")
+        peer.write(
+            bad.encode() + bytes(random.Random(3).getrandbits(8) for _ in range(64)) + b"\r\n"
+        )
         assert ros_node.spin_until(
-            lambda: int(gps.diag["rtk_gps: nmea"]["checksum_errors"]) >= 1
-            and int(gps.diag["rtk_gps: nmea"]["missing_checksum"]) >= 1, 3.0), gps.diag
+            lambda: (
+                int(gps.diag["rtk_gps: nmea"]["checksum_errors"]) >= 1
+                and int(gps.diag["rtk_gps: nmea"]["missing_checksum"]) >= 1
+            ),
+            3.0,
+        ), gps.diag
         assert len(gps.fixes) == count
 
         # 10,000 fuzzed lines: the node keeps running and then publishes a good fix again.
         rng = random.Random(11)
         blob = b"".join(fuzz_line(rng) + b"\r\n" for _ in range(10_000))
         peer.write(blob, timeout=30.0)
-        peer.write(sentence(GGA_FIXED[1:].split("*")[0].replace("031512.20", "031600.00"))
-                   .encode())
+        peer.write(sentence(GGA_FIXED[1:].split("*")[0].replace("031512.20", "031600.00")).encode())
         assert ros_node.spin_until(
-            lambda: gps.fixes[-1].header.stamp != fixed.header.stamp
-            and gps.fixes[-1].status.status == NavSatStatus.STATUS_GBAS_FIX
-            and math.sqrt(gps.fixes[-1].position_covariance[0]) == pytest.approx(0.02), 20.0)
+            lambda: (
+                gps.fixes[-1].header.stamp != fixed.header.stamp
+                and gps.fixes[-1].status.status == NavSatStatus.STATUS_GBAS_FIX
+                and math.sqrt(gps.fixes[-1].position_covariance[0]) == pytest.approx(0.02)
+            ),
+            20.0,
+        )
         assert ros_node.spin_until(
-            lambda: int(gps.diag["rtk_gps: nmea"]["dropped_total"]) > 5_000, 5.0), gps.diag
+            lambda: int(gps.diag["rtk_gps: nmea"]["dropped_total"]) > 5_000, 5.0
+        ), gps.diag
         for fix in gps.fixes:
             if fix.status.status != NavSatStatus.STATUS_NO_FIX:
                 assert -90 <= fix.latitude <= 90 and -180 <= fix.longitude <= 180
@@ -122,9 +139,17 @@ def test_gps_replay_of_a_nmea_log(tmp_path, node_process, ros_node):
         epochs.append(sentence(RMC_VALID[1:].split("*")[0].replace("031512.20", t)))
     log.write_text("".join(epochs[:4]) + "garbage line\r\n$GNGGA,truncat\r\n" + "".join(epochs[4:]))
     gps = GpsListener(ros_node)
-    node_process("usv_drivers", "rtk_gps", params_files=[CONFIG / "rtk_gps.yaml"],
-                 params={"replay_file": str(log), "replay_speed": 5.0, "replay_loop": True,
-                         "diagnostics_period_s": 0.25})
+    node_process(
+        "usv_drivers",
+        "rtk_gps",
+        params_files=[CONFIG / "rtk_gps.yaml"],
+        params={
+            "replay_file": str(log),
+            "replay_speed": 5.0,
+            "replay_loop": True,
+            "diagnostics_period_s": 0.25,
+        },
+    )
     # Looping, so that the fixes published before discovery completed come round again.
     assert gps.wait_fixes(6, 20.0), len(gps.fixes)
     stamps = [f.header.stamp.sec + f.header.stamp.nanosec * 1e-9 for f in gps.fixes]
@@ -133,4 +158,5 @@ def test_gps_replay_of_a_nmea_log(tmp_path, node_process, ros_node):
     assert gaps[len(gaps) // 2] == pytest.approx(0.2, abs=0.05)
     assert all(f.status.status == NavSatStatus.STATUS_GBAS_FIX for f in gps.fixes)
     assert ros_node.spin_until(
-        lambda: int(gps.diag.get("rtk_gps: nmea", {}).get("dropped_total", 0)) >= 2, 5.0)
+        lambda: int(gps.diag.get("rtk_gps: nmea", {}).get("dropped_total", 0)) >= 2, 5.0
+    )

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from usv_common.frames import quaternion_to_yaw
 from usv_drivers.imu_convert import (
     GRAVITY,
@@ -22,8 +23,12 @@ def ned_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float,
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
 
 
 def rotate(q_xyzw: np.ndarray, v) -> np.ndarray:
@@ -53,22 +58,23 @@ def test_pointing_east_is_enu_yaw_zero():
 
 def test_pointing_south_west():
     q = ned_frd_to_enu_flu(*ned_quaternion(0, 0, math.radians(225)))
-    np.testing.assert_allclose(rotate(q, FORWARD), [-math.sqrt(0.5), -math.sqrt(0.5), 0],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        rotate(q, FORWARD), [-math.sqrt(0.5), -math.sqrt(0.5), 0], atol=1e-12
+    )
 
 
 def test_pitched_nose_up_points_forward_axis_up():
     pitch = math.radians(10)
     q = ned_frd_to_enu_flu(*ned_quaternion(0, pitch, 0))  # north, bow up 10 deg
-    np.testing.assert_allclose(rotate(q, FORWARD), [0, math.cos(pitch), math.sin(pitch)],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        rotate(q, FORWARD), [0, math.cos(pitch), math.sin(pitch)], atol=1e-12
+    )
 
 
 def test_rolled_starboard_down_lifts_port():
     roll = math.radians(15)
     q = ned_frd_to_enu_flu(*ned_quaternion(roll, 0, 0))  # north, starboard side down
-    np.testing.assert_allclose(rotate(q, LEFT), [-math.cos(roll), 0, math.sin(roll)],
-                               atol=1e-12)
+    np.testing.assert_allclose(rotate(q, LEFT), [-math.cos(roll), 0, math.sin(roll)], atol=1e-12)
     np.testing.assert_allclose(rotate(q, FORWARD), [0, 1, 0], atol=1e-12)
 
 
@@ -78,10 +84,10 @@ def test_orientation_is_the_same_physical_attitude(roll, pitch, yaw):
     assert np.linalg.norm(q) == pytest.approx(1.0) and q[3] >= 0.0
     # The bow's direction: NED (cos y cos p, sin y cos p, -sin p) -> ENU (N->y, E->x, D->-z).
     bow_ned = [math.cos(yaw) * math.cos(pitch), math.sin(yaw) * math.cos(pitch), -math.sin(pitch)]
-    np.testing.assert_allclose(rotate(q, FORWARD), [bow_ned[1], bow_ned[0], -bow_ned[2]],
-                               atol=1e-9)
+    np.testing.assert_allclose(rotate(q, FORWARD), [bow_ned[1], bow_ned[0], -bow_ned[2]], atol=1e-9)
     assert quaternion_to_yaw(*q) == pytest.approx(
-        math.remainder(math.pi / 2 - yaw, 2 * math.pi), abs=1e-9)
+        math.remainder(math.pi / 2 - yaw, 2 * math.pi), abs=1e-9
+    )
 
 
 def test_level_at_rest_reads_plus_g_up():

@@ -7,6 +7,7 @@ import time
 
 import pytest
 from drivers_support import CONFIG, PtyPeer
+
 from usv_drivers.link import LinkRunner, SerialTransport, UdpTransport, make_transport
 
 
@@ -30,10 +31,12 @@ def _free_port() -> int:
 def test_udp_links_talk_both_ways_on_loopback():
     port = _free_port()
     got_server, got_client = [], []
-    server = LinkRunner(make_transport(f"udpin:127.0.0.1:{port}"),
-                        lambda d, t: got_server.append(d))
-    client = LinkRunner(make_transport(f"udpout:127.0.0.1:{port}"),
-                        lambda d, t: got_client.append(d))
+    server = LinkRunner(
+        make_transport(f"udpin:127.0.0.1:{port}"), lambda d, t: got_server.append(d)
+    )
+    client = LinkRunner(
+        make_transport(f"udpout:127.0.0.1:{port}"), lambda d, t: got_client.append(d)
+    )
     server.start()
     client.start()
     try:
@@ -59,8 +62,9 @@ def test_udp_links_talk_both_ways_on_loopback():
 def test_serial_link_waits_for_the_device_and_reconnects(tmp_path):
     link = tmp_path / "dev"
     got: list[bytes] = []
-    runner = LinkRunner(make_transport(str(link), 115200), lambda d, t: got.append(d),
-                        reconnect_period=0.05)
+    runner = LinkRunner(
+        make_transport(str(link), 115200), lambda d, t: got.append(d), reconnect_period=0.05
+    )
     runner.start()
     try:
         time.sleep(0.2)
@@ -110,15 +114,18 @@ def test_bad_parameters_exit_2_with_one_line(node_process, exe, params, message)
 def test_standin_on_an_existing_serial_device(tmp_path, node_process):
     """--device mode: the stand-in opens a serial path; here the test is the bridge's side."""
     from drivers_support import read_records
-    from usv_drivers.mavlink_codec import MavlinkCodec
 
     from usv_drivers import teensy_protocol as proto
+    from usv_drivers.mavlink_codec import MavlinkCodec
 
     peer = PtyPeer(tmp_path / "ttyTeensy")
     record = tmp_path / "dev.jsonl"
     try:
-        standin = node_process("usv_drivers", "teensy_standin",
-                               args=["--device", str(peer.link), "--record", str(record)])
+        standin = node_process(
+            "usv_drivers",
+            "teensy_standin",
+            args=["--device", str(peer.link), "--record", str(record)],
+        )
         assert standin.wait_for_output("listening", 10.0), standin.output()
         bridge_side, rx = MavlinkCodec(1, 191), MavlinkCodec(1, 191)
         kinds: set[str] = set()

@@ -19,6 +19,7 @@ from drivers_support import (
 )
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from usv_common.gnss import FixQuality
 from usv_drivers.nmea import Gga, NmeaError, NmeaStream, Rmc, checksum, parse_sentence
 
@@ -69,20 +70,34 @@ def test_rmc_valid_and_void():
         (sentence("GNGSA,A,3,01,02,03,,,,,,,,,,1.2,0.6,1.0"), "unsupported"),
         (sentence("PUBX,00,031512.20"), "unsupported"),
         (sentence("GNGGA,031512.20,3727.54213,N,12657.12032,E,4,24"), "malformed"),  # short
-        (sentence("GNGGA,031512.20,9127.54213,N,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
-         "malformed"),  # latitude > 90
-        (sentence("GNGGA,031512.20,3767.54213,N,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
-         "malformed"),  # 67 minutes
-        (sentence("GNGGA,031512.20,3727.54213,X,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
-         "malformed"),
-        (sentence("GNGGA,031512.20,3727.54213,N,12657.12032,E,9,24,0.6,38.2,M,18.4,M,,"),
-         "malformed"),  # quality 9
-        (sentence("GNGGA,251512.20,3727.54213,N,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
-         "malformed"),  # hour 25
-        (sentence("GNGGA,031512.20,3727.54213,N,12657.12032,E,4,24,nan,38.2,M,18.4,M,,"),
-         "malformed"),
-        (sentence("GNRMC,031512.20,A,3727.54213,N,12657.12032,E,0.97,87.5,321326,,,R"),
-         "malformed"),  # day 32
+        (
+            sentence("GNGGA,031512.20,9127.54213,N,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),  # latitude > 90
+        (
+            sentence("GNGGA,031512.20,3767.54213,N,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),  # 67 minutes
+        (
+            sentence("GNGGA,031512.20,3727.54213,X,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),
+        (
+            sentence("GNGGA,031512.20,3727.54213,N,12657.12032,E,9,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),  # quality 9
+        (
+            sentence("GNGGA,251512.20,3727.54213,N,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),  # hour 25
+        (
+            sentence("GNGGA,031512.20,3727.54213,N,12657.12032,E,4,24,nan,38.2,M,18.4,M,,"),
+            "malformed",
+        ),
+        (
+            sentence("GNRMC,031512.20,A,3727.54213,N,12657.12032,E,0.97,87.5,321326,,,R"),
+            "malformed",
+        ),  # day 32
         ("no dollar at all\r\n", "malformed"),
         (b"$GNGGA,\xff\xfe*00\r\n", "malformed"),
     ],
@@ -101,11 +116,19 @@ def test_lower_case_checksum_and_noise_before_the_dollar():
 
 def test_stream_reassembles_chunks_and_counts_drops():
     stream = NmeaStream()
-    data = (GGA_FIXED + RMC_VALID + GGA_FIXED[:30] + "\r\n" + "x" * 300 + "\r\n" + GGA_FLOAT
-            + sentence("GNGSV,3,1,12,01,40,083,46")).encode()
+    data = (
+        GGA_FIXED
+        + RMC_VALID
+        + GGA_FIXED[:30]
+        + "\r\n"
+        + "x" * 300
+        + "\r\n"
+        + GGA_FLOAT
+        + sentence("GNGSV,3,1,12,01,40,083,46")
+    ).encode()
     out = []
     for i in range(0, len(data), 7):  # serial-sized chunks
-        out += stream.add_bytes(data[i:i + 7])
+        out += stream.add_bytes(data[i : i + 7])
     assert [type(s).__name__ for s in out] == ["Gga", "Rmc", "Gga"]
     assert out[2].quality == FixQuality.RTK_FLOAT
     assert stream.counts["no_checksum"] == 1 and stream.counts["overlong"] == 1
@@ -139,16 +162,22 @@ def test_arbitrary_bytes_never_raise(data):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.floats(-89.99, 89.99), st.floats(-179.99, 179.99), st.sampled_from(list(range(9))),
-       st.floats(0.1, 50.0))
+@given(
+    st.floats(-89.99, 89.99),
+    st.floats(-179.99, 179.99),
+    st.sampled_from(list(range(9))),
+    st.floats(0.1, 50.0),
+)
 def test_formatted_fix_round_trips(lat, lon, quality, hdop):
     def dm(value: float, width: int) -> str:
         total = round(abs(value) * 60.0, 5)  # minutes, as the receiver rounds them
         deg = int(total // 60)
         return f"{deg:0{width}d}{total - 60 * deg:08.5f}"
 
-    body = (f"GPGGA,101010.00,{dm(lat, 2)},{'N' if lat >= 0 else 'S'},{dm(lon, 3)},"
-            f"{'E' if lon >= 0 else 'W'},{quality},10,{hdop:.2f},12.0,M,20.0,M,,")
+    body = (
+        f"GPGGA,101010.00,{dm(lat, 2)},{'N' if lat >= 0 else 'S'},{dm(lon, 3)},"
+        f"{'E' if lon >= 0 else 'W'},{quality},10,{hdop:.2f},12.0,M,20.0,M,,"
+    )
     gga = parse_sentence(sentence(body))
     assert gga.latitude == pytest.approx(lat, abs=2e-7)
     assert gga.longitude == pytest.approx(lon, abs=2e-7)

@@ -7,6 +7,7 @@ import pytest
 from drivers_support import bridge_mapper
 from hypothesis import given
 from hypothesis import strategies as st
+
 from usv_common.vehicle import DEFAULT_VEHICLE
 from usv_drivers.bridge import BridgeCore, FeedbackCheck, LinkMonitor
 from usv_drivers.health import Level

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from usv_common.geodesy import LocalFrame
 from usv_estimation.validation import COVARIANCE_TYPE_APPROXIMATED, GpsSample, ImuSample
 

@@ -8,6 +8,7 @@ import math
 import ekf_synthetic as syn
 import numpy as np
 import pytest
+
 from usv_common.frames import rpy_to_quaternion
 from usv_estimation.ekf_core import BG, EkfConfig, InnovationGate
 from usv_estimation.estimator import (

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+
 from usv_common import topics
 from usv_common.frames import yaw_to_quaternion
 from usv_common.geodesy import LocalFrame
@@ -221,6 +222,7 @@ def test_config_file_declares_exactly_the_node_parameters():
     import dataclasses
 
     import yaml
+
     from support.nodes import CONFIG
     from usv_estimation.ekf_core import EkfConfig
     from usv_estimation.ekf_node import EkfNodeConfig

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from usv_estimation.ekf_core import EkfConfig
 from usv_estimation.estimator import Estimator
 from usv_estimation.reorder import ImuClockedMerge
@@ -95,7 +96,7 @@ def test_every_sample_once_and_fixes_before_the_imu_that_overtakes_them(early, l
     imu_out = [s for k, s, _ in out if k == "imu"]
     assert imu_out == sorted(imu_out)
     position = {(k, s): i for i, (k, s, _) in enumerate(out)}
-    for k, t in fixes:
+    for _k, t in fixes:
         for _, ti in imu:
             if ti > t and arrival_index[("gps", t)] < arrival_index[("imu", ti)]:
                 assert position[("fix", t)] < position[("imu", ti)]

@@ -8,6 +8,7 @@ import math
 import ekf_synthetic as syn
 import numpy as np
 import pytest
+
 from usv_estimation.ekf_core import EkfConfig
 from usv_estimation.estimator import Estimator
 from usv_estimation.validation import (

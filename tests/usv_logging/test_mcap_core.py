@@ -9,8 +9,9 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from support.mcap_testdata import T0, evaluation_run, sensor_run, write_bag, write_bag_rosbags
 from rosbags.highlevel import AnyReader
+
+from support.mcap_testdata import T0, evaluation_run, sensor_run, write_bag, write_bag_rosbags
 from usv_logging.mcap_bag import (
     BagWriter,
     TopicInfo,
@@ -75,6 +76,7 @@ def test_full_text_decodes_real_cdr(defs, type_name):
     """Every stack type's text is complete: mcap-ros2 builds a decoder and reads real bytes."""
     from mcap.records import Schema
     from rclpy.serialization import serialize_message
+
     from usv_logging.mcap_schema import import_message_class
 
     msg = import_message_class(type_name)()

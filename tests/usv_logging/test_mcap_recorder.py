@@ -14,6 +14,7 @@ from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
+
 from usv_common.ros import qos
 from usv_logging.mcap_reader import McapFile, bag_files
 
@@ -221,6 +222,7 @@ def test_sim_time_run_at_rtf_10_with_config_file(tmp_path, node_process, ros_nod
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
+
     from support.nodes import CONFIG
 
     # Deep reliable queues: this test is about the times recorded, not about throughput on a

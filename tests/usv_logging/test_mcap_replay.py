@@ -6,6 +6,7 @@ import time
 
 import pytest
 from mcap.writer import Writer
+
 from support.mcap_testdata import T0, evaluation_run, write_bag
 from usv_common.ros import qos
 from usv_logging.mcap_bag import BagWriter, TopicInfo, WriterOptions
@@ -68,8 +69,8 @@ def test_replay_offset_rate_remap_clock_and_latched(tmp_path, node_process, ros_
 def _bag_with_unplayable_topics(path):
     """A bag with a good topic, one of an unknown type and one channel without a schema."""
     from rclpy.serialization import serialize_message
-    from usv_logging.mcap_schema import MessageDefinitionSource
 
+    from usv_logging.mcap_schema import MessageDefinitionSource
     from usv_msgs.msg import ThrusterCommand
 
     defs = MessageDefinitionSource()

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+
 from support.mcap_testdata import T0, sensor_run, write_bag_rosbags
 from support.nodes import CONFIG
 from usv_common.ros import qos

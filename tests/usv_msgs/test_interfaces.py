@@ -72,8 +72,16 @@ def test_plan_mission_service_round_trips(echo_process, ros_node):
 
 
 def test_enumeration_constants_are_distinct():
-    states = [getattr(usv_msgs.msg.FollowerStatus, n) for n in dir(usv_msgs.msg.FollowerStatus) if n.startswith("STATE_")]
-    kinds = [getattr(usv_msgs.msg.PathSegment, n) for n in dir(usv_msgs.msg.PathSegment) if n.startswith("TYPE_")]
+    states = [
+        getattr(usv_msgs.msg.FollowerStatus, n)
+        for n in dir(usv_msgs.msg.FollowerStatus)
+        if n.startswith("STATE_")
+    ]
+    kinds = [
+        getattr(usv_msgs.msg.PathSegment, n)
+        for n in dir(usv_msgs.msg.PathSegment)
+        if n.startswith("TYPE_")
+    ]
     assert len(states) == len(set(states)) == 5
     assert len(kinds) == len(set(kinds)) == 3
     assert usv_msgs.msg.ThrusterPwm.PULSE_NEUTRAL_US == 1500

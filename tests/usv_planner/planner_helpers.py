@@ -6,6 +6,7 @@ import json
 import pathlib
 
 import numpy as np
+
 from usv_common.geodesy import LocalFrame
 
 DATUM = (37.5, 127.0)

@@ -8,6 +8,7 @@ import shapely
 import shapely.errors
 from planner_helpers import mission_doc, rect, write
 from shapely.geometry import LineString, Point
+
 from support.nodes import MISSIONS
 from usv_planner.api import PlanningError, plan_mission, swept_fraction
 from usv_planner.baselines import bcd_plan, survey_plan

@@ -5,6 +5,7 @@ from __future__ import annotations
 import shapely
 from planner_helpers import mission_doc, rect, write
 from shapely.geometry import Polygon
+
 from usv_planner.baselines import bcd_plan, survey_plan
 from usv_planner.lanes import sweep_lanes
 from usv_planner.mission import load_mission

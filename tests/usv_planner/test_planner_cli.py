@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 from planner_helpers import mission_doc, rect, write
+
 from support.nodes import MISSIONS, ROOT
 from usv_common.geodesy import LocalFrame
 

@@ -16,6 +16,7 @@ from planner_geometry_strategies import (
 )
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 from shapely.geometry.polygon import orient
+
 from usv_planner.decomposition import (
     Cell,
     clean_polygon,

@@ -13,6 +13,7 @@ from planner_geometry_strategies import simple_polygons, union_matches
 from planner_helpers import rect
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.polygon import orient
+
 from usv_planner.lanes import CORNERS, cell_route, route_from_lanes, sweep_lanes
 from usv_planner.sweep import is_monotone
 from usv_planner.sweep_cells import (

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
+
 from usv_planner.lanes import CORNERS, cell_route, lane_count, sweep_lanes
 
 

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import assume, given, settings
 from planner_geometry_strategies import ccw_xy, lane_components, star_polygons, union_matches
 from shapely.geometry import Polygon, box
+
 from usv_planner.decomposition import keil_decomposition
 from usv_planner.merging import (
     INFINITE,

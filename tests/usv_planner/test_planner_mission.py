@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from planner_helpers import feature, mission_doc, rect, ring, write
+
 from support.nodes import MISSIONS
 from usv_planner.mission import MissionError, load_mission
 

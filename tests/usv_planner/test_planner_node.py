@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 from planner_helpers import mission_doc, write
+
 from support.nodes import MISSIONS
 from usv_common import topics
 from usv_common.ros import qos

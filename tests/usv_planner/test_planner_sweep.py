@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from planner_geometry_strategies import lane_components, simple_polygons
 from shapely import affinity
 from shapely.geometry import Polygon
+
 from usv_planner.sweep import (
     altitude,
     altitudes,

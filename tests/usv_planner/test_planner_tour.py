@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from usv_planner.tour import EXACT_MAX_CELLS, solve_exact, solve_heuristic, solve_tour, tour_cost
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from usv_common.vehicle import DEFAULT_VEHICLE as VEH
 from usv_sim.dynamics import (
     Forcing,

@@ -23,8 +23,13 @@ def test_sim_time_waits_for_commands_then_runs_on_without_them(node_process, ros
     node_process(
         "usv_sim",
         "simulator",
-        params={"real_time_factor": 2.0, "max_command_lead": 0.1, "lead_wait_timeout": 2.0,
-                "enable_imu": False, "enable_gps": False},
+        params={
+            "real_time_factor": 2.0,
+            "max_command_lead": 0.1,
+            "lead_wait_timeout": 2.0,
+            "enable_imu": False,
+            "enable_gps": False,
+        },
     )
     assert ros_node.spin_until(lambda: clock and clock[-1] >= 0.5, timeout=20.0)
     # Stamped 0.5 s ahead, so that the hold point lies ahead of the sim even if delivery is slow.
@@ -45,16 +50,23 @@ def test_sim_runs_in_real_time_until_the_first_estimate(node_process, ros_node):
     factor times that; once estimates flow the factor is back."""
     clock = []  # (sim s, wall s)
     ros_node.create_subscription(
-        Clock, topics.CLOCK,
-        lambda m: clock.append((m.clock.sec + 1e-9 * m.clock.nanosec, time.monotonic())), 10,
+        Clock,
+        topics.CLOCK,
+        lambda m: clock.append((m.clock.sec + 1e-9 * m.clock.nanosec, time.monotonic())),
+        10,
     )
     pub = ros_node.create_publisher(Odometry, topics.ODOMETRY, COMMAND)
     node_process(
         "usv_sim",
         "simulator",
-        params={"real_time_factor": 10.0, "max_command_lead": 0.1, "lead_wait_timeout": 0.5,
-                "lead_estimate_topic": topics.ODOMETRY, "enable_imu": False,
-                "enable_gps": False},
+        params={
+            "real_time_factor": 10.0,
+            "max_command_lead": 0.1,
+            "lead_wait_timeout": 0.5,
+            "lead_estimate_topic": topics.ODOMETRY,
+            "enable_imu": False,
+            "enable_gps": False,
+        },
     )
     assert ros_node.spin_until(lambda: clock and clock[-1][0] > 0.2, timeout=20.0)
     s0, w0 = clock[-1]

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 import pytest
-from support.nodes import MISSIONS
+
 from usv_common.geodesy import LocalFrame
 from usv_sim.dynamics import HullSimulator
 from usv_sim.sensors import GpsConfig, GpsModel, ImuModel

@@ -15,14 +15,14 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
+
 from support.nodes import CONFIG, MISSIONS
 from usv_common import topics
 from usv_common.frames import quaternion_to_yaw
 from usv_common.geodesy import LocalFrame
 from usv_common.ros.qos import COMMAND, SENSOR
-from usv_sim.dynamics import HullParameters
-
 from usv_msgs.msg import ThrusterCommand
+from usv_sim.dynamics import HullParameters
 
 pytestmark = pytest.mark.ros
 
@@ -114,8 +114,12 @@ def test_simulator_publishes_sensors_truth_and_clock(node_process, ros_node):
                 for a, b in zip(rec.truth, rec.truth[1:], strict=False)}  # fmt: skip
     # At ground_truth_hz of sim.yaml; reliable, yet a test process that falls behind may lose
     # some from its history.
-    period = 1.0 / yaml.safe_load((CONFIG / "sim.yaml").read_text())["simulator"][
-        "ros__parameters"]["ground_truth_hz"]
+    period = (
+        1.0
+        / yaml.safe_load((CONFIG / "sim.yaml").read_text())["simulator"]["ros__parameters"][
+            "ground_truth_hz"
+        ]
+    )
     assert all(abs(dt / period - round(dt / period)) < 1e-6 for dt in truth_dt), truth_dt
     assert min(truth_dt) == pytest.approx(period)
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from usv_common.frames import quaternion_to_rpy, quaternion_to_yaw
 from usv_common.geodesy import LocalFrame
 from usv_common.gnss import FixQuality, NavSatStatusCode

@@ -12,10 +12,18 @@ import sys
 import xml.etree.ElementTree as ET
 
 import pytest
+
 from support.nodes import ROOT
 
 PACKAGES = sorted(p.parent.name for p in ROOT.glob("usv_*/package.xml"))
-ALGORITHMS = ["usv_planner", "usv_control", "usv_estimation", "usv_drivers", "usv_sim", "usv_logging"]
+ALGORITHMS = [
+    "usv_planner",
+    "usv_control",
+    "usv_estimation",
+    "usv_drivers",
+    "usv_sim",
+    "usv_logging",
+]
 GROUND = {"usv_common", "usv_msgs"}
 
 #: Python module -> rosdep key (third-party modules and ROS packages whose key differs).
@@ -78,7 +86,7 @@ def test_interfaces_hold_interfaces_only():
 
 
 def test_bringup_declares_every_package_it_starts():
-    from usv_bringup.stack import SIM, BOAT, StackOptions, stack_nodes, teensy_standin
+    from usv_bringup.stack import BOAT, SIM, StackOptions, stack_nodes, teensy_standin
 
     started = {teensy_standin(StackOptions()).package}
     for profile in (SIM, BOAT):

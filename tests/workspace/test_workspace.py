@@ -1,7 +1,6 @@
 """The colcon workspace: the ROS 2 packages, their manifests, and installed executables."""
 
 import ast
-import pathlib
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -39,7 +38,9 @@ def test_manifest_is_format_3_with_build_type(package):
 
 @pytest.mark.parametrize("package", PYTHON_PACKAGES)
 def test_every_declared_executable_is_installed_where_ros2_run_looks(package):
-    assert (INSTALL / package / "share" / "ament_index" / "resource_index" / "packages" / package).exists()
+    assert (
+        INSTALL / package / "share" / "ament_index" / "resource_index" / "packages" / package
+    ).exists()
     for exe in declared_executables(package):
         path = INSTALL / package / "lib" / package / exe
         assert path.exists(), f"{package}/{exe} not installed at {path}"
@@ -49,7 +50,14 @@ def test_every_declared_executable_is_installed_where_ros2_run_looks(package):
 
 def test_interface_package_is_installed_with_its_definitions():
     share = INSTALL / "usv_msgs" / "share" / "usv_msgs"
-    for name in ["ThrusterCommand", "ThrusterPwm", "CoverageCell", "PathSegment", "CoveragePlan", "FollowerStatus"]:
+    for name in [
+        "ThrusterCommand",
+        "ThrusterPwm",
+        "CoverageCell",
+        "PathSegment",
+        "CoveragePlan",
+        "FollowerStatus",
+    ]:
         assert (share / "msg" / f"{name}.msg").exists()
     assert (share / "srv" / "PlanMission.srv").exists()
 
@@ -70,8 +78,12 @@ def test_spec_executables_are_declared():
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("package, executable", [("usv_sim", "simulator"), ("usv_control", "path_follower")])
-def test_malformed_params_file_gives_one_line_error_and_exit_2(tmp_path, node_process, package, executable):
+@pytest.mark.parametrize(
+    "package, executable", [("usv_sim", "simulator"), ("usv_control", "path_follower")]
+)
+def test_malformed_params_file_gives_one_line_error_and_exit_2(
+    tmp_path, node_process, package, executable
+):
     bad = tmp_path / "bad.yaml"
     bad.write_text("node:\n  ros__parameters:\n    x: [0, 0.5\n")
     proc = node_process(package, executable, params_files=[bad])

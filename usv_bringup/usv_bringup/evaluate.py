@@ -33,8 +33,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from usv_common import topics
 
+from usv_common import topics
 from usv_logging.mcap_reader import McapFile, McapFormatError, bag_files
 
 NS = 1e9

@@ -19,17 +19,25 @@ from collections.abc import Mapping, Sequence
 import yaml
 
 
-def executable_path(package: str, executable: str, prefixes: Sequence[str] | None = None) -> pathlib.Path:
+def executable_path(
+    package: str, executable: str, prefixes: Sequence[str] | None = None
+) -> pathlib.Path:
     """Path of ``executable`` of ``package`` on AMENT_PREFIX_PATH (or ``prefixes``).
 
     Raises FileNotFoundError naming the package and executable when no prefix has it.
     """
-    search = prefixes if prefixes is not None else os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+    search = (
+        prefixes
+        if prefixes is not None
+        else os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+    )
     for prefix in filter(None, search):
         candidate = pathlib.Path(prefix, "lib", package, executable)
         if candidate.is_file() and os.access(candidate, os.X_OK):
             return candidate
-    raise FileNotFoundError(f"no executable '{executable}' in package '{package}' on AMENT_PREFIX_PATH")
+    raise FileNotFoundError(
+        f"no executable '{executable}' in package '{package}' on AMENT_PREFIX_PATH"
+    )
 
 
 def ros_arguments(
@@ -77,7 +85,9 @@ class NodeProcess:
     ) -> None:
         self.name = name or node_name or executable
         self.package, self.executable = package, executable
-        log_dir = pathlib.Path(log_dir) if log_dir else pathlib.Path(tempfile.mkdtemp(prefix="usv-"))
+        log_dir = (
+            pathlib.Path(log_dir) if log_dir else pathlib.Path(tempfile.mkdtemp(prefix="usv-"))
+        )
         log_dir.mkdir(parents=True, exist_ok=True)
         path = executable_path(package, executable)
         self.cmd = [str(path), *args]

@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from usv_common import topics
 from usv_bringup.launcher import NodeProcess
 from usv_bringup.stack import GAIN_SETS, StackOptions, stack_nodes, teensy_standin
+from usv_common import topics
 
 HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
 HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
@@ -65,7 +65,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--out", help="run folder (default: runs/<UTC time>)")
     parser.add_argument(
-        "--rtf", type=float, default=20.0,
+        "--rtf",
+        type=float,
+        default=20.0,
         help="the simulator's pacing factor (default 20); the control loop's lockstep "
         "(max_command_lead) sets the factor achieved, reported as rtf",
     )
@@ -73,7 +75,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--gains",
         choices=sorted(GAIN_SETS),
         default="default",
-        help="controller gains: the shipped default (config/follower.yaml) or a thesis set (Table 5.1)",
+        help="controller gains: the shipped default (config/follower.yaml) or a thesis set "
+        "(Table 5.1)",
     )
     parser.add_argument(
         "--wind",
@@ -117,10 +120,10 @@ class Monitor:
 
     def __init__(self) -> None:
         import rclpy
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from usv_common.ros.node import make_executor
-
         from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        from usv_common.ros.node import make_executor
         from usv_msgs.msg import FollowerStatus
 
         self._rclpy = rclpy
@@ -269,7 +272,8 @@ class MissionRun:
                 result.dead_processes = dead
                 result.reason = f"process(es) exited early: {', '.join(dead)}"
                 self.log(
-                    f"{result.reason}; the others keep running {FAILSAFE_GRACE_S:g} s for the fail-safes"
+                    f"{result.reason}; the others keep running {FAILSAFE_GRACE_S:g} s "
+                    "for the fail-safes"
                 )
                 monitor.spin_for(FAILSAFE_GRACE_S)
                 break

@@ -138,7 +138,13 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
         ]
     nodes += [
         NodeSpec("usv_estimation", "ekf", "ekf", files("ekf.yaml"), {**clock, **mission}),
-        NodeSpec("usv_control", "thrust_allocator", "thrust_allocator", files("follower.yaml"), dict(clock)),
+        NodeSpec(
+            "usv_control",
+            "thrust_allocator",
+            "thrust_allocator",
+            files("follower.yaml"),
+            dict(clock),
+        ),
         NodeSpec(
             "usv_drivers",
             "teensy_bridge",

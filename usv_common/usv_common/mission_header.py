@@ -122,8 +122,10 @@ def header_of(doc: dict, label: str) -> MissionHeader:
     if not isinstance(name, str) or not name.strip():
         raise fail(label, "usv.name must be a non-empty string")
     datum = usv.get("datum")
-    if not isinstance(datum, dict) or not is_number(datum.get("lat")) or not is_number(
-        datum.get("lon")
+    if (
+        not isinstance(datum, dict)
+        or not is_number(datum.get("lat"))
+        or not is_number(datum.get("lon"))
     ):
         raise fail(label, 'usv.datum must be {"lat": number, "lon": number}')
     try:

@@ -1,1 +1,3 @@
-"""Path following (Rezende vector field + feedforward/PID velocity tracking) and thrust allocation for four tilted thrusters."""
+"""Path following (Rezende vector field + feedforward/PID velocity tracking) and thrust allocation
+for four tilted thrusters.
+"""

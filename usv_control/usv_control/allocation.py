@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
 #: Relative tolerance (of the thrust limits) for feasibility, covering rounding only.

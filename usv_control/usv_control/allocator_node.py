@@ -20,12 +20,12 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
+
 from usv_common import frames, topics
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND
 from usv_common.vehicle import DEFAULT_VEHICLE
-
 from usv_control.allocation import ThrustAllocator
 from usv_msgs.msg import ThrusterCommand
 

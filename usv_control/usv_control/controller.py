@@ -24,9 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from usv_common.frames import wrap_angle
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
-
 from usv_control.gains import FollowerGains
 from usv_control.vector_field import FieldSample
 

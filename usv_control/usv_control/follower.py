@@ -25,8 +25,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
+from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 from usv_control.allocation import ThrustAllocator
 from usv_control.controller import VelocityTracker
 from usv_control.gains import FollowerGains

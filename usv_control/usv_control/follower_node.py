@@ -31,12 +31,12 @@ from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.time import Time
+
 from usv_common import frames, topics
 from usv_common.frames import quaternion_to_yaw
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, LATCHED
-
 from usv_control.follower import FollowerOutput, FollowerState, PathFollower, predict_pose
 from usv_control.gains import FollowerGains
 from usv_msgs.msg import CoveragePlan, FollowerStatus
@@ -58,8 +58,9 @@ class FollowerNodeConfig(FollowerGains):
     )
     status_rate_hz: float = field(
         default=10.0,
-        metadata={"doc": "follower/status rate (and at once on a change of state), Hz; "
-                         "at most rate_hz"},
+        metadata={
+            "doc": "follower/status rate (and at once on a change of state), Hz; at most rate_hz"
+        },
     )
     odom_timeout: float = field(
         default=0.5, metadata={"doc": "older odometry stops the boat (node clock), s"}

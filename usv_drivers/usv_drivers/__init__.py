@@ -1,1 +1,3 @@
-"""Hardware drivers (Teensy PWM bridge over MAVLink, Pixhawk IMU, RTK GPS NMEA) and mcap recording and replay."""
+"""Hardware drivers: the Teensy PWM bridge over MAVLink, the Pixhawk IMU, the RTK GPS (NMEA), and a
+stand-in for the Teensy firmware.
+"""

@@ -20,19 +20,21 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
+
 from usv_common import frames, topics
+from usv_common.ros import diagnostics
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
-
-from usv_common.ros import diagnostics
 from usv_drivers.health import Level
 from usv_drivers.imu_convert import frd_to_flu, ned_frd_to_enu_flu, scaled_imu_to_si
 from usv_drivers.link import LinkRunner, make_transport
 from usv_drivers.mavlink_codec import MavlinkCodec, mavlink
 
-_IMU_MESSAGES = {"HIGHRES_IMU": mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
-                 "SCALED_IMU": mavlink.MAVLINK_MSG_ID_SCALED_IMU}
+_IMU_MESSAGES = {
+    "HIGHRES_IMU": mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
+    "SCALED_IMU": mavlink.MAVLINK_MSG_ID_SCALED_IMU,
+}
 _HIGHRES_ACC_GYRO = 0b111111  # fields_updated bits: xacc..zacc, xgyro..zgyro
 
 
@@ -87,8 +89,12 @@ class ImuConfig:
         _three("linear_acceleration_stddev", self.linear_acceleration_stddev)
         if self.request_rate_hz < 0.0:
             raise ValueError("request_rate_hz must be >= 0")
-        for name in ("attitude_timeout_s", "data_timeout_s", "reconnect_period_s",
-                     "diagnostics_period_s"):
+        for name in (
+            "attitude_timeout_s",
+            "data_timeout_s",
+            "reconnect_period_s",
+            "diagnostics_period_s",
+        ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
         try:
@@ -208,18 +214,37 @@ class PixhawkImu(Node):
             return
         interval_us = 1e6 / self.cfg.request_rate_hz
         target = (self.cfg.source_system or 1, self.cfg.source_component or 1)
-        for msg_id in (_IMU_MESSAGES[self.cfg.imu_message],
-                       mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION):
+        for msg_id in (
+            _IMU_MESSAGES[self.cfg.imu_message],
+            mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+        ):
             command = mavlink.MAVLink_command_long_message(
-                *target, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                float(msg_id), interval_us, 0, 0, 0, 0, 0,
+                *target,
+                mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                0,
+                float(msg_id),
+                interval_us,
+                0,
+                0,
+                0,
+                0,
+                0,
             )
             self.link.write(self.codec_tx.encode(command))
 
     def _heartbeat(self) -> None:
-        self.link.write(self.codec_tx.encode(mavlink.MAVLink_heartbeat_message(
-            mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
-            mavlink.MAV_STATE_ACTIVE, 3)))
+        self.link.write(
+            self.codec_tx.encode(
+                mavlink.MAVLink_heartbeat_message(
+                    mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                    mavlink.MAV_AUTOPILOT_INVALID,
+                    0,
+                    0,
+                    mavlink.MAV_STATE_ACTIVE,
+                    3,
+                )
+            )
+        )
 
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
@@ -244,13 +269,21 @@ class PixhawkImu(Node):
             level, message = Level.WARN, f"{new_bad} corrupt frames"
         else:
             level, message = Level.OK, f"{rate:.0f} Hz"
-        values = {"device": status.description, "connected": status.connected,
-                  "imu_rate_hz": rate, **counts, "bad_frames": bad,
-                  "connects": status.connects,
-                  "last_error": self._last_error or status.last_error or "none"}
-        self.pub_diag.publish(diagnostics.array(
-            self.get_clock().now().to_msg(),
-            [diagnostics.status("pixhawk_imu", self.cfg.device, level, message, values)]))
+        values = {
+            "device": status.description,
+            "connected": status.connected,
+            "imu_rate_hz": rate,
+            **counts,
+            "bad_frames": bad,
+            "connects": status.connects,
+            "last_error": self._last_error or status.last_error or "none",
+        }
+        self.pub_diag.publish(
+            diagnostics.array(
+                self.get_clock().now().to_msg(),
+                [diagnostics.status("pixhawk_imu", self.cfg.device, level, message, values)],
+            )
+        )
 
     def _log_link_error(self, error: str) -> None:
         if error and error != self._logged_error:

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
 PULSE_NEUTRAL_US = 1500
@@ -182,9 +183,7 @@ class PwmMapper:
         """Pulses of ``force`` (N per thruster). Raises CommandError on a malformed command."""
         f = np.asarray(force, dtype=float)
         if f.shape != (len(self.curves),):
-            raise CommandError(
-                f"expected {len(self.curves)} thruster forces, got {f.size}"
-            )
+            raise CommandError(f"expected {len(self.curves)} thruster forces, got {f.size}")
         if not np.all(np.isfinite(f)):
             raise CommandError(f"thruster forces must be finite, got {f.tolist()}")
         limited = np.clip(f, self.lower, self.upper)

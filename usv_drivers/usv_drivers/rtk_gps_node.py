@@ -21,12 +21,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import NavSatFix, NavSatStatus
+
 from usv_common import frames, gnss, topics
+from usv_common.ros import diagnostics
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
-
-from usv_common.ros import diagnostics
 from usv_drivers.health import Level
 from usv_drivers.link import LinkRunner, make_transport
 from usv_drivers.nmea import Gga, NmeaStream, Rmc
@@ -38,8 +38,10 @@ _SERVICE = {
     "GA": NavSatStatus.SERVICE_GALILEO,
     "GB": NavSatStatus.SERVICE_COMPASS,
     "BD": NavSatStatus.SERVICE_COMPASS,
-    "GN": NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
-    | NavSatStatus.SERVICE_GALILEO | NavSatStatus.SERVICE_COMPASS,
+    "GN": NavSatStatus.SERVICE_GPS
+    | NavSatStatus.SERVICE_GLONASS
+    | NavSatStatus.SERVICE_GALILEO
+    | NavSatStatus.SERVICE_COMPASS,
 }
 _FIX_LEVEL = {gnss.FixQuality.RTK_FIXED: Level.OK}
 
@@ -65,8 +67,7 @@ class GpsConfig:
     diagnostics_period_s: float = field(default=1.0, metadata={"doc": "/diagnostics period, s"})
 
     def __post_init__(self) -> None:
-        for name in ("replay_speed", "fix_timeout_s", "reconnect_period_s",
-                     "diagnostics_period_s"):
+        for name in ("replay_speed", "fix_timeout_s", "reconnect_period_s", "diagnostics_period_s"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
         if not self.replay_file:
@@ -227,7 +228,8 @@ class RtkGps(Node):
             "satellites": gga.satellites if gga else "none",
             "hdop": gga.hdop if gga and gga.hdop is not None else "none",
             "horizontal_sigma_m": sigma if sigma is not None else "none",
-            "correction_age_s": gga.correction_age if gga and gga.correction_age is not None
+            "correction_age_s": gga.correction_age
+            if gga and gga.correction_age is not None
             else "none",
             "fix_age_s": age if gga else "never",
             "fixes_published": fixes,
@@ -251,11 +253,17 @@ class RtkGps(Node):
             "last_error": last_error or "none",
         }
         self._last_diag = now
-        self.pub_diag.publish(diagnostics.array(self.get_clock().now().to_msg(), [
-            diagnostics.status("rtk_gps: fix", source, fix_level, fix_text, fix_values),
-            diagnostics.status("rtk_gps: nmea", source, stream_level, stream_text,
-                               stream_values),
-        ]))
+        self.pub_diag.publish(
+            diagnostics.array(
+                self.get_clock().now().to_msg(),
+                [
+                    diagnostics.status("rtk_gps: fix", source, fix_level, fix_text, fix_values),
+                    diagnostics.status(
+                        "rtk_gps: nmea", source, stream_level, stream_text, stream_values
+                    ),
+                ],
+            )
+        )
 
     def on_shutdown(self) -> None:
         self._stop.set()

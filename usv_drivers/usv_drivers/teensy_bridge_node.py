@@ -22,13 +22,13 @@ from rclpy.node import Node
 from rclpy.time import Time
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
+
 from usv_common import topics
+from usv_common.ros import diagnostics
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND
 from usv_common.vehicle import DEFAULT_VEHICLE
-
-from usv_common.ros import diagnostics
 from usv_drivers import teensy_protocol as proto
 from usv_drivers.bridge import BridgeCore, FeedbackCheck, LinkMonitor
 from usv_drivers.health import Level
@@ -53,8 +53,10 @@ class BridgeConfig:
     )
     max_command_rate_hz: float = field(
         default=100.0,
-        metadata={"doc": "most command-driven frames per second (the keep-alive timer sends "
-                         "the latest); caps the wire in faster-than-real-time runs, Hz"},
+        metadata={
+            "doc": "most command-driven frames per second (the keep-alive timer sends "
+            "the latest); caps the wire in faster-than-real-time runs, Hz"
+        },
     )
     command_timeout_s: float = field(
         default=0.12, metadata={"doc": "neutral when no valid command for this long, s"}
@@ -87,9 +89,13 @@ class BridgeConfig:
     )
 
     def __post_init__(self) -> None:
-        for name in ("frame_rate_hz", "max_command_rate_hz", "command_timeout_s",
-                     "reconnect_period_s",
-                     "diagnostics_period_s"):
+        for name in (
+            "frame_rate_hz",
+            "max_command_rate_hz",
+            "command_timeout_s",
+            "reconnect_period_s",
+            "diagnostics_period_s",
+        ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 < self.heartbeat_warn_s < self.heartbeat_timeout_s:
@@ -169,8 +175,9 @@ class TeensyBridge(Node):
 
         self.pub_pwm = self.create_publisher(ThrusterPwm, topics.THRUSTER_PWM, COMMAND)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, COMMAND)
-        self.create_subscription(ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command,
-                                 COMMAND)
+        self.create_subscription(
+            ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND
+        )
         self.create_subscription(Bool, topics.STOP, self._on_stop, COMMAND)
         self.create_service(SetBool, topics.THRUSTER_ARM, self._on_arm)
 
@@ -221,8 +228,9 @@ class TeensyBridge(Node):
             try:
                 frame = self.core.command(list(msg.force), made)
             except ValueError as exc:
-                self.get_logger().warn(f"rejected thruster command: {exc}",
-                                       throttle_duration_sec=1.0)
+                self.get_logger().warn(
+                    f"rejected thruster command: {exc}", throttle_duration_sec=1.0
+                )
                 return
             self._commands_period += 1
         if any(frame.clamped):
@@ -309,8 +317,7 @@ class TeensyBridge(Node):
         status = self.link.status()
         with self._lock:
             new_bad = self.codec_rx.counters.bad_frames - self._bad_reported
-            level, _ = self.monitor.grade(now, status.connected, new_bad,
-                                          self.feedback.mismatch())
+            level, _ = self.monitor.grade(now, status.connected, new_bad, self.feedback.mismatch())
         if level != self._last_level or now - self._last_diag >= self.cfg.diagnostics_period_s:
             if self._last_level is not None and level != self._last_level:
                 text = f"Teensy link {self._last_level.name} -> {level.name}"
@@ -327,8 +334,9 @@ class TeensyBridge(Node):
         with self._lock:
             bad_total = self.codec_rx.counters.bad_frames
             new_bad = bad_total - self._bad_reported
-            level, message = self.monitor.grade(now, status.connected, new_bad,
-                                                self.feedback.mismatch())
+            level, message = self.monitor.grade(
+                now, status.connected, new_bad, self.feedback.mismatch()
+            )
             self._bad_reported = bad_total
             state = self.core.state_text(now)
             c = self.core.counters
@@ -336,7 +344,8 @@ class TeensyBridge(Node):
                 "device": status.description,
                 "connected": status.connected,
                 "heartbeat_age_s": now - self.monitor.last_heartbeat
-                if self.monitor.heartbeats else "never",
+                if self.monitor.heartbeats
+                else "never",
                 "heartbeats": self.monitor.heartbeats,
                 "frame_rate_hz": self._frames_period / period,
                 "frames_sent": self._frames_sent,
@@ -366,10 +375,12 @@ class TeensyBridge(Node):
             diagnostics.array(
                 self.get_clock().now().to_msg(),
                 [
-                    diagnostics.status("teensy_bridge: link", self.cfg.device, level, message,
-                                       link_values),
-                    diagnostics.status("teensy_bridge: thrusters", self.cfg.device, out_level,
-                                       state, out_values),
+                    diagnostics.status(
+                        "teensy_bridge: link", self.cfg.device, level, message, link_values
+                    ),
+                    diagnostics.status(
+                        "teensy_bridge: thrusters", self.cfg.device, out_level, state, out_values
+                    ),
                 ],
             )
         )
@@ -380,8 +391,13 @@ class TeensyBridge(Node):
             self.core.set_enabled(False)
             neutral = self.core.mapper.neutral.pulse_us
         for _ in range(3):
-            self.link.write(self.codec_tx.encode(proto.override_message(
-                neutral, self.cfg.teensy_system_id, self.cfg.teensy_component_id)))
+            self.link.write(
+                self.codec_tx.encode(
+                    proto.override_message(
+                        neutral, self.cfg.teensy_system_id, self.cfg.teensy_component_id
+                    )
+                )
+            )
         self.link.write(self.codec_tx.encode(proto.bridge_heartbeat(False)))
         self.link.stop()
 

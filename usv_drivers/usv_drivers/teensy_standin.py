@@ -78,18 +78,28 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     where.add_argument("--device", help="open this existing serial device instead")
     where.add_argument("--udp", help="bind HOST:PORT (UDP) instead")
     parser.add_argument("--record", help="append received frames and events to this JSONL file")
-    parser.add_argument("--failsafe-ms", type=float, default=proto.TEENSY_FAILSAFE_S * 1e3,
-                        help="neutral after this long without a valid frame (ms)")
+    parser.add_argument(
+        "--failsafe-ms",
+        type=float,
+        default=proto.TEENSY_FAILSAFE_S * 1e3,
+        help="neutral after this long without a valid frame (ms)",
+    )
     parser.add_argument("--heartbeat-hz", type=float, default=1.0 / proto.HEARTBEAT_PERIOD_S)
     parser.add_argument("--feedback-hz", type=float, default=proto.FEEDBACK_RATE_HZ)
     parser.add_argument("--system-id", type=int, default=proto.TEENSY_SYSTEM_ID)
     parser.add_argument("--component-id", type=int, default=proto.TEENSY_COMPONENT_ID)
     parser.add_argument("--silent", action="store_true", help="start silent (SIGUSR1 toggles)")
-    parser.add_argument("--garbage", action="store_true",
-                        help="start sending garbage (SIGUSR2 toggles)")
+    parser.add_argument(
+        "--garbage", action="store_true", help="start sending garbage (SIGUSR2 toggles)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the garbage bytes")
-    parser.add_argument("--stuck-thruster", type=int, choices=range(1, 5), default=None,
-                        help="emulate a dead output: this thruster (1-4) stays at 1500 us")
+    parser.add_argument(
+        "--stuck-thruster",
+        type=int,
+        choices=range(1, 5),
+        default=None,
+        help="emulate a dead output: this thruster (1-4) stays at 1500 us",
+    )
     args = parser.parse_args(argv)
     for name in ("failsafe_ms", "heartbeat_hz", "feedback_hz"):
         if not getattr(args, name) > 0:
@@ -315,8 +325,12 @@ def run(args: argparse.Namespace) -> int:
                     recorder.write("frame", pulse_us=raw, rx=t_rx)
                 elif kind == "HEARTBEAT":
                     armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-                    recorder.write("heartbeat", armed=armed, sysid=msg.get_srcSystem(),
-                                   compid=msg.get_srcComponent())
+                    recorder.write(
+                        "heartbeat",
+                        armed=armed,
+                        sysid=msg.get_srcSystem(),
+                        compid=msg.get_srcComponent(),
+                    )
             if codec.counters.bad_frames != reported_bad:
                 reported_bad = codec.counters.bad_frames
                 recorder.write("bad_frames", count=reported_bad)

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+
 from usv_common.frames import wrap_angle
 
 # State indices.

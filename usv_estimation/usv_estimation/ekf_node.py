@@ -27,13 +27,13 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, NavSatFix
+
 from usv_common import frames, topics
 from usv_common.geodesy import LocalFrame
 from usv_common.mission_header import MissionFileError, read_header
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
-
 from usv_estimation.ekf_core import EkfConfig
 from usv_estimation.estimator import Estimator, OdometryEstimate, Outcome
 from usv_estimation.reorder import ImuClockedMerge

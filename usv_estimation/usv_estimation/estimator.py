@@ -30,10 +30,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from usv_common.frames import quaternion_to_rpy, wrap_angle
 from usv_common.geodesy import LocalFrame
 from usv_common.gnss import FIX_MODELS, FixQuality, NavSatStatusCode
-
 from usv_estimation.ekf_core import (
     BATT,
     BG,

@@ -85,9 +85,7 @@ class ImuClockedMerge:
 
     def _release(self, limit: float, strict: bool = False) -> list[tuple[str, float, Any]]:
         out = []
-        while self._held and (
-            self._held[0][0] < limit if strict else self._held[0][0] <= limit
-        ):
+        while self._held and (self._held[0][0] < limit if strict else self._held[0][0] <= limit):
             s, _, it = heapq.heappop(self._held)
             out.append(("fix", s, it))
         return out

@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from usv_common.gnss import NavSatStatusCode
 
 #: NavSatFix.position_covariance_type values.

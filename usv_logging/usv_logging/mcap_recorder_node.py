@@ -28,12 +28,11 @@ import rclpy.logging
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+
 from usv_common import topics
-from usv_common.ros import qos
+from usv_common.ros import diagnostics, qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
-
-from usv_common.ros import diagnostics
 from usv_logging.mcap_bag import BagWriter, TopicInfo, WriterOptions, request_for_offers
 from usv_logging.mcap_rclpy import keep_last, offered_qos
 from usv_logging.mcap_schema import (

@@ -23,10 +23,10 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
+
 from usv_common import topics
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
-
 from usv_logging.mcap_bag import parse_qos_profiles, replay_offer
 from usv_logging.mcap_player import NS, Player, PlayOptions, normalize_topic, parse_remaps
 from usv_logging.mcap_rclpy import keep_last

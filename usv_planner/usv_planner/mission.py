@@ -18,6 +18,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.validation import explain_validity
+
 from usv_common.geodesy import LocalFrame
 from usv_common.mission_header import (
     MissionFileError,
@@ -193,9 +194,7 @@ def parse_mission(text: str, label: str = "mission") -> Mission:
         for b in range(a + 1, len(targets)):
             overlap = targets[a][1].intersection(targets[b][1]).area
             if overlap > OVERLAP_TOLERANCE:
-                raise fail(
-                    targets[b][2], f"overlaps target '{targets[a][0]}' by {overlap:.2f} m^2"
-                )
+                raise fail(targets[b][2], f"overlaps target '{targets[a][0]}' by {overlap:.2f} m^2")
 
     # Rule 10: home in the water and outside every dead zone.
     home_pt = Point(home)

@@ -16,11 +16,11 @@ import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
+
 from usv_common import frames, topics
 from usv_common.ros import qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
-
 from usv_msgs.msg import CoverageCell, CoveragePlan, PathSegment
 from usv_msgs.srv import PlanMission
 from usv_planner.api import Plan, PlanningError, plan_mission_file

@@ -43,8 +43,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
+from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 from usv_sim.environment import AIR_DENSITY, BoundedGaussian, EnvironmentConfig
 
 #: Integration step (s): 100 Hz, one IMU sample per step.

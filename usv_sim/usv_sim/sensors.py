@@ -21,10 +21,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from usv_common.frames import rpy_to_quaternion
 from usv_common.geodesy import LocalFrame
 from usv_common.gnss import FIX_MODELS, FixQuality, NavSatStatusCode, horizontal_sigma
-
 from usv_sim.dynamics import HullState
 
 #: Standard gravity (m/s^2); the accelerometer reads +GRAVITY on z when level (REP-145).

@@ -31,17 +31,17 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
+
 from usv_common import frames, topics
 from usv_common.geodesy import LocalFrame
+from usv_common.mission_header import MissionFileError, read_header
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
 from usv_common.vehicle import DEFAULT_VEHICLE
-
 from usv_msgs.msg import ThrusterCommand
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
-from usv_common.mission_header import MissionFileError, read_header
 from usv_sim.sensors import GpsConfig, GpsModel, GpsSample, ImuConfig, ImuModel, ImuSample
 from usv_sim.simulation import (
     CLOCK_HZ,
@@ -225,9 +225,7 @@ class SimulatorNode(Node):
         )
         self._newest_estimate: float | None = None
         if cfg.lead_estimate_topic and cfg.max_command_lead > 0.0:
-            self.create_subscription(
-                Odometry, cfg.lead_estimate_topic, self._on_estimate, SENSOR
-            )
+            self.create_subscription(Odometry, cfg.lead_estimate_topic, self._on_estimate, SENSOR)
         self._publish_no_fix = cfg.publish_no_fix
         self._imu_msg = Imu()
         self._imu_msg.header.frame_id = frames.IMU_LINK
