@@ -4,8 +4,19 @@
     scripts/run.sh python scripts/bench_mission.py [MISSION ...] [--rtf N] [--gains sim|experiment]
                                                    [--wind SPEED_MPS FROM_DEG]
 
-Default mission: the bundled thesis lake. Keys: mission, completed, returned_home, rmse_m,
-max_cte_m, swept_fraction, sim_time_s, wall_time_s, rtf (achieved), requested_rtf.
+Default mission: the bundled thesis lake (what scripts/mission.sh runs). Keys: mission,
+completed, returned_home, rmse_m, max_cte_m, swept_fraction, sim_time_s, wall_time_s, rtf
+(achieved), requested_rtf, and the cost of the run:
+
+  cpu_ms_per_sim_s   CPU (user + system) of every process of the run, the mission runner's
+                     monitor included, per simulated second, ms (from each child's rusage)
+  cpu_s              CPU seconds per process
+  ref_loop_s         machine reference: best of 3 timings of
+                     ``s = 0; for i in range(10_000_000): s += i``, taken before the mission;
+                     ref_loop_end_s the same after it (the load may change during a run)
+
+Figures of two runs compare only next to their ref_loop_s. Run it with ``nice`` on a shared
+machine: CPU per sim second is robust to load, rtf is not.
 """
 
 from __future__ import annotations
@@ -16,6 +27,7 @@ import os
 import pathlib
 import sys
 import tempfile
+import time
 
 from usv_bringup import mission_runner
 
@@ -29,7 +41,21 @@ KEYS = [
     "sim_time_s",
     "wall_time_s",
     "rtf",
+    "cpu_ms_per_sim_s",
+    "cpu_s",
 ]
+
+
+def ref_loop_s() -> float:
+    """Machine reference, s: the best of three timings of a 10-million-step Python loop."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return round(best, 3)
 
 
 def main() -> int:
@@ -57,12 +83,16 @@ def main() -> int:
         ]
         if args.wind:
             argv += ["--wind", *map(str, args.wind)]
+        ref = ref_loop_s()
         code = mission_runner.main(argv)
+        ref_end = ref_loop_s()
         summary_path = out / "summary.json"
         summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
         line = {
             "mission": pathlib.Path(mission).stem,
             **{k: summary.get(k) for k in KEYS},
+            "ref_loop_s": ref,
+            "ref_loop_end_s": ref_end,
             "requested_rtf": args.rtf,
             "gains": args.gains,
             "wind": args.wind,

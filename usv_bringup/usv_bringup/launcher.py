@@ -4,12 +4,17 @@
 AMENT_PREFIX_PATH that has it; ``executable_path`` does the same lookup, so the mission script,
 the tests and a user with apt ROS start exactly the same programs. Parameters go in a generated
 ``--params-file`` (no shell quoting), remappings as ``-r from:=to``. No rclpy here.
+
+A process is reaped with ``wait4``, which keeps its resource usage: ``cpu_seconds()`` is the CPU
+time (user + system, its waited-for children included) of a finished process, or, while it
+runs, what ``/proc/PID/stat`` has counted so far.
 """
 
 from __future__ import annotations
 
 import os
 import pathlib
+import resource
 import signal
 import subprocess
 import tempfile
@@ -63,6 +68,18 @@ def ros_arguments(
     return args
 
 
+def proc_cpu_seconds(pid: int) -> float | None:
+    """User + system CPU seconds of a running process (and its reaped children), from
+    ``/proc/PID/stat``; None if it cannot be read."""
+    try:
+        stat = pathlib.Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat[stat.rindex(")") + 2 :].split()  # after "pid (comm) "; comm may hold spaces
+    utime, stime, cutime, cstime = (int(v) for v in fields[11:15])
+    return (utime + stime + cutime + cstime) / os.sysconf("SC_CLK_TCK")
+
+
 class NodeProcess:
     """A running node process. ``stop()`` sends SIGINT (then SIGKILL) and returns the exit code.
 
@@ -104,13 +121,46 @@ class NodeProcess:
             start_new_session=True,  # a Ctrl-C in the terminal reaches the orchestrator only
         )
         self.returncode: int | None = None
+        self.rusage: resource.struct_rusage | None = None  # set once reaped here
 
     @property
     def pid(self) -> int:
         return self.proc.pid
 
     def alive(self) -> bool:
-        return self.proc.poll() is None
+        return not self._reap()
+
+    def _reap(self) -> bool:
+        """True once the process has exited; reaps it with wait4 to keep its rusage."""
+        if self.proc.returncode is not None:
+            return True
+        try:
+            pid, status, usage = os.wait4(self.proc.pid, os.WNOHANG)
+        except ChildProcessError:  # reaped by Popen.wait() elsewhere: no rusage
+            return self.proc.poll() is not None
+        if pid == 0:
+            return False
+        self.rusage = usage
+        self.proc.returncode = os.waitstatus_to_exitcode(status)
+        return True
+
+    def _wait(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s for the exit; True if it exited."""
+        deadline = time.monotonic() + timeout
+        while not self._reap():
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+        return True
+
+    def cpu_seconds(self) -> float | None:
+        """CPU time used (user + system, s): final once reaped, so far while running; None
+        when unknown (reaped elsewhere, or /proc unreadable)."""
+        if self.rusage is not None:
+            return self.rusage.ru_utime + self.rusage.ru_stime
+        if self.proc.returncode is not None:
+            return None
+        return proc_cpu_seconds(self.proc.pid)
 
     def output(self) -> str:
         """Everything the process printed so far (also after ``stop()``)."""
@@ -126,11 +176,9 @@ class NodeProcess:
         """Signal the process, wait up to ``timeout`` s (then SIGKILL its group); exit code."""
         if self.alive():
             self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
+            if not self._wait(timeout):
                 os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(5)
+                self._wait(5.0)
         self.returncode = self.proc.returncode
         if not self._log.closed:
             self._log.close()

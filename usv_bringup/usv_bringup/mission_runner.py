@@ -22,6 +22,7 @@ import json
 import math
 import os
 import pathlib
+import resource
 import signal
 import sys
 import time
@@ -178,12 +179,27 @@ class MissionRun:
         self.out: pathlib.Path = args.out
         self.processes: list[NodeProcess] = []
         self.stopping = False
+        self._runner_cpu_start: float | None = None
+
+    @staticmethod
+    def _own_cpu() -> float:
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        return usage.ru_utime + usage.ru_stime
+
+    def cpu_seconds(self) -> dict[str, float | None]:
+        """CPU s of every process of the run (after ``stop()``: final), and of this one (the
+        monitor) from the start of the stack; planning and evaluation here are not counted."""
+        cpu = {p.name: p.cpu_seconds() for p in self.processes}
+        if self._runner_cpu_start is not None:
+            cpu["mission_runner"] = self._own_cpu() - self._runner_cpu_start
+        return cpu
 
     def log(self, text: str) -> None:
         print(f"[mission] {text}", flush=True)
 
     # -- processes ----------------------------------------------------------------------------
     def start(self) -> None:
+        self._runner_cpu_start = self._own_cpu()
         logs = self.out / "logs"
         logs.mkdir(parents=True, exist_ok=True)
         device = str(self.out / "teensy.pty")
@@ -290,6 +306,22 @@ class MissionRun:
         return result
 
 
+def cpu_figures(cpu: dict[str, float | None], sim_time_s: float) -> dict:
+    """``cpu_s`` per process and ``cpu_ms_per_sim_s``: the CPU of all of them per simulated
+    second (None if any process' CPU is unknown or no sim time passed)."""
+    known = [v for v in cpu.values() if v is not None]
+    per_sim_s = (
+        round(1000.0 * sum(known) / sim_time_s, 1)
+        if sim_time_s > 0 and len(known) == len(cpu)
+        else None
+    )
+    return {
+        "cpu_s": {k: (round(v, 2) if v is not None else None) for k, v in cpu.items()},
+        "cpu_total_s": round(sum(known), 2),
+        "cpu_ms_per_sim_s": per_sim_s,
+    }
+
+
 def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray, str] | None:
     """Plan once here too, with the planner's command line, for the run folder's plan/ files.
 
@@ -346,6 +378,7 @@ def main(argv: list[str] | None = None) -> int:
         result.returned_home = bool(
             np.hypot(*(np.asarray(result.final_xy) - home)) <= HOME_TOLERANCE_M
         )
+    cpu = run.cpu_seconds()
     unclean = {name: code for name, code in codes.items() if code != 0}
     left = [p.name for p in run.processes if p.alive()]
     run.log(f"stopped: {result.reason}" + (f"; non-zero exits {unclean}" if unclean else ""))
@@ -379,6 +412,7 @@ def main(argv: list[str] | None = None) -> int:
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
         requested_rtf=args.rtf,
+        **cpu_figures(cpu, result.sim_time_s),
     )
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     keys = [
@@ -390,6 +424,7 @@ def main(argv: list[str] | None = None) -> int:
         "sim_time_s",
         "wall_time_s",
         "rtf",
+        "cpu_ms_per_sim_s",
     ]
     print(json.dumps({k: summary.get(k) for k in keys}))
     run.log(f"run folder: {out}")
