@@ -102,3 +102,10 @@ def test_bringup_installs_the_top_level_config_and_the_launch_files():
         "sim.launch.py",
         "boat.launch.py",
     }
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES)
+def test_python_modules_are_packages_that_colcon_installs(package):
+    """find_packages() needs the __init__.py; the symlink install points at the source tree."""
+    assert (ROOT / package / package / "__init__.py").exists()
+    assert (ROOT / "build" / package / package).resolve() == (ROOT / package / package).resolve()
