@@ -17,6 +17,10 @@ simulator:
     enable_gps: true            # gps/fix, 10 Hz (gps.rate_hz)
     publish_no_fix: true        # outages: publish STATUS_NO_FIX fixes (false: publish nothing)
     seed: 0                     # disturbance and sensor noise (same seed = same run)
+    plant_seed: -1              # -1: the hull is the controller's model; N >= 0: a perturbed hull
+                                # drawn by usv_sim.plant.draw_plant(N) (mass/inertia +-25 %,
+                                # added mass and drag +-50 %, thruster gain +-15 %, dead band
+                                # <= 5 % PWM, delay <= 0.1 s, centre of mass <= 5 cm)
     # --- start pose: mission_file's home wins over x, y; its datum over datum_lat/lon -------
     x: 0.0
     y: 0.0
@@ -50,6 +54,17 @@ simulator:
       disturbance_std: [0.4, 0.4, 0.05]    # N, N, N m
       disturbance_bound: [1.2, 1.2, 0.15]  # N, N, N m (3 sigma)
       disturbance_period: 0.2              # s
+      # Gusts: speed and direction each a first-order Gauss-Markov process about the mean
+      # (spectrum 2 sigma^2 T / (1 + (omega T)^2)); 0 std = steady wind. See sim_gusty.yaml.
+      gust_speed_std: 0.0             # m/s, >= 0 (e.g. 1.0 = 20 % turbulence in a 5 m/s wind)
+      gust_time_constant: 8.0         # s, > 0 (integral length ~40 m / 5 m/s)
+      gust_direction_std: 0.0         # rad, [0, pi/2]
+      gust_direction_time_constant: 20.0  # s, > 0
+      gust_sample_period: 0.1         # s, multiple of dt
+      # Short waves (wind chop): periodic force along the wind direction + yaw moment.
+      wave_force_amplitude: 0.0       # N, >= 0, peak of the summed components
+      wave_moment_amplitude: 0.0      # N m, >= 0
+      wave_frequencies: [0.6, 1.0, 1.6]  # Hz, each in [0.5, 2]
 
     # --- IMU: Pixhawk 6X (imu_link = base_link axes, at the centre of mass) -----------------
     imu:

@@ -146,3 +146,18 @@ def test_stack_options_reject_bad_values():
         StackOptions(real_time_factor=0.0)
     with pytest.raises(ValueError, match="profile"):
         StackOptions(profile="boat2")
+    with pytest.raises(ValueError, match="plant seed"):
+        StackOptions(plant_seed=-2)
+
+
+def test_stack_passes_the_plant_seed_and_the_gusty_preset_to_the_simulator():
+    sim = next(
+        s for s in stack_nodes(StackOptions(plant_seed=4, gusts=True)) if s.name == "simulator"
+    )
+    assert sim.params["plant_seed"] == 4
+    assert sim.params_files[-1].endswith("sim_gusty.yaml")
+    for f in sim.params_files:
+        assert (ROOT / "config" / f.split("/config/")[-1]).exists(), f
+    plain = next(s for s in stack_nodes(StackOptions()) if s.name == "simulator")
+    assert plain.params["plant_seed"] == -1
+    assert not any(f.endswith("sim_gusty.yaml") for f in plain.params_files)

@@ -87,6 +87,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of disturbances and sensor noise")
     parser.add_argument(
+        "--plant-seed",
+        type=int,
+        default=-1,
+        metavar="N",
+        help="simulate a hull that differs from the controller's model, drawn from seed N "
+        "(usv_sim.plant; the true values go to RUN/plant.json); default: the model's hull",
+    )
+    parser.add_argument(
+        "--gusts",
+        action="store_true",
+        help="gusts and short waves on top of the wind (config/sim_gusty.yaml)",
+    )
+    parser.add_argument(
         "--timeout",
         type=float,
         default=0.0,
@@ -195,6 +208,8 @@ class MissionRun:
             wind_speed=wind[0],
             wind_direction=wind_toward_rad(wind[1]),
             seed=self.args.seed,
+            plant_seed=self.args.plant_seed,
+            gusts=self.args.gusts,
             teensy_device=device,
             bag_output=str(self.out / "bag"),
         )
@@ -307,8 +322,18 @@ def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray
     return stats, np.asarray(mission.home, dtype=float), mission.name
 
 
+def _write_plant(seed: int, path: pathlib.Path) -> None:
+    """The true hull the simulator runs (the same pure draw as its node's plant_seed)."""
+    from usv_sim.plant import draw_plant
+
+    path.write_text(json.dumps(draw_plant(seed).to_dict(), indent=2) + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.plant_seed < -1:
+        print(f"mission: --plant-seed must be >= 0, got {args.plant_seed}", file=sys.stderr)
+        return 2
     out: pathlib.Path = args.out
     if out.exists() and any(out.iterdir()):
         print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
@@ -318,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
     if planned is None:
         return 2
     stats, home, name = planned
+    if args.plant_seed >= 0:
+        _write_plant(args.plant_seed, out / "plant.json")
     run = MissionRun(args)
     run.log(
         f"{name}: {stats['cells']} cells, {stats['turns']} turns, "
@@ -378,6 +405,8 @@ def main(argv: list[str] | None = None) -> int:
         planned=stats,
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
+        gusts=args.gusts,
+        plant_seed=args.plant_seed if args.plant_seed >= 0 else None,
         requested_rtf=args.rtf,
     )
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))

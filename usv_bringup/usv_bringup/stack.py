@@ -44,6 +44,8 @@ class StackOptions:
     wind_speed: float = 0.0
     wind_direction: float = 0.0
     seed: int = 0
+    plant_seed: int = -1  # simulation: -1 = the model's hull, N = usv_sim.plant.draw_plant(N)
+    gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)
     teensy_device: str = "/dev/ttyACM0"
     bag_output: str = ""
     config: str = field(default_factory=lambda: str(config_dir()))
@@ -55,6 +57,8 @@ class StackOptions:
             raise ValueError(f"gains must be one of {sorted(GAIN_SETS)}, got '{self.gains}'")
         if not self.real_time_factor > 0.0:
             raise ValueError(f"real-time factor must be > 0, got {self.real_time_factor}")
+        if self.plant_seed < -1:
+            raise ValueError(f"plant seed must be -1 (the model) or >= 0, got {self.plant_seed}")
         if not 0.0 <= self.wind_speed < 40.0:
             raise ValueError(f"wind speed must be in [0, 40) m/s, got {self.wind_speed}")
 
@@ -118,7 +122,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                 "usv_sim",
                 "simulator",
                 "simulator",
-                files("sim.yaml"),
+                files("sim.yaml", *(("sim_gusty.yaml",) if options.gusts else ())),
                 {
                     **mission,
                     "real_time_factor": float(options.real_time_factor),
@@ -126,6 +130,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "max_command_lead": 0.1,
                     "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
+                    "plant_seed": int(options.plant_seed),
                     "environment.wind_speed": float(options.wind_speed),
                     "environment.wind_direction": float(options.wind_direction),
                 },

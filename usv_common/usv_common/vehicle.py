@@ -101,6 +101,9 @@ class VehicleModel:
     max_forward_thrust: float = 10.0  # N per thruster
     max_reverse_thrust: float = 7.5  # N per thruster (propellers push less in reverse)
     thruster_time_constant: float = 0.10  # s, first-order lag of thrust behind command
+    # Actual force per commanded newton, per thruster (1 = the bridge's thrust curve is right);
+    # a fitted value comes from system identification (scripts/identify.sh).
+    thruster_gains: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
 
     thrusters: tuple[Thruster, ...] = field(init=False)
 
@@ -111,6 +114,12 @@ class VehicleModel:
         object.__setattr__(
             self, "thrusters", thruster_layout(self.thruster_x, self.thruster_y, self.thruster_tilt)
         )
+        gains = tuple(float(g) for g in self.thruster_gains)
+        if len(gains) != len(self.thrusters) or not all(0.2 <= g <= 5.0 for g in gains):
+            raise ValueError(
+                f"thruster_gains must be {len(self.thrusters)} values in [0.2, 5], got {gains}"
+            )
+        object.__setattr__(self, "thruster_gains", gains)
 
     @property
     def thruster_count(self) -> int:
@@ -118,8 +127,11 @@ class VehicleModel:
 
     @property
     def thruster_matrix(self) -> np.ndarray:
-        """B (3 x n): [Fx, Fy, Mz] in base_link = B @ f, f = thruster forces (N)."""
-        return np.column_stack([t.wrench_column for t in self.thrusters])
+        """B (3 x n): [Fx, Fy, Mz] in base_link = B @ f, f = commanded thruster forces (N);
+        column i is thruster i's wrench per newton times its gain."""
+        return np.column_stack(
+            [t.wrench_column * g for t, g in zip(self.thrusters, self.thruster_gains, strict=True)]
+        )
 
     @property
     def thrust_lower(self) -> np.ndarray:

@@ -27,7 +27,17 @@ Equations, with water-relative velocity ``nu_r = nu - R(psi)^T V_c`` (current ``
 * ``tau_wind``: ``0.5 rho_air C_d A |w| w`` per body axis, ``w`` = air velocity relative to the
   hull (front area for surge, side area for sway); no wind yaw moment (the above-water profile
   is symmetric about the centre of mass).
-* ``delta``: bounded Gaussian disturbance in base_link (environment.py, thesis eq. 5.1-5.2).
+* ``delta``: bounded Gaussian disturbance in base_link (environment.py, thesis eq. 5.1-5.2),
+  plus the short waves' periodic force and yaw moment (environment.ShortWaves).
+* Gusts: the wind ``w`` comes from environment.GustProcess (Gauss-Markov speed and direction),
+  resampled every ``gust_sample_period``.
+
+A plant other than the model (usv_sim.plant.Plant, e.g. ``draw_plant(seed)``): its vehicle's
+mass, inertia, added mass and drag replace the model's; ``f_cmd`` passes the ESC dead band
+(plant.apply_dead_band) and a delay of ``round(delay / dt)`` steps before the lag; B takes each
+thruster's gain and its moment arm about the TRUE centre of mass ``r_g`` (base_link), about
+which the equations above are written (drag and added mass are taken to act there too). Every
+output is base_link's origin: ``p_o = p_g - R(psi) r_g``, ``nu_o = nu_g + r x (-r_g)``.
 
 Integration: classical RK4 at a fixed step (default ``DEFAULT_DT`` = 0.01 s, one IMU sample)
 with inputs held over the step. The fastest mode is the thruster lag (1/T = 10 s^-1, RK4 stable
@@ -39,13 +49,21 @@ faster than numpy's per-call overhead, which is what gives the core its real-tim
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
-from usv_sim.environment import AIR_DENSITY, BoundedGaussian, EnvironmentConfig
+from usv_sim.environment import (
+    AIR_DENSITY,
+    BoundedGaussian,
+    EnvironmentConfig,
+    GustProcess,
+    ShortWaves,
+)
+from usv_sim.plant import NOMINAL_PLANT, Plant, apply_dead_band
 
 #: Integration step (s): 100 Hz, one IMU sample per step.
 DEFAULT_DT = 0.01
@@ -101,7 +119,9 @@ class HullParameters:
         "wind_u", "wind_v", "b", "inv_tau", "lower", "upper",
     )  # fmt: skip
 
-    def __init__(self, vehicle: VehicleModel = DEFAULT_VEHICLE) -> None:
+    def __init__(
+        self, vehicle: VehicleModel = DEFAULT_VEHICLE, com_offset: tuple[float, float] = (0.0, 0.0)
+    ) -> None:
         self.m11 = vehicle.mass + vehicle.added_mass_surge
         self.m22 = vehicle.mass + vehicle.added_mass_sway
         self.m33 = vehicle.iz + vehicle.added_inertia_yaw
@@ -116,7 +136,10 @@ class HullParameters:
         q = 0.5 * AIR_DENSITY * vehicle.wind_drag_coefficient
         self.wind_u = q * vehicle.windage_area_front
         self.wind_v = q * vehicle.windage_area_side
-        self.b = tuple(tuple(float(c) for c in row) for row in vehicle.thruster_matrix)
+        b = vehicle.thruster_matrix
+        # Moment arms about the true centre of mass: (x - cx) Fy - (y - cy) Fx per column.
+        b = np.vstack([b[0], b[1], b[2] - com_offset[0] * b[1] + com_offset[1] * b[0]])
+        self.b = tuple(tuple(float(c) for c in row) for row in b)
         if vehicle.thruster_count != 4:
             raise ValueError(f"the hull has 4 thrusters, the vehicle {vehicle.thruster_count}")
         if not vehicle.thruster_time_constant > 0.0:
@@ -200,9 +223,11 @@ def rk4_step(
 class HullSimulator:
     """The hull in its environment, advanced by fixed steps of ``dt`` seconds.
 
-    ``seed`` seeds the disturbance (numpy Generator); the same seed and commands give the same
-    run, bit for bit. Thruster commands are clipped to the vehicle's limits (saturation) and
-    reach the water through the first-order thruster lag.
+    ``seed`` seeds the disturbance, gusts and wave phases (numpy Generators, one stream each);
+    the same seed and commands give the same run, bit for bit. Thruster commands are clipped to
+    the vehicle's limits (saturation) and reach the water through the first-order thruster lag.
+    ``plant`` (default: the model itself) is the true hull; when given, its vehicle replaces
+    ``vehicle``. Pose, velocity and acceleration are base_link's origin's.
     """
 
     def __init__(
@@ -214,6 +239,7 @@ class HullSimulator:
         x: float = 0.0,
         y: float = 0.0,
         yaw: float = 0.0,
+        plant: Plant | None = None,
     ) -> None:
         if not (math.isfinite(dt) and 0.0 < dt <= 0.05):
             raise ValueError(f"dt must be in (0, 0.05] s, got {dt}")
@@ -226,23 +252,58 @@ class HullSimulator:
                 f"disturbance_period {environment.disturbance_period} s must be a multiple of "
                 f"dt {dt} s"
             )
-        self.vehicle = vehicle
+        gust_hold = environment.gust_sample_period / dt
+        if environment.has_gusts and (abs(gust_hold - round(gust_hold)) > 1e-6 or gust_hold < 1):
+            raise ValueError(
+                f"gust_sample_period {environment.gust_sample_period} s must be a multiple of "
+                f"dt {dt} s"
+            )
+        if plant is None:
+            plant = NOMINAL_PLANT if vehicle is DEFAULT_VEHICLE else Plant(vehicle)
+        self.plant = plant
+        self.vehicle = vehicle = plant.vehicle
         self.environment = environment
         self.dt = float(dt)
-        self.params = HullParameters(vehicle)
+        self.params = HullParameters(vehicle, plant.com_offset)
         self._hold_steps = int(round(hold))
         self._disturbance_source = BoundedGaussian(
             environment.disturbance_std,
             environment.disturbance_bound,
             np.random.default_rng(np.random.SeedSequence(seed)),
         )
-        self._s = [float(x), float(y), float(yaw), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        # Own streams for gusts and waves: switching them on leaves the disturbance alone.
+        self._gusts = (
+            GustProcess(environment, np.random.default_rng(np.random.SeedSequence([seed, 1])))
+            if environment.has_gusts
+            else None
+        )
+        self._gust_steps = max(1, int(round(gust_hold)))
+        self._waves = (
+            ShortWaves(environment, np.random.default_rng(np.random.SeedSequence([seed, 2])))
+            if environment.has_waves
+            else None
+        )
+        self._dead_band = plant.dead_band if any(plant.dead_band) else None
+        self._limits = (
+            tuple(-float(v) for v in vehicle.thrust_lower),
+            tuple(float(v) for v in vehicle.thrust_upper),
+        )
+        self._delay_steps = int(round(plant.delay / dt))
+        self._pipeline: deque[tuple[float, ...]] = deque([(0.0, 0.0, 0.0, 0.0)] * self._delay_steps)
+        self._com = (float(plant.com_offset[0]), float(plant.com_offset[1]))
+        cx, cy = self._com
+        c0, s0 = math.cos(yaw), math.sin(yaw)
+        gx, gy = x + c0 * cx - s0 * cy, y + s0 * cx + c0 * cy  # centre of mass in map
+        self._s = [float(gx), float(gy), float(yaw), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         self._steps = 0
         self._disturbance = (0.0, 0.0, 0.0)
-        self._wind = environment.wind_velocity
+        self._wind = self._gusts.wind() if self._gusts else environment.wind_velocity
+        self._waves_now = (0.0, 0.0, 0.0)
         self._last_cmd: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         self._has_disturbance = any(v > 0.0 for v in environment.disturbance_std)
-        self._steady_current = not any(environment.current_variation)
+        self._steady_current = not any(environment.current_variation) and not (
+            self._gusts or self._waves
+        )
         self._current = environment.current_at(0.0)
         self._forcing: Forcing | None = None
 
@@ -262,14 +323,33 @@ class HullSimulator:
         return np.array(self._disturbance)
 
     @property
+    def wind(self) -> tuple[float, float]:
+        """Wind (east, north) m/s in map during the last step (gusts included)."""
+        return self._wind
+
+    @property
     def state(self) -> HullState:
+        """base_link's state (its origin: the model's centre of mass)."""
         s = self._s
         yaw = (s[2] + math.pi) % (2.0 * math.pi) - math.pi
-        return HullState(s[0], s[1], yaw, s[3], s[4], s[5], np.array(s[6:10]))
+        cx, cy = self._com
+        if cx == 0.0 and cy == 0.0:
+            return HullState(s[0], s[1], yaw, s[3], s[4], s[5], np.array(s[6:10]))
+        c, sn = math.cos(s[2]), math.sin(s[2])
+        r = s[5]
+        return HullState(
+            s[0] - (c * cx - sn * cy),
+            s[1] - (sn * cx + c * cy),
+            yaw,
+            s[3] + r * cy,
+            s[4] - r * cx,
+            r,
+            np.array(s[6:10]),
+        )
 
     @property
     def state_vector(self) -> np.ndarray:
-        """The full state (10,) (yaw not wrapped)."""
+        """The full state (10,) at the true centre of mass (yaw not wrapped)."""
         return np.array(self._s)
 
     def forcing(self) -> Forcing:
@@ -279,7 +359,12 @@ class HullSimulator:
             if f is None or f.disturbance is not self._disturbance:
                 f = self._forcing = Forcing(self._current, self._wind, self._disturbance)
             return f
-        return Forcing(self.environment.current_at(self.time), self._wind, self._disturbance)
+        d, w = self._disturbance, self._waves_now
+        return Forcing(
+            self.environment.current_at(self.time),
+            self._wind,
+            (d[0] + w[0], d[1] + w[1], d[2] + w[2]),
+        )
 
     def step(self, thruster_command: Sequence[float] | np.ndarray) -> HullState:
         """Advance one step with ``thruster_command`` (4,) N; return the new state.
@@ -296,7 +381,21 @@ class HullSimulator:
             raise ValueError(f"thruster_command must be 4 finite forces (N), got {cmd!r}")
         if self._has_disturbance and self._steps % self._hold_steps == 0:
             self._disturbance = tuple(self._disturbance_source.sample().tolist())
-        self._last_cmd = self.params.saturate(cmd)
+        if self._gusts is not None and self._steps % self._gust_steps == 0:
+            self._wind = self._gusts.sample(self._gust_steps * self.dt)
+        if self._waves is not None:
+            self._waves_now = self._waves.body_force(self.time, self._s[2])
+        applied = self.params.saturate(cmd)
+        if self._dead_band is not None:
+            lower, upper = self._limits
+            applied = tuple(
+                apply_dead_band(f, d, upper[i] if f > 0.0 else lower[i])
+                for i, (f, d) in enumerate(zip(applied, self._dead_band, strict=True))
+            )
+        if self._delay_steps:
+            self._pipeline.append(applied)
+            applied = self._pipeline.popleft()
+        self._last_cmd = applied
         self._s = rk4_step(self._s, self._last_cmd, self.params, self.forcing(), self.dt)
         self._steps += 1
         return self.state
@@ -309,7 +408,10 @@ class HullSimulator:
         """
         d = _derivative(self._s, self._last_cmd, self.params, self.forcing())
         u, v, r = self._s[3], self._s[4], self._s[5]
-        return d[3] - r * v, d[4] + r * u, d[5]
+        ax, ay, dr = d[3] - r * v, d[4] + r * u, d[5]
+        cx, cy = self._com
+        # Rigid-body lever arm from the centre of mass to the origin (-r_g).
+        return ax + dr * cy + r * r * cx, ay - dr * cx + r * r * cy, dr
 
 
 def steady_surge_speed(force: float, vehicle: VehicleModel = DEFAULT_VEHICLE) -> float:

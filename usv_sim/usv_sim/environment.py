@@ -1,7 +1,26 @@
-"""The lake around the hull: water current, wind and bounded Gaussian disturbances (thesis 5.1).
+"""The lake around the hull: water current, wind with gusts, short waves and bounded Gaussian
+disturbances (thesis 5.1).
 
 Everything here is a plain function of sim time or a seeded random process; nothing imports
 rclpy. Vectors in ``map`` (ENU) unless said otherwise.
+
+Gusts (``GustProcess``): the wind speed and the direction it blows toward each wander about
+their means as independent first-order Gauss-Markov processes (Ornstein-Uhlenbeck), the
+simplest turbulence model with a stated spectrum::
+
+    dg = -g / T dt + sigma sqrt(2 / T) dW,      S_g(omega) = 2 sigma^2 T / (1 + (omega T)^2)
+
+(two-sided, (m/s)^2 / (rad/s) for the speed). ``sigma`` is the gust standard deviation and
+``T`` the correlation time; near the surface of a small lake T ~ L / U with an integral length
+L of a few tens of metres (Davenport and Harris spectra have the same -2 high-frequency slope
+once the boat is much smaller than L). Sampled exactly (``g' = phi g + sigma sqrt(1 - phi^2) n``,
+``phi = exp(-h / T)``) every ``gust_sample_period`` and held in between.
+
+Short waves (``ShortWaves``): wind chop on a lake has periods of 0.5-2 s. Their first-order
+force on the hull is periodic: the sum of ``len(wave_frequencies)`` sinusoids (Hz) with seeded
+phases, acting along the direction the waves travel (the mean wind's), projected into
+base_link by the hull's heading, plus a yaw moment of the same frequencies with its own phases.
+Each component has amplitude ``amplitude / n``, so the sum never exceeds the stated amplitude.
 """
 
 from __future__ import annotations
@@ -65,6 +84,30 @@ class EnvironmentConfig:
     disturbance_period: float = field(
         default=0.2, metadata={"doc": "hold time of one disturbance draw, s (multiple of dt)"}
     )
+    gust_speed_std: float = field(
+        default=0.0, metadata={"doc": "standard deviation of the gusts' wind speed, m/s (0 = off)"}
+    )
+    gust_time_constant: float = field(
+        default=8.0, metadata={"doc": "correlation time of the gust speed (Gauss-Markov), s"}
+    )
+    gust_direction_std: float = field(
+        default=0.0, metadata={"doc": "standard deviation of the wind direction, rad (0 = off)"}
+    )
+    gust_direction_time_constant: float = field(
+        default=20.0, metadata={"doc": "correlation time of the wind direction, s"}
+    )
+    gust_sample_period: float = field(
+        default=0.1, metadata={"doc": "gusts are sampled and held this long, s (multiple of dt)"}
+    )
+    wave_force_amplitude: float = field(
+        default=0.0,
+        metadata={"doc": "peak wave force along the wave direction (base_link projection), N"},
+    )
+    wave_moment_amplitude: float = field(default=0.0, metadata={"doc": "peak wave yaw moment, N m"})
+    wave_frequencies: tuple[float, ...] = field(
+        default=(0.6, 1.0, 1.6),
+        metadata={"doc": "frequencies of the wave components, Hz (each in [0.5, 2])"},
+    )
 
     def __post_init__(self) -> None:
         for name, n in (
@@ -74,6 +117,26 @@ class EnvironmentConfig:
             ("disturbance_bound", 3),
         ):
             object.__setattr__(self, name, _floats(name, getattr(self, name), n))
+        freqs = tuple(float(f) for f in np.asarray(self.wave_frequencies, dtype=float).reshape(-1))
+        if not freqs or not all(0.5 <= f <= 2.0 for f in freqs):
+            raise ValueError(f"wave_frequencies must be 1+ values in [0.5, 2] Hz, got {freqs}")
+        object.__setattr__(self, "wave_frequencies", freqs)
+        for name in (
+            "gust_speed_std", "gust_time_constant", "gust_direction_std",
+            "gust_direction_time_constant", "gust_sample_period", "wave_force_amplitude",
+            "wave_moment_amplitude",
+        ):  # fmt: skip
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+            object.__setattr__(self, name, value)
+        for name in ("gust_time_constant", "gust_direction_time_constant", "gust_sample_period"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"{name} must be > 0 s, got {getattr(self, name)}")
+        if self.gust_direction_std > math.pi / 2:
+            raise ValueError(
+                f"gust_direction_std must be <= pi/2 rad, got {self.gust_direction_std}"
+            )
         for name in ("current_period", "wind_speed", "wind_direction", "disturbance_period"):
             value = float(getattr(self, name))
             if not math.isfinite(value):
@@ -113,6 +176,78 @@ class EnvironmentConfig:
             self.wind_speed * math.cos(self.wind_direction),
             self.wind_speed * math.sin(self.wind_direction),
         )
+
+    @property
+    def has_gusts(self) -> bool:
+        return self.gust_speed_std > 0.0 or self.gust_direction_std > 0.0
+
+    @property
+    def has_waves(self) -> bool:
+        return self.wave_force_amplitude > 0.0 or self.wave_moment_amplitude > 0.0
+
+
+class GustProcess:
+    """Wind speed and direction as two first-order Gauss-Markov processes about their means.
+
+    ``sample(h)`` advances both by ``h`` seconds (exact discretisation) and returns the wind in
+    map (m/s). The speed never goes below zero (a gust cannot reverse the wind; the clip bites
+    only for sigma comparable with the mean).
+    """
+
+    def __init__(self, env: EnvironmentConfig, rng: np.random.Generator) -> None:
+        self.env = env
+        self._rng = rng
+        # Start in the stationary distribution, not at the mean.
+        self.speed_deviation = env.gust_speed_std * float(rng.normal())
+        self.direction_deviation = env.gust_direction_std * float(rng.normal())
+
+    @staticmethod
+    def _advance(g: float, sigma: float, tau: float, h: float, n: float) -> float:
+        phi = math.exp(-h / tau)
+        return phi * g + sigma * math.sqrt(1.0 - phi * phi) * n
+
+    def sample(self, h: float) -> tuple[float, float]:
+        """Advance by ``h`` s; wind (east, north) m/s in map."""
+        e = self.env
+        n1, n2 = self._rng.normal(size=2).tolist()
+        self.speed_deviation = self._advance(
+            self.speed_deviation, e.gust_speed_std, e.gust_time_constant, h, n1
+        )
+        self.direction_deviation = self._advance(
+            self.direction_deviation, e.gust_direction_std, e.gust_direction_time_constant, h, n2
+        )
+        return self.wind()
+
+    def wind(self) -> tuple[float, float]:
+        """Current wind (east, north) in map, m/s."""
+        speed = max(0.0, self.env.wind_speed + self.speed_deviation)
+        heading = self.env.wind_direction + self.direction_deviation
+        return speed * math.cos(heading), speed * math.sin(heading)
+
+
+class ShortWaves:
+    """Periodic wave force and yaw moment (see the module docstring); phases from ``rng``."""
+
+    def __init__(self, env: EnvironmentConfig, rng: np.random.Generator) -> None:
+        n = len(env.wave_frequencies)
+        self.omega = tuple(2.0 * math.pi * f for f in env.wave_frequencies)  # rad/s
+        self.force_phase = tuple(rng.uniform(0.0, 2.0 * math.pi, n).tolist())
+        self.moment_phase = tuple(rng.uniform(0.0, 2.0 * math.pi, n).tolist())
+        self.force_amplitude = env.wave_force_amplitude / n  # N per component
+        self.moment_amplitude = env.wave_moment_amplitude / n  # N m per component
+        self.direction = env.wind_direction  # rad in map: waves travel with the mean wind
+
+    def body_force(self, time: float, yaw: float) -> tuple[float, float, float]:
+        """(surge N, sway N, yaw N m) in base_link at sim time ``time`` (s), heading ``yaw``."""
+        force = sum(
+            math.sin(w * time + p) for w, p in zip(self.omega, self.force_phase, strict=True)
+        )
+        moment = sum(
+            math.sin(w * time + p) for w, p in zip(self.omega, self.moment_phase, strict=True)
+        )
+        force *= self.force_amplitude
+        beta = self.direction - yaw  # wave direction seen from the hull
+        return force * math.cos(beta), force * math.sin(beta), moment * self.moment_amplitude
 
 
 class BoundedGaussian:

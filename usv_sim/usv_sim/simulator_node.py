@@ -20,6 +20,7 @@ each node, which is why it is no finer.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -42,6 +43,7 @@ from usv_common.vehicle import DEFAULT_VEHICLE
 from usv_msgs.msg import ThrusterCommand
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
+from usv_sim.plant import NOMINAL_PLANT, draw_plant
 from usv_sim.sensors import GpsConfig, GpsModel, GpsSample, ImuConfig, ImuModel, ImuSample
 from usv_sim.simulation import (
     CLOCK_HZ,
@@ -90,6 +92,14 @@ class SimulatorConfig:
         metadata={"doc": "during outages publish STATUS_NO_FIX fixes (false: publish nothing)"},
     )
     seed: int = field(default=0, metadata={"doc": "seed of disturbance and sensor noise"})
+    plant_seed: int = field(
+        default=-1,
+        metadata={
+            "doc": "-1: the hull is the controller's model; N >= 0: the perturbed hull "
+            "usv_sim.plant.draw_plant(N) (mass, drag, thruster gains, dead band, delay, "
+            "centre of mass)"
+        },
+    )
     x: float = field(default=0.0, metadata={"doc": "start x in map, m (mission home wins)"})
     y: float = field(default=0.0, metadata={"doc": "start y in map, m (mission home wins)"})
     yaw: float = field(default=0.0, metadata={"doc": "start yaw in map, rad from +x CCW"})
@@ -160,6 +170,8 @@ class SimulatorConfig:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.max_steps_per_tick < 1:
             raise ValueError("max_steps_per_tick must be >= 1")
+        if self.plant_seed < -1:
+            raise ValueError(f"plant_seed must be -1 (the model) or >= 0, got {self.plant_seed}")
         if self.max_command_lead < 0.0 or self.lead_wait_timeout <= 0.0:
             raise ValueError("max_command_lead must be >= 0 and lead_wait_timeout > 0")
         if not self.lead_startup_factor > 0.0:
@@ -197,7 +209,8 @@ class SimulatorNode(Node):
         # Independent streams, so switching a sensor off leaves the disturbance sequence alone.
         seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(cfg.seed).spawn(3)]
         try:
-            hull = HullSimulator(DEFAULT_VEHICLE, env, cfg.dt, seeds[0], x, y, cfg.yaw)
+            plant = draw_plant(cfg.plant_seed) if cfg.plant_seed >= 0 else NOMINAL_PLANT
+            hull = HullSimulator(DEFAULT_VEHICLE, env, cfg.dt, seeds[0], x, y, cfg.yaw, plant)
             self.sim = Simulation(
                 hull,
                 ImuModel(imu_cfg, seeds[1]) if cfg.enable_imu else None,
@@ -264,6 +277,18 @@ class SimulatorNode(Node):
             f"current ({env.current_velocity[0]:g}, {env.current_velocity[1]:g}) m/s"
             + ("; sim time held at 0 until a command publisher appears" * self._holding)
         )
+        if not plant.nominal:
+            self.get_logger().info(
+                f"plant seed {cfg.plant_seed}: the hull differs from the model: "
+                + json.dumps(plant.to_dict())
+            )
+        if env.has_gusts or env.has_waves:
+            self.get_logger().info(
+                f"gusts: speed std {env.gust_speed_std:g} m/s (T {env.gust_time_constant:g} s), "
+                f"direction std {env.gust_direction_std:g} rad (T "
+                f"{env.gust_direction_time_constant:g} s); waves: {env.wave_force_amplitude:g} N, "
+                f"{env.wave_moment_amplitude:g} N m at {list(env.wave_frequencies)} Hz"
+            )
 
     # -- commands ------------------------------------------------------------------------------
     def _on_command(self, msg: ThrusterCommand) -> None:
