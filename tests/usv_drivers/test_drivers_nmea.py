@@ -98,6 +98,24 @@ def test_rmc_valid_and_void():
             sentence("GNRMC,031512.20,A,3727.54213,N,12657.12032,E,0.97,87.5,321326,,,R"),
             "malformed",
         ),  # day 32
+        (
+            sentence("GNRMC,031512.20,A,3727.54213,N,12657.12032,E,nan,87.5,121226,,,R"),
+            "malformed",
+        ),  # pynmea2 would read nan as a speed
+        (
+            sentence("GNGGA,031512.20,3727.54213,N,2657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),  # longitude needs three degree digits
+        (
+            sentence("GNGGA,031512.20,3727,N,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),  # minutes without their decimals
+        (
+            sentence("GNGGA,031512.20,3727.54213,,12657.12032,E,4,24,0.6,38.2,M,18.4,M,,"),
+            "malformed",
+        ),  # no hemisphere (pynmea2 would read 0 deg)
+        (sentence("GNGGA,,,,,,0,00,,,,,,,").replace("GNGGA", "GN1GA"), "checksum"),
+        (sentence("gnGGA,031512.20,,,,,0,00,,,,,,,"), "unsupported"),  # address not upper case
         ("no dollar at all\r\n", "malformed"),
         (b"$GNGGA,\xff\xfe*00\r\n", "malformed"),
     ],
@@ -106,6 +124,11 @@ def test_faulty_lines_are_rejected_by_kind(line, kind):
     with pytest.raises(NmeaError) as err:
         parse_sentence(line)
     assert err.value.kind == kind
+
+
+def test_leap_second_is_kept():
+    body = "GPRMC,235960.50,A,3727.54213,N,12657.12032,E,0.0,0.0,311226,,,A"
+    assert parse_sentence(sentence(body)).time_of_day == pytest.approx(86_400.5)
 
 
 def test_lower_case_checksum_and_noise_before_the_dollar():

@@ -35,7 +35,7 @@ ROSDEP_KEY = {
     "filterpy": "python3-filterpy",
     "pymavlink": "python3-pymavlink",
     "serial": "python3-serial",
-    "pynmea2": "python3-nmea2",
+    "pynmea2": "python3-pynmea2",  # rosdep key (its apt package is python3-nmea2)
     "mcap": "python3-mcap",
     "mcap_ros2": "python3-mcap-ros2-support",
     "zstandard": "python3-zstandard",

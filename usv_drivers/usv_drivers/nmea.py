@@ -1,9 +1,16 @@
-"""NMEA 0183 GGA and RMC parsing with checksum verification, source-agnostic. Pure: no rclpy.
+"""NMEA 0183 GGA and RMC through pynmea2, with strict field and range checks. Pure: no rclpy.
 
 ``parse_sentence(line)`` turns one sentence into a ``Gga`` or ``Rmc`` or raises ``NmeaError``
 whose ``kind`` says why (the node counts each kind). ``NmeaStream`` takes raw bytes in any
 chunking (serial reads, a log file, a socket) and yields parsed sentences, counting every
 line it drops. It never raises on input: a fuzzed byte stream only moves counters.
+
+pynmea2 does the sentence grammar: framing, the checksum, the talker and sentence type, the
+named fields and the conversion of coordinates, time and date. It is lenient where a driver must
+not be (an unknown hemisphere reads as 0 degrees, an unparsable field comes back as its text,
+``nan`` is a number), so every field used here is checked as well: number syntax, digit counts,
+ranges (latitude <= 90 deg, minutes < 60, hour <= 23, ...), hemisphere letters, units, and the
+fix quality against :class:`usv_common.gnss.FixQuality`.
 
 Conventions: latitude and longitude in degrees (WGS84, north and east positive), time of day in
 seconds since 00:00 UTC, speed in m/s, course in radians clockwise from true north (NMEA's own
@@ -16,7 +23,9 @@ import math
 import re
 from collections import Counter
 from dataclasses import dataclass
-from datetime import date
+from datetime import date, time
+
+import pynmea2
 
 from usv_common.gnss import FixQuality
 
@@ -27,10 +36,8 @@ MAX_LINE = 256  # longer without a line end: garbage (some receivers exceed 82, 
 _ADDRESS = re.compile(r"^[A-Z]{2}[A-Z]{3}$")
 _CHECKSUM = re.compile(r"^[0-9A-Fa-f]{2}$")
 _NUMBER = re.compile(r"^[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)$")
-
-
-def _digits(text: str) -> bool:
-    return text.isascii() and text.isdigit()
+_TIME = re.compile(r"^[0-9]{6}(\.[0-9]*)?$")
+_DATE = re.compile(r"^[0-9]{6}$")
 
 
 class NmeaError(ValueError):
@@ -89,134 +96,142 @@ Sentence = Gga | Rmc
 
 
 def checksum(body: str) -> int:
-    """XOR of the characters between '$' and '*'."""
-    value = 0
-    for ch in body:
-        value ^= ord(ch)
-    return value
+    """XOR of the characters between '$' and '*' (pynmea2's)."""
+    return pynmea2.NMEASentence.checksum(body)
 
 
-def _float(field: str, name: str) -> float | None:
-    if field == "":
+# ---------------------------------------------------------------------------- strict fields
+def _raw(s: pynmea2.TalkerSentence, name: str) -> str:
+    """The text of a named field as received (pynmea2 would convert some, leniently)."""
+    i = type(s).name_to_idx[name]
+    return s.data[i] if i < len(s.data) else ""
+
+
+def _float(s: pynmea2.TalkerSentence, name: str) -> float | None:
+    text = _raw(s, name)
+    if text == "":
         return None
-    if not _NUMBER.match(field):
-        raise NmeaError("malformed", f"{name}: not a number: {field!r}")
-    return float(field)
+    if not _NUMBER.match(text):
+        raise NmeaError("malformed", f"{name}: not a number: {text!r}")
+    return float(text)
 
 
-def _int(field: str, name: str) -> int | None:
-    if field == "":
+def _int(s: pynmea2.TalkerSentence, name: str) -> int | None:
+    text = _raw(s, name)
+    if text == "":
         return None
-    if not _digits(field):
-        raise NmeaError("malformed", f"{name}: not an integer: {field!r}")
-    return int(field)
+    if not (text.isascii() and text.isdigit()):
+        raise NmeaError("malformed", f"{name}: not an integer: {text!r}")
+    return int(text)
 
 
-def _time(field: str) -> float | None:
-    """hhmmss(.sss) -> seconds of day."""
-    if field == "":
+def _time_of_day(s: pynmea2.TalkerSentence) -> float | None:
+    """hhmmss(.sss) -> seconds of day; a leap second (ss = 60) is kept."""
+    text = _raw(s, "timestamp")
+    if text == "":
         return None
-    if len(field) < 6 or not _digits(field[:6]):
-        raise NmeaError("malformed", f"time: {field!r}")
-    h, m = int(field[0:2]), int(field[2:4])
-    s = _float(field[4:], "time")
-    if h > 23 or m > 59 or s is None or not 0.0 <= s < 61.0:
-        raise NmeaError("malformed", f"time out of range: {field!r}")
-    return h * 3600.0 + m * 60.0 + s
+    if not _TIME.match(text):
+        raise NmeaError("malformed", f"time: {text!r}")
+    t = s.timestamp  # pynmea2: a datetime.time, or the text when it is no valid time
+    if isinstance(t, time):
+        return t.hour * 3600.0 + t.minute * 60.0 + t.second + t.microsecond / 1e6
+    if text[:6] == "235960":  # a leap second: datetime.time has no 61st second
+        return 86_340.0 + float(text[4:])
+    raise NmeaError("malformed", f"time out of range: {text!r}")
 
 
-def _angle(value: str, hemi: str, degree_digits: int, limit: float, name: str) -> float | None:
-    """(d)ddmm.mmmm + hemisphere -> signed degrees."""
+def _coordinate(s: pynmea2.TalkerSentence, axis: str) -> float | None:
+    """(d)ddmm.mmmm + hemisphere -> signed degrees (pynmea2), checked strictly."""
+    value, hemi = (s.lat, s.lat_dir) if axis == "latitude" else (s.lon, s.lon_dir)
     if value == "" and hemi == "":
         return None
-    positive, negative = ("N", "S") if name == "latitude" else ("E", "W")
-    if hemi not in (positive, negative) or len(value) < degree_digits + 2:
-        raise NmeaError("malformed", f"{name}: {value!r} {hemi!r}")
-    head = value[:degree_digits]
-    if not _digits(head):
-        raise NmeaError("malformed", f"{name}: {value!r}")
-    minutes = _float(value[degree_digits:], name)
-    if minutes is None or not 0.0 <= minutes < 60.0:
-        raise NmeaError("malformed", f"{name} minutes out of range: {value!r}")
-    deg = int(head) + minutes / 60.0
-    if deg > limit:
-        raise NmeaError("malformed", f"{name} out of range: {value!r}")
-    return -deg if hemi == negative else deg
+    digits, limit, hemispheres = (2, 90.0, "NS") if axis == "latitude" else (3, 180.0, "EW")
+    whole = value.partition(".")[0]
+    if (
+        hemi == ""
+        or hemi not in hemispheres
+        or len(whole) != digits + 2
+        or not (whole.isascii() and whole.isdigit())
+        or not _NUMBER.match(value)
+    ):
+        raise NmeaError("malformed", f"{axis}: {value!r} {hemi!r}")
+    if int(whole[digits:]) >= 60:
+        raise NmeaError("malformed", f"{axis} minutes out of range: {value!r}")
+    try:
+        degrees = getattr(s, axis)
+    except ValueError:  # pynmea2 wants digits after the point
+        raise NmeaError("malformed", f"{axis}: {value!r}") from None
+    if abs(degrees) > limit:
+        raise NmeaError("malformed", f"{axis} out of range: {value!r}")
+    return degrees
 
 
-def _date(field: str) -> date | None:
-    if field == "":
+def _date(s: pynmea2.TalkerSentence) -> date | None:
+    text = _raw(s, "datestamp")
+    if text == "":
         return None
-    if len(field) != 6 or not _digits(field):
-        raise NmeaError("malformed", f"date: {field!r}")
-    d, m, y = int(field[0:2]), int(field[2:4]), int(field[4:6])
-    try:
-        # Two-digit year: 80-99 -> 19xx, else 20xx (GPS week rollover era receivers).
-        return date(1900 + y if y >= 80 else 2000 + y, m, d)
-    except ValueError:
-        raise NmeaError("malformed", f"date out of range: {field!r}") from None
+    if not _DATE.match(text):
+        raise NmeaError("malformed", f"date: {text!r}")
+    d = s.datestamp  # pynmea2: a datetime.date, or the text when no such day exists
+    if not isinstance(d, date):
+        raise NmeaError("malformed", f"date out of range: {text!r}")
+    return d
 
 
-def _parse_gga(talker: str, f: list[str]) -> Gga:
-    if len(f) < 14:
-        raise NmeaError("malformed", f"GGA: {len(f)} fields, need 14")
-    quality_code = _int(f[5], "fix quality")
-    if quality_code is None:
-        quality_code = 0
+def _gga(s: pynmea2.GGA) -> Gga:
+    if len(s.data) < 14:
+        raise NmeaError("malformed", f"GGA: {len(s.data)} fields, need 14")
+    code = _int(s, "gps_qual")
     try:
-        quality = FixQuality(quality_code)
+        quality = FixQuality(code or 0)
     except ValueError:
-        raise NmeaError("malformed", f"GGA fix quality {quality_code} unknown") from None
-    hdop = _float(f[7], "hdop")
+        raise NmeaError("malformed", f"GGA fix quality {code} unknown") from None
+    hdop = _float(s, "horizontal_dil")
     if hdop is not None and hdop < 0.0:
-        raise NmeaError("malformed", f"GGA hdop negative: {f[7]!r}")
-    if f[9] not in ("", "M") or f[11] not in ("", "M"):
+        raise NmeaError("malformed", f"GGA hdop negative: {hdop}")
+    if s.altitude_units not in ("", "M") or s.geo_sep_units not in ("", "M"):
         raise NmeaError("malformed", "GGA altitude units must be M")
-    age = _float(f[12], "correction age")
     return Gga(
-        talker=talker,
-        time_of_day=_time(f[0]),
-        latitude=_angle(f[1], f[2], 2, 90.0, "latitude"),
-        longitude=_angle(f[3], f[4], 3, 180.0, "longitude"),
+        talker=s.talker,
+        time_of_day=_time_of_day(s),
+        latitude=_coordinate(s, "latitude"),
+        longitude=_coordinate(s, "longitude"),
         quality=quality,
-        satellites=_int(f[6], "satellites"),
+        satellites=_int(s, "num_sats"),
         hdop=hdop,
-        altitude_msl=_float(f[8], "altitude"),
-        geoid_separation=_float(f[10], "geoid separation"),
-        correction_age=age,
+        altitude_msl=_float(s, "altitude"),
+        geoid_separation=_float(s, "geo_sep"),
+        correction_age=_float(s, "age_gps_data"),
     )
 
 
-def _parse_rmc(talker: str, f: list[str]) -> Rmc:
-    if len(f) < 11:
-        raise NmeaError("malformed", f"RMC: {len(f)} fields, need 11")
-    if f[1] not in ("A", "V"):
-        raise NmeaError("malformed", f"RMC status {f[1]!r}")
-    speed = _float(f[6], "speed")
-    course = _float(f[7], "course")
+def _rmc(s: pynmea2.RMC) -> Rmc:
+    if len(s.data) < 11:
+        raise NmeaError("malformed", f"RMC: {len(s.data)} fields, need 11")
+    if s.status not in ("A", "V"):
+        raise NmeaError("malformed", f"RMC status {s.status!r}")
+    speed = _float(s, "spd_over_grnd")
+    course = _float(s, "true_course")
     if speed is not None and speed < 0.0:
-        raise NmeaError("malformed", f"RMC speed negative: {f[6]!r}")
+        raise NmeaError("malformed", f"RMC speed negative: {speed}")
     if course is not None and not 0.0 <= course <= 360.0:
-        raise NmeaError("malformed", f"RMC course out of range: {f[7]!r}")
-    mode = f[11] if len(f) > 11 and f[11] != "" else None
+        raise NmeaError("malformed", f"RMC course out of range: {course}")
     return Rmc(
-        talker=talker,
-        time_of_day=_time(f[0]),
-        valid=f[1] == "A",
-        latitude=_angle(f[2], f[3], 2, 90.0, "latitude"),
-        longitude=_angle(f[4], f[5], 3, 180.0, "longitude"),
+        talker=s.talker,
+        time_of_day=_time_of_day(s),
+        valid=s.status == "A",
+        latitude=_coordinate(s, "latitude"),
+        longitude=_coordinate(s, "longitude"),
         speed=None if speed is None else speed * KNOT,
         course=None if course is None else math.radians(course),
-        date=_date(f[8]),
-        mode=mode,
+        date=_date(s),
+        mode=_raw(s, "mode_indicator") or None,
     )
 
 
-_PARSERS = {"GGA": _parse_gga, "RMC": _parse_rmc}
-
-
-def parse_sentence(line: str | bytes) -> Sentence:
-    """One NMEA sentence (with or without the line end) -> Gga | Rmc; raises NmeaError."""
+def _framed(line: str | bytes) -> str:
+    """The sentence from its last '$' on, ASCII, without the line end, its checksum (pynmea2's)
+    verified and its address well-formed; raises NmeaError naming the first fault."""
     # '$' is reserved: anything before the last one is line noise from a glitch.
     if isinstance(line, bytes):
         start = line.rfind(b"$")
@@ -237,16 +252,30 @@ def parse_sentence(line: str | bytes) -> Sentence:
         raise NmeaError("no_checksum", f"no checksum: {line[:40]!r}")
     if not _CHECKSUM.match(given):
         raise NmeaError("malformed", f"bad checksum field {given!r}")
+    # Checked before the grammar so that line noise counts as a checksum fault wherever it hit.
     if int(given, 16) != checksum(body):
         raise NmeaError("checksum", f"checksum {given} != {checksum(body):02X}")
-    fields = body.split(",")
-    address = fields[0]
-    if not _ADDRESS.match(address):
-        raise NmeaError("unsupported", f"address {address!r}")
-    parser = _PARSERS.get(address[2:])
-    if parser is None:
-        raise NmeaError("unsupported", f"sentence {address}")
-    return parser(address[:2], fields[1:])
+    if not _ADDRESS.match(body.partition(",")[0]):
+        raise NmeaError("unsupported", f"address {body.partition(',')[0]!r}")
+    return line
+
+
+def parse_sentence(line: str | bytes) -> Sentence:
+    """One NMEA sentence (with or without the line end) -> Gga | Rmc; raises NmeaError."""
+    line = _framed(line)
+    try:
+        s = pynmea2.parse(line, check=True)
+    except pynmea2.ChecksumError as exc:
+        raise NmeaError("checksum", str(exc.args[0][0])) from None
+    except pynmea2.SentenceTypeError:
+        raise NmeaError("unsupported", f"sentence {line[1:6]}") from None
+    except pynmea2.ParseError:
+        raise NmeaError("malformed", f"not a sentence: {line[:40]!r}") from None
+    except (ValueError, LookupError, TypeError) as exc:  # a proprietary parser's fault
+        raise NmeaError("unsupported", f"{line[:8]!r}: {exc}") from None
+    if not isinstance(s, (pynmea2.GGA, pynmea2.RMC)):
+        raise NmeaError("unsupported", f"sentence {line[1:6]}")
+    return _gga(s) if isinstance(s, pynmea2.GGA) else _rmc(s)
 
 
 class NmeaStream:
