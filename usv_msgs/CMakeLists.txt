@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CoveragePlan.msg"
   "msg/FollowerStatus.msg"
   "srv/PlanMission.srv"
+  "srv/FollowerCommand.srv"
   DEPENDENCIES std_msgs geometry_msgs nav_msgs
 )
 

@@ -286,3 +286,59 @@ def test_allocator_node_allocates_and_zeroes_bad_or_stale_wrenches(node_process,
     out = alloc.output()
     assert "not finite" in out and "not base_link" in out and "stamped 10." in out
     assert "Traceback" not in out
+
+
+def call(ros_node, client, request, timeout=10.0):
+    assert client.wait_for_service(timeout_sec=timeout)
+    future = client.call_async(request)
+    assert ros_node.spin_until(future.done, timeout)
+    return future.result()
+
+
+def test_follower_node_waits_for_start_and_obeys_operator_commands(node_process, ros_node):
+    from usv_msgs.srv import FollowerCommand
+
+    rec = Recorder(ros_node)
+    node_process(
+        "usv_control",
+        "path_follower",
+        params_files=[CONFIG / "gains_sim.yaml"],
+        params={"wait_for_start": True},
+    )
+    client = ros_node.create_client(FollowerCommand, topics.FOLLOWER_COMMAND_SERVICE)
+    plan_pub = ros_node.create_publisher(CoveragePlan, topics.COVERAGE_PLAN, LATCHED)
+    odom_pub = ros_node.create_publisher(Odometry, topics.ODOMETRY, COMMAND)
+    plan_pub.publish(make_plan([(0, 0), (0.5, 0), (20, 0), (20, 2), (0, 2)]))
+
+    def odom():
+        return make_odom(ros_node, 2.0, -0.2)
+
+    waiting = lambda: (s := last_status(rec, FollowerStatus.STATE_IDLE)) and "start" in s.message  # noqa: E731
+    assert spin_publishing(ros_node, odom_pub, odom, waiting)
+    assert not any(w.wrench.force.x for w in rec.wrench[-3:])
+    assert call(ros_node, client, FollowerCommand.Request(command="start")).success
+    assert spin_publishing(
+        ros_node, odom_pub, odom, lambda: last_status(rec, FollowerStatus.STATE_FOLLOWING)
+    )
+    answer = call(ros_node, client, FollowerCommand.Request(command="pause"))
+    assert answer.success and "paused at (2.0, -0.2)" in answer.message
+    assert spin_publishing(
+        ros_node, odom_pub, odom, lambda: last_status(rec, FollowerStatus.STATE_PAUSED)
+    )
+    answer = call(ros_node, client, FollowerCommand.Request(command="warp"))
+    assert not answer.success and "unknown command" in answer.message
+    assert call(ros_node, client, FollowerCommand.Request(command="stop")).success
+    assert spin_publishing(
+        ros_node, odom_pub, odom, lambda: last_status(rec, FollowerStatus.STATE_STOPPED)
+    )
+    rec.clear()
+    spin_publishing(ros_node, odom_pub, odom, lambda: len(rec.wrench) > 3)
+    assert all(w.wrench.force.x == 0 and w.wrench.torque.z == 0 for w in rec.wrench)
+    home = FollowerCommand.Request(command="return_home", path=make_path([(2, -0.2), (0, -1)]))
+    answer = call(ros_node, client, home)
+    assert answer.success and "returning home" in answer.message
+    assert spin_publishing(
+        ros_node, odom_pub, odom, lambda: last_status(rec, FollowerStatus.STATE_RETURNING)
+    )
+    bad = FollowerCommand.Request(command="return_home", path=make_path([(0, 0), (1, 1)], "odom"))
+    assert not call(ros_node, client, bad).success

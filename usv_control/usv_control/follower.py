@@ -16,6 +16,11 @@ Behaviour:
   heading of the path's last leg, and reports ``done``; it stays so until a new follower is made.
 * Bad input never raises: an unusable path puts the follower in FAULT, non-finite odometry in
   STOPPED; both give a zero wrench and say why in ``message``.
+* Operator commands (``command_follower``, used by the node's ``follower/command`` service):
+  ``wait_for_start`` keeps a new path IDLE (zero wrench) until ``start``; ``pause`` holds the
+  pose the boat had when paused (station keeping, PAUSED) until ``resume``; ``return_home``
+  follows a transit home (RETURNING, then HOLDING there); ``stop`` gives a zero wrench at once
+  (STOPPED) until ``resume`` or ``start``.
 """
 
 from __future__ import annotations
@@ -43,6 +48,12 @@ class FollowerState(enum.IntEnum):
     HOLDING = 2
     STOPPED = 3
     FAULT = 4
+    PAUSED = 5
+    RETURNING = 6
+
+
+#: The operator's commands (usv_msgs/srv/FollowerCommand ``command``).
+COMMANDS = ("start", "pause", "resume", "return_home", "stop")
 
 
 @dataclass(frozen=True)
@@ -95,8 +106,15 @@ class PathFollower:
         path_xy: object,
         gains: FollowerGains | None = None,
         vehicle: VehicleModel = DEFAULT_VEHICLE,
+        *,
+        wait_for_start: bool = False,
+        returning: bool = False,
     ) -> None:
         self.gains = gains or FollowerGains()
+        self.waiting = wait_for_start  # IDLE with a path until start()
+        self.returning = returning  # this path is a transit home
+        self.hold_pose: tuple[float, float, float] | None = None  # paused at (x m, y m, yaw rad)
+        self.stopped_by_operator = False
         self.vehicle = vehicle
         self.tracker = VelocityTracker(self.gains, vehicle)
         # The follower's own copy of the allocator decides when to pause the integrators.
@@ -172,6 +190,13 @@ class PathFollower:
             names = ("t", "x", "y", "yaw", "vx", "vy", "yaw_rate")
             bad = ", ".join(n for n, v in zip(names, values, strict=True) if not math.isfinite(v))
             return self.halt(f"odometry not finite ({bad})")
+        if self.stopped_by_operator:
+            return self.halt("stopped by the operator: neutral thrust")
+        if self.waiting:
+            self.tracker.reset()
+            self._t_prev = None
+            self.state = FollowerState.IDLE
+            return self._zero(FollowerState.IDLE, "path loaded: waiting for the start command")
         g = self.gains
         dt = 0.0 if self._t_prev is None else t - self._t_prev
         if dt < 0.0 or dt > g.max_dt:
@@ -184,17 +209,31 @@ class PathFollower:
         proj = self.path.project(position, self.s, g.search_back, g.search_ahead)
         self.s = proj.s
         end = self.path.waypoints[-1]
-        if not self.done and proj.s >= self.path.length - g.arrival_radius:
+        paused = self.hold_pose is not None
+        if not self.done and not paused and proj.s >= self.path.length - g.arrival_radius:
             if math.hypot(x - end[0], y - end[1]) <= g.arrival_radius:
                 self.done = True
                 self.tracker.reset()
-        if self.done:
+        if paused:
+            hx, hy, hyaw = self.hold_pose
+            sample = hold_field(position, np.array([hx, hy]), velocity, g.eta, g.k_f, hyaw)
+            state = FollowerState.PAUSED
+            message = f"paused: holding position ({hx:.1f}, {hy:.1f}) m"
+        elif self.done:
             sample = hold_field(position, end, velocity, g.eta, g.k_f, self.hold_heading)
-            state, message = FollowerState.HOLDING, "end of path reached: holding position"
+            state = FollowerState.HOLDING
+            message = (
+                "home reached: holding position"
+                if self.returning
+                else "end of path reached: holding position"
+            )
         else:
             eta, deta_ds = self.profile(proj.s)
             sample = path_field(proj, position, velocity, eta, deta_ds, g.k_f, g.eta)
-            state, message = FollowerState.FOLLOWING, "following the path"
+            if self.returning:
+                state, message = FollowerState.RETURNING, "returning home"
+            else:
+                state, message = FollowerState.FOLLOWING, "following the path"
         wrench, e_psi = self.tracker.step(
             dt, sample, yaw, velocity, yaw_rate, integrate=not self._saturated
         )
@@ -215,3 +254,76 @@ class PathFollower:
             desired_yaw=sample.yaw,
             message=message,
         )
+
+
+@dataclass(frozen=True)
+class CommandResult:
+    """What an operator command did: ``follower`` is the one to run from now on."""
+
+    accepted: bool
+    message: str
+    follower: PathFollower | None
+
+
+def command_follower(
+    follower: PathFollower | None,
+    command: str,
+    pose: tuple[float, float, float] | None,
+    plan_xy: np.ndarray | None = None,
+    home_xy: np.ndarray | None = None,
+) -> CommandResult:
+    """Apply an operator ``command`` (one of COMMANDS) to the running ``follower``.
+
+    pose : (x m, y m, yaw rad) in map, the latest odometry (None if there is none).
+    plan_xy : (N, 2) m, the plan's path, for ``start`` after a return home or the end.
+    home_xy : (M, 2) m, the transit home for ``return_home`` (default: straight from the pose
+    to the plan's end, which is home). A command that cannot apply is refused with a reason and
+    changes nothing; repeating the current state's command is accepted and changes nothing.
+    """
+    f = follower
+    if command not in COMMANDS:
+        return CommandResult(False, f"unknown command {command!r} (one of {COMMANDS})", f)
+    if command == "stop":
+        if f is None:
+            return CommandResult(True, "stopped (no path: thrust already neutral)", f)
+        f.stopped_by_operator = True
+        f.hold_pose = None
+        return CommandResult(True, "stopped: neutral thrust", f)
+    if f is None or f.path is None:
+        why = "no path yet" if f is None else f"path unusable: {f.fault}"
+        return CommandResult(False, f"cannot {command}: {why}", f)
+    if command == "start":
+        if f.waiting or f.stopped_by_operator:
+            f.waiting = f.stopped_by_operator = False
+            return CommandResult(True, "started", f)
+        if (f.done or f.returning) and plan_xy is not None and len(plan_xy) >= 2:
+            new = PathFollower(plan_xy, f.gains, f.vehicle)
+            return CommandResult(True, "started the plan again from its start", new)
+        return CommandResult(True, "already running", f)
+    if command == "pause":
+        if f.hold_pose is not None:
+            return CommandResult(True, "already paused", f)
+        if f.waiting or f.stopped_by_operator or f.done:
+            return CommandResult(False, f"cannot pause: {f.state.name.lower()}", f)
+        if pose is None or not all(math.isfinite(v) for v in pose):
+            return CommandResult(False, "cannot pause: no valid pose to hold", f)
+        f.hold_pose = (float(pose[0]), float(pose[1]), float(pose[2]))
+        return CommandResult(True, f"paused at ({pose[0]:.1f}, {pose[1]:.1f}) m", f)
+    if command == "resume":
+        if f.waiting:
+            return CommandResult(False, "cannot resume: not started (use start)", f)
+        if f.hold_pose is None and not f.stopped_by_operator:
+            return CommandResult(True, "already running", f)
+        f.hold_pose = None
+        f.stopped_by_operator = False
+        return CommandResult(True, "resumed", f)
+    # return_home
+    if pose is None or not all(math.isfinite(v) for v in pose):
+        return CommandResult(False, "cannot return home: no valid pose", f)
+    if home_xy is None or len(home_xy) < 2:
+        target = plan_xy[-1] if plan_xy is not None and len(plan_xy) else f.path.waypoints[-1]
+        home_xy = np.array([pose[:2], target], dtype=float)
+    new = PathFollower(home_xy, f.gains, f.vehicle, returning=True)
+    if new.path is None:
+        return CommandResult(False, f"cannot return home: {new.fault}", f)
+    return CommandResult(True, f"returning home ({new.length:.0f} m)", new)

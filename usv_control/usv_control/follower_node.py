@@ -13,8 +13,11 @@ when no odometry has come since its last tick, so the zero wrench and the status
 Zero wrench, with the reason in the status, when: no path yet (IDLE), the path is unusable
 (FAULT), no odometry yet, odometry older than ``odom_timeout`` (node clock), its position
 standard deviation above ``max_position_std``, or its values not finite (STOPPED). A new plan
-replaces the current one and the boat restarts from its start. The algorithms live in
-usv_control.follower; this module only converts messages and keeps time.
+replaces the current one and the boat restarts from its start (or, with ``wait_for_start``,
+waits IDLE for the start command). The ``follower/command`` service (usv_msgs/FollowerCommand:
+start, pause, resume, return_home, stop; the operator station's) acts on the running follower
+(usv_control.follower.command_follower). The algorithms live in usv_control.follower; this
+module only converts messages and keeps time.
 """
 
 from __future__ import annotations
@@ -37,9 +40,16 @@ from usv_common.frames import quaternion_to_yaw
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, LATCHED
-from usv_control.follower import FollowerOutput, FollowerState, PathFollower, predict_pose
+from usv_control.follower import (
+    FollowerOutput,
+    FollowerState,
+    PathFollower,
+    command_follower,
+    predict_pose,
+)
 from usv_control.gains import FollowerGains
 from usv_msgs.msg import CoveragePlan, FollowerStatus
+from usv_msgs.srv import FollowerCommand
 
 #: Seconds (wall) between two logs of the same kind of rejected message.
 LOG_PERIOD = 2.0
@@ -75,6 +85,10 @@ class FollowerNodeConfig(FollowerGains):
     path_source: str = field(
         default="plan",
         metadata={"doc": "'plan': coverage/plan (CoveragePlan); 'path': nav_msgs/Path"},
+    )
+    wait_for_start: bool = field(
+        default=False,
+        metadata={"doc": "a new path waits IDLE for 'start' on follower/command (operator)"},
     )
 
     def __post_init__(self) -> None:
@@ -142,6 +156,8 @@ class PathFollowerNode(Node):
         self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, COMMAND)
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
         self.status_pub = self.create_publisher(FollowerStatus, topics.FOLLOWER_STATUS, COMMAND)
+        self.plan_points: np.ndarray | None = None
+        self.create_service(FollowerCommand, topics.FOLLOWER_COMMAND_SERVICE, self.on_command)
         self.create_timer(1.0 / self.cfg.watchdog_hz, self.on_watchdog)
         self.get_logger().info(
             f"path_follower: on odometry (<= {self.cfg.rate_hz:g} Hz), path from {source}, "
@@ -181,8 +197,9 @@ class PathFollowerNode(Node):
         if key == self.plan_key:
             return  # the same plan delivered again (latched re-delivery): keep going
         self.plan_key = key
+        self.plan_points = points
         try:
-            self.follower = PathFollower(points, self.cfg)
+            self.follower = PathFollower(points, self.cfg, wait_for_start=self.cfg.wait_for_start)
         except (ValueError, ArithmeticError) as exc:  # the core reports bad paths; belt and braces
             self.follower = PathFollower([], self.cfg)
             self.follower.reject(f"{what} unusable: {exc}")
@@ -245,6 +262,32 @@ class PathFollowerNode(Node):
             self._last_cycle_stamp = stamp
             self._odometry_cycles += 1
             self.control(self.odom.received)
+
+    def on_command(
+        self, request: FollowerCommand.Request, response: FollowerCommand.Response
+    ) -> FollowerCommand.Response:
+        """An operator's command (usv_control.follower.command_follower); logged either way."""
+        odom = self.odom
+        pose = (odom.x, odom.y, odom.yaw) if odom is not None else None
+        home = [[p.pose.position.x, p.pose.position.y] for p in request.path.poses]
+        if home and not _is_map(request.path.header.frame_id):
+            response.success = False
+            response.message = f"path in frame '{request.path.header.frame_id}', not map"
+        else:
+            home_xy = np.array(home, dtype=float).reshape(-1, 2) if home else None
+            result = command_follower(
+                self.follower, request.command, pose, self.plan_points, home_xy
+            )
+            self.follower = result.follower
+            response.success = result.accepted
+            response.message = result.message
+        text = f"command {request.command!r}: {response.message}"
+        # Separate call sites: rclpy refuses a severity change at one call site.
+        if response.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
+        return response
 
     # ------------------------------------------------------------------ control cycle
     def on_watchdog(self) -> None:

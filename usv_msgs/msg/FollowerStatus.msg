@@ -1,9 +1,11 @@
 # State of path_follower, published at its control rate.
-uint8 STATE_IDLE = 0          # no path yet: zero wrench
+uint8 STATE_IDLE = 0          # no path yet, or waiting for the start command: zero wrench
 uint8 STATE_FOLLOWING = 1     # tracking the vector field along the path
 uint8 STATE_HOLDING = 2       # end of path reached: holding position and heading (mission done)
-uint8 STATE_STOPPED = 3       # odometry stale, too uncertain or invalid: zero wrench
+uint8 STATE_STOPPED = 3       # odometry stale, too uncertain or invalid, or the operator stopped it: zero wrench
 uint8 STATE_FAULT = 4         # the path or an input is unusable: zero wrench, see message
+uint8 STATE_PAUSED = 5        # operator's pause: holding the pose it had when paused
+uint8 STATE_RETURNING = 6     # operator's return home: following the transit home
 
 std_msgs/Header header
 uint8 state
