@@ -4,7 +4,8 @@
 In-process, no DDS: the planner's paper-lake plan (usv_planner.api.plan_mission_file), the
 simulator core (usv_sim.dynamics.HullSimulator, 0.01 s RK4 steps) and the control cores
 (PathFollower.update + ThrustAllocator.allocate at the rate_hz of config/follower.yaml, forces
-held between cycles), with feedback from the TRUE state. Environments come from the simulator's own parameter files:
+held between cycles), with feedback from the TRUE state. Environments come from the
+simulator's own parameter files:
 "calm" = config/sim.yaml (its default disturbance: light chop, no wind), "wind" = sim.yaml
 overlaid with config/sim_wind.yaml (5 m/s wind, gusts, surface drift).
 
@@ -38,7 +39,7 @@ import numpy as np
 import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-for pkg in ("usv_msgs", "usv_planner", "usv_control", "usv_sim"):
+for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim"):
     sys.path.insert(0, str(ROOT / pkg))
 
 from usv_control.allocation import ThrustAllocator  # noqa: E402

@@ -17,7 +17,7 @@ swept fraction and clearance, the maximum CPU seconds, and whether each acceptan
 issue 13 holds; ``ref_loop_s`` (machine reference) is printed first and in the summary.
 
 The grid peer's results depend only on the mission file: they are cached under ``--cache``
-(default ``.bench_cache/planner``) by the file's SHA-1. Plans are written under ``--keep`` if
+(default ``~/.cache/usv_bench_planner``) by the file's SHA-1. Plans are written under ``--keep`` if
 given (else a temporary directory). Takes about 40 min of CPU: run it with nice, split over
 processes with ``--shard K/N`` if need be, and ``--summarise OUT...`` prints the summary of
 the shards' outputs (``ref_loop_s``: the shards' best).
@@ -39,6 +39,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 from make_lakes import make_lake  # noqa: E402
+
 from usv_planner.api import PlanningError, plan_mission  # noqa: E402
 from usv_planner.cli import plan_geojson  # noqa: E402
 from usv_planner.mission import DEFAULT_SAFETY_DISTANCE, MissionError, load_mission  # noqa: E402
@@ -188,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="coverage planner vs the survey grid, yardstick")
     ap.add_argument("--generated", type=int, default=sum(c for _, c in SEEDS))
     ap.add_argument("--only", nargs="*", default=None, help="lake names (file stems) to run")
-    ap.add_argument("--cache", default=str(ROOT / ".bench_cache" / "planner"))
+    cache = pathlib.Path(os.environ.get("XDG_CACHE_HOME", pathlib.Path.home() / ".cache"))
+    ap.add_argument("--cache", default=str(cache / "usv_bench_planner"))
     ap.add_argument("--keep", default=None, help="write each plan under DIR/<lake>/")
     ap.add_argument("--shard", default="0/1", help="K/N: every N-th lake from the K-th")
     ap.add_argument(

@@ -37,6 +37,7 @@ import shapely
 import shapely.affinity
 import shapely.ops
 from shapely.geometry import LineString, Point, Polygon
+
 from usv_common.geodesy import LocalFrame
 from usv_planner.mission import MissionError, parse_mission
 

@@ -9,13 +9,15 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/launch", ["launch/sim.launch.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="USV lake-cleaning team",
     maintainer_email="usv@example.com",
-    description="Hull simulator: 3-DOF dynamics, drag, disturbances, wind and current, thrusters, IMU and RTK GPS sensors, sim clock.",
+    description=(
+        "Hull simulator: 3-DOF dynamics, drag, disturbances, wind and current, thrusters, IMU"
+        " and RTK GPS sensors, sim clock."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
