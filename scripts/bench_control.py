@@ -42,6 +42,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim"):
     sys.path.insert(0, str(ROOT / pkg))
 
+from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
 from usv_control.gains import FollowerGains  # noqa: E402
@@ -79,11 +80,22 @@ def load_environment(*files: pathlib.Path) -> EnvironmentConfig:
     return EnvironmentConfig(**env)
 
 
-def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> dict:
+def run(
+    plan,
+    gains: FollowerGains,
+    env: EnvironmentConfig,
+    seed: int = 0,
+    plant=None,
+    vehicle: VehicleModel = DEFAULT_VEHICLE,
+) -> dict:
+    """One closed-loop mission; ``plant`` (usv_sim.plant.Plant) is the true hull (default: the
+    model), ``vehicle`` the controller's and allocator's model of it."""
     home = np.asarray(plan.mission.home, dtype=float)
-    sim = HullSimulator(environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0)
-    follower = PathFollower(plan.path, gains)
-    allocator = ThrustAllocator()
+    sim = HullSimulator(
+        environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0, plant=plant
+    )
+    follower = PathFollower(plan.path, gains, vehicle)
+    allocator = ThrustAllocator(vehicle)
     control_hz = float(node_params(SHIPPED, "path_follower")["rate_hz"])
     steps = int(round(1.0 / (control_hz * DT)))
     nominal = follower.length / gains.eta
@@ -115,6 +127,8 @@ def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> di
         "end_error_m": float(math.hypot(state.x - home[0], state.y - home[1])),
         "cycle_ns": cycle_ns,
         "cpu_ns": cpu_ns,
+        "track": np.array(track),
+        "xte": xte,
     }
 
 

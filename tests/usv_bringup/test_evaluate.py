@@ -101,3 +101,24 @@ def test_cli_writes_summary_and_reports_bad_files(run, tmp_path):
     assert bad.returncode == 1
     assert f"evaluate: error: {empty}: empty file" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_force_bands_give_mean_and_envelope_per_window():
+    from usv_bringup.evaluate import force_bands
+
+    t = np.arange(0.0, 10.0, 0.1)
+    f = np.column_stack([np.sin(t), np.full_like(t, 2.0)])
+    tc, mean, lo, hi = force_bands(t, f, 2.0)
+    assert len(tc) == 5 and tc[0] == pytest.approx(1.0)
+    np.testing.assert_allclose(mean[:, 1], 2.0)
+    assert np.all(lo[:, 0] <= mean[:, 0]) and np.all(mean[:, 0] <= hi[:, 0])
+    assert hi[:, 0].max() == pytest.approx(np.sin(t).max())
+    empty = force_bands(np.empty(0), np.empty((0, 4)), 1.0)
+    assert len(empty[0]) == 0
+
+
+def test_plots_draw_the_lake_under_the_plan(run, tmp_path):
+    bag = run[0]
+    s = evaluate_run(bag, tmp_path / "out", missions_dir=MISSIONS)
+    assert {"plan_vs_track.png", "thruster_forces.png"} <= set(s["plots"])
+    assert (tmp_path / "out" / "plan_vs_track.png").stat().st_size > 10_000

@@ -332,13 +332,66 @@ def evaluate_run(
     summary["faults"] = run.faults
     if plots:
         summary["plots"] = _plots(
-            out, run, t, xy, cte_t - float(t[0]), cte, ft - float(t[0]), forces
+            out, run, t, xy, cte_t - float(t[0]), cte, ft - float(t[0]), forces, mission_obj
         )
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
-def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces) -> list[str]:
+def force_bands(t: np.ndarray, forces: np.ndarray, window: float) -> tuple[np.ndarray, ...]:
+    """Per window of ``window`` s: centre times (M,), mean, min and max force (M, n).
+
+    Commands (K, n) at times t (s) are binned by time; empty windows are left out.
+    """
+    if len(t) == 0:
+        empty = np.empty((0, forces.shape[1] if forces.ndim == 2 else 0))
+        return np.empty(0), empty, empty, empty
+    k = np.floor((t - t.min()) / window).astype(int)
+    bins, inverse = np.unique(k, return_inverse=True)
+    count = np.bincount(inverse)
+    n = forces.shape[1]
+    mean = np.stack([np.bincount(inverse, forces[:, i]) / count for i in range(n)], axis=1)
+    lo = np.full((len(bins), n), np.inf)
+    hi = np.full((len(bins), n), -np.inf)
+    np.minimum.at(lo, inverse, forces)
+    np.maximum.at(hi, inverse, forces)
+    return t.min() + (bins + 0.5) * window, mean, lo, hi
+
+
+def _draw_lake(ax, mission) -> list:
+    """Draw the shoreline (water), islands, targets and dead zones of a usv_planner Mission;
+    return their legend handles."""
+    from matplotlib.patches import Polygon as Patch
+
+    def polys(geom):
+        return list(getattr(geom, "geoms", [geom])) if geom is not None else []
+
+    for water in polys(mission.water):
+        ax.add_patch(Patch(np.asarray(water.exterior.coords), fc="#dcecf7", ec="#2b6a99", lw=1.2))
+        for hole in water.interiors:
+            ax.add_patch(Patch(np.asarray(hole.coords), fc="#d9c7a3", ec="#8a6d3b", lw=0.8))
+    for target in mission.targets:
+        for poly in polys(target):
+            ax.add_patch(
+                Patch(np.asarray(poly.exterior.coords), fill=False, ec="tab:green", lw=1.0, ls="--")
+            )
+    for zone in mission.dead_zones:
+        for poly in polys(zone):
+            ax.add_patch(
+                Patch(np.asarray(poly.exterior.coords), fc="#f4c7c3", ec="tab:red", lw=0.8,
+                      hatch="//", alpha=0.8)
+            )  # fmt: skip
+    from matplotlib.lines import Line2D
+
+    return [
+        Line2D([], [], color="#2b6a99", lw=1.2, label="shoreline"),
+        Line2D([], [], color="#8a6d3b", lw=4, alpha=0.6, label="island"),
+        Line2D([], [], color="tab:green", ls="--", label="target"),
+        Line2D([], [], color="tab:red", lw=4, alpha=0.5, label="dead zone"),
+    ]
+
+
+def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces, mission=None) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -346,13 +399,18 @@ def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces) -> list[str]:
 
     names = []
     fig, ax = plt.subplots(figsize=(8, 6))
+    extra = []
+    if mission is not None:
+        extra = _draw_lake(ax, mission)
     if run.plan_xy is not None:
         ax.plot(run.plan_xy[:, 0], run.plan_xy[:, 1], "-", color="0.6", lw=1.0, label="plan")
     ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:blue", lw=1.2, label="track")
     ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:green", label="start")
     ax.set(xlabel="x east (m)", ylabel="y north (m)", title="plan vs. track (map frame)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(loc="best")
+    ax.autoscale_view()
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + extra, loc="best", fontsize=8)
     names.append(_save(plt, fig, ax, out, "plan_vs_track.png"))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
@@ -368,14 +426,28 @@ def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces) -> list[str]:
     ax.set(xlabel="time (s)", ylabel="cross-track error (cm)", title="cross-track error")
     names.append(_save(plt, fig, ax, out, "cross_track_error.png"))
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    n = max(forces.shape[1], 1)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.6 * n + 1.0), sharex=True, squeeze=False)
+    axes = axes[:, 0]
     if len(ft):
-        for i in range(forces.shape[1]):
-            ax.step(ft, forces[:, i], where="post", lw=0.7, label=f"T{i + 1}")
-        ax.legend(loc="upper right", ncol=forces.shape[1])
+        span = float(ft.max() - ft.min()) if len(ft) > 1 else 1.0
+        window = max(1.0, span / 300.0)  # ~300 bands over the mission
+        tc, mean, lo, hi = force_bands(ft, forces, window)
+        for i, ax in enumerate(axes):
+            ax.fill_between(tc, lo[:, i], hi[:, i], color=f"C{i}", alpha=0.25, lw=0,
+                            label="min-max")  # fmt: skip
+            ax.plot(tc, mean[:, i], color=f"C{i}", lw=1.0, label=f"mean over {window:.0f} s")
+            ax.axhline(0.0, color="0.5", lw=0.5)
+            ax.set_ylabel(f"T{i + 1} (N)")
+            ax.grid(True, lw=0.3)
+            ax.legend(loc="upper right", fontsize=7, ncol=2)
     else:
-        ax.text(0.5, 0.5, "no thruster commands recorded", ha="center", transform=ax.transAxes)
-    ax.set(xlabel="time (s)", ylabel="force (N)", title="thruster forces")
+        axes[0].text(
+            0.5, 0.5, "no thruster commands recorded", ha="center", transform=axes[0].transAxes
+        )
+    axes[0].set_title("thruster forces (commanded): rolling mean and envelope")
+    ax = axes[-1]
+    ax.set_xlabel("time (s)")
     names.append(_save(plt, fig, ax, out, "thruster_forces.png"))
     return names
 

@@ -1,0 +1,173 @@
+#!/usr/bin/env python3
+"""Robustness benchmark: the shipped controller on hulls that differ from its model.
+
+In-process closed loop, no DDS (scripts/bench_control.py's loop: the planner's plan of the
+bundled lake, PathFollower + ThrustAllocator cores at the follower's rate_hz, HullSimulator at
+0.01 s RK4), with feedback from the TRUE state (no EKF: the EKF's own error is bench_ekf's and
+the full stack's business; scripts/mission.sh --plant-seed N runs the same hulls through every
+node with the EKF in the loop). The simulator runs the perturbed hull
+``usv_sim.plant.draw_plant(seed)`` for seeds 0..N-1; the controller keeps the model
+(usv_common.vehicle) unless --vehicle gives it an identified one.
+
+Two lakes per seed, from the simulator's parameter files:
+  calm  = config/sim.yaml (light chop, no wind)
+  gusty = sim.yaml + sim_wind.yaml + sim_gusty.yaml (5 m/s wind, Gauss-Markov gusts, waves)
+
+One JSON line per seed and lake (bench "robustness_run"): cross-track RMSE, p95 and max (m)
+of the true track against the PLANNED polyline (bench_control's leg-aware distance, not the
+follower's own figure), swept fraction of the cleanable area (usv_planner.api.swept_fraction
+of the true track), done, end error from home (m) 5 s after done, completed (done and within
+HOME_TOLERANCE_M of home). Then one summary line per lake (bench "robustness"): p95 over the
+seeds of the RMSE, the worst RMSE and max, min swept, all completed, and the acceptance
+verdict (p95 RMSE <= 5 cm calm, <= 10 cm gusty; every run completed; swept >= 0.98).
+Usage: scripts/run.sh python scripts/bench_robustness.py [--seeds 20] [--workers 2]
+       [--gains config/follower.yaml] [--vehicle identified.yaml] [--lakes calm gusty]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import pathlib
+import sys
+import time
+
+import numpy as np
+import yaml
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import bench_control as bc  # noqa: E402
+from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel  # noqa: E402
+from usv_planner.api import plan_mission_file, swept_fraction  # noqa: E402
+from usv_sim.plant import draw_plant  # noqa: E402
+
+CONFIG = bc.ROOT / "config"
+LAKES = {
+    "calm": (CONFIG / "sim.yaml",),
+    "gusty": (CONFIG / "sim.yaml", CONFIG / "sim_wind.yaml", CONFIG / "sim_gusty.yaml"),
+}
+ACCEPT_RMSE_P95 = {"calm": 0.05, "gusty": 0.10}  # m
+ACCEPT_SWEPT = 0.98
+HOME_TOLERANCE_M = 0.5  # as scripts/mission.sh
+
+
+def ref_loop_s() -> float:
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def load_vehicle(path: pathlib.Path | None) -> VehicleModel:
+    """The controller's vehicle: the model, or the ``vehicle.*`` parameters of the
+    path_follower in a parameter file (scripts/identify.sh's output)."""
+    if path is None:
+        return DEFAULT_VEHICLE
+    doc = yaml.safe_load(path.read_text()) or {}
+    for key, value in doc.items():
+        if key.lstrip("/").split("/")[-1] == "path_follower":
+            params = value.get("ros__parameters", {})
+            veh = params.get("vehicle", {})
+            flat = {k[len("vehicle.") :]: v for k, v in params.items() if k.startswith("vehicle.")}
+            veh = {**veh, **flat}
+            if "thruster_gains" in veh:
+                veh["thruster_gains"] = tuple(veh["thruster_gains"])
+            return VehicleModel(**veh)
+    raise SystemExit(f"{path}: no path_follower parameters")
+
+
+_PLAN = None
+
+
+def _job(args: tuple) -> dict:
+    global _PLAN
+    seed, lake, gains_file, vehicle_file = args
+    if _PLAN is None:
+        _PLAN = plan_mission_file(bc.MISSION)
+    plan = _PLAN
+    gains = bc.load_gains(gains_file)
+    env = bc.load_environment(*LAKES[lake])
+    vehicle = load_vehicle(vehicle_file)
+    t0 = time.process_time()
+    r = bc.run(plan, gains, env, seed=seed, plant=draw_plant(seed), vehicle=vehicle)
+    xte = np.abs(r["xte"])
+    return {
+        "bench": "robustness_run",
+        "lake": lake,
+        "plant_seed": seed,
+        "rmse_m": round(r["rmse_m"], 4),
+        "p95_m": round(float(np.percentile(xte, 95)), 4),
+        "max_m": round(r["max_xte_m"], 4),
+        "swept_fraction": round(float(swept_fraction(plan.mission, r["track"])), 4),
+        "done": r["done"],
+        "mission_s": round(r["mission_s"], 1),
+        "end_error_m": round(r["end_error_m"], 4),
+        "completed": bool(r["done"] and r["end_error_m"] <= HOME_TOLERANCE_M),
+        "cpu_s": round(time.process_time() - t0, 1),
+    }
+
+
+def summarise(lake: str, runs: list[dict], ref: float, gains: str, vehicle: str) -> dict:
+    rmse = np.array([r["rmse_m"] for r in runs])
+    p95 = float(np.percentile(rmse, 95))
+    swept = min(r["swept_fraction"] for r in runs)
+    completed = all(r["completed"] for r in runs)
+    return {
+        "bench": "robustness",
+        "lake": lake,
+        "feedback": "true state (in-process loop)",
+        "gains": gains,
+        "controller_vehicle": vehicle,
+        "seeds": len(runs),
+        "rmse_p95_over_seeds_m": round(p95, 4),
+        "rmse_median_m": round(float(np.median(rmse)), 4),
+        "rmse_worst_m": round(float(rmse.max()), 4),
+        "p95_worst_m": round(max(r["p95_m"] for r in runs), 4),
+        "max_worst_m": round(max(r["max_m"] for r in runs), 4),
+        "swept_min": round(swept, 4),
+        "all_completed": completed,
+        "accept_rmse_p95_m": ACCEPT_RMSE_P95[lake],
+        "accepted": bool(p95 <= ACCEPT_RMSE_P95[lake] and completed and swept >= ACCEPT_SWEPT),
+        "ref_loop_s": round(ref, 3),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20, help="plant seeds 0..N-1 (default 20)")
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--gains", type=pathlib.Path, default=CONFIG / "follower.yaml")
+    ap.add_argument(
+        "--vehicle",
+        type=pathlib.Path,
+        help="parameter file with the controller's vehicle.* (default: the model)",
+    )
+    ap.add_argument("--lakes", nargs="+", choices=sorted(LAKES), default=["calm", "gusty"])
+    args = ap.parse_args()
+    if args.seeds < 1 or args.workers < 1 or args.first_seed < 0:
+        raise SystemExit("--seeds and --workers must be >= 1, --first-seed >= 0")
+    ref = ref_loop_s()
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    jobs = [(s, lake, args.gains, args.vehicle) for lake in args.lakes for s in seeds]
+    runs: dict[str, list[dict]] = {lake: [] for lake in args.lakes}
+    with multiprocessing.Pool(args.workers) as pool:
+        for line in pool.imap(_job, jobs):
+            runs[line["lake"]].append(line)
+            print(json.dumps(line), flush=True)
+    gains = str(args.gains.relative_to(bc.ROOT) if args.gains.is_absolute() else args.gains)
+    vehicle = str(args.vehicle) if args.vehicle else "model (usv_common.vehicle)"
+    for lake in args.lakes:
+        print(json.dumps(summarise(lake, runs[lake], ref, gains, vehicle)), flush=True)
+
+
+if __name__ == "__main__":
+    main()

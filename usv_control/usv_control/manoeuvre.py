@@ -1,0 +1,110 @@
+"""The system-identification manoeuvre: open-loop thruster steps that excite every axis.
+
+A list of ``Step`` (name, duration s, forces N per thruster in usv_common.vehicle order: T1
+rear-left, T2 front-left, T3 front-right, T4 rear-right). With the thesis layout the patterns
+below give pure motions (B = thruster matrix)::
+
+    surge  s (1, 1, 1, 1)     Fx = 4 s cos(a)           Fy = Mz = 0
+    sway   s (1, -1, 1, -1)   Fy = 4 s sin(a)           Fx = Mz = 0
+    yaw    s (-1, -1, 1, 1)   Mz = 4 s T_z              Fx = Fy = 0
+
+Each axis is driven at two or three levels (the drag's linear and quadratic parts), then left
+to coast (drag against inertia, free of thruster gains and dead bands); each thruster is run
+alone (its own gain), and a seeded random staircase ends the sequence (rich excitation of the
+couplings). Total 240 s; the hull travels up to ~25 m from the start (sway and yaw steps hardly
+move it): on the boat, run it in open water at least 40 m from shore on a calm day, under RC
+supervision (README, "System identification").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of the sequence: ``forces`` (N, vehicle order) held for ``duration`` s."""
+
+    name: str
+    duration: float
+    forces: tuple[float, float, float, float]
+
+
+def _pattern(name: str, duration: float, scale: float, signs: tuple[int, ...]) -> Step:
+    return Step(name, duration, tuple(float(scale * s) for s in signs))  # type: ignore[arg-type]
+
+
+SURGE, SWAY, YAW = (1, 1, 1, 1), (1, -1, 1, -1), (-1, -1, 1, 1)
+IDLE = (0.0, 0.0, 0.0, 0.0)
+
+
+def _random_staircase(seed: int, count: int, duration: float) -> list[Step]:
+    rng = np.random.default_rng(seed)
+    forces = rng.uniform(-3.0, 5.0, (count, 4)).round(2)
+    return [Step(f"random {i + 1}", duration, tuple(map(float, f))) for i, f in enumerate(forces)]
+
+
+#: The sequence scripts/mission.sh --identify runs (and the README lists for the boat).
+IDENTIFICATION_SEQUENCE: tuple[Step, ...] = (
+    Step("settle", 3.0, IDLE),
+    _pattern("surge slow", 10.0, 0.6, SURGE),
+    _pattern("surge cruise", 10.0, 2.0, SURGE),
+    _pattern("surge fast", 8.0, 5.0, SURGE),
+    Step("coast (surge)", 8.0, IDLE),
+    _pattern("surge reverse", 8.0, -2.5, SURGE),
+    Step("coast (reverse)", 6.0, IDLE),
+    _pattern("sway port slow", 8.0, 1.5, SWAY),
+    _pattern("sway port", 8.0, 4.0, SWAY),
+    Step("coast (sway)", 5.0, IDLE),
+    _pattern("sway starboard", 8.0, -4.0, SWAY),
+    Step("coast (sway back)", 5.0, IDLE),
+    _pattern("yaw left slow", 8.0, 0.8, YAW),
+    _pattern("yaw left", 8.0, 2.5, YAW),
+    Step("coast (yaw)", 5.0, IDLE),
+    _pattern("yaw right", 8.0, -2.0, YAW),
+    Step("coast (yaw back)", 5.0, IDLE),
+    Step("T1 alone", 6.0, (5.0, 0.0, 0.0, 0.0)),
+    Step("coast (T1)", 4.0, IDLE),
+    Step("T2 alone", 6.0, (0.0, 5.0, 0.0, 0.0)),
+    Step("coast (T2)", 4.0, IDLE),
+    Step("T3 alone", 6.0, (0.0, 0.0, 5.0, 0.0)),
+    Step("coast (T3)", 4.0, IDLE),
+    Step("T4 alone", 6.0, (0.0, 0.0, 0.0, 5.0)),
+    Step("coast (T4)", 4.0, IDLE),
+    Step("surge and turn", 8.0, (4.0, 4.0, 1.0, 1.0)),
+    Step("surge and sway", 8.0, (4.0, 1.0, 4.0, 1.0)),
+    *_random_staircase(21, 15, 2.0),
+    Step("stop", 5.0, IDLE),
+)
+
+
+def sequence_duration(sequence: tuple[Step, ...] = IDENTIFICATION_SEQUENCE) -> float:
+    """Total time of a sequence (s)."""
+    return float(sum(s.duration for s in sequence))
+
+
+class ManoeuvrePlayer:
+    """The forces of a sequence at a time since its start (zero before and after)."""
+
+    def __init__(self, sequence: tuple[Step, ...] = IDENTIFICATION_SEQUENCE) -> None:
+        if not sequence:
+            raise ValueError("the manoeuvre sequence is empty")
+        for s in sequence:
+            if not (s.duration > 0.0 and len(s.forces) == 4):
+                raise ValueError(f"step {s.name!r}: duration must be > 0 s and forces 4 values")
+        self.sequence = sequence
+        self.ends = np.cumsum([s.duration for s in sequence])
+        self.duration = float(self.ends[-1])
+
+    def step_at(self, elapsed: float) -> Step | None:
+        """The step running ``elapsed`` s after the start, None outside the sequence."""
+        if not 0.0 <= elapsed < self.duration:
+            return None
+        return self.sequence[int(np.searchsorted(self.ends, elapsed, side="right"))]
+
+    def forces_at(self, elapsed: float) -> tuple[float, float, float, float]:
+        """Thruster forces (N) at ``elapsed`` s after the start."""
+        step = self.step_at(elapsed)
+        return step.forces if step is not None else IDLE
