@@ -23,6 +23,8 @@ Figures (errors of base_link against the ground truth at every IMU epoch):
                             outage of that length: the filter dead-reckons through it)
   predict_us, update_us     mean wall time per IMU sample (validation + predict + the 10 Hz
                             attitude update) and per GPS fix (conversion + gate + update)
+  ref_loop_s                machine reference: best of 3 timings of
+                            ``s = 0; for i in range(10_000_000): s += i`` in this run
 
   scripts/run.sh python scripts/bench_ekf.py [--duration 300]   (default: the whole mission)
 """
@@ -57,6 +59,18 @@ from usv_sim.simulation import Simulation  # noqa: E402
 MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
 LEVER_ARM = (0.25, -0.10)  # m, antenna in base_link: exercises the lever-arm model
 CONTROL_PERIOD_STEPS = 2  # follower at 50 Hz on the 100 Hz sim
+
+
+def ref_loop_s() -> float:
+    """Machine reference, s: best of three timings of a 10-million-step Python loop."""
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def reference_path() -> tuple[np.ndarray, LocalFrame, str]:
@@ -211,6 +225,7 @@ def main() -> int:
         "imu_msgs": n_imu,
         "gps_msgs": n_gps,
         "wall_s": round(wall, 1),
+        "ref_loop_s": round(ref_loop_s(), 3),
     }
     print(json.dumps(result))
     return 0
