@@ -62,7 +62,7 @@ def bad_messages(t: float):
     nan_imu.angular_velocity.z = math.nan
     zero_cov = imu_msg(t + 0.002)
     zero_cov.linear_acceleration_covariance = [0.0] * 9
-    old_imu = imu_msg(t - 5.0)
+    old_imu = imu_msg(t - 6.0)  # beyond max_age_s (5 s) behind the clock
     future_imu = imu_msg(t + 60.0)
     unknown = gps_msg(t + 0.003)
     unknown.status.status = 7
@@ -169,12 +169,14 @@ def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_no
         "not positive definite",
         "unknown NavSatStatus status 7",
         "latitude/longitude not finite",
+        "too old",  # the IMU sample 5 s behind the clock: stale, not "out of order"
     ):
         assert words in out, out  # fmt: skip
     # Throttled: twenty or more of each fault were sent; each kind is logged once per 5 s.
     # (4 s of driving, 20 s on a loaded machine at most: 1 to 4 lines of each kind.)
     assert 1 <= out.count("angular_velocity is not a finite") <= 4
     assert out.count("dropped: imu:") <= 16 and out.count("dropped: gps:") <= 12
+    assert "out of order" not in out
 
 
 def test_runs_on_sim_time(node_process, ros_node):

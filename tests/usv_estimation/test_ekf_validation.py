@@ -136,7 +136,10 @@ def test_stamp_guard():
     assert "repeated" in g.check(10.0, now=10.0)
     assert "out of order" in g.check(9.99, now=10.0)
     assert "future" in g.check(11.0, now=10.0)
-    assert "stale" in g.check(10.5, now=13.0)
+    assert "too old" in g.check(10.5, now=13.0)
+    # Stale and behind the last stamp: the age is what is wrong (a lagging source), say so.
+    late = g.check(5.0, now=13.0)
+    assert "too old" in late and "out of order" not in late
     assert g.check(10.5, now=None) is None  # no clock yet (sim time 0): order only
     assert g.last_stamp == 10.5
     assert "use_sim_time" in g.check(11.0, now=1.8e9)  # sim-stamped data, wall-clock node

@@ -214,17 +214,25 @@ class StampGuard:
         self.last_stamp: float | None = None
 
     def check(self, stamp: float, now: float | None) -> str | None:
-        """None and remember ``stamp`` if it is in order; else the reason (stamp not kept)."""
-        if self.last_stamp is not None and stamp <= self.last_stamp:
-            kind = "repeated" if stamp == self.last_stamp else "out of order"
-            return f"{self.name} stamp {stamp:.6f} {kind} (last {self.last_stamp:.6f})"
+        """None and remember ``stamp`` if it is in order; else the reason (stamp not kept).
+
+        Age is judged before order: a stale sample is usually also behind the last one, and
+        "too old" is what the operator needs to read (a lagging driver or clock), not "out of
+        order" (a reordering transport).
+        """
         if now is not None and now > 0.0:
             # Days apart: one side is on sim time and the other on wall time.
             hint = " (use_sim_time mismatch?)" if abs(stamp - now) > 1e5 else ""
             if stamp > now + self.max_future_s:
                 return f"{self.name} stamp {stamp:.6f} is {stamp - now:.3f} s in the future{hint}"
             if stamp < now - self.max_age_s:
-                return f"{self.name} stamp {stamp:.6f} is stale ({now - stamp:.3f} s old){hint}"
+                return (
+                    f"{self.name} stamp {stamp:.6f} too old: {now - stamp:.3f} s behind the "
+                    f"clock (max_age_s {self.max_age_s:g}){hint}"
+                )
+        if self.last_stamp is not None and stamp <= self.last_stamp:
+            kind = "repeated" if stamp == self.last_stamp else "out of order"
+            return f"{self.name} stamp {stamp:.6f} {kind} (last {self.last_stamp:.6f})"
         self.last_stamp = stamp
         return None
 
