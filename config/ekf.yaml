@@ -32,6 +32,7 @@ ekf:
     stale_imu_accel_psd: 0.5    # (m/s^2)^2/Hz, constant-velocity model when the IMU is silent
 
     # --- start ------------------------------------------------------------------------------------
+    init_position_sigma: 5.0        # m, added to the first fix: one fix cannot prove its claimed accuracy
     init_velocity_sigma: 0.5        # m/s
     init_accel_bias_sigma: 0.1      # m/s^2
     init_gyro_bias_sigma: 0.01      # rad/s

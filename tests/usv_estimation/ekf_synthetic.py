@@ -46,6 +46,8 @@ class Scenario:
     seed: int = 0
     outages: list[tuple[float, float]] = field(default_factory=list)
     jumps: list[tuple[float, float, tuple[float, float]]] = field(default_factory=list)
+    #: (start, end) s with no sample at all from either sensor (a stalled driver or bag).
+    silences: list[tuple[float, float]] = field(default_factory=list)
 
     def motion(self, t: np.ndarray):
         """Position, velocity, acceleration (map), yaw, yaw rate, yaw accel at times t."""
@@ -60,6 +62,35 @@ class Scenario:
         yaw = course + 0.2 * np.sin(crab_w * t)
         yaw_rate = course_rate + 0.2 * crab_w * np.cos(crab_w * t)
         return p, v, acc, yaw, yaw_rate
+
+
+@dataclass
+class Cruise(Scenario):
+    """Constant speed (m/s) on a circle of ``radius`` m (inf: a straight line), from the origin
+    heading ``course`` rad, the hull's yaw on the course; speed 0 is a boat at rest."""
+
+    speed: float = 0.3
+    radius: float = math.inf
+    course: float = 0.6
+
+    def motion(self, t: np.ndarray):
+        t = np.asarray(t, dtype=float)
+        k = 0.0 if math.isinf(self.radius) else 1.0 / self.radius  # curvature, 1/m
+        rate = self.speed * k
+        heading = self.course + rate * t
+        v = self.speed * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+        if k == 0.0:
+            p = v * t[:, None]
+        else:
+            p = np.stack(
+                [
+                    (np.sin(heading) - math.sin(self.course)) / k,
+                    (math.cos(self.course) - np.cos(heading)) / k,
+                ],
+                axis=-1,
+            )
+        acc = rate * np.stack([-v[:, 1], v[:, 0]], axis=-1)
+        return p, v, acc, heading, np.full_like(t, rate)
 
 
 def imu_samples(sc: Scenario, rng: np.random.Generator):
@@ -132,7 +163,7 @@ def stream(sc: Scenario):
     rng = np.random.default_rng(sc.seed)
     events = [("imu", s) for s in imu_samples(sc, rng)] + [("gps", s) for s in gps_samples(sc, rng)]
     events.sort(key=lambda e: e[1].stamp)
-    return events
+    return [e for e in events if not any(a <= e[1].stamp < b for a, b in sc.silences)]
 
 
 def truth_at(sc: Scenario, t: float):

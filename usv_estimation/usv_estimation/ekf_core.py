@@ -74,6 +74,12 @@ class EkfConfig:
     stale_imu_accel_psd: float = _doc(
         "acceleration density assumed while predicting without IMU, (m/s^2)^2/Hz", 0.5
     )
+    init_position_sigma: float = _doc(
+        "added to the first fix's own sigma at (re)initialisation, m: one fix cannot confirm "
+        "the accuracy it claims (a float solution or a multipath hit can be metres off while "
+        "reporting RTK), so the next fixes, not the gate, decide",
+        5.0,
+    )
     init_velocity_sigma: float = _doc("initial velocity sigma, m/s", 0.5)
     init_accel_bias_sigma: float = _doc("initial accelerometer bias sigma, m/s^2", 0.1)
     init_gyro_bias_sigma: float = _doc("initial gyro bias sigma, rad/s", 0.01)
@@ -134,6 +140,7 @@ class EkfConfig:
         positive = (
             "accel_noise_floor",
             "gyro_noise_floor",
+            "init_position_sigma",
             "init_velocity_sigma",
             "init_accel_bias_sigma",
             "init_gyro_bias_sigma",
@@ -371,6 +378,14 @@ class PlanarEkf:
         kf.P = 0.5 * (kf.P + kf.P.T)
         return True
 
+    def widen(self, indices: tuple[int, ...], cov: np.ndarray) -> None:
+        """Add the covariance ``cov`` (positive semi-definite, finite) to P's block at
+        ``indices`` (a doubt the filter had not modelled, as a possible offset o: o o^T)."""
+        cov = np.asarray(cov, dtype=float)
+        if np.isfinite(cov).all():
+            idx = np.asarray(indices)
+            self._kf.P[np.ix_(idx, idx)] += 0.5 * (cov + cov.T)
+
     def inflate(self, indices: tuple[int, ...], variances: np.ndarray) -> None:
         """Add ``variances`` to the diagonal of P at ``indices`` (re-anchoring on a measurement)."""
         for i, v in zip(indices, variances, strict=True):
@@ -383,10 +398,16 @@ class InnovationGate:
 
     A measurement with d^2 <= ``threshold`` is accepted. A rejected one starts (or extends) a run
     of rejections; a residual further than ``consistency`` from the run's mean starts a new run.
-    When a run has lasted ``reset_after_s`` (at least 3 measurements), its measurements agree
-    with each other and not with the filter: the filter is wrong (a long outage it drifted
-    through, a jump of the reference), so the gate says "re-anchor" and the caller inflates the
-    covariance and takes the measurement. A short multipath jump, or noise, never lasts that long.
+    While a run is open there are two explanations of the data: the filter is right and the run
+    is an outlier, or the filter is wrong by the run's offset. A later measurement inside the
+    gate is accepted only if it is closer (Mahalanobis, in its own innovation covariance) to the
+    filter than to the run: a filter whose covariance has merely grown while it was rejecting
+    the truth must not take the truth in small, velocity-corrupting steps, while a return to the
+    filter after a multipath jump clears the run at once. When a run has lasted
+    ``reset_after_s`` (at least 3 measurements), its measurements agree with each other and not
+    with the filter: the filter is wrong (a bad first fix, a long outage it drifted through, a
+    jump of the reference), so the gate says "re-anchor" and the caller inflates the covariance
+    and takes the measurement. A short multipath jump, or noise, never lasts that long.
     """
 
     ACCEPT = "accept"
@@ -401,15 +422,18 @@ class InnovationGate:
         self._run_sum: np.ndarray | None = None
         self._run_count = 0
 
-    def judge(self, t: float, residual: np.ndarray, d2: float) -> str:
-        """The verdict for a measurement at time ``t`` (s) with ``residual`` and ``d2``."""
-        if d2 <= self.threshold:
+    def judge(self, t: float, residual: np.ndarray, d2: float, S: np.ndarray | None = None) -> str:
+        """The verdict for a measurement at time ``t`` (s) with ``residual`` and ``d2``.
+
+        ``S`` is the innovation covariance behind ``d2`` (its units squared); without it the
+        distance to the run is ``d2`` scaled by the squared-length ratio (exact in 1-D).
+        """
+        r = np.asarray(residual, dtype=float).reshape(-1)
+        offset = self.offset
+        if d2 <= self.threshold and (offset is None or d2 <= self._distance2(r - offset, r, d2, S)):
             self.clear()
             return self.ACCEPT
-        r = np.asarray(residual, dtype=float)
-        if self._run_start is None or (
-            np.max(np.abs(r - self._run_sum / self._run_count)) > self.consistency
-        ):
+        if offset is None or np.max(np.abs(r - offset)) > self.consistency:
             self._run_start, self._run_sum, self._run_count = t, r.copy(), 1
             return self.REJECT
         self._run_sum += r
@@ -418,6 +442,22 @@ class InnovationGate:
             self.clear()
             return self.REANCHOR
         return self.REJECT
+
+    @staticmethod
+    def _distance2(v: np.ndarray, r: np.ndarray, d2: float, S: np.ndarray | None) -> float:
+        if S is not None:
+            S = np.asarray(S, dtype=float).reshape(len(v), len(v))
+            return float(v @ np.linalg.solve(S, v))
+        rr = float(r @ r)
+        return d2 * float(v @ v) / rr if rr > 0.0 else math.inf
+
+    @property
+    def offset(self) -> np.ndarray | None:
+        """Mean residual of the current run of rejections (the filter's possible error), or
+        None when no run is open."""
+        if self._run_start is None:
+            return None
+        return self._run_sum / self._run_count
 
     @property
     def rejecting_since(self) -> float | None:

@@ -11,13 +11,17 @@ Rules (all times are the samples' stamps, s):
   fixes older than the filter time by more than ``max_gps_lag_s``.
 * Initialise on the first fix with an IMU sample at most ``imu_timeout_s`` old: yaw from the
   IMU attitude (or unknown, sigma ``unknown_yaw_sigma``, if it gives none), position = fix minus
-  the rotated lever arm. Until then samples are ``waiting``.
+  the rotated lever arm, its covariance the fix's plus ``init_position_sigma``^2 (a single fix
+  cannot show that it is as good as it claims; the next fixes decide). Until then samples are
+  ``waiting``.
 * Predict to every IMU stamp (inputs averaged over the interval: trapezoidal), and to a fix's
   stamp with the last IMU input held; without IMU for ``imu_timeout_s``, predict at constant
   velocity with ``stale_imu_accel_psd``.
 * Attitude yaw update at most every ``attitude_period_s``. GPS update on every fix with a fix.
   Both pass an :class:`~usv_estimation.ekf_core.InnovationGate` (``gated``; ``reanchored``
   after a consistent run of ``gate_reset_s``). NO_FIX fixes are ``no_fix``: prediction only.
+  While a run of gated fixes is open, the reported covariance covers it: the filter is either
+  right or off by the run's offset, and the odometry says so.
 * The measurement noise of a fix is its covariance, floored by what its status can deliver
   (usv_common.gnss): a plain fix cannot claim RTK accuracy.
 * A clock that jumps back by more than 1 s (a restarted simulation or log) resets the filter;
@@ -275,6 +279,8 @@ class Estimator:
         self._tilt = TiltSmoother(c.tilt_smoothing_s)
         self._imu_period = 0.01  # s, running estimate of the IMU sample interval
         self._last_attitude_update = -math.inf
+        self._gated_R = np.zeros((2, 2))  # m^2, noise of the last gated fix
+        self._gated_yaw_var = 0.0  # rad^2, of the last gated attitude yaw
         self.last_gps_time: float | None = None  # stamp of the last fix used, s
 
     @property
@@ -351,6 +357,7 @@ class Estimator:
         y, H, d2 = self.ekf.attitude_innovation(inp.yaw, inp.yaw_var)
         verdict = self._att_gate.judge(inp.stamp, y, d2)
         if verdict == InnovationGate.REJECT:
+            self._gated_yaw_var = inp.yaw_var
             return Outcome("gated", f"imu: attitude yaw residual {y[0]:.3f} rad, d2 {d2:.1f}")
         if verdict == InnovationGate.REANCHOR:
             self.ekf.inflate((YAW, BATT), np.array([y[0] ** 2, y[0] ** 2]))
@@ -394,13 +401,25 @@ class Estimator:
             lag = self.time - sample.stamp
             if lag > self.config.max_gps_lag_s:
                 return self._count(
-                    Outcome("invalid", f"gps: fix {lag:.3f} s older than the filter time")
+                    Outcome(
+                        "invalid",
+                        f"gps: fix too old: {lag:.3f} s older than the filter time "
+                        f"(max_gps_lag_s {self.config.max_gps_lag_s:g})",
+                    )
                 )
         roll, pitch = (imu.roll, imu.pitch) if imu_fresh else (0.0, 0.0)
         lever = level_lever_arm(self.config.gps_lever_arm, roll, pitch)
-        y, H, _S, d2 = self.ekf.antenna_innovation(z, R, lever, lag)
-        verdict = self._gps_gate.judge(sample.stamp, y, d2)
+        y, H, S, d2 = self.ekf.antenna_innovation(z, R, lever, lag)
+        conflict = self._gps_gate.offset
+        verdict = self._gps_gate.judge(sample.stamp, y, d2, S)
+        if verdict == InnovationGate.ACCEPT and conflict is not None:
+            # The fix ends a run of gated ones. Either they were outliers or the filter has
+            # drifted to meet them; it cannot tell which, so it takes this fix with the doubt
+            # it reports (the run's offset): the residual moves the position, and is not read
+            # as a velocity or bias error that the filter's own covariance never allowed for.
+            self.ekf.widen(POSITION, np.outer(conflict, conflict))
         if verdict == InnovationGate.REJECT:
+            self._gated_R = R
             return self._count(
                 Outcome("gated", f"gps: fix {float(np.hypot(*y)):.2f} m off, d2 {d2:.1f}")
             )
@@ -425,7 +444,8 @@ class Estimator:
         cy, sy = math.cos(yaw), math.sin(yaw)
         position = z - np.array([cy * lx - sy * ly, sy * lx + cy * ly])
         j = np.array([-sy * lx - cy * ly, cy * lx - sy * ly])  # d(antenna offset)/d(yaw)
-        self.ekf.initialize(position, R + yaw_var * np.outer(j, j), yaw, yaw_var)
+        cov = R + yaw_var * np.outer(j, j) + c.init_position_sigma**2 * np.eye(2)
+        self.ekf.initialize(position, cov, yaw, yaw_var)
         if imu.yaw is not None:
             # yaw = z_att - b_att: the two are anti-correlated at the start.
             P = self.ekf.P
@@ -458,6 +478,7 @@ class Estimator:
             for b, j in zip((0, 1, 5), idx, strict=True):
                 pose[a, b] = P[i, j]
         pose[2, 2], pose[3, 3], pose[4, 4] = heave, roll_var, pitch_var
+        self._add_conflict(pose)
 
         # Twist in base_link: v_b = R(yaw)^T v, so it depends on yaw as well as on v.
         J = np.zeros((3, DIM_X))
@@ -483,6 +504,20 @@ class Estimator:
             twist_covariance=twist.ravel(),
             velocity_map=(vx, vy),
         )
+
+    def _add_conflict(self, pose: np.ndarray) -> None:
+        """Widen the pose covariance (6x6, in place) by the open runs of gated measurements.
+
+        Until a run ends (the filter was right) or re-anchors (it was wrong), both are possible:
+        the second moment about the estimate of "here" or "off by the run's offset, within that
+        measurement's noise" is at most P + o o^T + R, which covers either outcome.
+        """
+        offset = self._gps_gate.offset
+        if offset is not None:
+            pose[0:2, 0:2] += np.outer(offset, offset) + self._gated_R
+        offset = self._att_gate.offset
+        if offset is not None:
+            pose[5, 5] += float(offset[0]) ** 2 + self._gated_yaw_var
 
     @property
     def biases(self) -> dict[str, float]:
