@@ -21,6 +21,7 @@ import math
 import ekf_synthetic as syn
 import numpy as np
 import pytest
+
 from usv_estimation.ekf_core import EkfConfig, InnovationGate
 from usv_estimation.estimator import Estimator
 
