@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Closed-loop missions, every node its own process over DDS: one JSON line per mission.
+"""Closed-loop missions as scripts/mission.sh runs them: one JSON line per mission.
 
     scripts/run.sh python scripts/bench_mission.py [MISSION ...] [--rtf N] [--gains sim|experiment]
                                                    [--wind SPEED_MPS FROM_DEG]
+                                                   [--processes one|per-node]
 
 Default mission: the bundled thesis lake (what scripts/mission.sh runs). Keys: mission,
 completed, returned_home, rmse_m, max_cte_m, swept_fraction, sim_time_s, wall_time_s, rtf
@@ -66,6 +67,12 @@ def main() -> int:
     parser.add_argument("--rtf", type=float, default=20.0, help="pacing factor (as mission.sh)")
     parser.add_argument("--gains", default="default", help="default|sim|experiment")
     parser.add_argument("--wind", nargs=2, type=float)
+    parser.add_argument(
+        "--processes",
+        choices=(mission_runner.ONE_PROCESS, mission_runner.PER_NODE),
+        default=mission_runner.ONE_PROCESS,
+        help="the stack in one process (mission.sh's default) or one process per node",
+    )
     args = parser.parse_args()
     failures = 0
     for mission in args.missions:
@@ -79,6 +86,8 @@ def main() -> int:
             str(args.rtf),
             "--gains",
             args.gains,
+            "--processes",
+            args.processes,
             "--quiet",
         ]
         if args.wind:
@@ -94,6 +103,7 @@ def main() -> int:
             "ref_loop_s": ref,
             "ref_loop_end_s": ref_end,
             "requested_rtf": args.rtf,
+            "processes": args.processes,
             "gains": args.gains,
             "wind": args.wind,
             "run": str(out),

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The main job: a simulated cleaning mission on the bundled lake, every node its own process.
+# The main job: a simulated cleaning mission on the bundled lake (the stack's nodes in one
+# process over DDS; --processes per-node: each its own process, as on the boat).
 #   scripts/mission.sh [--mission FILE] [--out DIR] [--rtf N] [--gains sim|experiment]
-#                      [--wind SPEED_MPS DIRECTION_DEG]
+#                      [--wind SPEED_MPS DIRECTION_DEG] [--processes one|per-node]
 # Sets the project up first if needed. Exit code 0 only when the mission completed.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

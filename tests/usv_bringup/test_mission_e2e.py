@@ -1,5 +1,6 @@
 """End to end: the main command (scripts/mission.sh) flies a short mission on a small pond,
-every node its own process over DDS; and a node killed mid-mission leaves the boat safe.
+the stack's nodes composed in one process over DDS (its default); and, every node its own
+process as on the boat, a node killed mid-mission leaves the boat safe.
 """
 
 import json
@@ -120,7 +121,7 @@ def read_frames(path: pathlib.Path) -> list[dict]:
 @pytest.mark.parametrize("victim", ["path_follower", "thrust_allocator"])
 def test_killing_a_node_mid_mission_brings_thrust_to_neutral(tmp_path, victim):
     out = tmp_path / "run"
-    proc = start_mission(out)
+    proc = start_mission(out, "--processes", "per-node")
     lines = []
     try:
         for line in proc.stdout:  # wait until the boat is under way

@@ -1,16 +1,19 @@
-"""The closed loop, headless: a whole cleaning mission in the simulator, every node its own process.
+"""The closed loop, headless: a whole cleaning mission in the simulator.
 
 ``scripts/mission.sh`` runs this module. It starts the Teensy stand-in and the nodes of
-``usv_bringup.stack`` (recorder, simulator, ekf, allocator, bridge, follower, planner) exactly as
-``ros2 run`` would, watches ``follower/status`` and ``sim/ground_truth`` over DDS while it prints
-progress, stops every process cleanly when the boat is home (or on a failure or Ctrl-C), and
-evaluates the recorded mcap into a run folder::
+``usv_bringup.stack`` (recorder, simulator, ekf, allocator, bridge, follower, planner), by
+default composed in one ``stack_host`` process on one executor (``--processes one``: real DDS
+topics between them, a fraction of the CPU of eight processes), or each its own process exactly
+as ``ros2 run`` would start it (``--processes per-node``, the boat's layout). It watches
+``follower/status`` and ``sim/ground_truth`` over DDS while it prints progress, stops every
+process cleanly when the boat is home (or on a failure or Ctrl-C), and evaluates the recorded
+mcap into a run folder::
 
     RUN/bag/            the mcap log (rosbag2 layout)
     RUN/plan/           plan.geojson, plan.json, plan.png (the planner's own outputs)
     RUN/summary.json    completed, returned_home, rmse_m, max_cte_m, swept_fraction, sim_time_s,
                         wall_time_s, rtf, ... ; plus the evaluation's plots (PNG)
-    RUN/logs/           one log per process
+    RUN/logs/           one log per process (stack.yaml: the composed nodes' ROS arguments)
 
 Exit code 0 only when the mission completed.
 """
@@ -29,11 +32,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import yaml
 
-from usv_bringup.launcher import NodeProcess
-from usv_bringup.stack import GAIN_SETS, StackOptions, stack_nodes, teensy_standin
+from usv_bringup.launcher import NodeProcess, ros_arguments
+from usv_bringup.stack import GAIN_SETS, NodeSpec, StackOptions, stack_nodes, teensy_standin
 from usv_common import topics
 
+ONE_PROCESS, PER_NODE = "one", "per-node"  # --processes
 HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
 HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
 FAILSAFE_GRACE_S = 2.0  # wall s the survivors keep running after a node died, so that the
@@ -57,7 +62,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     root = pathlib.Path(os.environ.get("USV_ROOT", pathlib.Path.cwd()))
     parser = argparse.ArgumentParser(
         prog="mission.sh",
-        description="Run a simulated cleaning mission, every node its own process.",
+        description="Run a simulated cleaning mission.",
     )
     parser.add_argument(
         "--mission",
@@ -105,6 +110,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         type=float,
         default=0.0,
         help="wall-clock limit, s (default: from the planned length and the factor)",
+    )
+    parser.add_argument(
+        "--processes",
+        choices=(ONE_PROCESS, PER_NODE),
+        default=ONE_PROCESS,
+        help="'one': the stack's nodes composed in one process on one executor "
+        "(usv_bringup stack_host, real DDS topics between them; the default: a fifth of the "
+        "CPU); 'per-node': every node its own process, as ros2 run / launch start them on the "
+        "boat",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
@@ -246,7 +260,9 @@ class MissionRun:
             raise RuntimeError(
                 f"the Teensy stand-in did not create {device}:\n{standin.output()[-1500:]}"
             )
-        for spec in stack_nodes(options):
+        if self.args.processes == ONE_PROCESS:
+            self.processes.append(self._host(stack_nodes(options), logs))
+        for spec in stack_nodes(options) if self.args.processes == PER_NODE else ():
             self.processes.append(
                 NodeProcess(
                     spec.package,
@@ -260,6 +276,29 @@ class MissionRun:
             )
         self.log(
             f"started {len(self.processes)} processes: " + ", ".join(p.name for p in self.processes)
+        )
+
+    @staticmethod
+    def _host(specs: list[NodeSpec], logs: pathlib.Path) -> NodeProcess:
+        """The stack's nodes in one ``stack_host`` process, each with the ROS arguments its own
+        process would have (the spec, ``logs/stack.yaml``, is the record of them)."""
+        nodes = [
+            {
+                "package": s.package,
+                "executable": s.executable,
+                "ros_args": ros_arguments(s.params, s.params_files, s.remaps, s.name, logs, s.name),
+            }
+            for s in specs
+        ]
+        spec_path = logs / "stack.yaml"
+        spec_path.write_text(yaml.safe_dump({"nodes": nodes}, sort_keys=False))
+        return NodeProcess(
+            "usv_bringup",
+            "stack_host",
+            args=[str(spec_path)],
+            name="stack",
+            log_dir=logs,
+            ros_args=False,
         )
 
     def dead(self) -> list[str]:

@@ -51,8 +51,9 @@ class AllocatorConfig:
 
 
 class ThrustAllocatorNode(Node):
-    def __init__(self) -> None:
-        super().__init__("thrust_allocator")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("thrust_allocator", **node_options)
         self.cfg = declare_config(self, AllocatorConfig)
         self.allocator = ThrustAllocator(DEFAULT_VEHICLE)
         self.last_valid: float | None = None

@@ -120,8 +120,9 @@ def _is_map(frame_id: str) -> bool:
 
 
 class PathFollowerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("path_follower")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("path_follower", **node_options)
         self.cfg = declare_config(self, FollowerNodeConfig)
         self.follower: PathFollower | None = None
         self.segment_starts: list[int] = []

@@ -108,8 +108,9 @@ def _diagonal(stddev: list[float]) -> list[float]:
 
 
 class PixhawkImu(Node):
-    def __init__(self) -> None:
-        super().__init__("pixhawk_imu")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("pixhawk_imu", **node_options)
         self.cfg = declare_config(self, ImuConfig)
         self.codec_rx = MavlinkCodec(self.cfg.system_id, self.cfg.component_id)
         self.codec_tx = MavlinkCodec(self.cfg.system_id, self.cfg.component_id)

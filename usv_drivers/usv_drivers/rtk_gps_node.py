@@ -100,8 +100,9 @@ def fix_message(gga: Gga) -> NavSatFix:
 
 
 class RtkGps(Node):
-    def __init__(self) -> None:
-        super().__init__("rtk_gps")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("rtk_gps", **node_options)
         self.cfg = declare_config(self, GpsConfig)
         self.stream = NmeaStream()
         self._lock = threading.Lock()

@@ -143,8 +143,9 @@ class CurveConfig:
 
 
 class TeensyBridge(Node):
-    def __init__(self) -> None:
-        super().__init__("teensy_bridge")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("teensy_bridge", **node_options)
         self.cfg = declare_config(self, BridgeConfig)
         curves = [
             declare_config(self, CurveConfig, prefix=f"thruster_{i + 1}.").curve

@@ -143,8 +143,9 @@ def mission_frame(path: str) -> LocalFrame:
 class EkfNode(Node):
     """Thin shell around :class:`Estimator` (see module docstring)."""
 
-    def __init__(self) -> None:
-        super().__init__("ekf")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("ekf", **node_options)
         self.cfg = declare_config(self, EkfNodeConfig)
         self.ekf_cfg = declare_config(self, EkfConfig)
         if self.cfg.mission_file:

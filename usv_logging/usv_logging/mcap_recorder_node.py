@@ -94,8 +94,9 @@ class RecorderConfig:
 
 
 class McapRecorder(Node):
-    def __init__(self) -> None:
-        super().__init__("mcap_recorder")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("mcap_recorder", **node_options)
         self.cfg = declare_config(self, RecorderConfig)
         out = self.cfg.output or datetime.now(UTC).strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         options = WriterOptions(

@@ -70,8 +70,9 @@ class ReplayConfig:
 
 
 class McapReplay(Node):
-    def __init__(self) -> None:
-        super().__init__("mcap_replay")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("mcap_replay", **node_options)
         cfg = declare_config(self, ReplayConfig)
         self.cfg = cfg
         try:

@@ -124,8 +124,9 @@ def summary(plan: Plan) -> str:
 
 
 class CoveragePlannerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("coverage_planner")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("coverage_planner", **node_options)
         self.config = declare_config(self, PlannerConfig)
         self.plan_pub = self.create_publisher(CoveragePlan, topics.COVERAGE_PLAN, qos.LATCHED)
         self.path_pub = self.create_publisher(Path, topics.COVERAGE_PATH, qos.LATCHED)

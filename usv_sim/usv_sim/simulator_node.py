@@ -188,8 +188,9 @@ def _set_stamp(stamp: Time, time_ns: int) -> None:
 class SimulatorNode(Node):
     """Thin shell around usv_sim.simulation.Simulation."""
 
-    def __init__(self) -> None:
-        super().__init__("simulator")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("simulator", **node_options)
         self.cfg = cfg = declare_config(self, SimulatorConfig)
         env = declare_config(self, EnvironmentConfig, "environment.")
         imu_cfg = declare_config(self, ImuConfig, "imu.")

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -44,18 +44,25 @@ def make_executor(context: rclpy.context.Context | None = None) -> Executor:
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Run the node ``factory()`` until shutdown; return the process exit code."""
+    return run_nodes([factory], args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None) -> int:
+    """Run the nodes ``factory()`` of ``factories`` on one executor (built in order, shut down
+    in reverse order) until shutdown; return the process exit code (2: bad configuration)."""
     try:
         rclpy.init(args=args)
     except Exception as exc:  # RCLError: unreadable --params-file, malformed --ros-args
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"[FATAL] cannot start: {first}", file=sys.stderr)
         return 2
-    node: Node | None = None
+    nodes: list[Node] = []
     code = 0
     try:
         executor = make_executor()
-        node = factory()
-        executor.add_node(node)
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
         # spin_once in a loop, not spin(): the EventsExecutor's spin() stays in C++ and never
         # lets Python run the SIGINT handler; each return here does.
         while rclpy.ok():
@@ -72,7 +79,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         if rclpy.ok() and "Unable to convert call argument" not in str(exc):
             raise
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             hook = getattr(node, "on_shutdown", None)
             if callable(hook):
                 hook()
@@ -87,4 +94,5 @@ def main_for(factory: Callable[[], Node]) -> Callable[[list[str] | None], None]:
     def main(args: list[str] | None = None) -> None:
         sys.exit(run_node(factory, args))
 
+    main.node_factory = factory  # type: ignore[attr-defined]  # for usv_bringup.stack_host
     return main
