@@ -41,6 +41,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import bench_control as bc  # noqa: E402
+
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel  # noqa: E402
 from usv_planner.api import plan_mission_file, swept_fraction  # noqa: E402
 from usv_sim.plant import draw_plant  # noqa: E402
