@@ -1,5 +1,7 @@
-# Shipped defaults of the control nodes (the project's tuning; the thesis' two sets are in
-# gains_sim.yaml and gains_experiment.yaml). Measured with scripts/bench_control.py.
+# path_follower (usv_control): the shipped tuning, equal to the node's defaults
+# (usv_control.gains.FollowerGains, FollowerNodeConfig; tests/usv_bringup/test_params_files.py
+# keeps them equal). The thesis' two gain sets are gains_sim.yaml and gains_experiment.yaml,
+# layered on top of this file. Measured with scripts/bench_control.py.
 #   path_follower --ros-args --params-file config/follower.yaml
 # Units: eta m/s, k_f 1/m, k_p N/(m/s), k_i N/m, k_d N/(m/s^2), k_p_psi N m/rad,
 # k_i_psi N m/(rad s), k_d_psi N m s/rad.
@@ -29,7 +31,3 @@
     search_back: 0.5           # m of arc behind the progress
     search_ahead: 1.0          # m of arc ahead (below the 2 m lane spacing)
 
-/**/thrust_allocator:
-  ros__parameters:
-    wrench_timeout: 0.5        # s without a valid cmd_wrench -> zero thrust
-    watchdog_hz: 10.0

@@ -1,8 +1,9 @@
 # Path follower with the thesis' EXPERIMENT gains (Table 5.1b; SPEC section 2).
 # Use: path_follower --ros-args --params-file config/gains_experiment.yaml
 # Gains of eq. 3.3-3.10: eta m/s, k_f 1/m, k_p N/(m/s), k_i N/m, k_d N/(m/s^2),
-# k_p_psi N m/rad, k_i_psi N m/(rad s), k_d_psi N m s/rad. The path shaping below (corner
-# rounding and speed schedule) is the project's and the same in every gain file.
+# k_p_psi N m/rad, k_i_psi N m/(rad s), k_d_psi N m s/rad. Everything else (path shaping,
+# speed schedule, rates) is the shipped tuning (config/follower.yaml, the node's defaults).
+# This file is the one copy of the set: stack, tests and benches read it from here.
 /**/path_follower:
   ros__parameters:
     eta: 0.5
@@ -14,8 +15,3 @@
     k_i_psi: 0.0
     k_d_psi: 1.2
     drag_feedforward: 0.0      # the thesis controller has no drag feedforward
-    corner_radius: 0.25        # m; the rounded path passes within r tan(phi/4) <= r of each corner
-    lateral_accel: 0.3         # m/s^2 on the corner arcs
-    longitudinal_accel: 0.3    # m/s^2 along the path
-    end_speed: 0.1             # m/s
-    arrival_radius: 0.3        # m

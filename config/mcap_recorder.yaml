@@ -1,5 +1,5 @@
-# mcap_recorder (usv_drivers): documented defaults.
-#   ros2 run usv_drivers mcap_recorder --ros-args --params-file config/mcap_recorder.yaml \
+# mcap_recorder (usv_logging): documented defaults, equal to the node's (RecorderConfig).
+#   ros2 run usv_logging mcap_recorder --ros-args --params-file config/mcap_recorder.yaml \
 #       -p output:=runs/lake_2026_06_01
 # The bag is a rosbag2 directory (NAME/NAME_0.mcap, ..., metadata.yaml), readable by
 # `ros2 bag info/play`, Foxglove, rosbags and the mcap tools. Units: bytes, seconds.

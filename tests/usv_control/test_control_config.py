@@ -1,51 +1,29 @@
-"""Parameter files of the control nodes: the thesis' gain sets, and the shipped defaults load."""
+"""Parameter files of the control nodes load as valid configs; the defaults are the shipped
+tuning, not the thesis controller (tests/usv_bringup/test_params_files.py checks every value)."""
 
 from __future__ import annotations
 
 import dataclasses
 
 import pytest
-import yaml
 
-from support.nodes import CONFIG
+from support.params import file_params, thesis_gains
 from usv_control.follower_node import FollowerNodeConfig
-from usv_control.gains import THESIS_EXPERIMENT, THESIS_SIMULATION
-
-TABLE_5_1 = ("eta", "k_f", "k_p", "k_i", "k_d", "k_p_psi", "k_i_psi", "k_d_psi")
-
-
-def params(name: str, node: str) -> dict:
-    doc = yaml.safe_load((CONFIG / name).read_text())
-    return doc[f"/**/{node}"]["ros__parameters"]
-
-
-@pytest.mark.parametrize(
-    "name,expected",
-    [
-        ("gains_sim.yaml", {"eta": 0.5, "k_f": 8.0, "k_p": 20, "k_i": 0, "k_d": 0,
-                            "k_p_psi": 5.0, "k_i_psi": 0, "k_d_psi": 0}),
-        ("gains_experiment.yaml", {"eta": 0.5, "k_f": 4.0, "k_p": 20, "k_i": 1.0, "k_d": 0,
-                                   "k_p_psi": 2.0, "k_i_psi": 0, "k_d_psi": 1.2}),
-    ],
-)  # fmt: skip
-def test_gain_files_hold_the_thesis_table(name, expected):
-    p = params(name, "path_follower")
-    assert {k: p[k] for k in TABLE_5_1} == expected
-    core = THESIS_SIMULATION if "sim" in name else THESIS_EXPERIMENT
-    assert {k: getattr(core, k) for k in TABLE_5_1} == expected
+from usv_control.gains import FollowerGains
 
 
 @pytest.mark.parametrize("name", ["gains_sim.yaml", "gains_experiment.yaml", "follower.yaml"])
 def test_every_parameter_file_is_a_valid_follower_config(name):
-    p = params(name, "path_follower")
+    p = file_params(name, "path_follower")
     known = {f.name for f in dataclasses.fields(FollowerNodeConfig)}
     assert set(p) <= known, f"unknown parameters: {set(p) - known}"
     FollowerNodeConfig(**p)  # validates
 
 
-def test_allocator_section_of_the_shipped_defaults():
-    from usv_control.allocator_node import AllocatorConfig
-
-    p = params("follower.yaml", "thrust_allocator")
-    assert set(p) <= {f.name for f in dataclasses.fields(AllocatorConfig)}
-    AllocatorConfig(**p)
+def test_defaults_are_the_shipped_tuning_not_the_thesis_controller():
+    shipped = FollowerGains()
+    thesis = thesis_gains("sim")
+    # The shipped tuning adds an integral term, yaw damping and the hull-drag feedforward.
+    assert shipped.k_i > 0.0 and shipped.k_d_psi > 0.0 and shipped.drag_feedforward == 1.0
+    assert thesis.k_i == 0.0 and thesis.k_d_psi == 0.0 and thesis.drag_feedforward == 0.0
+    assert (thesis.eta, thesis.k_f, thesis.k_p) == (shipped.eta, shipped.k_f, shipped.k_p)

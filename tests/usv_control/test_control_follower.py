@@ -9,10 +9,14 @@ import numpy as np
 import pytest
 from control_plant import HullPlant, lawnmower, run_closed_loop
 
+from support.params import thesis_gains
 from usv_control.allocation import ThrustAllocator
 from usv_control.follower import FollowerState, PathFollower, predict_pose
-from usv_control.gains import THESIS_EXPERIMENT, THESIS_SIMULATION, FollowerGains
+from usv_control.gains import FollowerGains
 from usv_control.path import polyline_cross_track
+
+THESIS_SIMULATION = thesis_gains("sim")  # Table 5.1a
+THESIS_EXPERIMENT = thesis_gains("experiment")  # Table 5.1b
 
 
 @pytest.mark.parametrize(

@@ -1,7 +1,10 @@
 """Gains and tuning of the path follower, in one dataclass (also the node's parameters).
 
-Defaults are the thesis' simulation set (Table 5.1a). config/gains_sim.yaml and
-config/gains_experiment.yaml hold both thesis sets; config/follower.yaml the project's default.
+Defaults are the shipped tuning, the values of config/follower.yaml (a test keeps the two
+equal): the thesis' simulation gains (Table 5.1a) with an integral term, yaw damping and the
+hull-drag feedforward. The thesis' two sets are written once, as the parameter files that
+layer them over these defaults: config/gains_sim.yaml (Table 5.1a) and
+config/gains_experiment.yaml (Table 5.1b).
 """
 
 from __future__ import annotations
@@ -29,7 +32,10 @@ class FollowerGains:
     k_p: float = field(
         default=20.0, metadata=_doc("proportional gain on the velocity error, N/(m/s)")
     )
-    k_i: float = field(default=0.0, metadata=_doc("integral gain on the velocity error, N/m"))
+    k_i: float = field(
+        default=2.0,
+        metadata=_doc("integral gain on the velocity error (removes wind's offset), N/m"),
+    )
     k_d: float = field(
         default=0.0, metadata=_doc("derivative gain on the velocity error, N/(m/s^2)")
     )
@@ -37,11 +43,12 @@ class FollowerGains:
     k_p_psi: float = field(default=5.0, metadata=_doc("proportional yaw gain, N m/rad"))
     k_i_psi: float = field(default=0.0, metadata=_doc("integral yaw gain, N m/(rad s)"))
     k_d_psi: float = field(
-        default=0.0, metadata=_doc("derivative yaw gain on (dpsi_d/dt - r), N m s/rad")
+        default=1.0,
+        metadata=_doc("derivative yaw gain on (dpsi_d/dt - r), N m s/rad (damps the yaw loop)"),
     )
     # Feedforward
     drag_feedforward: float = field(
-        default=0.0,
+        default=1.0,
         metadata=_doc(
             "fraction (0..1) of the vehicle model's hull drag at the desired velocity "
             "added as feedforward (0 = thesis controller)"
@@ -142,9 +149,3 @@ class FollowerGains:
             raise ValueError(f"min_speed ({self.min_speed}) must not exceed eta ({self.eta})")
         if self.end_speed > self.eta:
             raise ValueError(f"end_speed ({self.end_speed}) must not exceed eta ({self.eta})")
-
-
-#: Thesis Table 5.1a (simulation).
-THESIS_SIMULATION = FollowerGains()
-#: Thesis Table 5.1b (experiment on the lake).
-THESIS_EXPERIMENT = FollowerGains(k_f=4.0, k_i=1.0, k_p_psi=2.0, k_d_psi=1.2)
