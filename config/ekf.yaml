@@ -5,9 +5,9 @@
 ekf:
   ros__parameters:
     # --- map frame and output ----------------------------------------------------------------
+    # where map is: one of mission_file or datum is required (the stack passes the mission)
     mission_file: ""            # GeoJSON mission: its usv.datum is the map origin (wins)
-    datum_lat: 37.459           # without a mission file: the thesis lake (as config/sim.yaml)
-    datum_lon: 126.952
+    datum: []                   # [lat, lon] deg WGS84, the map origin without a mission file
     publish_rate_hz: 25.0       # odometry/filtered on the stamp grid; the follower runs on each one
     fix_hold_s: 0.5             # a fix ahead of the IMU waits (<= 0.5 s) for the IMU to reach its stamp
     publish_tf: true            # map -> base_link, where tf2_ros is installed (the boat)

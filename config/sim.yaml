@@ -17,13 +17,12 @@ simulator:
     enable_gps: true            # gps/fix, 10 Hz (gps.rate_hz)
     publish_no_fix: true        # outages: publish STATUS_NO_FIX fixes (false: publish nothing)
     seed: 0                     # disturbance and sensor noise (same seed = same run)
-    # --- start pose: mission_file's home wins over x, y; its datum over datum_lat/lon -------
-    x: 0.0
+    # --- where map is, and the start pose: one of mission_file or datum is required --------
+    x: 0.0                      # m in map; a mission file's home wins over x, y
     y: 0.0
     yaw: 0.0
-    mission_file: ""            # e.g. config/missions/paper_lake.geojson
-    datum_lat: 37.459           # map datum (deg) without a mission file: the thesis lake
-    datum_lon: 126.952
+    mission_file: ""            # e.g. config/missions/paper_lake.geojson: its usv.datum is map
+    datum: []                   # [lat, lon] deg WGS84, the map origin without a mission file
     # --- thruster commands -------------------------------------------------------------------
     command_timeout: 0.5        # sim s without a valid command -> zero thrust
     max_command_age: 5.0        # reject stamps older (or newer) than this vs sim time, s: a
@@ -46,7 +45,7 @@ simulator:
       current_variation: [0.0, 0.0]   # slow sinusoidal swing amplitude (m/s)
       current_period: 300.0           # s
       wind_speed: 0.0                 # m/s; see sim_wind.yaml for the 5 m/s lake day
-      wind_direction: 0.0             # rad, direction the wind blows TOWARD (from +x CCW)
+      wind_from_deg: 0.0              # deg, compass direction the wind blows FROM (270 = west wind)
       disturbance_std: [0.4, 0.4, 0.05]    # N, N, N m
       disturbance_bound: [1.2, 1.2, 0.15]  # N, N, N m (3 sigma)
       disturbance_period: 0.2              # s

@@ -44,6 +44,7 @@ for pkg in ("usv_common", "usv_estimation", "usv_sim", "usv_control", "usv_plann
 
 from usv_common.frames import wrap_angle  # noqa: E402
 from usv_common.geodesy import LocalFrame  # noqa: E402
+from usv_common.mission_header import read_header  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
 from usv_estimation.ekf_core import EkfConfig  # noqa: E402
@@ -72,7 +73,7 @@ def reference_path() -> tuple[np.ndarray, LocalFrame, str]:
             y = 2.0 * k
             xs = (0.0, 40.0) if k % 2 == 0 else (40.0, 0.0)
             pts += [(xs[0], y), (xs[1], y)]
-        return np.array(pts), LocalFrame(37.459, 126.952), "lawnmower"
+        return np.array(pts), read_header(MISSION).frame, "lawnmower"
 
 
 def to_imu(s) -> ImuSample:

@@ -23,10 +23,10 @@ import sys
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-for pkg in ("usv_common", "usv_sim"):
+for pkg in ("usv_common", "usv_sim", "usv_bringup"):  # usv_bringup: the node launcher
     sys.path.insert(0, str(ROOT / pkg))
 
-from usv_common.geodesy import LocalFrame  # noqa: E402
+from usv_common.mission_header import read_header  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
 from usv_sim.environment import EnvironmentConfig  # noqa: E402
 from usv_sim.sensors import GpsConfig, GpsModel, ImuModel  # noqa: E402
@@ -40,6 +40,7 @@ LAKE_DAY = EnvironmentConfig(
     disturbance_period=0.5,
 )
 COMMAND = [6.0, 4.0, 5.0, 3.0]  # a turning, accelerating hull
+MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"  # its datum is the GPS's map
 
 
 def core_rtf(steps: int = 20000) -> float:
@@ -54,7 +55,7 @@ def core_with_sensors_rtf(steps: int = 10000) -> float:
     sim = Simulation(
         HullSimulator(environment=LAKE_DAY),
         ImuModel(),
-        GpsModel(GpsConfig(), LocalFrame(37.459, 126.952)),
+        GpsModel(GpsConfig(), read_header(MISSION).frame),
     )
     start = time.perf_counter()
     sim.advance(COMMAND, steps)
@@ -98,7 +99,11 @@ def node_rtf(factor: float, seconds: float) -> dict:
         "usv_sim",
         "simulator",
         params_files=[ROOT / "config" / "sim.yaml", ROOT / "config" / "sim_wind.yaml"],
-        params={"real_time_factor": float(factor), "wait_for_command_publisher": True},
+        params={
+            "mission_file": str(MISSION),
+            "real_time_factor": float(factor),
+            "wait_for_command_publisher": True,
+        },
         name=f"bench_simulator_{factor:g}",
     )
     try:

@@ -11,8 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
+from support.nodes import DATUM_PARAMS
+
 T0 = 1000.0  # s, sim time of the first sample (not 0: a zero stamp means "no stamp")
-DATUM = (37.459, 126.952)  # the thesis lake, the EKF's default datum
+DATUM = tuple(DATUM_PARAMS["datum"])  # the thesis lake (the EKF under test is given it)
 
 
 def stamp(header, t: float) -> None:

@@ -14,3 +14,16 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "install"
 CONFIG = ROOT / "config"
 MISSIONS = ROOT / "config" / "missions"
+PAPER_LAKE = MISSIONS / "paper_lake.geojson"
+
+
+def _paper_lake_datum() -> list[float]:
+    from usv_common.mission_header import read_header
+
+    frame = read_header(PAPER_LAKE).frame
+    return [frame.datum_lat, frame.datum_lon]
+
+
+#: ``datum`` parameter of a node (simulator, ekf) run without a mission file: the thesis lake's,
+#: read from its mission file (the one place the datum is written).
+DATUM_PARAMS = {"datum": _paper_lake_datum()}

@@ -18,7 +18,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 
-from support.nodes import CONFIG
+from support.nodes import CONFIG, DATUM_PARAMS
 from usv_common import topics
 from usv_common.ros.qos import COMMAND, LATCHED
 from usv_control.path import polyline_cross_track
@@ -31,6 +31,7 @@ POINTS = [(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)]
 
 def test_nodes_follow_a_path_faster_than_real_time(node_process, ros_node):
     sim_params = {
+        **DATUM_PARAMS,
         "real_time_factor": 10.0,
         "max_command_lead": 0.1,
         "enable_imu": False,

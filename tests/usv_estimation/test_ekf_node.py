@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 
+from support.nodes import DATUM_PARAMS
 from usv_common import topics
 from usv_common.frames import yaw_to_quaternion
 from usv_common.geodesy import LocalFrame
@@ -15,7 +16,7 @@ from usv_common.ros.qos import COMMAND, SENSOR
 
 pytestmark = pytest.mark.ros
 
-DATUM = LocalFrame(37.459, 126.952)
+DATUM = LocalFrame(*DATUM_PARAMS["datum"])
 BOAT_XY = (5.0, -3.0)  # m, base_link of a boat at rest
 BOAT_YAW = 0.7  # rad
 LEVER = (0.3, 0.1, 0.0)  # m, antenna in base_link
@@ -149,7 +150,9 @@ def odometry_faults(msg, t_min: float) -> list[str]:
 
 def test_odometry_from_imu_and_gps_and_bad_messages_dropped(node_process, ros_node):
     ekf = node_process(
-        "usv_estimation", "ekf", params={"gps_lever_arm": list(LEVER), "publish_rate_hz": 20.0}
+        "usv_estimation",
+        "ekf",
+        params={**DATUM_PARAMS, "gps_lever_arm": list(LEVER), "publish_rate_hz": 20.0},
     )
     assert ekf.wait_for_output("odometry at", timeout=20.0), ekf.output()
     received = collect_odometry(ros_node)
@@ -182,7 +185,9 @@ def test_runs_on_sim_time(node_process, ros_node):
     from rosgraph_msgs.msg import Clock
 
     ekf = node_process(
-        "usv_estimation", "ekf", params={"gps_lever_arm": list(LEVER), "use_sim_time": True}
+        "usv_estimation",
+        "ekf",
+        params={**DATUM_PARAMS, "gps_lever_arm": list(LEVER), "use_sim_time": True},
     )
     assert ekf.wait_for_output("odometry at", timeout=20.0), ekf.output()
     received = collect_odometry(ros_node)
@@ -197,25 +202,35 @@ def test_runs_on_sim_time(node_process, ros_node):
 
 
 def test_bad_parameter_is_one_line_error(node_process):
-    ekf = node_process("usv_estimation", "ekf", params={"gps_lever_arm": [0.1, 0.2]})
+    ekf = node_process(
+        "usv_estimation", "ekf", params={**DATUM_PARAMS, "gps_lever_arm": [0.1, 0.2]}
+    )
     ekf.proc.wait(20.0)
     out = ekf.output()
     assert ekf.stop() == 2
     assert "gps_lever_arm must be 3 finite numbers" in out and "Traceback" not in out
 
 
-def test_datum_from_mission_file(tmp_path):
-    from support.nodes import MISSIONS
+def test_datum_from_mission_file_or_parameter_and_none_built_in(tmp_path):
+    from support.nodes import PAPER_LAKE
     from usv_common.ros.params import ConfigError
-    from usv_estimation.ekf_node import mission_frame
+    from usv_estimation.ekf_node import map_frame
 
-    frame = mission_frame(str(MISSIONS / "paper_lake.geojson"))
-    assert (frame.datum_lat, frame.datum_lon) == (37.459, 126.952)
+    frame = map_frame(str(PAPER_LAKE), [])
+    assert [frame.datum_lat, frame.datum_lon] == DATUM_PARAMS["datum"]
+    assert map_frame(str(PAPER_LAKE), [1.0, 2.0]).datum_lat == frame.datum_lat  # the file wins
+    assert map_frame("", [45.0, 7.0]).datum_lon == 7.0
     bad = tmp_path / "broken.geojson"
     bad.write_text("{not json")
-    with pytest.raises(ConfigError) as err:
-        mission_frame(str(bad))
-    assert "mission_file" in str(err.value) and "\n" not in str(err.value)
+    for mission, datum, words in (
+        (str(bad), [], "parameter 'mission_file'"),
+        ("", [], "no map datum: set parameter 'mission_file'"),
+        ("", [45.0], "'datum' must be [lat, lon]"),
+        ("", [95.0, 7.0], "parameter 'datum'"),
+    ):
+        with pytest.raises(ConfigError) as err:
+            map_frame(mission, datum)
+        assert words in str(err.value) and "\n" not in str(err.value)
 
 
 def test_config_file_declares_exactly_the_node_parameters():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from support.mcap_testdata import T0, sensor_run, write_bag_rosbags
-from support.nodes import CONFIG
+from support.nodes import CONFIG, DATUM_PARAMS
 from usv_common.ros import qos
 
 pytestmark = pytest.mark.ros
@@ -38,7 +38,7 @@ def _start_ekf(node_process, ros_node):
         "usv_estimation",
         "ekf",
         params_files=[CONFIG / "ekf.yaml"],
-        params={"use_sim_time": True},
+        params={"use_sim_time": True, **DATUM_PARAMS},
     )
     assert ros_node.spin_until(
         lambda: (

@@ -7,6 +7,7 @@ import pytest
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
+from support.nodes import DATUM_PARAMS
 from usv_common import topics
 from usv_common.ros.qos import COMMAND
 from usv_msgs.msg import ThrusterCommand
@@ -24,6 +25,7 @@ def test_sim_time_waits_for_commands_then_runs_on_without_them(node_process, ros
         "usv_sim",
         "simulator",
         params={
+            **DATUM_PARAMS,
             "real_time_factor": 2.0,
             "max_command_lead": 0.1,
             "lead_wait_timeout": 2.0,
@@ -60,6 +62,7 @@ def test_sim_runs_in_real_time_until_the_first_estimate(node_process, ros_node):
         "usv_sim",
         "simulator",
         params={
+            **DATUM_PARAMS,
             "real_time_factor": 10.0,
             "max_command_lead": 0.1,
             "lead_wait_timeout": 0.5,

@@ -16,7 +16,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
 
-from support.nodes import CONFIG, MISSIONS
+from support.nodes import CONFIG, DATUM_PARAMS, MISSIONS
 from usv_common import topics
 from usv_common.frames import quaternion_to_yaw
 from usv_common.geodesy import LocalFrame
@@ -166,6 +166,7 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
         "simulator",
         params={
             **CALM,
+            **DATUM_PARAMS,
             "real_time_factor": 5.0,
             "enable_gps": False,
             "enable_imu": False,
@@ -265,6 +266,7 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
         "simulator",
         params={
             **CALM,
+            **DATUM_PARAMS,
             "real_time_factor": factor,
             "wait_for_command_publisher": True,
             "enable_gps": False,
@@ -325,6 +327,8 @@ def test_use_sim_time_nodes_behave_the_same_at_factor_1_and_10(node_process, ros
     [
         ({"gps.outages": [3.0]}, "outages"),
         ({"mission_file": "/nonexistent/lake.geojson"}, "mission_file"),
+        ({}, "no map datum: set parameter 'mission_file'"),  # no built-in datum
+        ({"datum": [37.0]}, "'datum' must be [lat, lon]"),
         ({"clock_hz": 30.0}, "clock"),
         ({"environment.wind_speed": "strong"}, "wind_speed"),
     ],

@@ -16,8 +16,8 @@ import pymap3d
 class LocalFrame:
     """A local ENU plane at ``(datum_lat, datum_lon)`` (degrees, WGS84).
 
-    >>> frame = LocalFrame(37.459, 126.952)
-    >>> x, y = frame.to_map(37.459, 126.952)
+    >>> frame = LocalFrame(45.0, 7.0)
+    >>> x, y = frame.to_map(45.0, 7.0)
     >>> abs(float(x)) < 1e-9 and abs(float(y)) < 1e-9
     True
     >>> lat, lon = frame.to_geodetic(100.0, -50.0)

@@ -4,8 +4,9 @@ lane spacing.
 A mission file is GeoJSON in WGS84 (format and rules in ``config/missions/README.md``). The
 planner validates the whole file (``usv_planner.mission``) and builds on :func:`parse_document`
 and :func:`header_of`; the nodes that need only where ``map`` is and where the boat starts (the
-EKF, the simulator, the mission runner) call :func:`read_header`. Every fault raises
-:class:`MissionFileError` with one line naming the file and the fault::
+EKF, the simulator, the mission runner) call :func:`read_header`, or :func:`map_origin` for a
+node's ``mission_file`` / ``datum`` parameters (the one rule of where ``map`` is). Every fault
+raises :class:`MissionFileError` with one line naming the file and the fault::
 
     lake.geojson: usv.lane_spacing_m must be a finite number > 0, got -1
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,3 +146,35 @@ def read_header(path: str | os.PathLike) -> MissionHeader:
     """The header of the mission file at ``path``; MissionFileError (one line) on any fault."""
     text, label = read_text(path)
     return header_of(parse_document(text, label), label)
+
+
+#: How a node is told where ``map`` is (the error when it is told nothing).
+DATUM_PARAMETERS = (
+    "set parameter 'mission_file' (a mission GeoJSON: its usv.datum) "
+    "or 'datum' ([lat, lon], deg WGS84)"
+)
+
+
+def map_origin(
+    mission_file: str, datum: Sequence[float]
+) -> tuple[LocalFrame, MissionHeader | None]:
+    """The ``map`` frame of a node from its ``mission_file`` and ``datum`` parameters.
+
+    The mission file's datum wins (and its header is returned, e.g. for the home); without a
+    file, ``datum`` = [lat, lon] (deg). There is no built-in datum: neither given is an error.
+    Raises ValueError (a MissionFileError for the file), one line naming the parameter.
+    """
+    if mission_file:
+        try:
+            header = read_header(mission_file)
+        except MissionFileError as exc:
+            raise MissionFileError(f"parameter 'mission_file': {exc}") from None
+        return header.frame, header
+    if len(datum) == 0:
+        raise ValueError(f"no map datum: {DATUM_PARAMETERS}")
+    if len(datum) != 2:
+        raise ValueError(f"parameter 'datum' must be [lat, lon] (deg), got {list(datum)}")
+    try:
+        return LocalFrame(float(datum[0]), float(datum[1])), None
+    except ValueError as exc:
+        raise ValueError(f"parameter 'datum': {exc}") from None

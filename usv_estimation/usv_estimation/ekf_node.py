@@ -30,7 +30,7 @@ from sensor_msgs.msg import Imu, NavSatFix
 
 from usv_common import frames, topics
 from usv_common.geodesy import LocalFrame
-from usv_common.mission_header import MissionFileError, read_header
+from usv_common.mission_header import map_origin
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
@@ -56,8 +56,6 @@ SENSOR_BURST = QoSProfile(
     reliability=SENSOR.reliability,
     durability=SENSOR.durability,
 )
-#: The datum of the thesis lake (config/missions/paper_lake.geojson), as the simulator defaults.
-THESIS_DATUM = (37.459, 126.952)
 
 
 @dataclass
@@ -67,8 +65,10 @@ class EkfNodeConfig:
     mission_file: str = field(
         default="", metadata={"doc": "GeoJSON mission whose usv.datum is the map origin (wins)"}
     )
-    datum_lat: float = field(default=THESIS_DATUM[0], metadata={"doc": "map datum latitude, deg"})
-    datum_lon: float = field(default=THESIS_DATUM[1], metadata={"doc": "map datum longitude, deg"})
+    datum: list[float] = field(
+        default_factory=list,
+        metadata={"doc": "map origin [lat, lon], deg, without a mission_file; [] = unset"},
+    )
     publish_rate_hz: float = field(default=25.0, metadata={"doc": "odometry rate, Hz (stamp grid)"})
     publish_tf: bool = field(
         default=True, metadata={"doc": "broadcast map -> base_link (when tf2_ros is installed)"}
@@ -132,12 +132,13 @@ def gps_sample(msg: NavSatFix) -> GpsSample:
     )
 
 
-def mission_frame(path: str) -> LocalFrame:
-    """The map frame of a mission file (its datum); ConfigError (one line) if it can't be read."""
+def map_frame(mission_file: str, datum: list[float]) -> LocalFrame:
+    """The map frame (usv_common.mission_header.map_origin); ConfigError (one line) if unset or
+    unreadable."""
     try:
-        return read_header(path).frame
-    except MissionFileError as exc:
-        raise ConfigError(f"parameter 'mission_file': {exc}") from None
+        return map_origin(mission_file, datum)[0]
+    except ValueError as exc:
+        raise ConfigError(f"ekf: {exc}") from None
 
 
 class EkfNode(Node):
@@ -147,13 +148,7 @@ class EkfNode(Node):
         super().__init__("ekf")
         self.cfg = declare_config(self, EkfNodeConfig)
         self.ekf_cfg = declare_config(self, EkfConfig)
-        if self.cfg.mission_file:
-            frame = mission_frame(self.cfg.mission_file)
-        else:
-            try:
-                frame = LocalFrame(self.cfg.datum_lat, self.cfg.datum_lon)
-            except ValueError as exc:
-                raise ConfigError(f"parameters 'datum_lat'/'datum_lon': {exc}") from None
+        frame = map_frame(self.cfg.mission_file, self.cfg.datum)
         self.estimator = Estimator(self.ekf_cfg, frame)
         self._merge = ImuClockedMerge(self.cfg.fix_hold_s)
         self._last_published: float | None = None

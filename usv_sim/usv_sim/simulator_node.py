@@ -33,8 +33,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
 
 from usv_common import frames, topics
-from usv_common.geodesy import LocalFrame
-from usv_common.mission_header import MissionFileError, read_header
+from usv_common.mission_header import map_origin
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
@@ -96,16 +95,19 @@ class SimulatorConfig:
     mission_file: str = field(
         default="", metadata={"doc": "GeoJSON mission: start at its home, GPS in its datum"}
     )
-    datum_lat: float = field(default=37.459, metadata={"doc": "map datum latitude, deg"})
-    datum_lon: float = field(default=126.952, metadata={"doc": "map datum longitude, deg"})
+    datum: list[float] = field(
+        default_factory=list,
+        metadata={"doc": "map origin [lat, lon], deg, without a mission_file; [] = unset"},
+    )
     command_timeout: float = field(
         default=0.5, metadata={"doc": "zero thrust after this long without a valid command, s"}
     )
     max_command_age: float = field(
-        default=2.0,
+        default=5.0,
         metadata={
             "doc": "reject commands stamped further than this from sim time, s (a "
-            "plausibility check: wrong clock, old run; the follower guards latency)"
+            "plausibility check: wrong clock, old run; the follower guards latency; honest "
+            "commands arrive up to 2.6 s sim late at factor 10 on a loaded 2-core machine)"
         },
     )
     max_command_force: float = field(
@@ -168,6 +170,22 @@ class SimulatorConfig:
             raise ValueError(f"batch_time {self.batch_time} s must be >= dt {self.dt} s")
 
 
+@dataclass(frozen=True)
+class LakeEnvironment(EnvironmentConfig):
+    """The node's ``environment.*``: the core's EnvironmentConfig (calm by default, for the
+    physics' own tests) with the project's lake as the default: a light chop that moves the
+    hull by a few cm (0.4 N is about 15 % of the hull drag at the 0.5 m/s cleaning speed)."""
+
+    disturbance_std: tuple[float, float, float] = field(
+        default=(0.4, 0.4, 0.05),
+        metadata={"doc": "std of the Gaussian disturbance (surge N, sway N, yaw N m), base_link"},
+    )
+    disturbance_bound: tuple[float, float, float] = field(
+        default=(1.2, 1.2, 0.15),
+        metadata={"doc": "bound of the disturbance (surge N, sway N, yaw N m), 3 sigma"},
+    )
+
+
 def _set_stamp(stamp: Time, time_ns: int) -> None:
     """Write sim time (ns) into a message's stamp in place (no new message object per sample)."""
     stamp.sec, stamp.nanosec = divmod(time_ns, 1_000_000_000)
@@ -179,21 +197,14 @@ class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         self.cfg = cfg = declare_config(self, SimulatorConfig)
-        env = declare_config(self, EnvironmentConfig, "environment.")
+        env = declare_config(self, LakeEnvironment, "environment.")
         imu_cfg = declare_config(self, ImuConfig, "imu.")
         gps_cfg = declare_config(self, GpsConfig, "gps.")
-        x, y = cfg.x, cfg.y
-        if cfg.mission_file:
-            try:
-                header = read_header(cfg.mission_file)
-            except MissionFileError as exc:
-                raise ConfigError(f"parameter 'mission_file': {exc}") from None
-            frame, (x, y) = header.frame, map(float, header.home)
-        else:
-            try:
-                frame = LocalFrame(cfg.datum_lat, cfg.datum_lon)
-            except ValueError as exc:
-                raise ConfigError(f"parameters 'datum_lat'/'datum_lon': {exc}") from None
+        try:
+            frame, header = map_origin(cfg.mission_file, cfg.datum)
+        except ValueError as exc:
+            raise ConfigError(f"simulator: {exc}") from None
+        x, y = map(float, header.home) if header is not None else (cfg.x, cfg.y)
         # Independent streams, so switching a sensor off leaves the disturbance sequence alone.
         seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(cfg.seed).spawn(3)]
         try:
