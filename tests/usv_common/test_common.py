@@ -42,8 +42,17 @@ def test_yaw_quaternion_round_trip_and_wrap(yaw):
     assert abs(frames.wrap_angle(back - yaw)) < 1e-9
 
 
-def test_rotation_takes_body_forward_to_heading():
-    assert np.allclose(frames.rotation_2d(math.pi / 2) @ [1.0, 0.0], [0.0, 1.0])
+@given(st.floats(-10.0, 10.0), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0))
+def test_rotation_takes_body_forward_to_heading_and_back(yaw, forward, left):
+    east, north = frames.body_to_map(yaw, forward, left)
+    assert math.hypot(east, north) == pytest.approx(math.hypot(forward, left), abs=1e-9)
+    # the forward component lies along the heading, the left one 90 deg counter-clockwise of it
+    along = math.cos(yaw) * east + math.sin(yaw) * north
+    assert along == pytest.approx(forward, abs=1e-9)
+    assert frames.body_to_map(yaw, 0.0, 1.0) == pytest.approx(
+        (math.cos(yaw + math.pi / 2), math.sin(yaw + math.pi / 2)), abs=1e-12
+    )
+    assert np.allclose(frames.map_to_body(yaw, east, north), [forward, left], atol=1e-9)
 
 
 def test_thruster_matrix_from_geometry_has_the_thesis_form():

@@ -36,10 +36,26 @@ def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def rotation_2d(yaw: float) -> np.ndarray:
-    """2x2 rotation R_psi taking body (forward-left) vectors to map (east-north) vectors."""
+def body_to_map(yaw: float, forward: float, left: float) -> tuple[float, float]:
+    """R(yaw) v: a base_link vector (forward, left) as a map vector (east, north), for a hull at
+    ``yaw`` (rad). The one body-to-map rotation; plain floats, as the control, estimation and
+    simulation loops call it per sample.
+
+    >>> [round(v, 9) for v in body_to_map(math.pi / 2, 1.0, 0.0)]  # facing north
+    [0.0, 1.0]
+    """
     c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
+    return c * forward - s * left, s * forward + c * left
+
+
+def map_to_body(yaw: float, east: float, north: float) -> tuple[float, float]:
+    """R(yaw)^T v: a map vector (east, north) as a base_link vector (forward, left).
+
+    >>> [round(v, 9) for v in map_to_body(math.pi / 2, 0.0, 1.0)]  # north is ahead
+    [1.0, 0.0]
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * east + s * north, -s * east + c * north
 
 
 def rpy_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from usv_common.frames import wrap_angle
+from usv_common.frames import map_to_body, wrap_angle
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 from usv_control.gains import FollowerGains
 from usv_control.vector_field import FieldSample
@@ -116,12 +116,8 @@ class VelocityTracker:
         feedback = g.k_p * e_v + g.k_i * self.integral_v
         if g.k_d > 0.0:
             feedback = feedback + g.k_d * (field.rate - self._accel)
-        c, s = math.cos(yaw), math.sin(yaw)
-        # R_psi^-1 takes map vectors to base_link.
-        fb_x = c * feedback[0] + s * feedback[1]
-        fb_y = -s * feedback[0] + c * feedback[1]
-        a_x = c * field.rate[0] + s * field.rate[1]
-        a_y = -s * field.rate[0] + c * field.rate[1]
+        fb_x, fb_y = map_to_body(yaw, feedback[0], feedback[1])
+        a_x, a_y = map_to_body(yaw, field.rate[0], field.rate[1])
         fx = self.mass_surge * a_x + fb_x
         fy = self.mass_sway * a_y + fb_y
         tz = (
@@ -131,8 +127,7 @@ class VelocityTracker:
             + g.k_d_psi * (field.yaw_rate - yaw_rate)
         )
         if g.drag_feedforward > 0.0:
-            vx_d = c * field.velocity[0] + s * field.velocity[1]
-            vy_d = -s * field.velocity[0] + c * field.velocity[1]
+            vx_d, vy_d = map_to_body(yaw, field.velocity[0], field.velocity[1])
             dx, dy, dz = self._hull_drag(vx_d, vy_d, field.yaw_rate)
             fx += g.drag_feedforward * dx
             fy += g.drag_feedforward * dy

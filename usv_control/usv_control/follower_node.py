@@ -33,7 +33,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 
 from usv_common import frames, topics
-from usv_common.frames import quaternion_to_yaw
+from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, LATCHED
@@ -228,16 +228,16 @@ class PathFollowerNode(Node):
             self._throttled("odom_order", "odometry rejected: older than the previous message")
             return
         yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
-        c, s = math.cos(yaw), math.sin(yaw)
-        u, v = tw.linear.x, tw.linear.y  # base_link (nav_msgs convention)
+        # twist in base_link (nav_msgs convention); the follower works in map
+        vx, vy = body_to_map(yaw, tw.linear.x, tw.linear.y)
         self.odom = _Odom(
             received=self._now(),
             stamp=stamp,
             x=p.x,
             y=p.y,
             yaw=yaw,
-            vx=c * u - s * v,
-            vy=s * u + c * v,
+            vx=vx,
+            vy=vy,
             yaw_rate=tw.angular.z,
             position_std=math.sqrt(max(var, 0.0)),
         )

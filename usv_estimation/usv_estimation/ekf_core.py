@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from usv_common.frames import wrap_angle
+from usv_common.frames import body_to_map, wrap_angle
 
 # State indices.
 X, Y, YAW, VX, VY, YAW_RATE, BAX, BAY, BG, BATT = range(10)
@@ -327,12 +327,12 @@ class PlanarEkf:
         lag : how long before the filter time the fix was taken, s (first-order compensation).
         """
         x = self._kf.x[:, 0]
-        c, s = math.cos(x[YAW]), math.sin(x[YAW])
         lx, ly = lever_level
-        hx = np.array([x[X] + c * lx - s * ly - x[VX] * lag, x[Y] + s * lx + c * ly - x[VY] * lag])
+        ox, oy = body_to_map(x[YAW], lx, ly)  # antenna offset in map
+        hx = np.array([x[X] + ox - x[VX] * lag, x[Y] + oy - x[VY] * lag])
         H = np.zeros((2, DIM_X))
         H[0, X] = H[1, Y] = 1.0
-        H[0, YAW], H[1, YAW] = -s * lx - c * ly, c * lx - s * ly
+        H[0, YAW], H[1, YAW] = body_to_map(x[YAW], -ly, lx)  # d(offset)/d(yaw)
         H[0, VX] = H[1, VY] = -lag
         y = np.asarray(z, dtype=float) - hx
         S = H @ self._kf.P @ H.T + R

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usv_common.frames import quaternion_to_rpy, wrap_angle
+from usv_common.frames import body_to_map, quaternion_to_rpy, wrap_angle
 from usv_common.geodesy import LocalFrame
 from usv_common.gnss import FIX_MODELS, FixQuality, NavSatStatusCode
 from usv_estimation.ekf_core import (
@@ -422,9 +422,8 @@ class Estimator:
         else:
             yaw, yaw_var = 0.0, c.unknown_yaw_sigma**2
         lx, ly = level_lever_arm(c.gps_lever_arm, imu.roll, imu.pitch)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        position = z - np.array([cy * lx - sy * ly, sy * lx + cy * ly])
-        j = np.array([-sy * lx - cy * ly, cy * lx - sy * ly])  # d(antenna offset)/d(yaw)
+        position = z - np.array(body_to_map(yaw, lx, ly))
+        j = np.array(body_to_map(yaw, -ly, lx))  # d(antenna offset)/d(yaw)
         self.ekf.initialize(position, R + yaw_var * np.outer(j, j), yaw, yaw_var)
         if imu.yaw is not None:
             # yaw = z_att - b_att: the two are anti-correlated at the start.
@@ -441,7 +440,7 @@ class Estimator:
             return None
         x, P = self.ekf.x, self.ekf.P
         yaw = float(x[YAW])
-        c, s = math.cos(yaw), math.sin(yaw)
+        c, s = math.cos(yaw), math.sin(yaw)  # rotation inline: R(yaw) and its Jacobian below
         vx, vy = float(x[VX]), float(x[VY])
         vb = (c * vx + s * vy, -s * vx + c * vy)
         imu = self._imu

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_common.frames import body_to_map
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 from usv_sim.environment import AIR_DENSITY, BoundedGaussian, EnvironmentConfig
 
@@ -78,8 +79,7 @@ class HullState:
     @property
     def velocity_map(self) -> np.ndarray:
         """Velocity over ground in map (east, north; m/s)."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.array([c * self.u - s * self.v, s * self.u + c * self.v])
+        return np.array(body_to_map(self.yaw, self.u, self.v))
 
 
 @dataclass(frozen=True)
@@ -137,6 +137,7 @@ def _derivative(
     """State derivative on plain floats (see module docstring); ``cmd`` already saturated."""
     psi, u, v, r = s[2], s[3], s[4], s[5]
     f1, f2, f3, f4 = s[6], s[7], s[8], s[9]
+    # rotation inline: R(psi) once for three vectors in the RK4 hot loop (frames.body_to_map)
     c, sn = math.cos(psi), math.sin(psi)
     # Current and wind in base_link.
     uc = c * f.current[0] + sn * f.current[1]

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from usv_common.frames import rpy_to_quaternion
+from usv_common.frames import body_to_map, rpy_to_quaternion
 from usv_common.geodesy import LocalFrame
 from usv_common.gnss import FIX_MODELS, FixQuality, NavSatStatusCode, horizontal_sigma
 from usv_sim.dynamics import HullState
@@ -308,9 +308,8 @@ class GpsModel:
 
     def antenna_position(self, state: HullState) -> tuple[float, float]:
         """Antenna position in map (m): base_link origin plus R(yaw) times the lever arm."""
-        c, s = math.cos(state.yaw), math.sin(state.yaw)
-        ax, ay = self.config.antenna_x, self.config.antenna_y
-        return state.x + c * ax - s * ay, state.y + s * ax + c * ay
+        ox, oy = body_to_map(state.yaw, self.config.antenna_x, self.config.antenna_y)
+        return state.x + ox, state.y + oy
 
     def sigmas(self, quality: FixQuality) -> tuple[float, float]:
         """(horizontal, vertical) 1-sigma (m) reported and simulated for ``quality``."""
