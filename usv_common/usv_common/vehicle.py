@@ -132,6 +132,12 @@ class VehicleModel:
         return np.full(self.thruster_count, self.max_forward_thrust)
 
     @property
+    def footprint_radius(self) -> float:
+        """Distance (m) from the centre of mass to the hull's far corner: the radius of the
+        circle about base_link that holds the length x beam outline (0.51 m for this hull)."""
+        return math.hypot(0.5 * self.length, 0.5 * self.beam)
+
+    @property
     def yaw_lever(self) -> float:
         """T_z of thesis eq. 4.2 (m)."""
         return self.thruster_x * math.sin(self.thruster_tilt) + self.thruster_y * math.cos(

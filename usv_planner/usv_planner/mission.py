@@ -29,11 +29,21 @@ from usv_common.mission_header import (
     read_text,
     to_map,
 )
+from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
-#: Default distance (m) the boat's centre keeps from land, islands and dead zones. The hull is
-#: 0.80 m x 0.64 m, so its far corner is 0.51 m from the centre; 1.0 m leaves about 0.5 m of
-#: clearance for path-following error (thesis lake RMSE 0.21 m, about 2.5 sigma).
-DEFAULT_SAFETY_DISTANCE = 1.0
+#: Clearance (m) kept beyond the hull for path-following error: 2.5 sigma of the thesis' lake
+#: cross-track RMSE (0.21 m in wind, SPEC section 1).
+TRACKING_MARGIN = 2.5 * 0.21
+
+
+def safety_distance(vehicle: VehicleModel) -> float:
+    """Distance (m) the boat's centre keeps from land, islands and dead zones: the hull's far
+    corner (``footprint_radius``) plus TRACKING_MARGIN, rounded to 0.1 m."""
+    return round(vehicle.footprint_radius + TRACKING_MARGIN, 1)
+
+
+#: The default: 0.51 m (0.80 m x 0.64 m hull) + 0.525 m -> 1.0 m.
+DEFAULT_SAFETY_DISTANCE = safety_distance(DEFAULT_VEHICLE)
 
 ROLES = ("shoreline", "target", "dead_zone", "home")
 GEOMETRY_OF_ROLE = {
