@@ -6,7 +6,7 @@ simulator:
   ros__parameters:
     environment:
       wind_speed: 5.0
-      wind_direction: 0.0
+      wind_from_deg: 270.0            # a west wind (compass deg it blows from)
       current_velocity: [0.05, 0.0]
       disturbance_std: [0.8, 0.8, 0.1]
       disturbance_bound: [2.4, 2.4, 0.3]

@@ -7,7 +7,6 @@ stand-ins of the few launch classes it uses and compares what it would start wit
 """
 
 import importlib.util
-import math
 import sys
 import types
 
@@ -89,7 +88,7 @@ def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, pro
         values.update(
             real_time_factor="10.0",
             wind_speed="5.0",
-            wind_direction=str(math.pi / 2),
+            wind_from_deg="225.0",
             seed="3",
             teensy_device="/tmp/teensy.pty",
         )
@@ -104,7 +103,7 @@ def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, pro
             dict(
                 real_time_factor=10.0,
                 wind_speed=5.0,
-                wind_direction=math.pi / 2,
+                wind_from_deg=225.0,
                 seed=3,
                 teensy_device="/tmp/teensy.pty",
             )
@@ -146,3 +145,47 @@ def test_stack_options_reject_bad_values():
         StackOptions(real_time_factor=0.0)
     with pytest.raises(ValueError, match="profile"):
         StackOptions(profile="boat2")
+
+
+def test_one_set_of_defaults_for_mission_sh_and_both_launch_files(fake_launch):
+    from usv_bringup.mission_runner import parse_args
+    from usv_bringup.stack import SIM_TEENSY_LINK
+
+    defaults = StackOptions()
+    args = parse_args([])
+    assert args.rtf == defaults.real_time_factor and args.gains == defaults.gains
+    for path in (ROOT / "usv_bringup" / "launch").glob("*.launch.py"):
+        declared, _ = run_launch_file(path, {"mission_file": "/lakes/a.geojson"})
+        assert float(declared["real_time_factor"]) == defaults.real_time_factor
+        assert float(declared["wind_from_deg"]) == defaults.wind_from_deg
+        assert declared["teensy_device"] == defaults.teensy_device == ""
+    # The Teensy: the stand-in's link in simulation, the bridge's own parameter on the boat.
+    by_name = {s.name: s for s in stack_nodes(StackOptions(profile=SIM))}
+    assert by_name["teensy_bridge"].params["device"] == SIM_TEENSY_LINK
+    by_name = {s.name: s for s in stack_nodes(StackOptions(profile=BOAT))}
+    assert "device" not in by_name["teensy_bridge"].params
+    by_name = {s.name: s for s in stack_nodes(StackOptions(profile=BOAT, teensy_device="/dev/x"))}
+    assert by_name["teensy_bridge"].params["device"] == "/dev/x"
+
+
+def test_wind_is_the_compass_direction_it_blows_from_everywhere(fake_launch):
+    """mission.sh --wind SPEED FROM_DEG, the launch argument wind_from_deg and the simulator's
+    environment.wind_from_deg are one convention, passed through unchanged."""
+    from usv_bringup.mission_runner import parse_args
+    from usv_sim.environment import EnvironmentConfig
+
+    args = parse_args(["--wind", "5", "270"])
+    assert args.wind == [5.0, 270.0]
+    declared, actions = run_launch_file(
+        ROOT / "usv_bringup" / "launch" / "sim.launch.py",
+        {"mission_file": "/lakes/a.geojson", "wind_speed": "5.0", "wind_from_deg": "270"},
+    )
+    (sim,) = [a.kwargs for a in actions if a.kwargs.get("executable") == "simulator"]
+    params = sim["parameters"][-1]
+    assert params["environment.wind_from_deg"] == 270.0
+    env = EnvironmentConfig(wind_speed=5.0, wind_from_deg=params["environment.wind_from_deg"])
+    east, north = env.wind_velocity
+    assert east == pytest.approx(5.0) and north == pytest.approx(0.0, abs=1e-12)  # toward east
+    for from_deg, toward in ((0.0, (0, -1)), (90.0, (-1, 0)), (180.0, (0, 1))):
+        v = EnvironmentConfig(wind_speed=1.0, wind_from_deg=from_deg).wind_velocity
+        assert v == pytest.approx(toward, abs=1e-12), from_deg

@@ -63,7 +63,7 @@ def test_zero_input_drifts_with_the_current():
 
 
 def test_zero_input_drifts_downwind():
-    env = EnvironmentConfig(wind_speed=5.0, wind_direction=math.pi / 2)  # blowing north
+    env = EnvironmentConfig(wind_speed=5.0, wind_from_deg=180.0)  # blowing north
     s = run(HullSimulator(environment=env), np.zeros(4), 60.0)
     assert s.velocity_map[1] > 0.05 and abs(s.velocity_map[0]) < 1e-9
 
@@ -131,7 +131,7 @@ def test_thrust_lag_and_saturation():
 
 def test_rk4_step_error_against_a_ten_times_finer_step():
     """dt 0.01 s (the simulator's) vs 0.001 s over 20 s of turning, accelerating, reversing."""
-    env = EnvironmentConfig(current_velocity=(0.1, 0.05), wind_speed=5.0, wind_direction=1.0)
+    env = EnvironmentConfig(current_velocity=(0.1, 0.05), wind_speed=5.0, wind_from_deg=212.7)
     coarse = HullSimulator(environment=env, dt=0.01)
     fine = HullSimulator(environment=env, dt=0.001)
     for k in range(2000):

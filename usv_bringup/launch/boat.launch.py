@@ -3,7 +3,8 @@
     ros2 launch usv_bringup boat.launch.py mission_file:=/path/to/lake.geojson gains:=experiment
 
 Same source as the simulation (usv_bringup.stack), profile "boat": pixhawk_imu and rtk_gps in
-place of the simulator, the Teensy on teensy_device (default /dev/ttyACM0), wall-clock time.
+place of the simulator, the Teensy on teensy_device (default: the bridge's device parameter,
+config/teensy_bridge.yaml), wall-clock time.
 Device paths and all other parameters come from the config/*.yaml files installed with usv_bringup.
 """
 
@@ -13,7 +14,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from usv_bringup.launch_actions import ARGUMENTS, options_from, stack_actions
 from usv_bringup.stack import BOAT
 
-BOAT_DEFAULTS = {**ARGUMENTS, "gains": "experiment", "teensy_device": "/dev/ttyACM0"}
+BOAT_DEFAULTS = {**ARGUMENTS, "gains": "experiment"}
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -4,8 +4,10 @@
 
 The node list, parameter files, overrides and remappings come from usv_bringup.stack, the source
 scripts/mission.sh uses too, so the two cannot drift apart. Arguments (usv_bringup.launch_actions):
-mission_file, gains (sim | experiment), real_time_factor, wind_speed (m/s), wind_direction (rad,
-map angle the wind blows toward), seed, teensy_device (the stand-in's pty link), bag_output.
+mission_file (required: its datum is the map origin), gains (default | sim | experiment),
+real_time_factor, wind_speed (m/s), wind_from_deg (compass direction the wind blows FROM, deg
+clockwise from north, as mission.sh --wind), seed, teensy_device (the stand-in's pty link),
+bag_output; defaults are StackOptions' (usv_bringup.stack).
 """
 
 from launch import LaunchDescription

@@ -6,7 +6,7 @@ is on PyPI).
 
 from __future__ import annotations
 
-import math
+import dataclasses
 
 from launch.actions import ExecuteProcess
 from launch.substitutions import LaunchConfiguration
@@ -15,16 +15,12 @@ from launch_ros.actions import Node
 from usv_bringup.launcher import executable_path
 from usv_bringup.stack import SIM, StackOptions, stack_nodes, teensy_standin
 
-#: Launch arguments and their defaults (strings, as launch passes them).
+#: Launch arguments: the fields of StackOptions but the profile, with its defaults (strings, as
+#: launch passes them), so that launch files and scripts/mission.sh share one set of defaults.
 ARGUMENTS = {
-    "mission_file": "",
-    "gains": "default",
-    "real_time_factor": "1.0",
-    "wind_speed": "0.0",
-    "wind_direction": "0.0",
-    "seed": "0",
-    "teensy_device": "/tmp/usv_teensy_standin",
-    "bag_output": "",
+    f.name: str(f.default)
+    for f in dataclasses.fields(StackOptions)
+    if f.name not in ("profile", "config")
 }
 
 
@@ -37,7 +33,7 @@ def options_from(context, profile: str) -> StackOptions:
         gains=value["gains"],
         real_time_factor=float(value["real_time_factor"]),
         wind_speed=float(value["wind_speed"]),
-        wind_direction=float(value["wind_direction"]) % (2.0 * math.pi),
+        wind_from_deg=float(value["wind_from_deg"]),
         seed=int(value["seed"]),
         teensy_device=value["teensy_device"],
         bag_output=value["bag_output"],

@@ -67,23 +67,25 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--rtf",
         type=float,
-        default=20.0,
-        help="the simulator's pacing factor (default 20); the control loop's lockstep "
+        default=StackOptions.real_time_factor,
+        help=f"the simulator's pacing factor (default {StackOptions.real_time_factor:g}); "
+        "the control loop's lockstep "
         "(max_command_lead) sets the factor achieved, reported as rtf",
     )
     parser.add_argument(
         "--gains",
         choices=sorted(GAIN_SETS),
         default="default",
-        help="controller gains: the shipped default (config/follower.yaml) or a thesis set "
-        "(Table 5.1)",
+        help="controller gains: default = the shipped tuning (config/follower.yaml), sim or "
+        "experiment = the thesis' Table 5.1a/b (config/gains_sim.yaml, gains_experiment.yaml)",
     )
     parser.add_argument(
         "--wind",
         nargs=2,
         type=float,
-        metavar=("SPEED_MPS", "DIRECTION_DEG"),
-        help="wind speed and the compass direction it blows FROM (deg, 0 = north, 90 = east)",
+        metavar=("SPEED_MPS", "FROM_DEG"),
+        help="wind speed and the compass direction it blows FROM (deg clockwise from north, "
+        "270 = a west wind); the launch argument and simulator parameter wind_from_deg",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of disturbances and sensor noise")
     parser.add_argument(
@@ -98,17 +100,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.out or root / "runs" / time.strftime("%Y%m%d-%H%M%S", time.gmtime())
     )
     return args
-
-
-def wind_toward_rad(from_compass_deg: float) -> float:
-    """Map-frame angle (rad from +x east, CCW) the wind blows toward, from the compass direction
-    it blows from (deg clockwise from north), the way a weather report gives it.
-
-    >>> round(math.degrees(wind_toward_rad(270.0)), 6)  # a west wind blows toward the east
-    0.0
-    """
-    toward_compass = math.radians(from_compass_deg + 180.0)
-    return math.atan2(math.cos(toward_compass), math.sin(toward_compass))
 
 
 class Monitor:
@@ -193,7 +184,7 @@ class MissionRun:
             gains=self.args.gains,
             real_time_factor=self.args.rtf,
             wind_speed=wind[0],
-            wind_direction=wind_toward_rad(wind[1]),
+            wind_from_deg=wind[1],
             seed=self.args.seed,
             teensy_device=device,
             bag_output=str(self.out / "bag"),

@@ -9,6 +9,7 @@ Pure Python: no rclpy, no launch.
 
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 from dataclasses import dataclass, field
@@ -16,6 +17,20 @@ from dataclasses import dataclass, field
 from usv_common import topics
 
 SIM, BOAT = "sim", "boat"
+#: Each node's own parameter file in config/: the node's defaults, written out and documented
+#: (tests/usv_bringup/test_params_files.py keeps each equal to the node's dataclass defaults).
+PARAMS_FILE = {
+    "mcap_recorder": "mcap_recorder.yaml",
+    "simulator": "sim.yaml",
+    "pixhawk_imu": "pixhawk_imu.yaml",
+    "rtk_gps": "rtk_gps.yaml",
+    "ekf": "ekf.yaml",
+    "thrust_allocator": "thrust_allocator.yaml",
+    "teensy_bridge": "teensy_bridge.yaml",
+    "path_follower": "follower.yaml",
+    "coverage_planner": "coverage_planner.yaml",
+    "mcap_replay": "mcap_replay.yaml",  # not in the stack: replays a run's bag
+}
 #: Controller gains: the shipped defaults (config/follower.yaml) or a thesis set (Table 5.1)
 #: layered on top of them.
 GAIN_SETS = {"default": (), "sim": ("gains_sim.yaml",), "experiment": ("gains_experiment.yaml",)}
@@ -33,18 +48,31 @@ def config_dir() -> pathlib.Path:
     return pathlib.Path(__file__).resolve().parents[2] / "config"
 
 
+#: The Teensy stand-in's pty link in simulation (on the boat the bridge's own ``device``
+#: parameter, config/teensy_bridge.yaml, names the serial port).
+SIM_TEENSY_LINK = "/tmp/usv_teensy_standin"
+
+
 @dataclass(frozen=True)
 class StackOptions:
-    """What a run varies. Units SI; wind_direction in rad (map angle the wind blows toward)."""
+    """What a run varies: the one set of defaults of scripts/mission.sh and both launch files.
+
+    real_time_factor: the simulator's pacing factor (the control loop's lockstep,
+    max_command_lead, sets the factor achieved; a simulator started alone runs at its own
+    default, real time). wind_speed m/s; wind_from_deg: the compass direction the wind blows
+    FROM (deg clockwise from north, as a weather report; the simulator's
+    ``environment.wind_from_deg``). teensy_device "": the profile's own (the stand-in's pty link
+    SIM_TEENSY_LINK in simulation, the bridge's ``device`` parameter on the boat).
+    """
 
     profile: str = SIM
     mission_file: str = ""
     gains: str = "default"
-    real_time_factor: float = 10.0
+    real_time_factor: float = 20.0
     wind_speed: float = 0.0
-    wind_direction: float = 0.0
+    wind_from_deg: float = 0.0
     seed: int = 0
-    teensy_device: str = "/dev/ttyACM0"
+    teensy_device: str = ""
     bag_output: str = ""
     config: str = field(default_factory=lambda: str(config_dir()))
 
@@ -57,6 +85,13 @@ class StackOptions:
             raise ValueError(f"real-time factor must be > 0, got {self.real_time_factor}")
         if not 0.0 <= self.wind_speed < 40.0:
             raise ValueError(f"wind speed must be in [0, 40) m/s, got {self.wind_speed}")
+        if not math.isfinite(self.wind_from_deg):
+            raise ValueError(f"wind direction must be finite (deg), got {self.wind_from_deg}")
+
+    @property
+    def teensy_link(self) -> str:
+        """The stand-in's pty link in simulation (teensy_device or SIM_TEENSY_LINK)."""
+        return self.teensy_device or SIM_TEENSY_LINK
 
 
 @dataclass(frozen=True)
@@ -83,7 +118,7 @@ class ProgramSpec:
 
 def teensy_standin(options: StackOptions, record: str = "") -> ProgramSpec:
     """The Teensy stand-in that answers the bridge in simulation, on a pty at teensy_device."""
-    args = ("--pty-link", options.teensy_device) + (("--record", record) if record else ())
+    args = ("--pty-link", options.teensy_link) + (("--record", record) if record else ())
     return ProgramSpec("usv_drivers", "teensy_standin", "teensy_standin", args)
 
 
@@ -93,16 +128,21 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
     sim = options.profile == SIM
     mission = {"mission_file": options.mission_file} if options.mission_file else {}
     clock = {"use_sim_time": True} if sim else {}
+    if sim:
+        device = {"device": options.teensy_link}
+    else:  # the bridge's own default (config/teensy_bridge.yaml) unless given
+        device = {"device": options.teensy_device} if options.teensy_device else {}
 
-    def files(*names: str) -> tuple[str, ...]:
-        return tuple(str(cfg / n) for n in names)
+    def files(node: str, *layers: str) -> tuple[str, ...]:
+        """The node's own file, then ``layers`` over it."""
+        return tuple(str(cfg / n) for n in (PARAMS_FILE[node], *layers))
 
     nodes = [
         NodeSpec(
             "usv_logging",
             "mcap_recorder",
             "mcap_recorder",
-            (),
+            files("mcap_recorder"),
             {
                 **clock,
                 **({"output": options.bag_output} if options.bag_output else {}),
@@ -118,7 +158,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                 "usv_sim",
                 "simulator",
                 "simulator",
-                files("sim.yaml"),
+                files("simulator"),
                 {
                     **mission,
                     "real_time_factor": float(options.real_time_factor),
@@ -127,38 +167,44 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
                     "environment.wind_speed": float(options.wind_speed),
-                    "environment.wind_direction": float(options.wind_direction),
+                    "environment.wind_from_deg": float(options.wind_from_deg) % 360.0,
                 },
             )
         )
     else:
         nodes += [
-            NodeSpec("usv_drivers", "pixhawk_imu", "pixhawk_imu", files("pixhawk_imu.yaml")),
-            NodeSpec("usv_drivers", "rtk_gps", "rtk_gps", files("rtk_gps.yaml")),
+            NodeSpec("usv_drivers", "pixhawk_imu", "pixhawk_imu", files("pixhawk_imu")),
+            NodeSpec("usv_drivers", "rtk_gps", "rtk_gps", files("rtk_gps")),
         ]
     nodes += [
-        NodeSpec("usv_estimation", "ekf", "ekf", files("ekf.yaml"), {**clock, **mission}),
+        NodeSpec("usv_estimation", "ekf", "ekf", files("ekf"), {**clock, **mission}),
         NodeSpec(
             "usv_control",
             "thrust_allocator",
             "thrust_allocator",
-            files("follower.yaml"),
+            files("thrust_allocator"),
             dict(clock),
         ),
         NodeSpec(
             "usv_drivers",
             "teensy_bridge",
             "teensy_bridge",
-            files("teensy_bridge.yaml"),
-            {**clock, "device": options.teensy_device},
+            files("teensy_bridge"),
+            {**clock, **device},
         ),
         NodeSpec(
             "usv_control",
             "path_follower",
             "path_follower",
-            files("follower.yaml", *GAIN_SETS[options.gains]),
+            files("path_follower", *GAIN_SETS[options.gains]),
             dict(clock),
         ),
-        NodeSpec("usv_planner", "coverage_planner", "coverage_planner", (), {**clock, **mission}),
+        NodeSpec(
+            "usv_planner",
+            "coverage_planner",
+            "coverage_planner",
+            files("coverage_planner"),
+            {**clock, **mission},
+        ),
     ]
     return nodes

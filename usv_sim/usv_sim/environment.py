@@ -50,9 +50,12 @@ class EnvironmentConfig:
         default=300.0, metadata={"doc": "period of the current variation, s (>= 10)"}
     )
     wind_speed: float = field(default=0.0, metadata={"doc": "wind speed over the lake, m/s"})
-    wind_direction: float = field(
+    wind_from_deg: float = field(
         default=0.0,
-        metadata={"doc": "map angle the wind blows TOWARD, rad from +x (east) CCW"},
+        metadata={
+            "doc": "compass direction the wind blows FROM, deg clockwise from north, as a "
+            "weather report gives it (270 = a west wind, blowing toward +x, east)"
+        },
     )
     disturbance_std: tuple[float, float, float] = field(
         default=(0.0, 0.0, 0.0),
@@ -74,7 +77,7 @@ class EnvironmentConfig:
             ("disturbance_bound", 3),
         ):
             object.__setattr__(self, name, _floats(name, getattr(self, name), n))
-        for name in ("current_period", "wind_speed", "wind_direction", "disturbance_period"):
+        for name in ("current_period", "wind_speed", "wind_from_deg", "disturbance_period"):
             value = float(getattr(self, name))
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {value}")
@@ -108,11 +111,14 @@ class EnvironmentConfig:
 
     @property
     def wind_velocity(self) -> tuple[float, float]:
-        """Air velocity in map (m/s): ``wind_speed`` toward ``wind_direction``."""
-        return (
-            self.wind_speed * math.cos(self.wind_direction),
-            self.wind_speed * math.sin(self.wind_direction),
-        )
+        """Air velocity in map (m/s): ``wind_speed`` from ``wind_from_deg``.
+
+        >>> west_wind = EnvironmentConfig(wind_speed=5.0, wind_from_deg=270.0)
+        >>> [round(v, 9) for v in west_wind.wind_velocity]  # blows toward +x, east
+        [5.0, 0.0]
+        """
+        toward = math.radians(270.0 - self.wind_from_deg)  # map angle, from +x (east) CCW
+        return (self.wind_speed * math.cos(toward), self.wind_speed * math.sin(toward))
 
 
 class BoundedGaussian:
