@@ -90,6 +90,8 @@ def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, pro
             wind_speed="5.0",
             wind_from_deg="225.0",
             seed="3",
+            plant_seed="2",
+            gusts="true",
             teensy_device="/tmp/teensy.pty",
         )
     declared, actions = run_launch_file(path, values)
@@ -105,6 +107,8 @@ def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, pro
                 wind_speed=5.0,
                 wind_from_deg=225.0,
                 seed=3,
+                plant_seed=2,
+                gusts=True,
                 teensy_device="/tmp/teensy.pty",
             )
             if profile == SIM
@@ -145,6 +149,21 @@ def test_stack_options_reject_bad_values():
         StackOptions(real_time_factor=0.0)
     with pytest.raises(ValueError, match="profile"):
         StackOptions(profile="boat2")
+    with pytest.raises(ValueError, match="plant seed"):
+        StackOptions(plant_seed=-2)
+
+
+def test_stack_passes_the_plant_seed_and_the_gusty_preset_to_the_simulator():
+    sim = next(
+        s for s in stack_nodes(StackOptions(plant_seed=4, gusts=True)) if s.name == "simulator"
+    )
+    assert sim.params["plant_seed"] == 4
+    assert sim.params_files[-1].endswith("sim_gusty.yaml")
+    for f in sim.params_files:
+        assert (ROOT / "config" / f.split("/config/")[-1]).exists(), f
+    plain = next(s for s in stack_nodes(StackOptions()) if s.name == "simulator")
+    assert plain.params["plant_seed"] == -1
+    assert not any(f.endswith("sim_gusty.yaml") for f in plain.params_files)
 
 
 def test_one_set_of_defaults_for_mission_sh_and_both_launch_files(fake_launch):

@@ -7,6 +7,7 @@ is on PyPI).
 from __future__ import annotations
 
 import dataclasses
+import typing
 
 from launch.actions import ExecuteProcess
 from launch.substitutions import LaunchConfiguration
@@ -24,20 +25,23 @@ ARGUMENTS = {
 }
 
 
+def _parse(text: str, kind: type):
+    """A launch argument (a string) as the StackOptions field type ``kind``."""
+    if kind is bool:
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError(f"expected true or false, got '{text}'")
+        return text.lower() in ("true", "1")
+    return kind(text)
+
+
 def options_from(context, profile: str) -> StackOptions:
     """StackOptions from the launch arguments of ``context``."""
-    value = {k: context.perform_substitution(LaunchConfiguration(k)) for k in ARGUMENTS}
-    return StackOptions(
-        profile=profile,
-        mission_file=value["mission_file"],
-        gains=value["gains"],
-        real_time_factor=float(value["real_time_factor"]),
-        wind_speed=float(value["wind_speed"]),
-        wind_from_deg=float(value["wind_from_deg"]),
-        seed=int(value["seed"]),
-        teensy_device=value["teensy_device"],
-        bag_output=value["bag_output"],
-    )
+    kinds = typing.get_type_hints(StackOptions)
+    values = {
+        name: _parse(context.perform_substitution(LaunchConfiguration(name)), kinds[name])
+        for name in ARGUMENTS
+    }
+    return StackOptions(profile=profile, **values)
 
 
 def stack_actions(options: StackOptions) -> list:
