@@ -49,7 +49,7 @@ simulator:
       current_variation: [0.0, 0.0]   # slow sinusoidal swing amplitude (m/s)
       current_period: 300.0           # s
       wind_speed: 0.0                 # m/s; see sim_wind.yaml for the 5 m/s lake day
-      wind_from_deg: 0.0              # deg, compass direction the wind blows FROM (270 = west wind)
+      wind_from_deg: 270.0            # deg, compass direction the wind blows FROM (270 = west wind)
       disturbance_std: [0.4, 0.4, 0.05]    # N, N, N m
       disturbance_bound: [1.2, 1.2, 0.15]  # N, N, N m (3 sigma)
       disturbance_period: 0.2              # s

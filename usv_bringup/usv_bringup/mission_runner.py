@@ -191,7 +191,7 @@ class MissionRun:
         logs = self.out / "logs"
         logs.mkdir(parents=True, exist_ok=True)
         device = str(self.out / "teensy.pty")
-        wind = self.args.wind or (0.0, 0.0)
+        wind = self.args.wind or (StackOptions.wind_speed, StackOptions.wind_from_deg)
         options = StackOptions(
             mission_file=str(pathlib.Path(self.args.mission).resolve()),
             gains=self.args.gains,

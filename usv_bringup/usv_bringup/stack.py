@@ -70,7 +70,7 @@ class StackOptions:
     gains: str = "default"
     real_time_factor: float = 20.0
     wind_speed: float = 0.0
-    wind_from_deg: float = 0.0
+    wind_from_deg: float = 270.0  # a west wind (toward +x), when wind_speed > 0
     seed: int = 0
     plant_seed: int = -1  # simulation: -1 = the model's hull, N = usv_sim.plant.draw_plant(N)
     gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)

@@ -293,8 +293,8 @@ class HullSimulator:
         self._pipeline: deque[tuple[float, ...]] = deque([(0.0, 0.0, 0.0, 0.0)] * self._delay_steps)
         self._com = (float(plant.com_offset[0]), float(plant.com_offset[1]))
         cx, cy = self._com
-        c0, s0 = math.cos(yaw), math.sin(yaw)
-        gx, gy = x + c0 * cx - s0 * cy, y + s0 * cx + c0 * cy  # centre of mass in map
+        ox, oy = body_to_map(yaw, cx, cy)
+        gx, gy = x + ox, y + oy  # centre of mass in map
         self._s = [float(gx), float(gy), float(yaw), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         self._steps = 0
         self._disturbance = (0.0, 0.0, 0.0)
@@ -336,11 +336,11 @@ class HullSimulator:
         cx, cy = self._com
         if cx == 0.0 and cy == 0.0:
             return HullState(s[0], s[1], yaw, s[3], s[4], s[5], np.array(s[6:10]))
-        c, sn = math.cos(s[2]), math.sin(s[2])
+        ox, oy = body_to_map(s[2], cx, cy)  # base_link -> centre of mass, in map
         r = s[5]
         return HullState(
-            s[0] - (c * cx - sn * cy),
-            s[1] - (sn * cx + c * cy),
+            s[0] - ox,
+            s[1] - oy,
             yaw,
             s[3] + r * cy,
             s[4] - r * cx,

@@ -70,7 +70,7 @@ class EnvironmentConfig:
     )
     wind_speed: float = field(default=0.0, metadata={"doc": "wind speed over the lake, m/s"})
     wind_from_deg: float = field(
-        default=0.0,
+        default=270.0,
         metadata={
             "doc": "compass direction the wind blows FROM, deg clockwise from north, as a "
             "weather report gives it (270 = a west wind, blowing toward +x, east)"
