@@ -32,6 +32,9 @@ POINTS = [(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)]
 def test_nodes_follow_a_path_faster_than_real_time(node_process, ros_node):
     sim_params = {
         **DATUM_PARAMS,
+        # calm water (the node's default is the shipped light chop): the loop's own error
+        "environment.disturbance_std": [0.0, 0.0, 0.0],
+        "environment.disturbance_bound": [0.0, 0.0, 0.0],
         "real_time_factor": 10.0,
         "max_command_lead": 0.1,
         "enable_imu": False,

@@ -329,7 +329,7 @@ def test_use_sim_time_nodes_behave_the_same_at_factor_1_and_10(node_process, ros
         ({"mission_file": "/nonexistent/lake.geojson"}, "mission_file"),
         ({}, "no map datum: set parameter 'mission_file'"),  # no built-in datum
         ({"datum": [37.0]}, "'datum' must be [lat, lon]"),
-        ({"clock_hz": 30.0}, "clock"),
+        ({**DATUM_PARAMS, "clock_hz": 30.0}, "clock"),
         ({"environment.wind_speed": "strong"}, "wind_speed"),
     ],
 )
