@@ -3,7 +3,7 @@
 
 In-process, no DDS: the simulator core (usv_sim.dynamics.HullSimulator, 0.01 s RK4 steps) in
 the windy lake of config/sim.yaml + config/sim_wind.yaml (5 m/s wind, gusts, a 0.05 m/s
-surface drift), the wind turned to blow toward each of 8 directions; the shipped control cores
+surface drift), the wind turned to blow from each of 8 compass directions; the shipped control cores
 (config/follower.yaml: PathFollower + ThrustAllocator at its rate_hz) follow a 60 m lane east
 at cruise speed, the operator pauses after PAUSE_AT s (usv_control.follower.command_follower,
 as the follower node's follower/command service does), the boat holds for HOLD_S s, then
@@ -56,13 +56,13 @@ def ref_loop_s() -> float:
     return best
 
 
-def measure(wind_toward: float, wind_speed: float = 5.0, seed: int = 0) -> dict:
-    """One pause in the windy lake with the wind blowing toward ``wind_toward`` (rad, map)."""
+def measure(wind_from_deg: float, wind_speed: float = 5.0, seed: int = 0) -> dict:
+    """One pause in the windy lake with the wind from ``wind_from_deg`` (compass deg)."""
     import dataclasses
 
     cfg = ROOT / "config"
     env = load_environment(cfg / "sim.yaml", cfg / "sim_wind.yaml")
-    env = dataclasses.replace(env, wind_speed=wind_speed, wind_direction=wind_toward)
+    env = dataclasses.replace(env, wind_speed=wind_speed, wind_from_deg=wind_from_deg)
     gains = load_gains(SHIPPED)
     steps = int(round(1.0 / (float(node_params(SHIPPED, "path_follower")["rate_hz"]) * DT)))
     lane = np.array([[0.0, 0.0], [60.0, 0.0]])
@@ -96,7 +96,7 @@ def measure(wind_toward: float, wind_speed: float = 5.0, seed: int = 0) -> dict:
             state = sim.step(forces)
     settled_a = np.array(settled)
     return {
-        "wind_toward_deg": round(math.degrees(wind_toward), 1),
+        "wind_from_deg": round(wind_from_deg, 1),
         "wind_speed_mps": wind_speed,
         "settled_max_m": round(float(settled_a.max()), 4),
         "settled_rms_m": round(float(np.sqrt(np.mean(settled_a**2))), 4),
@@ -109,7 +109,7 @@ def main() -> None:
     ref = ref_loop_s()
     rows = []
     for k in range(8):
-        row = measure(k * math.pi / 4.0)
+        row = measure(45.0 * k)
         rows.append(row)
         print(json.dumps({**row, "ref_loop_s": round(ref, 3)}), flush=True)
     worst = max(r["settled_max_m"] for r in rows)
