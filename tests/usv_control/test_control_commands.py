@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 from control_plant import HullPlant
 
+from support.params import thesis_gains
 from usv_control.allocation import ThrustAllocator
 from usv_control.follower import FollowerState, PathFollower, command_follower
-from usv_control.gains import THESIS_SIMULATION
+
+THESIS_SIMULATION = thesis_gains("sim")  # Table 5.1a, config/gains_sim.yaml
 
 LANE = np.array([[0.0, 0.0], [40.0, 0.0]])
 SCRIPTS = pathlib.Path(__file__).resolve().parents[2] / "scripts"
