@@ -144,8 +144,9 @@ def map_frame(mission_file: str, datum: list[float]) -> LocalFrame:
 class EkfNode(Node):
     """Thin shell around :class:`Estimator` (see module docstring)."""
 
-    def __init__(self) -> None:
-        super().__init__("ekf")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("ekf", **node_options)
         self.cfg = declare_config(self, EkfNodeConfig)
         self.ekf_cfg = declare_config(self, EkfConfig)
         frame = map_frame(self.cfg.mission_file, self.cfg.datum)
