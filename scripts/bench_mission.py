@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Closed-loop missions as scripts/mission.sh runs them: one JSON line per mission.
 
-    scripts/run.sh python scripts/bench_mission.py [MISSION ...] [--rtf N] [--gains sim|experiment]
+    scripts/run.sh python scripts/bench_mission.py [MISSION ...] [--rtf N]
+                                                   [--gains default|sim|experiment]
                                                    [--wind SPEED_MPS FROM_DEG]
                                                    [--processes one|per-node]
 
@@ -64,7 +65,7 @@ def main() -> int:
     parser.add_argument(
         "missions", nargs="*", default=[str(ROOT / "config" / "missions" / "paper_lake.geojson")]
     )
-    parser.add_argument("--rtf", type=float, default=20.0, help="pacing factor (as mission.sh)")
+    parser.add_argument("--rtf", type=float, help="pacing factor (default: mission.sh's)")
     parser.add_argument("--gains", default="default", help="default|sim|experiment")
     parser.add_argument("--wind", nargs=2, type=float)
     parser.add_argument(
@@ -82,14 +83,14 @@ def main() -> int:
             mission,
             "--out",
             str(out),
-            "--rtf",
-            str(args.rtf),
             "--gains",
             args.gains,
             "--processes",
             args.processes,
             "--quiet",
         ]
+        if args.rtf is not None:
+            argv += ["--rtf", str(args.rtf)]
         if args.wind:
             argv += ["--wind", *map(str, args.wind)]
         ref = ref_loop_s()
@@ -102,7 +103,7 @@ def main() -> int:
             **{k: summary.get(k) for k in KEYS},
             "ref_loop_s": ref,
             "ref_loop_end_s": ref_end,
-            "requested_rtf": args.rtf,
+            "requested_rtf": summary.get("requested_rtf", args.rtf),
             "processes": args.processes,
             "gains": args.gains,
             "wind": args.wind,
