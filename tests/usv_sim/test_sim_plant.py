@@ -126,7 +126,7 @@ def test_gusts_have_the_stated_variance_and_correlation_time():
 
 def test_waves_are_periodic_bounded_and_along_the_wind():
     env = EnvironmentConfig(
-        wind_direction=0.0, wave_force_amplitude=1.0, wave_moment_amplitude=0.1,
+        wind_from_deg=270.0, wave_force_amplitude=1.0, wave_moment_amplitude=0.1,
         wave_frequencies=(1.0,),
     )  # fmt: skip
     waves = ShortWaves(env, np.random.default_rng(0))

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_common.frames import body_to_map
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 from usv_sim.environment import (
     AIR_DENSITY,
@@ -96,8 +97,7 @@ class HullState:
     @property
     def velocity_map(self) -> np.ndarray:
         """Velocity over ground in map (east, north; m/s)."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.array([c * self.u - s * self.v, s * self.u + c * self.v])
+        return np.array(body_to_map(self.yaw, self.u, self.v))
 
 
 @dataclass(frozen=True)
@@ -160,6 +160,7 @@ def _derivative(
     """State derivative on plain floats (see module docstring); ``cmd`` already saturated."""
     psi, u, v, r = s[2], s[3], s[4], s[5]
     f1, f2, f3, f4 = s[6], s[7], s[8], s[9]
+    # rotation inline: R(psi) once for three vectors in the RK4 hot loop (frames.body_to_map)
     c, sn = math.cos(psi), math.sin(psi)
     # Current and wind in base_link.
     uc = c * f.current[0] + sn * f.current[1]
@@ -292,8 +293,8 @@ class HullSimulator:
         self._pipeline: deque[tuple[float, ...]] = deque([(0.0, 0.0, 0.0, 0.0)] * self._delay_steps)
         self._com = (float(plant.com_offset[0]), float(plant.com_offset[1]))
         cx, cy = self._com
-        c0, s0 = math.cos(yaw), math.sin(yaw)
-        gx, gy = x + c0 * cx - s0 * cy, y + s0 * cx + c0 * cy  # centre of mass in map
+        ox, oy = body_to_map(yaw, cx, cy)
+        gx, gy = x + ox, y + oy  # centre of mass in map
         self._s = [float(gx), float(gy), float(yaw), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         self._steps = 0
         self._disturbance = (0.0, 0.0, 0.0)
@@ -335,11 +336,11 @@ class HullSimulator:
         cx, cy = self._com
         if cx == 0.0 and cy == 0.0:
             return HullState(s[0], s[1], yaw, s[3], s[4], s[5], np.array(s[6:10]))
-        c, sn = math.cos(s[2]), math.sin(s[2])
+        ox, oy = body_to_map(s[2], cx, cy)  # base_link -> centre of mass, in map
         r = s[5]
         return HullState(
-            s[0] - (c * cx - sn * cy),
-            s[1] - (sn * cx + c * cy),
+            s[0] - ox,
+            s[1] - oy,
             yaw,
             s[3] + r * cy,
             s[4] - r * cx,
