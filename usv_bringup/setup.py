@@ -31,6 +31,7 @@ setup(
         "console_scripts": [
             "mission = usv_bringup.mission_runner:main",
             "evaluate = usv_bringup.evaluate:main",
+            "identify = usv_bringup.identify:main",
             "stack_host = usv_bringup.stack_host:main",
         ],
     },

@@ -23,6 +23,7 @@ setup(
         "console_scripts": [
             "path_follower = usv_control.follower_node:main",
             "thrust_allocator = usv_control.allocator_node:main",
+            "manoeuvre = usv_control.manoeuvre_node:main",
         ],
     },
 )

@@ -208,3 +208,15 @@ def test_wind_is_the_compass_direction_it_blows_from_everywhere(fake_launch):
     for from_deg, toward in ((0.0, (0, -1)), (90.0, (-1, 0)), (180.0, (0, 1))):
         v = EnvironmentConfig(wind_speed=1.0, wind_from_deg=from_deg).wind_velocity
         assert v == pytest.approx(toward, abs=1e-12), from_deg
+
+
+def test_identify_mode_flies_the_manoeuvre_instead_of_the_controller(tmp_path):
+    extra = tmp_path / "identified.yaml"
+    nodes = stack_nodes(StackOptions(identify=True, params_files=str(extra)))
+    names = {n.name for n in nodes}
+    assert "manoeuvre" in names and "simulator" in names and "ekf" in names
+    assert not names & {"path_follower", "thrust_allocator", "coverage_planner"}
+    follower = next(
+        n for n in stack_nodes(StackOptions(params_files=str(extra))) if n.name == "path_follower"
+    )
+    assert follower.params_files[-1] == str(extra)

@@ -103,6 +103,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "(usv_sim.plant; the true values go to RUN/plant.json); default: the model's hull",
     )
     parser.add_argument(
+        "--identify",
+        action="store_true",
+        help="fly the system-identification manoeuvre (usv_control.manoeuvre) instead of the "
+        "mission, then: scripts/identify.sh RUN/bag --out DIR",
+    )
+    parser.add_argument(
+        "--params-file",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="parameter file layered on path_follower and thrust_allocator (e.g. the "
+        "identified.yaml of scripts/identify.sh); repeatable",
+    )
+    parser.add_argument(
         "--gusts",
         action="store_true",
         help="gusts and short waves on top of the wind (config/sim_gusty.yaml)",
@@ -197,6 +211,11 @@ class MissionRun:
         self.out: pathlib.Path = args.out
         self.processes: list[NodeProcess] = []
         self.stopping = False
+        if args.identify:  # the manoeuvre node's start delay, its steps and a settled stop
+            from usv_control.manoeuvre import sequence_duration
+            from usv_control.manoeuvre_node import ManoeuvreConfig
+
+            self.identify_until = ManoeuvreConfig().start_delay + sequence_duration() + 2.0
         self._runner_cpu_start: float | None = None
 
     @staticmethod
@@ -231,6 +250,10 @@ class MissionRun:
             seed=self.args.seed,
             plant_seed=self.args.plant_seed,
             gusts=self.args.gusts,
+            identify=self.args.identify,
+            params_files=os.pathsep.join(
+                str(pathlib.Path(f).resolve()) for f in self.args.params_file
+            ),
             teensy_device=device,
             bag_output=str(self.out / "bag"),
         )
@@ -322,6 +345,10 @@ class MissionRun:
                     f"cte {status.cross_track_error:+.3f} m (rms {monitor.cte_rms:.3f}) | "
                     f"sim {monitor.sim_time:6.1f} s | rtf {rtf:4.1f} | {status.message}"
                 )
+            if self.args.identify and monitor.sim_time >= self.identify_until:
+                result.completed = True
+                result.reason = "identification manoeuvre flown"
+                break
             if status is not None and status.done:
                 done_since = monitor.sim_time if done_since is None else done_since
                 if monitor.sim_time - done_since >= HOLD_CONFIRM_S:
@@ -393,6 +420,10 @@ def _write_plant(seed: int, path: pathlib.Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    missing = [f for f in args.params_file if not os.path.isfile(f)]
+    if missing:
+        print(f"mission: --params-file not found: {', '.join(missing)}", file=sys.stderr)
+        return 2
     if args.plant_seed < -1:
         print(f"mission: --plant-seed must be >= 0, got {args.plant_seed}", file=sys.stderr)
         return 2
@@ -431,7 +462,9 @@ def main(argv: list[str] | None = None) -> int:
             monitor.close()
         codes = run.stop()
         signal.signal(signal.SIGINT, previous)
-    if math.isfinite(result.final_xy[0]):
+    if args.identify:
+        result.returned_home = result.completed  # the manoeuvre does not return
+    elif math.isfinite(result.final_xy[0]):
         result.returned_home = bool(
             np.hypot(*(np.asarray(result.final_xy) - home)) <= HOME_TOLERANCE_M
         )
@@ -469,6 +502,8 @@ def main(argv: list[str] | None = None) -> int:
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
         gusts=args.gusts,
+        identify=args.identify,
+        params_files=args.params_file,
         plant_seed=args.plant_seed if args.plant_seed >= 0 else None,
         requested_rtf=args.rtf,
         **cpu_figures(cpu, result.sim_time_s),

@@ -74,6 +74,8 @@ class StackOptions:
     seed: int = 0
     plant_seed: int = -1  # simulation: -1 = the model's hull, N = usv_sim.plant.draw_plant(N)
     gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)
+    identify: bool = False  # the identification manoeuvre instead of follower/allocator/planner
+    params_files: str = ""  # os.pathsep-separated files layered on follower and allocator
     teensy_device: str = ""
     bag_output: str = ""
     config: str = field(default_factory=lambda: str(config_dir()))
@@ -181,13 +183,14 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             NodeSpec("usv_drivers", "pixhawk_imu", "pixhawk_imu", files("pixhawk_imu")),
             NodeSpec("usv_drivers", "rtk_gps", "rtk_gps", files("rtk_gps")),
         ]
+    extra = tuple(f for f in options.params_files.split(os.pathsep) if f)
     nodes += [
         NodeSpec("usv_estimation", "ekf", "ekf", files("ekf"), {**clock, **mission}),
         NodeSpec(
             "usv_control",
             "thrust_allocator",
             "thrust_allocator",
-            files("thrust_allocator"),
+            files("thrust_allocator", *extra),
             dict(clock),
         ),
         NodeSpec(
@@ -201,7 +204,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "usv_control",
             "path_follower",
             "path_follower",
-            files("path_follower", *GAIN_SETS[options.gains]),
+            files("path_follower", *GAIN_SETS[options.gains], *extra),
             dict(clock),
         ),
         NodeSpec(
@@ -212,4 +215,8 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             {**clock, **mission},
         ),
     ]
+    if options.identify:  # open-loop manoeuvre: nothing else commands the thrusters
+        control = {"thrust_allocator", "path_follower", "coverage_planner"}
+        nodes = [n for n in nodes if n.name not in control]
+        nodes.append(NodeSpec("usv_control", "manoeuvre", "manoeuvre", (), dict(clock)))
     return nodes

@@ -25,7 +25,7 @@ from usv_common import frames, topics
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND
-from usv_common.vehicle import DEFAULT_VEHICLE
+from usv_common.vehicle import VehicleModel
 from usv_control.allocation import ThrustAllocator
 from usv_msgs.msg import ThrusterCommand
 
@@ -55,14 +55,16 @@ class ThrustAllocatorNode(Node):
         # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
         super().__init__("thrust_allocator", **node_options)
         self.cfg = declare_config(self, AllocatorConfig)
-        self.allocator = ThrustAllocator(DEFAULT_VEHICLE)
+        # vehicle.*: the thruster geometry, limits and gains (scripts/identify.sh's file).
+        self.vehicle = declare_config(self, VehicleModel, "vehicle.")
+        self.allocator = ThrustAllocator(self.vehicle)
         self.last_valid: float | None = None
         self.timed_out = True
         self._last_log: dict[str, float] = {}
         self.pub = self.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
         self.create_subscription(WrenchStamped, topics.CMD_WRENCH, self.on_wrench, COMMAND)
         self.create_timer(1.0 / self.cfg.watchdog_hz, self.on_watchdog)
-        veh = DEFAULT_VEHICLE
+        veh = self.vehicle
         self.get_logger().info(
             f"thrust_allocator: {veh.thruster_count} thrusters, limits -{veh.max_reverse_thrust:g}"
             f" / +{veh.max_forward_thrust:g} N, wrench timeout {self.cfg.wrench_timeout:g} s"

@@ -40,6 +40,7 @@ from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, LATCHED
+from usv_common.vehicle import VehicleModel
 from usv_control.follower import (
     FollowerOutput,
     FollowerState,
@@ -138,6 +139,9 @@ class PathFollowerNode(Node):
         # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
         super().__init__("path_follower", **node_options)
         self.cfg = declare_config(self, FollowerNodeConfig)
+        # The hull model of the feedforward and the saturation check: vehicle.* (e.g. the
+        # parameter file scripts/identify.sh writes); unset = usv_common.vehicle's.
+        self.vehicle = declare_config(self, VehicleModel, "vehicle.")
         self.follower: PathFollower | None = None
         self.segment_starts: list[int] = []
         self.source_index: np.ndarray | None = None
@@ -187,7 +191,7 @@ class PathFollowerNode(Node):
 
     def _new_path(self, path: PathMsg, what: str, segment_starts: list[int]) -> None:
         if not _is_map(path.header.frame_id):
-            self.follower = PathFollower([], self.cfg)
+            self.follower = PathFollower([], self.cfg, self.vehicle)
             self.follower.reject(f"{what} is in frame '{path.header.frame_id}', not map")
             self.plan_key = None
             self.get_logger().error(self.follower.fault)
@@ -200,9 +204,11 @@ class PathFollowerNode(Node):
         self.plan_key = key
         self.plan_points = points
         try:
-            self.follower = PathFollower(points, self.cfg, wait_for_start=self.cfg.wait_for_start)
+            self.follower = PathFollower(
+                points, self.cfg, self.vehicle, wait_for_start=self.cfg.wait_for_start
+            )
         except (ValueError, ArithmeticError) as exc:  # the core reports bad paths; belt and braces
-            self.follower = PathFollower([], self.cfg)
+            self.follower = PathFollower([], self.cfg, self.vehicle)
             self.follower.reject(f"{what} unusable: {exc}")
         self.segment_starts = sorted(segment_starts)
         ref = self.follower.path

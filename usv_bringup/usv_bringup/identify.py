@@ -1,0 +1,154 @@
+"""System identification from one recorded run: ``scripts/identify.sh RUN_BAG --out DIR``.
+
+Reads ``thrusters/command`` (the forces sent to the thrusters) and ``odometry/filtered`` (the
+EKF's body velocity: twist in base_link) from the run's mcap — never ``sim/ground_truth`` —
+fits the hull with usv_control.identification and writes into DIR:
+
+* ``identified.yaml``  a ROS parameter file: ``vehicle.*`` for path_follower and
+  thrust_allocator (mass, inertia, added mass, drag, thruster gains), for
+  ``scripts/mission.sh --params-file DIR/identified.yaml`` or ``--params-file`` on the boat;
+* ``identification.json``  every fitted value, delay, dead bands, centre of mass, fit quality;
+* ``velocity_fit.png``  measured vs predicted u, v, r.
+
+The log should hold the identification manoeuvre (usv_control.manoeuvre, run in simulation by
+``scripts/mission.sh --identify``; on the boat see the README). ``--mass`` is the weighed
+rigid-body mass (kg), which fixes the scale (see usv_control.identification).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from usv_common import topics
+from usv_control.identification import (
+    DRAG_NAMES,
+    IdentificationData,
+    IdentificationError,
+    identify,
+)
+from usv_logging.mcap_reader import McapFile, McapFormatError, bag_files
+
+VEHICLE_FIELDS = (
+    "mass", "iz", "added_mass_surge", "added_mass_sway", "added_inertia_yaw", *DRAG_NAMES,
+)  # fmt: skip
+
+
+def read_series(bags: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(command times s, forces (K, 4) N, odometry times s, body velocity (M, 3)) of a run."""
+    from mcap.records import Schema
+    from mcap_ros2.decoder import DecoderFactory
+
+    wanted = {"/" + topics.THRUSTER_COMMAND: "cmd", "/" + topics.ODOMETRY: "odom"}
+    ct, cf, ot, ov = [], [], [], []
+    for bag in bags:
+        for path in bag_files(bag):
+            factory, decoders = DecoderFactory(), {}
+            for m in McapFile(path).messages():
+                key = wanted.get(m.channel.topic)
+                if key is None or m.schema is None:
+                    continue
+                dec = decoders.get(m.channel.id)
+                if dec is None:
+                    s = m.schema
+                    dec = decoders[m.channel.id] = factory.decoder_for(
+                        m.channel.message_encoding,
+                        Schema(id=s.id, name=s.name, encoding=s.encoding, data=s.data),
+                    )
+                try:
+                    msg = dec(m.data)
+                except Exception:  # noqa: BLE001 - one bad message: skip it
+                    continue
+                t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 or m.log_time * 1e-9
+                if key == "cmd" and len(msg.force) == 4:
+                    ct.append(t)
+                    cf.append([float(f) for f in msg.force])
+                elif key == "odom":
+                    tw = msg.twist.twist
+                    ot.append(t)
+                    ov.append((tw.linear.x, tw.linear.y, tw.angular.z))
+    if not ct or not ot:
+        raise IdentificationError(
+            f"{', '.join(bags)}: need {topics.THRUSTER_COMMAND} and {topics.ODOMETRY} "
+            f"(found {len(ct)} commands, {len(ot)} odometry messages)"
+        )
+    c, o = np.argsort(ct, kind="stable"), np.argsort(ot, kind="stable")
+    return np.array(ct)[c], np.array(cf)[c], np.array(ot)[o], np.array(ov)[o]
+
+
+def parameter_file(fit, source: str) -> str:
+    """identified.yaml: vehicle.* for the follower and the allocator."""
+    veh = fit.vehicle
+    lines = [
+        f"# Hull identified by scripts/identify.sh from {source}",
+        "# Units: kg, kg m^2, N/(m/s), N/(m/s)^2, N m/(rad/s), N m/(rad/s)^2; gains N/N.",
+        f"# Also fitted (not used by the nodes): delay {fit.delay:.3f} s, dead bands "
+        f"{[round(d, 3) for d in fit.dead_band]} of the PWM swing, centre of mass "
+        f"({fit.com_offset[0]:+.3f}, {fit.com_offset[1]:+.3f}) m.",
+    ]
+    body = [f"      {n}: {float(getattr(veh, n)):.6g}" for n in VEHICLE_FIELDS]
+    body.append(f"      thruster_gains: [{', '.join(f'{g:.4f}' for g in veh.thruster_gains)}]")
+    for node in ("path_follower", "thrust_allocator"):
+        lines += [f"/**/{node}:", "  ros__parameters:", "    vehicle:", *body]
+    return "\n".join(lines) + "\n"
+
+
+def plot(data: IdentificationData, fit, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = data.t - data.t[0]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for ax, meas, k, label in zip(
+        axes, (data.u, data.v, data.r), range(3), ("u (m/s)", "v (m/s)", "r (rad/s)"), strict=True
+    ):
+        ax.plot(t, meas, color="0.3", lw=0.8, label="measured (odometry)")
+        ax.plot(t, fit.predicted[:, k], color="tab:red", lw=0.8, label="predicted (fit)")
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3)
+        ax.text(0.01, 0.85, f"NRMSE {fit.prediction_nrmse[k]:.2f}", transform=ax.transAxes)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title("identification: measured vs predicted body velocity (restart every 10 s)")
+    axes[-1].set_xlabel("time (s)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="identify.sh", description="Fit the hull's masses, drag and thruster gains to a log."
+    )
+    parser.add_argument("bags", nargs="+", help="the run's .mcap file(s) or bag directory")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument(
+        "--mass", type=float, help="weighed rigid-body mass, kg (default: usv_common.vehicle's)"
+    )
+    parser.add_argument("--no-plot", action="store_true")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    try:
+        ct, cf, ot, ov = read_series(args.bags)
+        data = IdentificationData.from_series(ct, cf, ot, ov)
+        fit = identify(data, mass=args.mass)
+    except (IdentificationError, McapFormatError, OSError, ValueError) as exc:
+        print(f"identify: error: {exc}", file=sys.stderr)
+        return 1
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "identified.yaml").write_text(parameter_file(fit, ", ".join(args.bags)))
+    report = fit.to_dict() | {"duration_s": float(data.t[-1] - data.t[0]), "bags": args.bags}
+    (out / "identification.json").write_text(json.dumps(report, indent=2) + "\n")
+    if not args.no_plot:
+        plot(data, fit, out / "velocity_fit.png")
+    print(json.dumps({"vehicle": report["vehicle"], "thruster_gains": report["thruster_gains"]}))
+    print(f"identify: wrote {out / 'identified.yaml'}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
