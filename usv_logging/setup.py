@@ -23,7 +23,7 @@ setup(
         "console_scripts": [
             "mcap_recorder = usv_logging.mcap_recorder_node:main",
             "mcap_replay = usv_logging.mcap_replay_node:main",
-            "mcap_recover = usv_logging.mcap_reader:main",
+            "mcap_recover = usv_logging.mcap_recovery:main",
         ],
     },
 )

@@ -22,7 +22,9 @@ from usv_logging.mcap_bag import (
     request_for_offers,
 )
 from usv_logging.mcap_player import Player, PlayOptions, parse_remaps
-from usv_logging.mcap_reader import McapFile, McapFormatError, bag_files, recover
+from usv_logging.mcap_reader import McapFile, McapFormatError, bag_files
+from usv_logging.mcap_recovery import main as recover_main
+from usv_logging.mcap_recovery import recover
 from usv_logging.mcap_schema import (
     DELIMITER,
     DefinitionNotFoundError,
@@ -299,6 +301,61 @@ def test_recover_makes_a_complete_bag(tmp_path):
     assert report.messages == expected > 0 and not report.complete_input
     with AnyReader([tmp_path / "fixed"]) as r:
         assert sum(1 for _ in r.messages()) == expected
+
+
+def _top_level_records(data: bytes) -> list[tuple[int, int, int]]:
+    """(offset, opcode, content length) of each record up to the footer."""
+    out, pos = [], 8
+    while pos < len(data):
+        op, length = data[pos], int.from_bytes(data[pos + 1 : pos + 9], "little")
+        out.append((pos, op, length))
+        if op == 0x02:
+            break
+        pos += 9 + length
+    return out
+
+
+def test_broken_record_is_lost_alone(tmp_path):
+    """A record that does not parse (here a channel whose topic is not UTF-8) costs only itself
+    and what needs it; the library's StreamReader stops there, this reader goes on."""
+    from mcap.stream_reader import StreamReader
+    from mcap.writer import Writer
+
+    path = tmp_path / "flat.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, use_chunking=False)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("std_msgs/msg/Empty", "ros2msg", b"")
+        first = w.register_channel("/first", "cdr", sid)
+        second = w.register_channel("/second", "cdr", sid)
+        for i in range(20):
+            w.add_message(first if i % 2 else second, 1000 + i, b"\x00\x01\x00\x00", 1000 + i)
+        w.finish()
+    data = bytearray(path.read_bytes())
+    pos = next(p for p, op, _ in _top_level_records(bytes(data)) if op == 0x04)  # 1st channel
+    data[pos + 9 + 2 + 2 + 4] = 0xFF  # first byte of the topic string
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with open(bad, "rb") as fh, pytest.raises(UnicodeDecodeError):
+        list(StreamReader(fh).records)
+    f = McapFile(bad)
+    msgs = list(f.messages())
+    assert [m.channel.topic for m in msgs] == ["/second"] * 10 and f.complete
+    assert any(f"malformed record (opcode 0x04) at byte {pos}" in x for x in f.faults)
+    assert sum("unknown channel" in x for x in f.faults) == 10
+
+
+def test_mcap_recover_command(tmp_path, capsys):
+    path, _ = _written(tmp_path)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[:5000])
+    assert recover_main([str(cut), str(tmp_path / "fixed")]) == 0
+    out = capsys.readouterr()
+    assert "recovered" in out.out and "truncated at byte" in out.err
+    assert recover_main([str(cut), str(tmp_path / "fixed")]) == 1  # exists: refused, not replaced
+    assert recover_main([str(tmp_path / "missing.mcap"), str(tmp_path / "x")]) == 1
+    assert "no such file" in capsys.readouterr().err
+    assert recover_main([]) == 2
 
 
 def test_rosbags_written_bag_is_read(tmp_path):

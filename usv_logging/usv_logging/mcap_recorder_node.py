@@ -14,7 +14,7 @@ queued on its topic (``drain_batch``), which saves the executor's per-message co
 
 The file stays valid on SIGINT and SIGTERM (``on_shutdown`` finishes it) and after SIGKILL or a
 crash loses at most the open chunk (closed every ``flush_interval`` s or ``chunk_size`` bytes;
-``python -m usv_logging.mcap_reader`` rebuilds a finished copy of such a file).
+``python -m usv_logging.mcap_recovery`` rebuilds a finished copy of such a file).
 """
 
 from __future__ import annotations
