@@ -16,7 +16,7 @@ by duration) and, once closed, ``metadata.yaml``. Each file has:
 Crash safety: the open chunk is closed and flushed (and fsync'ed) when it is ``chunk_size``
 bytes large or ``flush_interval`` seconds old, so a recorder killed by SIGKILL or a power cut
 loses at most the messages of that last open chunk; the ``mcap_recover`` executable
-(:mod:`usv_logging.mcap_reader`) reads the rest of such an unfinished file.
+(:mod:`usv_logging.mcap_recovery`) reads the rest of such an unfinished file.
 """
 
 from __future__ import annotations
