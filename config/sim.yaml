@@ -5,7 +5,8 @@
 simulator:
   ros__parameters:
     # --- pacing and outputs ------------------------------------------------------------------
-    real_time_factor: 1.0       # sim s per wall s; 10 for CI missions; <= 0 = as fast as possible
+    real_time_factor: 1.0       # sim s per wall s (alone: real time; mission.sh and the launch files
+                                #   pass StackOptions.real_time_factor); <= 0 = as fast as possible
     batch_time: 0.02            # sim s per wall tick (tick = batch_time / factor, >= 1 ms):
                                 # commands act within the same sim delay at every factor
     max_steps_per_tick: 100     # cap per tick; when behind, the sim slows instead of bursting

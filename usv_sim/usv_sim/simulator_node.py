@@ -66,7 +66,11 @@ class SimulatorConfig:
     """Node-level parameters (environment.*, imu.*, gps.* are the cores' configs)."""
 
     real_time_factor: float = field(
-        default=1.0, metadata={"doc": "sim seconds per wall second; <= 0 = as fast as possible"}
+        default=1.0,
+        metadata={
+            "doc": "sim seconds per wall second (a node started alone runs in real time; the "
+            "stack passes its own factor); <= 0 = as fast as possible"
+        },
     )
     batch_time: float = field(
         default=0.02,
