@@ -22,7 +22,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>  <!-- rosdep python.yaml (pip) -->
   <exec_depend>ros2launch</exec_depend>  <!-- launch/*.launch.py (apt Jazzy) -->
   <exec_depend>launch_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -37,7 +37,7 @@ ROSDEP_KEY = {
     "serial": "python3-serial",
     "pynmea2": "python3-pynmea2",  # rosdep key (its apt package is python3-nmea2)
     "mcap": "python3-mcap",
-    "mcap_ros2": "python3-mcap-ros2-support",
+    "mcap_ros2": "mcap-ros2-support",  # rosdep key (installed with pip)
     "zstandard": "python3-zstandard",
     "lz4": "python3-lz4",
     "yaml": "python3-yaml",
