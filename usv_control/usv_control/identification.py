@@ -20,9 +20,11 @@ Method: equation error in INTEGRAL form. Over each window [t, t + W] the equatio
 to ``M (nu(t + W) - nu(t)) + int(C + D) = B K int F``, which is linear in
 theta = (M11, M22, M33, d_lu, d_qu, d_lv, d_qv, d_lr, d_qr, k_1..k_4) and needs no derivative
 of noisy velocities. The three axes' rows (each scaled by its thrust term's RMS) are solved by
-bounded linear least squares (every parameter >= 0). The delay (grid) and the dead bands
-(bounded minimisation) are the outer, nonlinear parameters: for each candidate the inner
-problem is solved and the smallest residual wins.
+bounded linear least squares (every parameter >= 0). The delay (grid), the dead bands and the
+centre of mass (x, y in base_link: the equations hold there, the odometry measures base_link's
+origin, and it moves the thrusters' moment arms) are the outer, nonlinear parameters (bounded
+Powell minimisation): for each candidate the inner problem is solved and the smallest
+residual wins.
 
 Scale: every term scales with theta, so motion alone fixes theta only up to a factor (a boat
 twice as heavy with thrusters twice as strong moves the same). One absolute is needed: the

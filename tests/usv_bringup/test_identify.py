@@ -1,0 +1,44 @@
+"""scripts/identify.sh's front end: reading a log, refusing one that cannot identify the hull,
+and the parameter file the follower and allocator take."""
+
+from __future__ import annotations
+
+import yaml
+
+from support.mcap_testdata import evaluation_run, write_bag
+from usv_bringup.identify import main, read_series
+
+
+def test_a_log_without_the_manoeuvre_is_refused_with_a_reason(tmp_path, capsys):
+    events, _, _ = evaluation_run(offset=0.1)
+    bag = write_bag(tmp_path / "run", events)
+    ct, cf, ot, ov = read_series([str(bag)])
+    assert cf.shape[1] == 4 and ov.shape[1] == 3 and len(ct) and len(ot)
+    assert main([str(bag), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "identify: error" in err
+    assert not (tmp_path / "out" / "identified.yaml").exists()
+
+
+def test_a_log_without_commands_is_refused(tmp_path, capsys):
+    events, _, _ = evaluation_run(offset=0.1)
+    bag = write_bag(tmp_path / "run", [e for e in events if e[1] != "thrusters/command"])
+    assert main([str(bag), "--out", str(tmp_path / "out")]) == 1
+    assert "thrusters/command" in capsys.readouterr().err
+
+
+def test_parameter_file_sets_vehicle_for_follower_and_allocator():
+    from usv_bringup.identify import parameter_file
+    from usv_common.vehicle import DEFAULT_VEHICLE
+
+    class Fit:
+        vehicle = DEFAULT_VEHICLE
+        delay = 0.05
+        dead_band = (0.01,) * 4
+        com_offset = (0.01, -0.02)
+
+    doc = yaml.safe_load(parameter_file(Fit(), "run/bag"))
+    for node in ("/**/path_follower", "/**/thrust_allocator"):
+        veh = doc[node]["ros__parameters"]["vehicle"]
+        assert veh["mass"] == DEFAULT_VEHICLE.mass
+        assert veh["thruster_gains"] == [1.0, 1.0, 1.0, 1.0]
