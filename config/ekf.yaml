@@ -5,9 +5,9 @@
 ekf:
   ros__parameters:
     # --- map frame and output ----------------------------------------------------------------
+    # where map is: one of mission_file or datum is required (the stack passes the mission)
     mission_file: ""            # GeoJSON mission: its usv.datum is the map origin (wins)
-    datum_lat: 37.459           # without a mission file: the thesis lake (as config/sim.yaml)
-    datum_lon: 126.952
+    datum: []                   # [lat, lon] deg WGS84, the map origin without a mission file
     publish_rate_hz: 25.0       # odometry/filtered on the stamp grid; the follower runs on each one
     fix_hold_s: 0.5             # a fix ahead of the IMU waits (<= 0.5 s) for the IMU to reach its stamp
     publish_tf: true            # map -> base_link, where tf2_ros is installed (the boat)
@@ -32,6 +32,7 @@ ekf:
     stale_imu_accel_psd: 0.5    # (m/s^2)^2/Hz, constant-velocity model when the IMU is silent
 
     # --- start ------------------------------------------------------------------------------------
+    init_position_sigma: 5.0        # m, added to the first fix: one fix cannot prove its claimed accuracy
     init_velocity_sigma: 0.5        # m/s
     init_accel_bias_sigma: 0.1      # m/s^2
     init_gyro_bias_sigma: 0.01      # rad/s

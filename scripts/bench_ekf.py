@@ -23,6 +23,8 @@ Figures (errors of base_link against the ground truth at every IMU epoch):
                             outage of that length: the filter dead-reckons through it)
   predict_us, update_us     mean wall time per IMU sample (validation + predict + the 10 Hz
                             attitude update) and per GPS fix (conversion + gate + update)
+  ref_loop_s                machine reference: best of 3 timings of
+                            ``s = 0; for i in range(10_000_000): s += i`` in this run
 
   scripts/run.sh python scripts/bench_ekf.py [--duration 300]   (default: the whole mission)
 """
@@ -44,6 +46,7 @@ for pkg in ("usv_common", "usv_estimation", "usv_sim", "usv_control", "usv_plann
 
 from usv_common.frames import wrap_angle  # noqa: E402
 from usv_common.geodesy import LocalFrame  # noqa: E402
+from usv_common.mission_header import read_header  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
 from usv_estimation.ekf_core import EkfConfig  # noqa: E402
@@ -59,6 +62,18 @@ LEVER_ARM = (0.25, -0.10)  # m, antenna in base_link: exercises the lever-arm mo
 CONTROL_PERIOD_STEPS = 2  # follower at 50 Hz on the 100 Hz sim
 
 
+def ref_loop_s() -> float:
+    """Machine reference, s: best of three timings of a 10-million-step Python loop."""
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def reference_path() -> tuple[np.ndarray, LocalFrame, str]:
     """(path (N, 2) m, map frame, name): the paper-lake plan, or a lawnmower without planner."""
     try:
@@ -72,7 +87,7 @@ def reference_path() -> tuple[np.ndarray, LocalFrame, str]:
             y = 2.0 * k
             xs = (0.0, 40.0) if k % 2 == 0 else (40.0, 0.0)
             pts += [(xs[0], y), (xs[1], y)]
-        return np.array(pts), LocalFrame(37.459, 126.952), "lawnmower"
+        return np.array(pts), read_header(MISSION).frame, "lawnmower"
 
 
 def to_imu(s) -> ImuSample:
@@ -211,6 +226,7 @@ def main() -> int:
         "imu_msgs": n_imu,
         "gps_msgs": n_gps,
         "wall_s": round(wall, 1),
+        "ref_loop_s": round(ref_loop_s(), 3),
     }
     print(json.dumps(result))
     return 0

@@ -36,10 +36,11 @@ from rclpy.node import Node
 from rclpy.time import Time
 
 from usv_common import frames, topics
-from usv_common.frames import quaternion_to_yaw
+from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND, LATCHED
+from usv_common.vehicle import VehicleModel
 from usv_control.follower import (
     FollowerOutput,
     FollowerState,
@@ -134,9 +135,13 @@ def _is_map(frame_id: str) -> bool:
 
 
 class PathFollowerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("path_follower")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("path_follower", **node_options)
         self.cfg = declare_config(self, FollowerNodeConfig)
+        # The hull model of the feedforward and the saturation check: vehicle.* (e.g. the
+        # parameter file scripts/identify.sh writes); unset = usv_common.vehicle's.
+        self.vehicle = declare_config(self, VehicleModel, "vehicle.")
         self.follower: PathFollower | None = None
         self.segment_starts: list[int] = []
         self.source_index: np.ndarray | None = None
@@ -186,7 +191,7 @@ class PathFollowerNode(Node):
 
     def _new_path(self, path: PathMsg, what: str, segment_starts: list[int]) -> None:
         if not _is_map(path.header.frame_id):
-            self.follower = PathFollower([], self.cfg)
+            self.follower = PathFollower([], self.cfg, self.vehicle)
             self.follower.reject(f"{what} is in frame '{path.header.frame_id}', not map")
             self.plan_key = None
             self.get_logger().error(self.follower.fault)
@@ -199,9 +204,11 @@ class PathFollowerNode(Node):
         self.plan_key = key
         self.plan_points = points
         try:
-            self.follower = PathFollower(points, self.cfg, wait_for_start=self.cfg.wait_for_start)
+            self.follower = PathFollower(
+                points, self.cfg, self.vehicle, wait_for_start=self.cfg.wait_for_start
+            )
         except (ValueError, ArithmeticError) as exc:  # the core reports bad paths; belt and braces
-            self.follower = PathFollower([], self.cfg)
+            self.follower = PathFollower([], self.cfg, self.vehicle)
             self.follower.reject(f"{what} unusable: {exc}")
         self.segment_starts = sorted(segment_starts)
         ref = self.follower.path
@@ -245,16 +252,16 @@ class PathFollowerNode(Node):
             self._throttled("odom_order", "odometry rejected: older than the previous message")
             return
         yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
-        c, s = math.cos(yaw), math.sin(yaw)
-        u, v = tw.linear.x, tw.linear.y  # base_link (nav_msgs convention)
+        # twist in base_link (nav_msgs convention); the follower works in map
+        vx, vy = body_to_map(yaw, tw.linear.x, tw.linear.y)
         self.odom = _Odom(
             received=self._now(),
             stamp=stamp,
             x=p.x,
             y=p.y,
             yaw=yaw,
-            vx=c * u - s * v,
-            vy=s * u + c * v,
+            vx=vx,
+            vy=vy,
             yaw_rate=tw.angular.z,
             position_std=math.sqrt(max(var, 0.0)),
         )

@@ -14,7 +14,7 @@ queued on its topic (``drain_batch``), which saves the executor's per-message co
 
 The file stays valid on SIGINT and SIGTERM (``on_shutdown`` finishes it) and after SIGKILL or a
 crash loses at most the open chunk (closed every ``flush_interval`` s or ``chunk_size`` bytes;
-``python -m usv_logging.mcap_reader`` rebuilds a finished copy of such a file).
+``python -m usv_logging.mcap_recovery`` rebuilds a finished copy of such a file).
 """
 
 from __future__ import annotations
@@ -94,8 +94,9 @@ class RecorderConfig:
 
 
 class McapRecorder(Node):
-    def __init__(self) -> None:
-        super().__init__("mcap_recorder")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("mcap_recorder", **node_options)
         self.cfg = declare_config(self, RecorderConfig)
         out = self.cfg.output or datetime.now(UTC).strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         options = WriterOptions(
