@@ -17,6 +17,11 @@
   <exec_depend>usv_logging</exec_depend>
   <exec_depend>usv_sim</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-shapely</exec_depend>  <!-- operator_core: swept area, transits -->
   <exec_depend>python3-matplotlib</exec_depend>
@@ -26,6 +31,8 @@
   <exec_depend>ros2launch</exec_depend>  <!-- launch/*.launch.py (apt Jazzy) -->
   <exec_depend>launch_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-selenium</test_depend>  <!-- the operator page's browser test -->
+  <test_depend>chromium-driver</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -8,6 +8,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
+    # The operator station's page: served by the node itself (no internet at the lake).
+    package_data={package_name: ["operator_web/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -31,6 +33,7 @@ setup(
         "console_scripts": [
             "mission = usv_bringup.mission_runner:main",
             "evaluate = usv_bringup.evaluate:main",
+            "operator_station = usv_bringup.operator_station:main",
         ],
     },
 )

@@ -100,6 +100,7 @@ def test_launch_file_starts_the_stack_of_the_main_command(fake_launch, path, pro
         mission_file=values["mission_file"],
         gains="experiment",
         bag_output="/tmp/bag",
+        operator=True,  # the launch files start the operator station by default
         **(
             dict(
                 real_time_factor=10.0,

@@ -306,8 +306,9 @@ def test_plan_then_commands_reach_the_backend(server):
     status, plan = request(server, "POST", "/api/plan", {})
     assert status == 200
     assert plan["cells"] and plan["segments"] and len(plan["path"]) > 2
-    for key in ("length_m", "turns", "swept_fraction"):
-        assert key in plan
+    for key in ("length_m", "turns", "swept_fraction", "cells", "transit_length_m"):
+        assert key in plan["stats"]
+    assert plan["stats"]["cells"] == len(plan["cells"])
     assert {s["kind"] for s in plan["segments"]} >= {"lane", "transit"}
     assert request(server, "GET", "/api/state")[1]["mode"] == "planned"
     for command in ("start", "pause", "resume", "stop"):

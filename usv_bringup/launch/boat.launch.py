@@ -5,6 +5,11 @@
 Same source as the simulation (usv_bringup.stack), profile "boat": pixhawk_imu and rtk_gps in
 place of the simulator, the Teensy on teensy_device (default /dev/ttyACM0), wall-clock time.
 Device paths and all other parameters come from the config/*.yaml files installed with usv_bringup.
+
+The operator station (operator_station: the web page to edit, plan, start, pause, resume, call
+home and stop) starts too, on operator_host:operator_port (default 127.0.0.1:8080; its token is
+printed in its log, or set USV_OPERATOR_TOKEN), and the follower waits for its Start;
+operator:=false leaves it out (the boat then starts on the plan, as scripts/mission.sh does).
 """
 
 from launch import LaunchDescription

@@ -6,6 +6,11 @@ The node list, parameter files, overrides and remappings come from usv_bringup.s
 scripts/mission.sh uses too, so the two cannot drift apart. Arguments (usv_bringup.launch_actions):
 mission_file, gains (sim | experiment), real_time_factor, wind_speed (m/s), wind_direction (rad,
 map angle the wind blows toward), seed, teensy_device (the stand-in's pty link), bag_output.
+
+The operator station (operator_station: the web page to edit, plan, start, pause, resume, call
+home and stop) starts too, on operator_host:operator_port (default 127.0.0.1:8080; its token is
+printed in its log, or set USV_OPERATOR_TOKEN), and the follower waits for its Start;
+operator:=false leaves it out (the boat then starts on the plan, as scripts/mission.sh does).
 """
 
 from launch import LaunchDescription

@@ -25,6 +25,10 @@ ARGUMENTS = {
     "seed": "0",
     "teensy_device": "/tmp/usv_teensy_standin",
     "bag_output": "",
+    # The operator's web page (usv_bringup operator_station); the follower then waits for start.
+    "operator": "true",
+    "operator_host": "127.0.0.1",
+    "operator_port": "8080",
 }
 
 
@@ -41,6 +45,9 @@ def options_from(context, profile: str) -> StackOptions:
         seed=int(value["seed"]),
         teensy_device=value["teensy_device"],
         bag_output=value["bag_output"],
+        operator=value["operator"].strip().lower() in ("true", "1", "yes"),
+        operator_host=value["operator_host"],
+        operator_port=int(value["operator_port"]),
     )
 
 

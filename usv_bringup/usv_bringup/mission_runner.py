@@ -23,6 +23,7 @@ import math
 import os
 import pathlib
 import resource
+import secrets
 import signal
 import sys
 import time
@@ -31,9 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from usv_bringup.launcher import NodeProcess
+from usv_bringup.operator_http import TOKEN_ENV
 from usv_bringup.stack import GAIN_SETS, StackOptions, stack_nodes, teensy_standin
 from usv_common import topics
 
+OPERATOR_PORT = 8080  # --operator without a port
 HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
 HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
 FAILSAFE_GRACE_S = 2.0  # wall s the survivors keep running after a node died, so that the
@@ -106,8 +109,21 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         default=0.0,
         help="wall-clock limit, s (default: from the planned length and the factor)",
     )
+    parser.add_argument(
+        "--operator",
+        nargs="?",
+        type=int,
+        const=OPERATOR_PORT,
+        default=None,
+        metavar="PORT",
+        help=f"serve the operator station's page on 127.0.0.1:PORT (default {OPERATOR_PORT}); "
+        "the boat then waits for the operator's start, and the run lasts until Ctrl-C (or "
+        "--timeout); the token is $USV_OPERATOR_TOKEN or a new one, printed with the address",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
+    if args.operator is not None and not 0 < args.operator < 65536:
+        parser.error(f"--operator: port must be in [1, 65535], got {args.operator}")
     args.out = pathlib.Path(
         args.out or root / "runs" / time.strftime("%Y%m%d-%H%M%S", time.gmtime())
     )
@@ -228,7 +244,17 @@ class MissionRun:
             gusts=self.args.gusts,
             teensy_device=device,
             bag_output=str(self.out / "bag"),
+            operator=self.args.operator is not None,
+            operator_port=self.args.operator or OPERATOR_PORT,
+            operator_save_dir=str(self.out / "missions"),
         )
+        if options.operator:
+            # The children inherit it: the token never appears on a command line.
+            token = os.environ.setdefault(TOKEN_ENV, secrets.token_urlsafe(18))
+            self.log(
+                f"operator station: http://127.0.0.1:{options.operator_port}/?token={token} "
+                "(the boat waits for Start on the page)"
+            )
         program = teensy_standin(options, record=str(self.out / "teensy_received.jsonl"))
         standin = NodeProcess(
             program.package,
@@ -277,6 +303,9 @@ class MissionRun:
         result = MissionResult()
         sim_limit = plan_length / 0.25 + 300.0  # the follower cruises at 0.5 m/s; allow half
         wall_limit = self.args.timeout or sim_limit / max(self.args.rtf, 1.0) * 2.0 + 120.0
+        operated = self.args.operator is not None
+        if operated:  # the operator decides when the boat goes: only --timeout limits the run
+            sim_limit, wall_limit = math.inf, self.args.timeout or math.inf
         start = time.monotonic()
         last_print = 0.0
         done_since: float | None = None
@@ -295,9 +324,15 @@ class MissionRun:
             if status is not None and status.done:
                 done_since = monitor.sim_time if done_since is None else done_since
                 if monitor.sim_time - done_since >= HOLD_CONFIRM_S:
-                    result.completed = True
-                    result.reason = "end of path reached"
-                    break
+                    if not operated:
+                        result.completed = True
+                        result.reason = "end of path reached"
+                        break
+                    if status.message.startswith("end of path") and not result.completed:
+                        result.completed = True
+                        self.log("end of path reached (the station keeps running: Ctrl-C ends)")
+            else:
+                done_since = None
             dead = self.dead()
             if dead:
                 result.dead_processes = dead
@@ -309,7 +344,7 @@ class MissionRun:
                 monitor.spin_for(FAILSAFE_GRACE_S)
                 break
             if self.stopping:
-                result.reason = "interrupted"
+                result.reason = "end of path reached" if result.completed else "interrupted"
                 break
             if monitor.sim_time > sim_limit or wall > wall_limit:
                 result.reason = f"timed out (sim {monitor.sim_time:.0f} s, wall {wall:.0f} s)"

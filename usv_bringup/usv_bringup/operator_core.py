@@ -68,7 +68,7 @@ class PlanView:
 
     cells: [{"id", "polygon": [[x, y], ...], "sweep_angle", "lane_count", "visit_order"}];
     path: [[x, y], ...]; segments: [{"kind": lane|turn|transit, "cell", "start", "end"}]
-    (indices into path, inclusive); stats: the plan.json figures.
+    (indices into path, inclusive); stats: the plan.json figures (plan.sh's).
     """
 
     cells: list[dict]
@@ -77,7 +77,12 @@ class PlanView:
     stats: dict
 
     def as_dict(self) -> dict:
-        return {"cells": self.cells, "path": self.path, "segments": self.segments, **self.stats}
+        return {
+            "cells": self.cells,
+            "path": self.path,
+            "segments": self.segments,
+            "stats": self.stats,
+        }
 
 
 def plan_view_of(plan) -> PlanView:
@@ -276,7 +281,6 @@ class Station:
         self.mission_path = ""
         self.saved = False  # the mission on disk is the one shown
         self.plan: PlanView | None = None
-        self.plan_mission_path = ""
         self.live = Telemetry()
         self.track: list[list[float]] = []
         self.events: collections.deque = collections.deque(maxlen=MAX_EVENTS)
@@ -370,7 +374,7 @@ class Station:
         with self.lock:
             if self.mission is None or not self.saved:
                 raise RequestError(409, "save the mission before planning it")
-            path, mission = self.mission_path, self.mission
+            path = self.mission_path
         if self.mode() in ("running", "paused", "returning"):
             raise RequestError(409, "the boat is under way: stop it before planning again")
         try:
@@ -378,18 +382,27 @@ class Station:
         except BackendError as exc:
             self.event("ERROR", f"plan: {exc}")
             raise RequestError(422, str(exc), fault_feature(str(exc))) from None
-        reach = reachable_area(mission, mission.lane_spacing)
+        self.set_plan(plan)
+        return plan.as_dict()
+
+    def set_plan(self, plan: PlanView, announced: bool = False) -> None:
+        """The plan the follower has (from the station's request, or published by the planner
+        at start: ``announced``); the swept area restarts."""
         with self.lock:
-            self.plan, self.plan_mission_path = plan, path
+            mission = self.mission
+            if announced and self.plan is not None and self.plan.path == plan.path:
+                return  # the latched copy of the plan the station asked for
+        reach = reachable_area(mission, mission.lane_spacing) if mission is not None else None
+        with self.lock:
+            self.plan = plan
             self._reachable = reach
             self._reset_sweep()
         s = plan.stats
         self.event(
             "INFO",
             f"planned: {s.get('cells')} cells, {s.get('turns')} turns, "
-            f"{s.get('length_m', 0.0):.0f} m",
+            f"{s.get('length_m', 0.0):.0f} m" + (" (from coverage/plan)" if announced else ""),
         )
-        return plan.as_dict()
 
     def command(self, name: object) -> str:
         """Send an operator command; returns the follower's answer. RequestError if refused."""

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 from usv_bringup.operator_core import RequestError, Station
 
+#: Environment variable with the token when none is configured (keeps it off command lines).
+TOKEN_ENV = "USV_OPERATOR_TOKEN"
 WEB_DIR = pathlib.Path(__file__).resolve().parent / "operator_web"
 STATIC_FILES = {
     "index.html": "text/html; charset=utf-8",

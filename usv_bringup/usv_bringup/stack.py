@@ -48,6 +48,12 @@ class StackOptions:
     gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)
     teensy_device: str = "/dev/ttyACM0"
     bag_output: str = ""
+    # The operator station (usv_bringup.operator_station): with it, the follower waits for the
+    # operator's start. Its token comes from USV_OPERATOR_TOKEN (or is generated), never argv.
+    operator: bool = False
+    operator_host: str = "127.0.0.1"
+    operator_port: int = 8080
+    operator_save_dir: str = ""
     config: str = field(default_factory=lambda: str(config_dir()))
 
     def __post_init__(self) -> None:
@@ -59,6 +65,8 @@ class StackOptions:
             raise ValueError(f"real-time factor must be > 0, got {self.real_time_factor}")
         if self.plant_seed < -1:
             raise ValueError(f"plant seed must be -1 (the model) or >= 0, got {self.plant_seed}")
+        if not 0 <= self.operator_port <= 65535:
+            raise ValueError(f"operator port must be in [0, 65535], got {self.operator_port}")
         if not 0.0 <= self.wind_speed < 40.0:
             raise ValueError(f"wind speed must be in [0, 40) m/s, got {self.wind_speed}")
 
@@ -162,8 +170,26 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "path_follower",
             "path_follower",
             files("follower.yaml", *GAIN_SETS[options.gains]),
-            dict(clock),
+            {**clock, **({"wait_for_start": True} if options.operator else {})},
         ),
         NodeSpec("usv_planner", "coverage_planner", "coverage_planner", (), {**clock, **mission}),
     ]
+    if options.operator:
+        nodes.append(
+            NodeSpec(
+                "usv_bringup",
+                "operator_station",
+                "operator_station",
+                (),
+                {
+                    **clock,
+                    **mission,
+                    "host": options.operator_host,
+                    "port": int(options.operator_port),
+                    **(
+                        {"save_dir": options.operator_save_dir} if options.operator_save_dir else {}
+                    ),
+                },
+            )
+        )
     return nodes

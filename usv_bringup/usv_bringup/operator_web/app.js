@@ -169,8 +169,8 @@ function renderPlan() {
     const pts = p.path.slice(s.start, s.end + 1);
     if (pts.length > 1) el("path", { d: "M" + pts.map(P).join("L"), class: s.kind, "vector-effect": "non-scaling-stroke" }, g);
   }
-  for (const [k, v] of Object.entries(p)) {
-    if (["cells", "path", "segments"].includes(k) || (typeof v === "object" && v !== null && !Array.isArray(v))) continue;
+  for (const [k, v] of Object.entries(p.stats)) {
+    if (typeof v === "object" && v !== null && !Array.isArray(v)) continue;
     const row = table.insertRow();
     row.insertCell().textContent = k;
     row.insertCell().textContent = typeof v === "number" ? (Number.isInteger(v) ? String(v) : v.toFixed(3)) : Array.isArray(v) ? v.join(", ") || "none" : String(v);
