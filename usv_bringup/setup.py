@@ -34,6 +34,7 @@ setup(
             "mission = usv_bringup.mission_runner:main",
             "evaluate = usv_bringup.evaluate:main",
             "operator_station = usv_bringup.operator_station:main",
+            "stack_host = usv_bringup.stack_host:main",
         ],
     },
 )

@@ -129,8 +129,9 @@ def plan_view_of_msg(msg: CoveragePlan) -> PlanView:
 
 
 class OperatorStation(Node):
-    def __init__(self) -> None:
-        super().__init__("operator_station")
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
+        super().__init__("operator_station", **node_options)
         self.cfg = declare_config(self, OperatorConfig)
         try:
             server_cfg = ServerConfig(
