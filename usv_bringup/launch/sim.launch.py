@@ -4,8 +4,10 @@
 
 The node list, parameter files, overrides and remappings come from usv_bringup.stack, the source
 scripts/mission.sh uses too, so the two cannot drift apart. Arguments (usv_bringup.launch_actions):
-mission_file, gains (sim | experiment), real_time_factor, wind_speed (m/s), wind_direction (rad,
-map angle the wind blows toward), seed, teensy_device (the stand-in's pty link), bag_output.
+mission_file (required: its datum is the map origin), gains (default | sim | experiment),
+real_time_factor, wind_speed (m/s), wind_from_deg (compass direction the wind blows FROM, deg
+clockwise from north, as mission.sh --wind), seed, teensy_device (the stand-in's pty link),
+bag_output; defaults are StackOptions' (usv_bringup.stack).
 
 The operator station (operator_station: the web page to edit, plan, start, pause, resume, call
 home and stop) starts too, on operator_host:operator_port (default 127.0.0.1:8080; its token is
@@ -19,9 +21,11 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from usv_bringup.launch_actions import ARGUMENTS, options_from, stack_actions
 from usv_bringup.stack import SIM
 
+SIM_DEFAULTS = {**ARGUMENTS, "operator": "true"}  # the operator station with the stack
+
 
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription(
-        [DeclareLaunchArgument(k, default_value=v) for k, v in ARGUMENTS.items()]
+        [DeclareLaunchArgument(k, default_value=v) for k, v in SIM_DEFAULTS.items()]
         + [OpaqueFunction(function=lambda context: stack_actions(options_from(context, SIM)))]
     )
