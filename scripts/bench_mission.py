@@ -69,6 +69,9 @@ def main() -> int:
     parser.add_argument("--gains", default="default", help="default|sim|experiment")
     parser.add_argument("--wind", nargs=2, type=float)
     parser.add_argument(
+        "--timeout", type=float, default=0.0, help="wall-clock limit, s (as mission.sh)"
+    )
+    parser.add_argument(
         "--processes",
         choices=(mission_runner.ONE_PROCESS, mission_runner.PER_NODE),
         default=mission_runner.ONE_PROCESS,
@@ -87,6 +90,8 @@ def main() -> int:
             args.gains,
             "--processes",
             args.processes,
+            "--timeout",
+            str(args.timeout),
             "--quiet",
         ]
         if args.rtf is not None:

@@ -133,14 +133,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 class Monitor:
     """An rclpy node in this process that follows the mission over DDS.
 
-    Sim time comes from the ground truth's stamps: no /clock subscription, which at a factor
-    of 10 would be this process' busiest topic.
+    Sim time comes from the follower status' stamps (control time, 10 Hz): no /clock
+    subscription, and the ground truth (the simulator's 20 Hz odometry, the costliest message
+    to carry between processes) only once the follower reports done, for the final pose.
     """
 
     def __init__(self) -> None:
         import rclpy
         from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
         from usv_msgs.msg import FollowerStatus
@@ -159,12 +161,22 @@ class Monitor:
         self.cte_count = 0
         self.cte_max = 0.0
         self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
-        self.node.create_subscription(Odometry, topics.GROUND_TRUTH, self._on_truth, qos)
+        self._truth = (Odometry, qos)  # subscribed by watch_pose()
+        self._never = Future()
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
+    def watch_pose(self) -> None:
+        """Subscribe the ground truth (once): ``pose`` is set from the next message on."""
+        if self._truth is not None:
+            self.node.create_subscription(
+                self._truth[0], topics.GROUND_TRUTH, self._on_truth, self._truth[1]
+            )
+            self._truth = None
+
     def _on_status(self, msg) -> None:
         self.status = msg
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         if msg.state == msg.STATE_FOLLOWING and math.isfinite(msg.cross_track_error):
             self.cte_sq_sum += msg.cross_track_error**2
             self.cte_count += 1
@@ -179,9 +191,9 @@ class Monitor:
         return math.sqrt(self.cte_sq_sum / self.cte_count) if self.cte_count else math.nan
 
     def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
+        # One call into the executor for the whole period, not one per message: its loop and
+        # queue run in C++ (EventsExecutor); the future never completes.
+        self.executor.spin_until_future_complete(self._never, timeout_sec=seconds)
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -324,7 +336,13 @@ class MissionRun:
                 )
             if status is not None and status.done:
                 done_since = monitor.sim_time if done_since is None else done_since
-                if monitor.sim_time - done_since >= HOLD_CONFIRM_S:
+                monitor.watch_pose()
+                held = monitor.sim_time - done_since
+                # The final pose needs one ground-truth message (a new subscription's discovery
+                # takes wall time); without one for long, the run ends as not returned home.
+                if held >= HOLD_CONFIRM_S and (
+                    monitor.pose is not None or held >= 5 * HOLD_CONFIRM_S
+                ):
                     result.completed = True
                     result.reason = "end of path reached"
                     break

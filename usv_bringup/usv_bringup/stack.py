@@ -168,6 +168,10 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "real_time_factor": float(options.real_time_factor),
                     # Wait for the control loop rather than outrun it on a busy machine.
                     "max_command_lead": 0.1,
+                    # In lockstep each command steps the world (simulator_node._on_command):
+                    # the pacing timer only caps the factor, at batch_time / factor wall s
+                    # (5 ms at 20, not 1 ms: a timer callback costs ~0.1 ms of CPU here).
+                    "batch_time": 0.1,
                     "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
                     "plant_seed": int(options.plant_seed),
@@ -202,7 +206,10 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "path_follower",
             "path_follower",
             files("path_follower", *GAIN_SETS[options.gains]),
-            dict(clock),
+            # In simulation the status' readers are the recorder and the mission runner in
+            # another process (progress, the end): 2 Hz serves both (changes go out at once),
+            # and each message to another process costs ~1 ms of the stack's time here.
+            {**clock, **({"status_rate_hz": 2.0} if sim else {})},
         ),
         NodeSpec(
             "usv_planner",

@@ -271,11 +271,12 @@ class EkfNode(Node):
         p.position.x, p.position.y, p.position.z = od.x, od.y, 0.0
         q = frames.rpy_to_quaternion(od.roll, od.pitch, od.yaw)
         p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
-        msg.pose.covariance = od.pose_covariance.tolist()
+        # float64 arrays are taken as they are; a list is checked element by element.
+        msg.pose.covariance = np.asarray(od.pose_covariance, dtype=np.float64)
         t = msg.twist.twist
         t.linear.x, t.linear.y = od.body_velocity
         t.angular.x, t.angular.y, t.angular.z = od.body_rates
-        msg.twist.covariance = od.twist_covariance.tolist()
+        msg.twist.covariance = np.asarray(od.twist_covariance, dtype=np.float64)
         return msg
 
     def transform_msg(self, od: OdometryEstimate) -> TransformStamped:

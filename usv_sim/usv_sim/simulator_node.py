@@ -310,6 +310,10 @@ class SimulatorNode(Node):
             self._log_rejection(rejection.kind, rejection.reason)
         else:
             self._last_command_wall = time.monotonic()
+            if self.cfg.max_command_lead > 0.0:
+                # In lockstep the world moves on when the loop has answered, not at the next
+                # pacing tick: no polling for the command, and the tick may be coarse.
+                self._tick()
 
     def _on_estimate(self, msg: Odometry) -> None:
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec

@@ -13,6 +13,7 @@ SingleThreadedExecutor (also the fallback on an rclpy without it).
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -63,6 +64,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
+        # What start-up built (modules, plans, parameters) stays: the cyclic garbage collector
+        # then walks only what the callbacks allocate, not the whole heap at every collection.
+        gc.freeze()
         # spin_once in a loop, not spin(): the EventsExecutor's spin() stays in C++ and never
         # lets Python run the SIGINT handler; each return here does.
         while rclpy.ok():
