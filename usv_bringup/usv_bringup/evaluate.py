@@ -50,6 +50,7 @@ _WANTED = {
     topics.COVERAGE_PATH: "path",
     topics.THRUSTER_COMMAND: "thrusters",
     topics.FOLLOWER_STATUS: "status",
+    topics.BATTERY: "battery",
 }
 
 
@@ -71,6 +72,7 @@ class RunData:
     thrust_t: list[float] = field(default_factory=list)
     thrust_f: list[list[float]] = field(default_factory=list)
     status: list[tuple[float, int, bool, float]] = field(default_factory=list)
+    battery: list[tuple[float, float, float, float]] = field(default_factory=list)  # t, V, A, SoC
     counts: dict[str, int] = field(default_factory=dict)
     faults: list[str] = field(default_factory=list)
     undecodable: dict[str, str] = field(default_factory=dict)
@@ -161,6 +163,10 @@ def _collect(run: RunData, key: str, msg: Any, log_time: int) -> None:
     elif key == "thrusters":
         run.thrust_t.append(_stamp(msg, log_time))
         run.thrust_f.append([float(x) for x in msg.force])
+    elif key == "battery":
+        run.battery.append(
+            (_stamp(msg, log_time), float(msg.voltage), float(msg.current), float(msg.percentage))
+        )
     elif key == "status":
         run.status.append(
             (_stamp(msg, log_time), int(msg.state), bool(msg.done), float(msg.cross_track_error))
@@ -168,6 +174,30 @@ def _collect(run: RunData, key: str, msg: Any, log_time: int) -> None:
 
 
 # ---------------------------------------------------------------------- metrics (pure numpy)
+def battery_figures(
+    samples: Sequence[tuple[float, float, float, float]], done_t: float | None = None
+) -> dict[str, Any]:
+    """From sensor_msgs/BatteryState samples (t s, V, A negative = discharging, SoC 0-1):
+    ``energy_used_wh`` (the integral of the power delivered, V x -I, trapezoids, gaps held at
+    most MAX_HOLD_S; recharges do not subtract), ``energy_to_done_wh`` (up to the follower's
+    done), ``min_soc``, ``battery_samples``. None values without a battery topic."""
+    if len(samples) < 2:
+        return {"energy_used_wh": None, "energy_to_done_wh": None, "min_soc": None,
+                "battery_samples": len(samples)}  # fmt: skip
+    b = np.asarray(sorted(samples), dtype=float)
+    power = np.maximum(b[:, 1] * -b[:, 2], 0.0)
+    dt = np.minimum(np.diff(b[:, 0]), MAX_HOLD_S)
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * dt))) / 3600.0
+    to_done = float(np.interp(done_t, b[:, 0], cum)) if done_t is not None else None
+    soc = b[:, 3][np.isfinite(b[:, 3])]
+    return {
+        "energy_used_wh": float(cum[-1]),
+        "energy_to_done_wh": to_done,
+        "min_soc": float(soc.min()) if len(soc) else None,
+        "battery_samples": int(len(b)),
+    }
+
+
 def track_distance(xy: np.ndarray) -> float:
     """Length (m) of a polyline (N, 2)."""
     return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))) if len(xy) > 1 else 0.0
@@ -326,6 +356,7 @@ def evaluate_run(
     forces = np.array([f[:width] for f in run.thrust_f], dtype=float).reshape(-1, width)
     ft = np.array(run.thrust_t, dtype=float)
     summary.update(thruster_effort(ft, forces))
+    summary.update(battery_figures(run.battery, done_t))
     summary["thruster_commands"] = int(len(ft))
     summary["topics"] = dict(sorted(run.counts.items()))
     summary["undecodable_topics"] = run.undecodable

@@ -18,10 +18,11 @@ CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 STOP = "thrusters/stop"  # std_msgs/Bool: true = neutral thrust until false (teensy_bridge)
 THRUSTER_ARM = "thrusters/arm"  # std_srvs/SetBool: false = neutral until true (teensy_bridge)
-BATTERY = "battery"  # sensor_msgs/BatteryState, if the boat publishes one (operator_station)
+BATTERY = "battery"  # sensor_msgs/BatteryState: the power module (simulator), operator_station
 ROSOUT = "/rosout"  # rcl_interfaces/Log: the nodes' log lines (operator_station's event pane)
 
 PLAN_MISSION_SERVICE = "coverage/plan_mission"  # usv_msgs/srv/PlanMission
+BATTERY_RECHARGE_SERVICE = "battery/recharge"  # std_srvs/Trigger: refill at home (simulator)
 FOLLOWER_COMMAND_SERVICE = "follower/command"  # usv_msgs/srv/FollowerCommand (operator_station)
 
 #: Every topic the stack itself publishes: the recorder's default set.
@@ -36,6 +37,7 @@ ALL = (
     THRUSTER_PWM,
     FOLLOWER_STATUS,
     GROUND_TRUTH,
+    BATTERY,
     CLOCK,
     DIAGNOSTICS,
 )

@@ -18,6 +18,21 @@ gives exactly the thesis' thruster matrix (eq. 4.3)::
          [  -Tz,    -Tz,     Tz,     Tz ]],   Tz = x_t sin a + y_t cos a
 
 derived here from geometry (column i = [direction_i; (position_i x direction_i)_z]).
+
+Electrical power (usv_common.energy uses it for the simulator's battery and the planner's
+estimate): per thruster ``P(T) = P0 + k |T|^1.5`` W, the form of actuator-disk (momentum) theory,
+``P_ideal = T^1.5 / sqrt(2 rho A)``, with the efficiency folded into k. The boat runs Blue Robotics
+Basic ESCs, i.e. T200-class thrusters; k is calibrated to Blue Robotics' published T200 figure at
+12 V: full throttle 3.71 kgf (36.4 N) forward and 2.92 kgf (28.6 N) reverse at 205 W
+(bluerobotics.com, T200 Thruster technical details). So k = (205 - P0) / 36.4^1.5 = 0.93 forward
+and (205 - P0) / 28.6^1.5 = 1.34 reverse (W / N^1.5); P0 = 0.3 W is the ESC's idle draw (the
+Basic ESC's controller and gate drivers, ~25 mA at 12 V; project's estimate). At 10 N, this
+hull's limit, P = 29.7 W per thruster. The fit is made at full throttle; momentum theory's
+exponent carries it down to the small thrusts a 0.5 m/s cruise needs, where a real propeller is
+somewhat less efficient (so the model is, if anything, optimistic there).
+
+Hotel load (everything on the battery but the thrusters): ``VehicleModel.hotel_load`` (W), each
+figure's source in ``HOTEL_LOAD_SOURCES``.
 """
 
 from __future__ import annotations
@@ -105,6 +120,19 @@ class VehicleModel:
     # a fitted value comes from system identification (scripts/identify.sh).
     thruster_gains: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
 
+    # Electrical power per thruster, P = P0 + k |T|^1.5 (module docstring: T200 at 12 V, 205 W)
+    thruster_idle_power: float = 0.3  # W, P0: ESC armed at zero thrust
+    thruster_power_coefficient: float = 0.93  # W / N^1.5, k forward: (205 - 0.3) / 36.4^1.5
+    thruster_reverse_power_coefficient: float = 1.34  # W / N^1.5: (205 - 0.3) / 28.6^1.5
+    #: Hotel load (W) by consumer, sources in HOTEL_LOAD_SOURCES.
+    hotel_load: tuple[tuple[str, float], ...] = (
+        ("nuc", 18.0),
+        ("pixhawk", 2.5),
+        ("gps", 0.8),
+        ("teensy", 0.5),
+        ("router", 4.0),
+    )
+
     thrusters: tuple[Thruster, ...] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -120,6 +148,32 @@ class VehicleModel:
                 f"thruster_gains must be {len(self.thrusters)} values in [0.2, 5], got {gains}"
             )
         object.__setattr__(self, "thruster_gains", gains)
+        powers = (
+            self.thruster_idle_power,
+            self.thruster_power_coefficient,
+            self.thruster_reverse_power_coefficient,
+            *(w for _, w in self.hotel_load),
+        )
+        if not all(math.isfinite(p) and p >= 0.0 for p in powers):
+            raise ValueError(f"power model values must be finite and >= 0 W, got {powers}")
+
+    @property
+    def hotel_power(self) -> float:
+        """Sum of the hotel load (W): computer, autopilot, GPS, Teensy, router."""
+        return float(sum(w for _, w in self.hotel_load))
+
+    def thruster_power(self, forces: np.ndarray | list[float]) -> np.ndarray:
+        """Electrical power (W) of each thruster at actual thrust ``forces`` (N, ... x n):
+        ``P0 + k |T|^1.5``, k the forward or reverse coefficient by the sign of T."""
+        f = np.asarray(forces, dtype=float)
+        k = np.where(
+            f >= 0.0, self.thruster_power_coefficient, self.thruster_reverse_power_coefficient
+        )
+        return self.thruster_idle_power + k * np.abs(f) ** 1.5
+
+    def electrical_power(self, forces: np.ndarray | list[float]) -> float | np.ndarray:
+        """Battery load (W): hotel + every thruster at ``forces`` (N, last axis = thrusters)."""
+        return self.hotel_power + self.thruster_power(forces).sum(axis=-1)
 
     @property
     def thruster_count(self) -> int:
@@ -150,6 +204,18 @@ class VehicleModel:
             self.thruster_tilt
         )
 
+
+#: Where each hotel-load figure comes from (W at the battery, typical while running the stack).
+HOTEL_LOAD_SOURCES = {
+    "nuc": "Intel NUC (i5, 15 W TDP class): ~18 W average running the ROS stack, board, SSD and "
+    "DC-DC losses included (Intel's 15 W package power plus the platform; project's estimate)",
+    "pixhawk": "Pixhawk (FMUv5/v6 class) with its power module: 0.5 A at 5 V (PX4 hardware docs "
+    "list ~250-500 mA)",
+    "gps": "RTK GNSS: u-blox ZED-F9P 68 mA at 3.3 V (u-blox data sheet) plus the active antenna "
+    "and board regulator: ~0.8 W",
+    "teensy": "Teensy 4.0 at 600 MHz: ~100 mA at 5 V (PJRC's figure)",
+    "router": "travel Wi-Fi router (GL.iNet class): ~4 W (vendors give 2-6 W)",
+}
 
 #: The boat of the thesis, with the project's choices for what the thesis leaves open.
 DEFAULT_VEHICLE = VehicleModel()

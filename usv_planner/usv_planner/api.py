@@ -46,6 +46,8 @@ import shapely.errors
 import shapely.ops
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
+from usv_common.energy import Weather
+from usv_planner.energy import energy_stats
 from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
 from usv_planner.mission import Mission, MissionError, load_mission
 from usv_planner.sweep_cells import (
@@ -304,6 +306,7 @@ def plan_mission(
     exact_max_cells: int = EXACT_MAX_CELLS,
     decompose: Callable | None = None,
     portfolio: bool = True,
+    weather: Weather | None = None,
 ) -> Plan:
     """Plan a minimum-turn coverage path for ``mission`` (see module doc).
 
@@ -311,7 +314,8 @@ def plan_mission(
     safety_distance : m; None takes the mission's. ``decompose(region, lane_spacing)`` returns
     cells with ``polygon``, ``sweep_angle``, ``altitude`` (default: usv_planner.decomposition).
     ``portfolio``: also try ``sweep_cells.sweep_decomposition`` per piece and keep the one
-    with fewer lanes.
+    with fewer lanes. ``weather`` (usv_common.energy.Weather, default calm): the wind and
+    current the energy estimate (stats ``energy_wh``, ``duration_s``: usv_planner.energy) assumes.
     Raises PlanningError on a request that cannot be planned.
     """
     t0 = time.process_time()
@@ -479,7 +483,7 @@ def plan_mission(
         "home_clearance_m": float(home_clear),
         "unreachable_targets": list(unreachable),
     }
-    return Plan(
+    plan = Plan(
         mission=mission,
         lane_spacing=w,
         path=path,
@@ -489,6 +493,8 @@ def plan_mission(
         unreachable_targets=tuple(unreachable),
         lane_region=MultiPolygon(reachable) if reachable else Polygon(),
     )
+    stats.update(energy_stats(plan, weather or Weather()))
+    return plan
 
 
 def _alternatives(piece: Polygon, spacing: float, exposed) -> list[tuple[str, list | None]]:

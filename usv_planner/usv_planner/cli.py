@@ -2,8 +2,9 @@
 
 Writes DIR/plan.geojson (WGS84: the whole path as one LineString with ``properties.role =
 "path"``, the cells as Polygons with their sweep angles, home as a Point), DIR/plan.json (the
-plan statistics) and DIR/plan.png (the figure). Exit code 0 on success, 2 on a bad mission or
-request (one-line error on stderr), 1 if the outputs cannot be written.
+plan statistics, with the energy estimate ``energy_wh`` and ``duration_s``; ``--wind-speed`` /
+``--wind-direction`` give it the wind) and DIR/plan.png (the figure). Exit code 0 on success,
+2 on a bad mission or request (one-line error on stderr), 1 if the outputs cannot be written.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import sys
 
 import numpy as np
 
+from usv_common.energy import Weather
 from usv_planner.api import Plan, PlanningError, plan_mission_file
 from usv_planner.mission import MissionError
 
@@ -103,6 +105,16 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="plan.sh", description="Plan a minimum-turn coverage path for a mission file."
@@ -118,10 +130,22 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="m the boat's centre keeps from land, islands, dead zones (default 1.0)",
     )
+    parser.add_argument(
+        "--wind-speed", type=_non_negative, default=0.0, help="m/s the energy estimate assumes"
+    )
+    parser.add_argument(
+        "--wind-direction",
+        type=_finite,
+        default=0.0,
+        help="rad the wind blows TOWARD, from +x (east) CCW (default 0)",
+    )
     parser.add_argument("--no-png", action="store_true", help="skip plan.png")
     args = parser.parse_args(argv)
+    weather = Weather(args.wind_speed, args.wind_direction)
     try:
-        plan = plan_mission_file(args.mission, args.lane_spacing, None, args.safety_distance)
+        plan = plan_mission_file(
+            args.mission, args.lane_spacing, None, args.safety_distance, weather=weather
+        )
     except (MissionError, PlanningError) as exc:
         print(f"plan: error: {exc}", file=sys.stderr)
         return 2
@@ -143,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{plan.mission.name}: {st['cells']} cells, {st['turns']} turns, "
         f"{st['length_m']:.1f} m (lanes {st['lane_length_m']:.1f} m, transit "
         f"{st['transit_length_m']:.1f} m), swept {st['swept_fraction']:.4f}, "
+        f"{st['energy_wh']:.1f} Wh in {st['duration_s'] / 60:.1f} min, "
         f"{st['cpu_s']:.3f} s CPU -> {args.out}"
     )
     for name in plan.unreachable_targets:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_sim.battery import Battery, BatteryReading
 from usv_sim.dynamics import HullSimulator, HullState
 from usv_sim.sensors import GpsModel, GpsSample, ImuModel, ImuSample
 
@@ -21,6 +22,8 @@ from usv_sim.sensors import GpsModel, GpsSample, ImuModel, ImuSample
 CLOCK_HZ = 20.0
 #: sim/ground_truth rate, sim time (Hz): what the evaluation reads.
 GROUND_TRUTH_HZ = 20.0
+#: battery rate, sim time (Hz): a power module's usual 1-10 Hz.
+BATTERY_HZ = 2.0
 
 
 def steps_per_period(dt: float, rate_hz: float, what: str) -> int:
@@ -47,6 +50,7 @@ class StepOutput:
     gps: GpsSample | None
     clock: bool
     ground_truth: bool
+    battery: BatteryReading | None = None
 
 
 class Simulation:
@@ -59,8 +63,13 @@ class Simulation:
         gps: GpsModel | None,
         clock_hz: float = CLOCK_HZ,
         ground_truth_hz: float = GROUND_TRUTH_HZ,
+        battery: Battery | None = None,
+        battery_hz: float = BATTERY_HZ,
     ) -> None:
         self.hull = hull
+        #: Drained every step by the actual thrust (None: no battery simulated).
+        self.battery = battery
+        self._battery_every = steps_per_period(hull.dt, battery_hz, "battery") if battery else 0
         self.imu = imu
         self.gps = gps
         self.dt_ns = int(round(hull.dt * 1e9))
@@ -85,15 +94,21 @@ class Simulation:
         for _ in range(steps):
             state = hull.step(thruster_command)
             k = hull.steps
-            imu = gps = None
+            imu = gps = reading = None
+            if self.battery is not None:
+                reading = self.battery.drain(state.thrust, hull.dt)
+                if k % self._battery_every:
+                    reading = None
             if self._imu_every and k % self._imu_every == 0:
                 imu = self.imu.measure(hull.time, state, hull.body_acceleration())
             if self._gps_every and k % self._gps_every == 0:
                 gps = self.gps.measure(hull.time, state)
             clock = k % self._clock_every == 0
             truth = k % self._truth_every == 0
-            if imu or gps or clock or truth:
-                out.append(StepOutput(k * self.dt_ns, hull.time, state, imu, gps, clock, truth))
+            if imu or gps or clock or truth or reading:
+                out.append(
+                    StepOutput(k * self.dt_ns, hull.time, state, imu, gps, clock, truth, reading)
+                )
         return out
 
 

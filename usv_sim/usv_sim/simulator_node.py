@@ -2,8 +2,11 @@
 
 Subscribes ``thrusters/command`` (usv_msgs/ThrusterCommand, N per thruster). Publishes
 ``imu/data`` (sensor_msgs/Imu, imu_link, SENSOR QoS), ``gps/fix`` (sensor_msgs/NavSatFix,
-gps_link, SENSOR QoS), ``sim/ground_truth`` (nav_msgs/Odometry map -> base_link, twist in
-base_link) and ``/clock`` (rosgraph_msgs/Clock). Every stamp is sim time.
+gps_link, SENSOR QoS), ``battery`` (sensor_msgs/BatteryState, the simulated pack:
+usv_sim.battery, ``battery_hz``), ``sim/ground_truth`` (nav_msgs/Odometry map -> base_link, twist in
+base_link) and ``/clock`` (rosgraph_msgs/Clock). Every stamp is sim time. Service
+``battery/recharge`` (std_srvs/Trigger): refill the pack, accepted only within
+``recharge_radius`` of home.
 
 Pacing: a STEADY (wall) timer every ``batch_time / real_time_factor`` wall seconds; each tick
 runs the batch of physics steps that brings sim time to ``real_time_factor`` x elapsed wall
@@ -31,9 +34,11 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
+from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus
+from std_srvs.srv import Trigger
 
 from usv_common import frames, topics
+from usv_common.energy import BatterySpec
 from usv_common.geodesy import LocalFrame
 from usv_common.mission_header import MissionFileError, read_header
 from usv_common.ros.node import main_for
@@ -41,11 +46,13 @@ from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
 from usv_common.vehicle import DEFAULT_VEHICLE
 from usv_msgs.msg import ThrusterCommand
+from usv_sim.battery import Battery, BatteryReading
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
 from usv_sim.plant import NOMINAL_PLANT, draw_plant
 from usv_sim.sensors import GpsConfig, GpsModel, GpsSample, ImuConfig, ImuModel, ImuSample
 from usv_sim.simulation import (
+    BATTERY_HZ,
     CLOCK_HZ,
     GROUND_TRUTH_HZ,
     CommandGate,
@@ -84,6 +91,17 @@ class SimulatorConfig:
     clock_hz: float = field(default=CLOCK_HZ, metadata={"doc": "/clock rate in sim time, Hz"})
     ground_truth_hz: float = field(
         default=GROUND_TRUTH_HZ, metadata={"doc": "sim/ground_truth rate, Hz"}
+    )
+    battery_wh: float = field(
+        default=BatterySpec().capacity_wh,
+        metadata={"doc": "battery capacity, Wh at the nominal voltage (<= 0: no battery)"},
+    )
+    battery_initial_soc: float = field(
+        default=1.0, metadata={"doc": "state of charge at the start, 0-1"}
+    )
+    battery_hz: float = field(default=BATTERY_HZ, metadata={"doc": "battery rate, Hz"})
+    recharge_radius: float = field(
+        default=2.0, metadata={"doc": "battery/recharge is accepted this close to home, m"}
     )
     enable_imu: bool = field(default=True, metadata={"doc": "publish imu/data"})
     enable_gps: bool = field(default=True, metadata={"doc": "publish gps/fix"})
@@ -168,6 +186,8 @@ class SimulatorConfig:
         ):  # fmt: skip
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not (math.isfinite(self.battery_wh) and 0.0 <= self.battery_initial_soc <= 1.0):
+            raise ValueError("battery_wh must be finite and battery_initial_soc within 0-1")
         if self.max_steps_per_tick < 1:
             raise ValueError("max_steps_per_tick must be >= 1")
         if self.plant_seed < -1:
@@ -218,6 +238,10 @@ class SimulatorNode(Node):
                 GpsModel(gps_cfg, frame, seeds[2]) if cfg.enable_gps else None,
                 cfg.clock_hz,
                 cfg.ground_truth_hz,
+                Battery(BatterySpec(cfg.battery_wh), DEFAULT_VEHICLE, cfg.battery_initial_soc)
+                if cfg.battery_wh > 0.0
+                else None,
+                cfg.battery_hz,
             )
             self.gate = CommandGate(
                 CommandLimits(
@@ -234,6 +258,10 @@ class SimulatorNode(Node):
         self._gps_pub = self.create_publisher(NavSatFix, topics.GPS_FIX, SENSOR)
         self._truth_pub = self.create_publisher(Odometry, topics.GROUND_TRUTH, COMMAND)
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
+        self._home = (x, y)
+        self._battery_pub = self.create_publisher(BatteryState, topics.BATTERY, COMMAND)
+        self._battery_msg = self._battery_template()
+        self.create_service(Trigger, topics.BATTERY_RECHARGE_SERVICE, self._on_recharge)
         self.create_subscription(
             ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND
         )
@@ -316,6 +344,26 @@ class SimulatorNode(Node):
             self._rejections[kind] = (now, 0)
         else:
             self._rejections[kind] = (last, suppressed + 1)
+
+    def _on_recharge(self, _request, response):
+        """Refill the pack if the hull is at home (within recharge_radius)."""
+        st, battery = self.sim.hull.state, self.sim.battery
+        away = math.hypot(st.x - self._home[0], st.y - self._home[1])
+        if battery is None:
+            response.success, response.message = False, "no battery simulated (battery_wh <= 0)"
+        elif away > self.cfg.recharge_radius:
+            response.success = False
+            response.message = (
+                f"refused: {away:.1f} m from home (recharge within {self.cfg.recharge_radius} m)"
+            )
+        else:
+            before = battery.soc
+            battery.recharge()
+            response.success = True
+            response.message = f"recharged from {before:.3f} to 1.000 at sim {self.sim.time:.1f} s"
+            self._publish_battery(self.sim.time_ns, battery.reading)
+        self.get_logger().info(f"battery/recharge: {response.message}")
+        return response
 
     # -- pacing --------------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -419,6 +467,32 @@ class SimulatorNode(Node):
             self._publish_gps(out.time_ns, out.gps)
         if out.ground_truth:
             self._publish_truth(out)
+        if out.battery is not None:
+            self._publish_battery(out.time_ns, out.battery)
+
+    def _battery_template(self) -> BatteryState:
+        m = BatteryState()
+        m.header.frame_id = frames.BASE_LINK
+        spec = self.sim.battery.spec if self.sim.battery else BatterySpec()
+        m.design_capacity = m.capacity = float(spec.capacity_ah)
+        m.temperature = math.nan
+        m.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
+        m.power_supply_health = BatteryState.POWER_SUPPLY_HEALTH_GOOD
+        m.present = self.sim.battery is not None
+        m.location = "hull"
+        return m
+
+    def _publish_battery(self, time_ns: int, r: BatteryReading) -> None:
+        m = self._battery_msg
+        _set_stamp(m.header.stamp, time_ns)
+        m.voltage, m.current = float(r.voltage), -float(r.current)  # ROS: negative = discharging
+        m.charge, m.percentage = float(r.charge_ah), float(r.soc)
+        m.power_supply_status = (
+            BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+            if r.current > 0.0
+            else BatteryState.POWER_SUPPLY_STATUS_NOT_CHARGING
+        )
+        self._battery_pub.publish(m)
 
     def _publish_clock(self, time_ns: int) -> None:
         _set_stamp(self._clock_msg.clock, time_ns)

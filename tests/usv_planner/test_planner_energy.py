@@ -1,0 +1,48 @@
+"""The plan's energy estimate: plan.json energy_wh / duration_s, the wind as an input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from support.nodes import MISSIONS
+from usv_common.energy import Weather
+from usv_planner import cli
+from usv_planner.api import plan_mission_file
+
+
+def test_plan_json_reports_energy_and_duration(tmp_path, capsys):
+    assert (
+        cli.main([str(MISSIONS / "01_convex_rect.geojson"), "--out", str(tmp_path), "--no-png"])
+        == 0
+    )
+    stats = json.loads((tmp_path / "plan.json").read_text())
+    assert stats["energy_wh"] > 0 and stats["duration_s"] > 0
+    # At least the path at cruise speed, at most twice that (turns, speeding up, slowing down).
+    assert stats["length_m"] / 0.5 <= stats["duration_s"] < 2 * stats["length_m"] / 0.5
+    parts = stats["energy_by_kind_wh"]
+    assert set(parts) <= {"lane", "turn", "transit"}
+    assert sum(parts.values()) == pytest.approx(stats["energy_wh"], rel=1e-3)
+    assert stats["hotel_wh"] + stats["propulsion_wh"] == pytest.approx(stats["energy_wh"], rel=1e-3)
+    assert "Wh" in capsys.readouterr().out
+
+
+def test_wind_is_an_input_of_the_estimate(tmp_path):
+    calm = plan_mission_file(MISSIONS / "01_convex_rect.geojson")
+    windy = plan_mission_file(MISSIONS / "01_convex_rect.geojson", weather=Weather(5.0, 0.0))
+    assert windy.stats["energy_wh"] > calm.stats["energy_wh"]
+    assert windy.stats["energy_weather"]["wind_speed_m_s"] == 5.0
+    out = tmp_path / "w"
+    args = [str(MISSIONS / "01_convex_rect.geojson"), "--out", str(out), "--no-png"]
+    assert cli.main([*args, "--wind-speed", "5"]) == 0
+    assert json.loads((out / "plan.json").read_text())["energy_wh"] == pytest.approx(
+        windy.stats["energy_wh"], rel=1e-6
+    )
+
+
+@pytest.mark.parametrize("bad", [["--wind-speed", "-1"], ["--wind-direction", "nan"]])
+def test_bad_wind_is_refused(tmp_path, bad):
+    with pytest.raises(SystemExit) as exc:
+        cli.main([str(MISSIONS / "01_convex_rect.geojson"), "--out", str(tmp_path), *bad])
+    assert exc.value.code == 2
