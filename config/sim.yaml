@@ -5,7 +5,8 @@
 simulator:
   ros__parameters:
     # --- pacing and outputs ------------------------------------------------------------------
-    real_time_factor: 1.0       # sim s per wall s; 10 for CI missions; <= 0 = as fast as possible
+    real_time_factor: 1.0       # sim s per wall s (alone: real time; mission.sh and the launch files
+                                #   pass StackOptions.real_time_factor); <= 0 = as fast as possible
     batch_time: 0.02            # sim s per wall tick (tick = batch_time / factor, >= 1 ms):
                                 # commands act within the same sim delay at every factor
     max_steps_per_tick: 100     # cap per tick; when behind, the sim slows instead of bursting
@@ -21,13 +22,12 @@ simulator:
                                 # drawn by usv_sim.plant.draw_plant(N) (mass/inertia +-25 %,
                                 # added mass and drag +-50 %, thruster gain +-15 %, dead band
                                 # <= 5 % PWM, delay <= 0.1 s, centre of mass <= 5 cm)
-    # --- start pose: mission_file's home wins over x, y; its datum over datum_lat/lon -------
-    x: 0.0
+    # --- where map is, and the start pose: one of mission_file or datum is required --------
+    x: 0.0                      # m in map; a mission file's home wins over x, y
     y: 0.0
     yaw: 0.0
-    mission_file: ""            # e.g. config/missions/paper_lake.geojson
-    datum_lat: 37.459           # map datum (deg) without a mission file: the thesis lake
-    datum_lon: 126.952
+    mission_file: ""            # e.g. config/missions/paper_lake.geojson: its usv.datum is map
+    datum: []                   # [lat, lon] deg WGS84, the map origin without a mission file
     # --- thruster commands -------------------------------------------------------------------
     command_timeout: 0.5        # sim s without a valid command -> zero thrust
     max_command_age: 5.0        # reject stamps older (or newer) than this vs sim time, s: a
@@ -50,7 +50,7 @@ simulator:
       current_variation: [0.0, 0.0]   # slow sinusoidal swing amplitude (m/s)
       current_period: 300.0           # s
       wind_speed: 0.0                 # m/s; see sim_wind.yaml for the 5 m/s lake day
-      wind_direction: 0.0             # rad, direction the wind blows TOWARD (from +x CCW)
+      wind_from_deg: 270.0            # deg, compass direction the wind blows FROM (270 = west wind)
       disturbance_std: [0.4, 0.4, 0.05]    # N, N, N m
       disturbance_bound: [1.2, 1.2, 0.15]  # N, N, N m (3 sigma)
       disturbance_period: 0.2              # s
