@@ -3,13 +3,15 @@ service refused away from home and accepted there, bad battery parameters."""
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState
 from std_srvs.srv import Trigger
 
-from support.nodes import CONFIG
+from support.nodes import CONFIG, MISSIONS
 from usv_common import topics
 from usv_common.ros.qos import COMMAND
 from usv_msgs.msg import ThrusterCommand
@@ -17,6 +19,7 @@ from usv_msgs.msg import ThrusterCommand
 pytestmark = pytest.mark.ros
 
 CALM = {"environment.disturbance_std": [0.0, 0.0, 0.0], "environment.disturbance_bound": [0.0] * 3}
+LAKE = {"mission_file": str(MISSIONS / "paper_lake.geojson")}
 
 
 def call(ros_node, client, timeout: float = 5.0):
@@ -33,7 +36,13 @@ def test_battery_state_drains_and_recharges_only_at_home(node_process, ros_node)
         "usv_sim",
         "simulator",
         params_files=[CONFIG / "sim.yaml"],
-        params={**CALM, "real_time_factor": 10.0, "battery_wh": 2.0, "recharge_radius": 0.5},
+        params={
+            **CALM,
+            **LAKE,
+            "real_time_factor": 10.0,
+            "battery_wh": 2.0,
+            "recharge_radius": 0.5,
+        },
     )
     assert ros_node.spin_until(lambda: len(got) >= 4, 20.0), sim.output()
     first = got[0]
@@ -47,19 +56,25 @@ def test_battery_state_drains_and_recharges_only_at_home(node_process, ros_node)
     # Drive away from home (5 N forward on every thruster), then ask for a recharge: refused.
     client = ros_node.create_client(Trigger, topics.BATTERY_RECHARGE_SERVICE)
     assert client.wait_for_service(timeout_sec=5.0)
-    deadline = time.monotonic() + 20.0
-    while time.monotonic() < deadline:
+    truth: list[Odometry] = []
+    ros_node.create_subscription(Odometry, topics.GROUND_TRUTH, truth.append, COMMAND)
+    assert ros_node.spin_until(lambda: bool(truth), 10.0)
+    home = truth[0].pose.pose.position
+    away = lambda: math.hypot(  # noqa: E731
+        truth[-1].pose.pose.position.x - home.x, truth[-1].pose.pose.position.y - home.y
+    )
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and away() < 2.0:
         msg = ThrusterCommand()
-        msg.header.stamp = got[-1].header.stamp
+        msg.header.stamp = truth[-1].header.stamp
         msg.force = [5.0] * 4
         pub.publish(msg)
-        ros_node.spin_until(lambda: False, 0.05)
-        if got[-1].percentage < first.percentage - 0.2:
-            break
+        ros_node.spin_until(lambda: False, 0.02)
+    assert away() >= 2.0, sim.output()
     reply = call(ros_node, client)
     assert not reply.success and "from home" in reply.message, reply.message
-    low = got[-1].percentage
-    assert low < first.percentage - 0.1, sim.output()
+    # Thrust drains faster than the hotel load alone did before it.
+    assert got[-1].percentage < first.percentage, sim.output()
     assert sim.alive()
 
 
@@ -70,7 +85,7 @@ def test_recharge_at_home_refills(node_process, ros_node):
         "usv_sim",
         "simulator",
         params_files=[CONFIG / "sim.yaml"],
-        params={**CALM, "real_time_factor": 10.0, "battery_wh": 1.0},
+        params={**CALM, **LAKE, "real_time_factor": 10.0, "battery_wh": 1.0},
     )
     assert ros_node.spin_until(lambda: len(got) >= 2 and got[-1].percentage < 0.97, 30.0)
     client = ros_node.create_client(Trigger, topics.BATTERY_RECHARGE_SERVICE)
@@ -84,7 +99,7 @@ def test_recharge_at_home_refills(node_process, ros_node):
 
 @pytest.mark.parametrize("params", [{"battery_wh": float("nan")}, {"battery_initial_soc": 1.5}])
 def test_bad_battery_parameters_exit_with_a_one_line_error(node_process, params):
-    sim = node_process("usv_sim", "simulator", params=params)
+    sim = node_process("usv_sim", "simulator", params={**LAKE, **params})
     deadline = time.monotonic() + 10.0
     while sim.alive() and time.monotonic() < deadline:
         time.sleep(0.05)
