@@ -103,6 +103,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "(usv_sim.plant; the true values go to RUN/plant.json); default: the model's hull",
     )
     parser.add_argument(
+        "--identify",
+        action="store_true",
+        help="fly the system-identification manoeuvre (usv_control.manoeuvre) instead of the "
+        "mission, then: scripts/identify.sh RUN/bag --out DIR",
+    )
+    parser.add_argument(
+        "--params-file",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="parameter file layered on path_follower and thrust_allocator (e.g. the "
+        "identified.yaml of scripts/identify.sh); repeatable",
+    )
+    parser.add_argument(
         "--gusts",
         action="store_true",
         help="gusts and short waves on top of the wind (config/sim_gusty.yaml)",
@@ -133,14 +147,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 class Monitor:
     """An rclpy node in this process that follows the mission over DDS.
 
-    Sim time comes from the ground truth's stamps: no /clock subscription, which at a factor
-    of 10 would be this process' busiest topic.
+    Sim time comes from the follower status' stamps (control time, 10 Hz): no /clock
+    subscription, and the ground truth (the simulator's 20 Hz odometry, the costliest message
+    to carry between processes) only once the follower reports done, for the final pose.
     """
 
     def __init__(self) -> None:
         import rclpy
         from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
         from usv_msgs.msg import FollowerStatus
@@ -159,12 +175,22 @@ class Monitor:
         self.cte_count = 0
         self.cte_max = 0.0
         self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
-        self.node.create_subscription(Odometry, topics.GROUND_TRUTH, self._on_truth, qos)
+        self._truth = (Odometry, qos)  # subscribed by watch_pose()
+        self._never = Future()
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
+    def watch_pose(self) -> None:
+        """Subscribe the ground truth (once): ``pose`` is set from the next message on."""
+        if self._truth is not None:
+            self.node.create_subscription(
+                self._truth[0], topics.GROUND_TRUTH, self._on_truth, self._truth[1]
+            )
+            self._truth = None
+
     def _on_status(self, msg) -> None:
         self.status = msg
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         if msg.state == msg.STATE_FOLLOWING and math.isfinite(msg.cross_track_error):
             self.cte_sq_sum += msg.cross_track_error**2
             self.cte_count += 1
@@ -179,9 +205,9 @@ class Monitor:
         return math.sqrt(self.cte_sq_sum / self.cte_count) if self.cte_count else math.nan
 
     def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
+        # One call into the executor for the whole period, not one per message: its loop and
+        # queue run in C++ (EventsExecutor); the future never completes.
+        self.executor.spin_until_future_complete(self._never, timeout_sec=seconds)
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -197,6 +223,11 @@ class MissionRun:
         self.out: pathlib.Path = args.out
         self.processes: list[NodeProcess] = []
         self.stopping = False
+        if args.identify:  # the manoeuvre node's start delay, its steps and a settled stop
+            from usv_control.manoeuvre import sequence_duration
+            from usv_control.manoeuvre_node import ManoeuvreConfig
+
+            self.identify_until = ManoeuvreConfig().start_delay + sequence_duration() + 2.0
         self._runner_cpu_start: float | None = None
 
     @staticmethod
@@ -231,6 +262,10 @@ class MissionRun:
             seed=self.args.seed,
             plant_seed=self.args.plant_seed,
             gusts=self.args.gusts,
+            identify=self.args.identify,
+            params_files=os.pathsep.join(
+                str(pathlib.Path(f).resolve()) for f in self.args.params_file
+            ),
             teensy_device=device,
             bag_output=str(self.out / "bag"),
         )
@@ -322,9 +357,19 @@ class MissionRun:
                     f"cte {status.cross_track_error:+.3f} m (rms {monitor.cte_rms:.3f}) | "
                     f"sim {monitor.sim_time:6.1f} s | rtf {rtf:4.1f} | {status.message}"
                 )
+            if self.args.identify and monitor.sim_time >= self.identify_until:
+                result.completed = True
+                result.reason = "identification manoeuvre flown"
+                break
             if status is not None and status.done:
                 done_since = monitor.sim_time if done_since is None else done_since
-                if monitor.sim_time - done_since >= HOLD_CONFIRM_S:
+                monitor.watch_pose()
+                held = monitor.sim_time - done_since
+                # The final pose needs one ground-truth message (a new subscription's discovery
+                # takes wall time); without one for long, the run ends as not returned home.
+                if held >= HOLD_CONFIRM_S and (
+                    monitor.pose is not None or held >= 5 * HOLD_CONFIRM_S
+                ):
                     result.completed = True
                     result.reason = "end of path reached"
                     break
@@ -393,6 +438,10 @@ def _write_plant(seed: int, path: pathlib.Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    missing = [f for f in args.params_file if not os.path.isfile(f)]
+    if missing:
+        print(f"mission: --params-file not found: {', '.join(missing)}", file=sys.stderr)
+        return 2
     if args.plant_seed < -1:
         print(f"mission: --plant-seed must be >= 0, got {args.plant_seed}", file=sys.stderr)
         return 2
@@ -431,7 +480,9 @@ def main(argv: list[str] | None = None) -> int:
             monitor.close()
         codes = run.stop()
         signal.signal(signal.SIGINT, previous)
-    if math.isfinite(result.final_xy[0]):
+    if args.identify:
+        result.returned_home = result.completed  # the manoeuvre does not return
+    elif math.isfinite(result.final_xy[0]):
         result.returned_home = bool(
             np.hypot(*(np.asarray(result.final_xy) - home)) <= HOME_TOLERANCE_M
         )
@@ -469,6 +520,8 @@ def main(argv: list[str] | None = None) -> int:
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
         gusts=args.gusts,
+        identify=args.identify,
+        params_files=args.params_file,
         plant_seed=args.plant_seed if args.plant_seed >= 0 else None,
         requested_rtf=args.rtf,
         **cpu_figures(cpu, result.sim_time_s),

@@ -74,6 +74,8 @@ class StackOptions:
     seed: int = 0
     plant_seed: int = -1  # simulation: -1 = the model's hull, N = usv_sim.plant.draw_plant(N)
     gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)
+    identify: bool = False  # the identification manoeuvre instead of follower/allocator/planner
+    params_files: str = ""  # os.pathsep-separated files layered on follower and allocator
     teensy_device: str = ""
     bag_output: str = ""
     config: str = field(default_factory=lambda: str(config_dir()))
@@ -168,6 +170,10 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "real_time_factor": float(options.real_time_factor),
                     # Wait for the control loop rather than outrun it on a busy machine.
                     "max_command_lead": 0.1,
+                    # In lockstep each command steps the world (simulator_node._on_command):
+                    # the pacing timer only caps the factor, at batch_time / factor wall s
+                    # (5 ms at 20, not 1 ms: a timer callback costs ~0.1 ms of CPU here).
+                    "batch_time": 0.1,
                     "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
                     "plant_seed": int(options.plant_seed),
@@ -181,13 +187,14 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             NodeSpec("usv_drivers", "pixhawk_imu", "pixhawk_imu", files("pixhawk_imu")),
             NodeSpec("usv_drivers", "rtk_gps", "rtk_gps", files("rtk_gps")),
         ]
+    extra = tuple(f for f in options.params_files.split(os.pathsep) if f)
     nodes += [
         NodeSpec("usv_estimation", "ekf", "ekf", files("ekf"), {**clock, **mission}),
         NodeSpec(
             "usv_control",
             "thrust_allocator",
             "thrust_allocator",
-            files("thrust_allocator"),
+            files("thrust_allocator", *extra),
             dict(clock),
         ),
         NodeSpec(
@@ -201,8 +208,11 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "usv_control",
             "path_follower",
             "path_follower",
-            files("path_follower", *GAIN_SETS[options.gains]),
-            dict(clock),
+            files("path_follower", *GAIN_SETS[options.gains], *extra),
+            # In simulation the status' readers are the recorder and the mission runner in
+            # another process (progress, the end): 2 Hz serves both (changes go out at once),
+            # and each message to another process costs ~1 ms of the stack's time here.
+            {**clock, **({"status_rate_hz": 2.0} if sim else {})},
         ),
         NodeSpec(
             "usv_planner",
@@ -212,4 +222,8 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             {**clock, **mission},
         ),
     ]
+    if options.identify:  # open-loop manoeuvre: nothing else commands the thrusters
+        control = {"thrust_allocator", "path_follower", "coverage_planner"}
+        nodes = [n for n in nodes if n.name not in control]
+        nodes.append(NodeSpec("usv_control", "manoeuvre", "manoeuvre", (), dict(clock)))
     return nodes
