@@ -26,6 +26,7 @@ import math
 import os
 import pathlib
 import resource
+import secrets
 import signal
 import sys
 import time
@@ -35,10 +36,12 @@ import numpy as np
 import yaml
 
 from usv_bringup.launcher import NodeProcess, ros_arguments
+from usv_bringup.operator_http import TOKEN_ENV
 from usv_bringup.stack import GAIN_SETS, NodeSpec, StackOptions, stack_nodes, teensy_standin
 from usv_common import topics
 
 ONE_PROCESS, PER_NODE = "one", "per-node"  # --processes
+OPERATOR_PORT = 8080  # --operator without a port
 HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
 HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
 FAILSAFE_GRACE_S = 2.0  # wall s the survivors keep running after a node died, so that the
@@ -128,6 +131,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="wall-clock limit, s (default: from the planned length and the factor)",
     )
     parser.add_argument(
+        "--operator",
+        nargs="?",
+        type=int,
+        const=OPERATOR_PORT,
+        default=None,
+        metavar="PORT",
+        help=f"serve the operator station's page on 127.0.0.1:PORT (default {OPERATOR_PORT}); "
+        "the boat then waits for the operator's start, and the run lasts until Ctrl-C (or "
+        "--timeout); the token is $USV_OPERATOR_TOKEN or a new one, printed with the address",
+    )
+    parser.add_argument(
         "--processes",
         choices=(ONE_PROCESS, PER_NODE),
         default=ONE_PROCESS,
@@ -138,6 +152,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
+    if args.operator is not None and not 0 < args.operator < 65536:
+        parser.error(f"--operator: port must be in [1, 65535], got {args.operator}")
     args.out = pathlib.Path(
         args.out or root / "runs" / time.strftime("%Y%m%d-%H%M%S", time.gmtime())
     )
@@ -147,14 +163,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 class Monitor:
     """An rclpy node in this process that follows the mission over DDS.
 
-    Sim time comes from the ground truth's stamps: no /clock subscription, which at a factor
-    of 10 would be this process' busiest topic.
+    Sim time comes from the follower status' stamps (control time, 10 Hz): no /clock
+    subscription, and the ground truth (the simulator's 20 Hz odometry, the costliest message
+    to carry between processes) only once the follower reports done, for the final pose.
     """
 
     def __init__(self) -> None:
         import rclpy
         from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
         from usv_msgs.msg import FollowerStatus
@@ -173,12 +191,22 @@ class Monitor:
         self.cte_count = 0
         self.cte_max = 0.0
         self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
-        self.node.create_subscription(Odometry, topics.GROUND_TRUTH, self._on_truth, qos)
+        self._truth = (Odometry, qos)  # subscribed by watch_pose()
+        self._never = Future()
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
+    def watch_pose(self) -> None:
+        """Subscribe the ground truth (once): ``pose`` is set from the next message on."""
+        if self._truth is not None:
+            self.node.create_subscription(
+                self._truth[0], topics.GROUND_TRUTH, self._on_truth, self._truth[1]
+            )
+            self._truth = None
+
     def _on_status(self, msg) -> None:
         self.status = msg
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         if msg.state == msg.STATE_FOLLOWING and math.isfinite(msg.cross_track_error):
             self.cte_sq_sum += msg.cross_track_error**2
             self.cte_count += 1
@@ -193,9 +221,9 @@ class Monitor:
         return math.sqrt(self.cte_sq_sum / self.cte_count) if self.cte_count else math.nan
 
     def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
+        # One call into the executor for the whole period, not one per message: its loop and
+        # queue run in C++ (EventsExecutor); the future never completes.
+        self.executor.spin_until_future_complete(self._never, timeout_sec=seconds)
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -256,7 +284,17 @@ class MissionRun:
             ),
             teensy_device=device,
             bag_output=str(self.out / "bag"),
+            operator=self.args.operator is not None,
+            operator_port=self.args.operator or OPERATOR_PORT,
+            operator_save_dir=str(self.out / "missions"),
         )
+        if options.operator:
+            # The children inherit it: the token never appears on a command line.
+            token = os.environ.setdefault(TOKEN_ENV, secrets.token_urlsafe(18))
+            self.log(
+                f"operator station: http://127.0.0.1:{options.operator_port}/?token={token} "
+                "(the boat waits for Start on the page)"
+            )
         program = teensy_standin(options, record=str(self.out / "teensy_received.jsonl"))
         standin = NodeProcess(
             program.package,
@@ -330,6 +368,9 @@ class MissionRun:
         result = MissionResult()
         sim_limit = plan_length / 0.25 + 300.0  # the follower cruises at 0.5 m/s; allow half
         wall_limit = self.args.timeout or sim_limit / max(self.args.rtf, 1.0) * 2.0 + 120.0
+        operated = self.args.operator is not None
+        if operated:  # the operator decides when the boat goes: only --timeout limits the run
+            sim_limit, wall_limit = math.inf, self.args.timeout or math.inf
         start = time.monotonic()
         last_print = 0.0
         done_since: float | None = None
@@ -351,10 +392,22 @@ class MissionRun:
                 break
             if status is not None and status.done:
                 done_since = monitor.sim_time if done_since is None else done_since
-                if monitor.sim_time - done_since >= HOLD_CONFIRM_S:
-                    result.completed = True
-                    result.reason = "end of path reached"
-                    break
+                monitor.watch_pose()
+                held = monitor.sim_time - done_since
+                # The final pose needs one ground-truth message (a new subscription's discovery
+                # takes wall time); without one for long, the run ends as not returned home.
+                if held >= HOLD_CONFIRM_S and (
+                    monitor.pose is not None or held >= 5 * HOLD_CONFIRM_S
+                ):
+                    if not operated:
+                        result.completed = True
+                        result.reason = "end of path reached"
+                        break
+                    if status.message.startswith("end of path") and not result.completed:
+                        result.completed = True
+                        self.log("end of path reached (the station keeps running: Ctrl-C ends)")
+            else:
+                done_since = None
             dead = self.dead()
             if dead:
                 result.dead_processes = dead
@@ -366,7 +419,7 @@ class MissionRun:
                 monitor.spin_for(FAILSAFE_GRACE_S)
                 break
             if self.stopping:
-                result.reason = "interrupted"
+                result.reason = "end of path reached" if result.completed else "interrupted"
                 break
             if monitor.sim_time > sim_limit or wall > wall_limit:
                 result.reason = f"timed out (sim {monitor.sim_time:.0f} s, wall {wall:.0f} s)"

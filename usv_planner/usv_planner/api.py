@@ -42,6 +42,7 @@ import shapely.errors
 import shapely.ops
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
+from usv_common.energy import Weather
 from usv_planner.candidates import (
     DECOMPOSE_MAX_VERTICES,
     Candidate,
@@ -50,6 +51,7 @@ from usv_planner.candidates import (
     decomposition_candidates,
     grid_candidates,
 )
+from usv_planner.energy import energy_stats
 from usv_planner.lanes import CORNERS
 from usv_planner.mission import Mission, MissionError, load_mission
 from usv_planner.sweep_cells import polygons_of
@@ -567,6 +569,7 @@ def plan_mission(
     exact_max_cells: int = EXACT_MAX_CELLS,
     decompose: Callable | None = None,
     portfolio: bool = True,
+    weather: Weather | None = None,
 ) -> Plan:
     """Plan a minimum-turn coverage path for ``mission`` (see module doc for the stages).
 
@@ -574,7 +577,9 @@ def plan_mission(
     safety_distance : m; None takes the mission's. ``decompose(region, lane_spacing)`` returns
     cells with ``polygon``, ``sweep_angle``, ``altitude`` (default: usv_planner.decomposition).
     ``portfolio``: the survey grid, ``decompose`` and the sweep and single-grid decompositions
-    (default); False: ``decompose`` alone (the baselines). Raises PlanningError on a request
+    (default); False: ``decompose`` alone (the baselines). ``weather``
+    (usv_common.energy.Weather, default calm): the wind and current the energy estimate (stats
+    ``energy_wh``, ``duration_s``: usv_planner.energy) assumes. Raises PlanningError on a request
     that cannot be planned.
     """
     t0 = time.process_time()
@@ -586,7 +591,7 @@ def plan_mission(
     path, segments, planned = path_stage(req, sp, cells, tr)
     unreachable = unreachable_targets(req.mission, sp.pieces)
     stats = statistics_stage(req, path, segments, planned, tr, len(sp.pieces), won, unreachable, t0)
-    return Plan(
+    plan = Plan(
         mission=req.mission,
         lane_spacing=req.width,
         path=path,
@@ -596,6 +601,8 @@ def plan_mission(
         unreachable_targets=tuple(unreachable),
         lane_region=MultiPolygon(sp.pieces) if sp.pieces else Polygon(),
     )
+    stats.update(energy_stats(plan, weather or Weather()))
+    return plan
 
 
 def unreachable_targets(mission: Mission, reachable: list[Polygon]) -> list[str]:

@@ -127,13 +127,13 @@ function renderFeatures() {
       select(i);
     });
     const c = centroid(f.rings[0]);
-    const name = el("text", { x: c[0], y: -c[1], class: "name", "font-size": font, "text-anchor": "middle" }, labels);
+    const name = el("text", { x: c[0], y: -c[1], class: "name", "font-size": font, "stroke-width": 0.2 * font, "text-anchor": "middle" }, labels);
     name.textContent = f.name || f.role;
   });
   if (S.fault && S.fault.feature !== null && S.features[S.fault.feature]) {
     const f = S.features[S.fault.feature];
     const c = centroid(f.rings[0]);
-    const t = el("text", { x: c[0], y: -c[1] + 1.4 * font, class: "label", "font-size": font, "text-anchor": "middle", id: "fault-label" }, labels);
+    const t = el("text", { x: c[0], y: -c[1] + 1.4 * font, class: "label", "font-size": font, "stroke-width": 0.25 * font, "text-anchor": "middle", id: "fault-label" }, labels);
     t.textContent = S.fault.text.replace(/^.*?: feature \d+ \([^)]*\): /, "");
   }
   const sel = S.features[S.selected];
@@ -169,8 +169,8 @@ function renderPlan() {
     const pts = p.path.slice(s.start, s.end + 1);
     if (pts.length > 1) el("path", { d: "M" + pts.map(P).join("L"), class: s.kind, "vector-effect": "non-scaling-stroke" }, g);
   }
-  for (const [k, v] of Object.entries(p)) {
-    if (["cells", "path", "segments"].includes(k) || (typeof v === "object" && v !== null && !Array.isArray(v))) continue;
+  for (const [k, v] of Object.entries(p.stats)) {
+    if (typeof v === "object" && v !== null && !Array.isArray(v)) continue;
     const row = table.insertRow();
     row.insertCell().textContent = k;
     row.insertCell().textContent = typeof v === "number" ? (Number.isInteger(v) ? String(v) : v.toFixed(3)) : Array.isArray(v) ? v.join(", ") || "none" : String(v);
@@ -268,7 +268,7 @@ function onUpdate(msg) {
     logLine(e.level, e.text);
   }
   renderState(msg.state);
-  if (msg.state.planned && !S.plan) loadPlan();
+  if (msg.state.planned && !S.plan && !S.planLoading) loadPlan();
 }
 
 function connect() {
@@ -352,7 +352,9 @@ async function saveMission() {
   }
 }
 async function loadPlan() {
+  S.planLoading = true;
   try { S.plan = await api("GET", "/api/plan"); } catch (err) { S.plan = null; }
+  S.planLoading = false;
   renderPlan();
 }
 async function requestPlan() {
