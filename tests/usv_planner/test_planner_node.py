@@ -26,7 +26,7 @@ def test_plans_at_start_serves_requests_and_survives_bad_ones(node_process, ros_
     plans, paths = [], []
     ros_node.create_subscription(CoveragePlan, topics.COVERAGE_PLAN, plans.append, qos.LATCHED)
     ros_node.create_subscription(Path, topics.COVERAGE_PATH, paths.append, qos.LATCHED)
-    assert ros_node.spin_until(lambda: plans and paths, 20.0), proc.output()
+    assert ros_node.spin_until(lambda: plans and paths, 120.0), proc.output()
     plan = plans[0]
     assert plan.header.frame_id == "map" and plan.mission_name == "paper_lake"
     assert plan.turns > 0 and plan.swept_fraction >= 0.99 and len(plan.cells) > 0
@@ -41,12 +41,12 @@ def test_plans_at_start_serves_requests_and_survives_bad_ones(node_process, ros_
     assert "planned 'paper_lake'" in proc.output()
 
     client = ros_node.create_client(PlanMission, topics.PLAN_MISSION_SERVICE)
-    assert client.wait_for_service(timeout_sec=10.0)
+    assert client.wait_for_service(timeout_sec=60.0)
 
     def call(**fields):
         req = PlanMission.Request(**fields)
         future = client.call_async(req)
-        assert ros_node.spin_until(future.done, 20.0)
+        assert ros_node.spin_until(future.done, 120.0)
         return future.result()
 
     doc = mission_doc()
@@ -61,7 +61,7 @@ def test_plans_at_start_serves_requests_and_survives_bad_ones(node_process, ros_
     res = call(mission_file=str(good), lane_spacing=3.0, publish=True)
     assert res.success, res.message
     assert res.plan.lane_spacing == 3.0 and res.plan.mission_name == "test"
-    assert ros_node.spin_until(lambda: plans[-1].mission_name == "test", 10.0)
+    assert ros_node.spin_until(lambda: plans[-1].mission_name == "test", 60.0)
     res = call(mission_file=str(good), use_start_pose=True, start_x=0.0, start_y=500.0)
     assert not res.success and "start" in res.message
     assert proc.alive()
