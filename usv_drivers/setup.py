@@ -25,8 +25,6 @@ setup(
             "teensy_standin = usv_drivers.teensy_standin:main",
             "pixhawk_imu = usv_drivers.pixhawk_imu_node:main",
             "rtk_gps = usv_drivers.rtk_gps_node:main",
-            "mcap_recorder = usv_logging.mcap_recorder_node:main",
-            "mcap_replay = usv_logging.mcap_replay_node:main",
         ],
     },
 )

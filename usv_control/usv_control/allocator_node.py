@@ -12,6 +12,10 @@ watchdog publishes zero thrust at ``watchdog_hz``.
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import math
 import time
 from dataclasses import dataclass, field

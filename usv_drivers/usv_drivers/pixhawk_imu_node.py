@@ -11,6 +11,10 @@ reception. Requests the message rates on connect (MAV_CMD_SET_MESSAGE_INTERVAL) 
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import threading
 import time
 from dataclasses import dataclass, field

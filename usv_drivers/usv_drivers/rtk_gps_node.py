@@ -12,6 +12,10 @@ sentences' UTC times at ``replay_speed``. Bad lines are dropped and counted, nev
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import math
 import threading
 import time

@@ -15,6 +15,10 @@ this node converts messages, keeps the clock, and logs drops (throttled, per kin
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import math
 import re
 import time

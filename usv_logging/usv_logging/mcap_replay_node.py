@@ -14,6 +14,10 @@ is reported once and its messages skipped. Progress is logged every ``progress_p
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import threading
 import time
 from dataclasses import dataclass, field

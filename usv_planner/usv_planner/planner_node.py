@@ -9,6 +9,10 @@ A bad mission or request gets success = false and a one-line message; the node k
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import math
 from dataclasses import dataclass, field
 

@@ -20,6 +20,10 @@ each node, which is why it is no finer.
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import math
 import time
 from dataclasses import dataclass, field

@@ -9,6 +9,17 @@ as ``rclpy.experimental``): its event queue and timers live in C++, so a message
 tick costs a fraction of the Python wait-set executor's, which is what lets eight nodes run a
 simulation ten times faster than real time on two cores. ``USV_EXECUTOR=single`` selects the
 SingleThreadedExecutor (also the fallback on an rclpy without it).
+
+Signals: a terminal's Ctrl-C under ``ros2 launch`` reaches a node twice (the process group gets
+one, launch forwards another), and launch escalates to SIGTERM. rclpy's own handlers shut the
+context down from another thread and raise KeyboardInterrupt in whatever Python code runs next,
+often a callback the C++ executor is running: pybind11 cannot carry that through C++, and the
+process aborts (``terminate called after throwing ... error_already_set``). So ``run_node``
+initialises rclpy with ``SignalHandlerOptions.NO`` and installs handlers that only record the
+request (``usv_common.ros.STOP``, installed already while the node module imports if it
+imports ``usv_common.ros`` first); the loop sees it when ``spin_once`` returns (within
+``SPIN_TIMEOUT_S``), lets the running callback finish, and shuts down from the main thread, so
+every stop (SIGINT once or twice, during start-up, SIGTERM) is a clean exit 0.
 """
 
 from __future__ import annotations
@@ -20,11 +31,15 @@ from collections.abc import Callable
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
+from usv_common.ros import STOP, StopRequest
 from usv_common.ros.params import ConfigError
 
 #: Environment variable choosing the executor: "events" (default) or "single".
 EXECUTOR_ENV = "USV_EXECUTOR"
+#: Longest wait of one ``spin_once``, s: how late the loop may notice a stop request.
+SPIN_TIMEOUT_S = 0.1
 
 
 def make_executor(context: rclpy.context.Context | None = None) -> Executor:
@@ -43,39 +58,54 @@ def make_executor(context: rclpy.context.Context | None = None) -> Executor:
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run the node ``factory()`` until shutdown; return the process exit code."""
+    """Run the node ``factory()`` until shutdown; return the process exit code.
+
+    0 after a stop signal (see the module docstring) or an external shutdown, 2 for a bad
+    configuration. A signal during start-up stops the node once it is built, before spinning.
+    When this returns the process is ending and further stop signals are ignored: Python's
+    finalisation resets handlers to the default action, and the second Ctrl-C of a pair would
+    then kill the exiting process (exit -2).
+    """
+    if not STOP.installed:
+        STOP.install()
     try:
-        rclpy.init(args=args)
+        if STOP:  # stopped while the node module was importing: nothing to start or clean up
+            return 0
+        return _run(factory, args, STOP)
+    finally:
+        STOP.ignore()
+
+
+def _run(factory: Callable[[], Node], args: list[str] | None, stop: StopRequest) -> int:
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # RCLError: unreadable --params-file, malformed --ros-args
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"[FATAL] cannot start: {first}", file=sys.stderr)
         return 2
     node: Node | None = None
+    executor: Executor | None = None
     code = 0
     try:
         executor = make_executor()
         node = factory()
         executor.add_node(node)
-        # spin_once in a loop, not spin(): the EventsExecutor's spin() stays in C++ and never
-        # lets Python run the SIGINT handler; each return here does.
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.2)
+        # spin_once in a loop, not spin(): each return lets the loop see a stop request.
+        while rclpy.ok() and not stop:
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except ConfigError as exc:
         rclpy.logging.get_logger("usv").fatal(str(exc))
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as exc:
-        # SIGINT/SIGTERM while a message was being taken: rclpy 7.1 then raises from
-        # take_message ("Unable to convert call argument"), sometimes before the context
-        # reports the shutdown. That is a clean exit; anything else is a real fault.
-        if rclpy.ok() and "Unable to convert call argument" not in str(exc):
-            raise
     finally:
         if node is not None:
             hook = getattr(node, "on_shutdown", None)
             if callable(hook):
                 hook()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
