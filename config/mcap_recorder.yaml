@@ -12,8 +12,8 @@ mcap_recorder:
     all_topics: false           # true: every topic that appears (except /rosout, /parameter_events)
     compression: zstd           # chunk compression: zstd | lz4 | none
     chunk_size: 1048576         # bytes (uncompressed) before a chunk is written
-    flush_interval: 0.5         # s: an open chunk older than this is written; a crash (SIGKILL,
-                                #   power cut) loses at most this much (or chunk_size) of data
+    flush_interval: 0.4         # s: an open chunk older than this is written; a crash (SIGKILL,
+                                #   power cut) loses at most this + the 0.1 s flush timer (0.5 s)
     fsync: true                 # fsync each written chunk (survives a power cut, not only a kill)
     max_bag_size: 0             # bytes per file before splitting; 0 = no size split
     max_bag_duration: 0.0       # s of log time per file before splitting; 0 = no time split

@@ -211,7 +211,9 @@ def test_open_chunk_is_flushed_after_interval(tmp_path):
     time.sleep(0.06)
     bag.maybe_flush()
     f = McapFile(bag.paths[0])
-    assert len(list(f.messages())) == 5 and not f.complete
+    assert len(list(f.messages())) == 5
+    with open(bag.paths[0], "rb") as stream:  # a valid file already, without a summary yet
+        assert make_reader(stream).get_summary() is None
     bag.close()
 
 

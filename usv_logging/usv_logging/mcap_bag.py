@@ -1,7 +1,7 @@
 """Writing rosbag2 bags in mcap storage, laid out exactly as rosbag2's mcap plugin does (pure).
 
 A bag is a directory ``NAME/`` holding ``NAME_0.mcap``, ``NAME_1.mcap``, ... (split by size or
-by duration) and, once closed, ``metadata.yaml``. Each file has:
+by duration) and ``metadata.yaml``. Each file has:
 
 * the ``ros2`` profile; one Schema per type: name ``pkg/msg/Type``, encoding ``ros2msg``, data
   the full definition text (:mod:`usv_logging.mcap_schema`);
@@ -13,16 +13,21 @@ by duration) and, once closed, ``metadata.yaml``. Each file has:
   bag's metadata (version 9, as Jazzy writes it) without the ``rosbag2_bagfile_information``
   wrapper that ``metadata.yaml`` has.
 
-Crash safety: the open chunk is closed and flushed (and fsync'ed) when it is ``chunk_size``
-bytes large or ``flush_interval`` seconds old, so a recorder killed by SIGKILL or a power cut
-loses at most the messages of that last open chunk; :mod:`usv_logging.mcap_recovery` reads the
-rest of such an unfinished file.
+Crash safety: the bag is readable by rosbags (and ``ros2 bag``) at every moment, not only
+once closed. The open chunk is closed when it is ``chunk_size`` bytes large or
+``flush_interval`` seconds old; the chunk, its message indexes and a Footer without a summary
+are written in one ``pwrite`` over the previous Footer (`_CommitStream`), so the file always
+ends in a valid Footer and readers scan it. ``metadata.yaml`` is written when the bag opens and
+rewritten (temp file + ``os.replace``, so never half-written) after a chunk that brings a new
+topic or file, and otherwise at most every ``flush_interval``. A recorder killed by SIGKILL
+therefore loses only the messages of its open chunk (at most ``flush_interval`` old); a clean
+``close()`` adds the summary and the ``rosbag2`` Metadata record.
 """
 
 from __future__ import annotations
 
-import io
 import os
+import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +44,11 @@ PROFILE = "ros2"
 LIBRARY = "usv_logging.mcap_bag (mcap python)"
 
 _INFINITE_NS = 9_223_372_036_854_775_807  # RMW_DURATION_INFINITE
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: Footer (opcode 0x02, 20 bytes: no summary, no summary offsets, no CRC) and the closing
+#: magic: what ends a file that is still being written, so that readers scan it.
+OPEN_FILE_TRAILER = b"\x02" + struct.pack("<QQQI", 20, 0, 0, 0) + _MCAP_MAGIC
+METADATA_FILE = "metadata.yaml"
 _COMPRESSION = {
     "zstd": CompressionType.ZSTD,
     "lz4": CompressionType.LZ4,
@@ -177,7 +187,9 @@ class WriterOptions:
 
     chunk_size: int = 1024 * 1024  # bytes, uncompressed
     compression: str = "zstd"  # zstd | lz4 | none
-    flush_interval: float = 0.5  # s (monotonic): oldest message of an open chunk
+    # s (monotonic): oldest message of an open chunk. With the recorder's flush timer (period
+    # <= 0.1 s) a message is on disk, readable, at most 0.5 s after it arrived.
+    flush_interval: float = 0.4
     fsync: bool = True  # fsync after each chunk, so a power cut keeps it too
     max_bag_size: int = 0  # bytes per file, 0 = no size split
     max_bag_duration: float = 0.0  # s of log time per file, 0 = no duration split
@@ -193,12 +205,52 @@ class WriterOptions:
             raise ValueError("max_bag_size and max_bag_duration must be >= 0")
 
 
+class _CommitStream:
+    """The mcap writer's output file: bytes wait in memory until ``commit`` writes them.
+
+    ``commit(trailer)`` writes the pending bytes followed by ``trailer`` with one ``pwrite``
+    at the end of what was committed before, i.e. over the previous trailer; so the file on
+    disk is at every moment a committed prefix plus a trailer (see the module docstring).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self._committed = 0
+        self._pending = bytearray()
+
+    def write(self, data: bytes) -> int:
+        self._pending += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self._committed + len(self._pending)
+
+    def flush(self) -> None:
+        """Nothing: the writer's flushes are not commits (``commit`` is)."""
+
+    def commit(self, trailer: bytes, fsync: bool) -> None:
+        blob = memoryview(bytes(self._pending) + trailer)
+        offset = self._committed
+        while blob:
+            n = os.pwrite(self._fd, blob, offset)
+            blob, offset = blob[n:], offset + n
+        self._committed += len(self._pending)
+        self._pending.clear()
+        if not trailer:  # the finished file: nothing of an older trailer may follow it
+            os.ftruncate(self._fd, self._committed)
+        if fsync:
+            os.fsync(self._fd)
+
+    def close(self) -> None:
+        os.close(self._fd)
+
+
 class BagWriter:
     """Writes a rosbag2 mcap bag directory; see the module docstring for the layout.
 
     ``write`` takes serialized (CDR) bytes untouched. Call ``maybe_flush()`` periodically when
     messages may stop arriving (an idle open chunk is then closed too), and ``close()`` at the
-    end (writes the summary, the ``rosbag2`` record and ``metadata.yaml``).
+    end (writes the summary, the ``rosbag2`` record and the final ``metadata.yaml``).
     """
 
     def __init__(self, bag_dir: os.PathLike | str, options: WriterOptions | None = None) -> None:
@@ -211,12 +263,14 @@ class BagWriter:
         self._counts: dict[str, int] = {}
         self._files: list[_FileStats] = []
         self._writer: Writer | None = None
-        self._stream: io.BufferedWriter | None = None
+        self._stream: _CommitStream | None = None
         self._schema_ids: dict[str, int] = {}
         self._channel_ids: dict[str, int] = {}
         self._chunk_opened: float | None = None  # monotonic time of the open chunk's 1st msg
         self._chunk_bytes = 0
         self._closed = False
+        self._metadata_written_for: tuple[int, int] | None = None  # (topics, files)
+        self._metadata_written_at = 0.0  # monotonic
         self._open_next_file()
 
     # ------------------------------------------------------------------ public API
@@ -281,9 +335,7 @@ class BagWriter:
         if not self._closed:
             self._close_file()
             self._closed = True
-            (self.bag_dir / "metadata.yaml").write_text(
-                dump_yaml({"rosbag2_bagfile_information": self.metadata()}), encoding="utf-8"
-            )
+            self._write_metadata()
         return self.metadata()
 
     def metadata(self) -> dict[str, Any]:
@@ -343,7 +395,7 @@ class BagWriter:
 
     def _open_next_file(self) -> None:
         name = f"{self.bag_dir.name}_{len(self._files)}.mcap"
-        self._stream = open(self.bag_dir / name, "xb")  # noqa: SIM115 (closed in _close_file)
+        self._stream = _CommitStream(self.bag_dir / name)
         self._writer = Writer(
             self._stream,
             # Chunks are closed here (size or age), never by the mcap writer itself.
@@ -363,7 +415,8 @@ class BagWriter:
         self._channel_ids = {}
         self._chunk_opened = None
         self._chunk_bytes = 0
-        self._sync()
+        self._stream.commit(OPEN_FILE_TRAILER, self.options.fsync)
+        self._update_metadata()
 
     def _register(self, topic: TopicInfo) -> int:
         assert self._writer is not None
@@ -386,18 +439,37 @@ class BagWriter:
         return channel_id
 
     def _flush(self) -> None:
-        assert self._writer is not None
-        self._writer.flush()  # closes the open chunk and flushes the stream
+        assert self._writer is not None and self._stream is not None
+        self._writer.flush()  # closes the open chunk into the stream's pending bytes
+        self._stream.commit(OPEN_FILE_TRAILER, self.options.fsync)
         self._chunk_opened = None
         self._chunk_bytes = 0
-        self._sync()
+        self._update_metadata()
 
-    def _sync(self) -> None:
-        if self._stream is None:
-            return
-        self._stream.flush()
-        if self.options.fsync:
-            os.fsync(self._stream.fileno())
+    def _update_metadata(self) -> None:
+        """Rewrite ``metadata.yaml`` if a topic or file is new, else at most every interval.
+
+        Readers take the topics and files from it (a topic missing there is not read); the
+        message counts may lag by one interval.
+        """
+        shape = (len(self._topics), len([f for f in self._files if f.count]))
+        now = time.monotonic()
+        if (
+            shape != self._metadata_written_for
+            or now - self._metadata_written_at >= self.options.flush_interval
+        ):
+            self._write_metadata()
+            self._metadata_written_for, self._metadata_written_at = shape, now
+
+    def _write_metadata(self) -> None:
+        path = self.bag_dir / METADATA_FILE
+        tmp = path.with_name(f".{METADATA_FILE}.tmp")
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(dump_yaml({"rosbag2_bagfile_information": self.metadata()}))
+            if self.options.fsync:
+                f.flush()
+                os.fsync(f.fileno())
+        os.replace(tmp, path)
 
     def _close_file(self) -> None:
         if self._writer is None or self._stream is None:
@@ -408,9 +480,7 @@ class BagWriter:
             "rosbag2", {"serialized_metadata": meta, "ROS_DISTRO": ROS_DISTRO}
         )
         self._writer.finish()
-        self._stream.flush()
-        if self.options.fsync:
-            os.fsync(self._stream.fileno())
+        self._stream.commit(b"", self.options.fsync)
         self._stream.close()
         self._writer = None
         self._stream = None

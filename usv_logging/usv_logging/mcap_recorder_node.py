@@ -12,13 +12,19 @@ the header stamp or the previous log time stands in); publish_time = header stam
 that start with a std_msgs/Header, else the receive time. Each callback drains what else is
 queued on its topic (``drain_batch``), which saves the executor's per-message cost.
 
-The file stays valid on SIGINT and SIGTERM (``on_shutdown`` finishes it) and after SIGKILL or a
-crash loses at most the open chunk (closed every ``flush_interval`` s or ``chunk_size`` bytes;
-``python -m usv_logging.mcap_reader`` rebuilds a finished copy of such a file).
+The bag opens with rosbags (and ``ros2 bag``) after any stop. SIGINT (once, twice, during
+start-up) and SIGTERM finish it (``on_shutdown``: summary, final ``metadata.yaml``); after
+SIGKILL or a crash it is still a readable bag that lacks only the open chunk: messages of at
+most ``flush_interval`` plus one flush-timer period (0.5 s as shipped), see
+:mod:`usv_logging.mcap_bag`. ``python -m usv_logging.mcap_reader`` rebuilds a finished copy.
 """
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import time
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -59,7 +65,8 @@ class RecorderConfig:
     compression: str = field(default="zstd", metadata={"doc": "chunk compression: zstd, lz4, none"})
     chunk_size: int = field(default=1024 * 1024, metadata={"doc": "chunk size, bytes"})
     flush_interval: float = field(
-        default=0.5, metadata={"doc": "max age of an open chunk before it is written, s"}
+        default=WriterOptions.flush_interval,
+        metadata={"doc": "max age of an open chunk before it is written, s"},
     )
     fsync: bool = field(default=True, metadata={"doc": "fsync each written chunk"})
     max_bag_size: int = field(
@@ -260,7 +267,7 @@ class McapRecorder(Node):
         self._diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), [status]))
 
     def on_shutdown(self) -> None:
-        # The context is already shut down here: log without the node's /rosout publisher.
+        # Log without the node's /rosout publisher: nothing more goes out on DDS.
         log = rclpy.logging.get_logger(f"{self.get_name()}.bag")
         try:
             meta = self._bag.close()
