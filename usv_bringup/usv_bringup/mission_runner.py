@@ -35,6 +35,9 @@ from usv_common import topics
 
 HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
 HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
+#: Wall seconds without sim time advancing after which a run is called stalled (start-up of
+#: the processes on a loaded machine included).
+STALL_TIMEOUT_S = 60.0
 FAILSAFE_GRACE_S = 2.0  # wall s the survivors keep running after a node died, so that the
 #                         fail-safes (not our shutdown) bring the thrusters to neutral, on record
 
@@ -87,13 +90,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of disturbances and sensor noise")
     parser.add_argument(
+        "--stall-timeout",
+        type=float,
+        default=STALL_TIMEOUT_S,
+        help="end the run when sim time has not advanced for this long, wall s "
+        f"(default {STALL_TIMEOUT_S:g}); a slow machine only makes the run longer",
+    )
+    parser.add_argument(
         "--timeout",
         type=float,
         default=0.0,
-        help="wall-clock limit, s (default: from the planned length and the factor)",
+        help="optional wall-clock limit of the whole run, s (default 0: none)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
+    if not args.stall_timeout > 0 or args.timeout < 0:
+        parser.error("--stall-timeout must be > 0 s and --timeout >= 0 s")
     args.out = pathlib.Path(
         args.out or root / "runs" / time.strftime("%Y%m%d-%H%M%S", time.gmtime())
     )
@@ -243,15 +255,24 @@ class MissionRun:
 
     # -- the run ------------------------------------------------------------------------------
     def watch(self, monitor: Monitor, plan_length: float) -> MissionResult:
+        """Follow the run until it completes, fails, or hits a limit.
+
+        Limits: sim time (from the plan's length), a stall (sim time not advancing for
+        ``--stall-timeout`` wall s) and, only if given, ``--timeout`` wall s. Never a wall
+        limit derived from the requested factor: a slower machine runs longer, not shorter.
+        """
         result = MissionResult()
         sim_limit = plan_length / 0.25 + 300.0  # the follower cruises at 0.5 m/s; allow half
-        wall_limit = self.args.timeout or sim_limit / max(self.args.rtf, 1.0) * 2.0 + 120.0
         start = time.monotonic()
         last_print = 0.0
         done_since: float | None = None
+        last_sim, last_advance = monitor.sim_time, start
         while True:
             monitor.spin_for(0.25)
-            wall = time.monotonic() - start
+            now = time.monotonic()
+            wall = now - start
+            if monitor.sim_time > last_sim:
+                last_sim, last_advance = monitor.sim_time, now
             status = monitor.status
             if not self.args.quiet and wall - last_print >= 2.0 and status is not None:
                 last_print = wall
@@ -280,8 +301,17 @@ class MissionRun:
             if self.stopping:
                 result.reason = "interrupted"
                 break
-            if monitor.sim_time > sim_limit or wall > wall_limit:
-                result.reason = f"timed out (sim {monitor.sim_time:.0f} s, wall {wall:.0f} s)"
+            if monitor.sim_time > sim_limit:
+                result.reason = f"sim-time limit {sim_limit:.0f} s reached (wall {wall:.0f} s)"
+                break
+            if now - last_advance > self.args.stall_timeout:
+                result.reason = (
+                    f"sim time stopped advancing at {monitor.sim_time:.1f} s for more than "
+                    f"{self.args.stall_timeout:g} s (wall)"
+                )
+                break
+            if self.args.timeout and wall > self.args.timeout:
+                result.reason = f"wall-clock limit --timeout {self.args.timeout:g} s reached"
                 break
         result.sim_time_s = monitor.sim_time
         result.wall_time_s = time.monotonic() - start
