@@ -109,16 +109,7 @@ class PathFollower:
         except PathError as exc:
             self.fault = f"unusable path: {exc}"
         if self.path is not None:
-            g = self.gains
-            self.profile = SpeedProfile(
-                self.path,
-                cruise_speed=g.eta,
-                lateral_accel=g.lateral_accel,
-                longitudinal_accel=g.longitudinal_accel,
-                end_speed=g.end_speed,
-                max_velocity_jump=g.max_velocity_jump,
-                min_speed=g.min_speed,
-            )
+            self.profile = self._speed_profile()
             end_t = self.path.end_tangent
             self.hold_heading = math.atan2(end_t[1], end_t[0])
         self.s = 0.0
@@ -126,6 +117,29 @@ class PathFollower:
         self._t_prev: float | None = None
         self._saturated = False
         self.state = FollowerState.FAULT if self.fault else FollowerState.FOLLOWING
+
+    def _speed_profile(self) -> SpeedProfile:
+        g = self.gains
+        return SpeedProfile(
+            self.path,
+            cruise_speed=g.eta,
+            lateral_accel=g.lateral_accel,
+            longitudinal_accel=g.longitudinal_accel,
+            end_speed=g.end_speed,
+            max_velocity_jump=g.max_velocity_jump,
+            min_speed=g.min_speed,
+        )
+
+    def retune(self, gains: FollowerGains) -> None:
+        """Use ``gains`` from the next ``update`` on, keeping the progress along the path.
+
+        The speed schedule is rebuilt for the new speed and accelerations; the path keeps the
+        shape it was loaded with (``corner_radius`` applies to the next path).
+        """
+        self.gains = gains
+        self.tracker.gains = gains
+        if self.path is not None:
+            self.profile = self._speed_profile()
 
     def reject(self, reason: str) -> None:
         """Refuse to follow (e.g. the path came in a frame other than map): FAULT from now on."""

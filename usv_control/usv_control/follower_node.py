@@ -19,6 +19,10 @@ usv_control.follower; this module only converts messages and keeps time.
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import bisect
 import math
 import time
@@ -50,23 +54,36 @@ class FollowerNodeConfig(FollowerGains):
     """The follower's gains (FollowerGains) plus the node's own parameters."""
 
     rate_hz: float = field(
-        default=25.0, metadata={"doc": "most control cycles per second, by odometry stamps, Hz"}
+        default=25.0,
+        metadata={
+            "doc": "most control cycles per second, by odometry stamps, Hz",
+            "range": (1.0, 200.0),
+        },
     )
     watchdog_hz: float = field(
         default=10.0,
-        metadata={"doc": "node-clock check that cycles (zero wrench, status) without odometry, Hz"},
+        metadata={
+            "doc": "node-clock check that cycles (zero wrench, status) without odometry, Hz",
+            "range": (0.1, 200.0),
+        },
     )
     status_rate_hz: float = field(
         default=10.0,
         metadata={
-            "doc": "follower/status rate (and at once on a change of state), Hz; at most rate_hz"
+            "doc": "follower/status rate (and at once on a change of state), Hz; at most rate_hz",
+            "range": (0.1, 200.0),
         },
     )
     odom_timeout: float = field(
-        default=0.5, metadata={"doc": "older odometry stops the boat (node clock), s"}
+        default=0.5,
+        metadata={
+            "doc": "older odometry stops the boat (node clock), s",
+            "range": (0.01, 60.0),
+        },
     )
     max_position_std: float = field(
-        default=0.5, metadata={"doc": "larger odometry position std stops the boat, m"}
+        default=0.5,
+        metadata={"doc": "larger odometry position std stops the boat, m", "range": (0.01, 100.0)},
     )
     latency_compensation: bool = field(
         default=True,
@@ -122,7 +139,7 @@ def _is_map(frame_id: str) -> bool:
 class PathFollowerNode(Node):
     def __init__(self) -> None:
         super().__init__("path_follower")
-        self.cfg = declare_config(self, FollowerNodeConfig)
+        self.cfg = declare_config(self, FollowerNodeConfig, on_change=self._retune)
         self.follower: PathFollower | None = None
         self.segment_starts: list[int] = []
         self.source_index: np.ndarray | None = None
@@ -147,6 +164,16 @@ class PathFollowerNode(Node):
             f"path_follower: on odometry (<= {self.cfg.rate_hz:g} Hz), path from {source}, "
             f"eta {self.cfg.eta:g} m/s,"
             f" k_f {self.cfg.k_f:g}, corner radius {self.cfg.corner_radius:g} m"
+        )
+
+    def _retune(self, cfg: FollowerNodeConfig) -> None:
+        """A live parameter change (``ros2 param set``): the next cycle uses it."""
+        self.cfg = cfg
+        if self.follower is not None:
+            self.follower.retune(cfg)
+        self.get_logger().info(
+            f"gains changed: eta {cfg.eta:g} m/s, k_f {cfg.k_f:g}, k_p {cfg.k_p:g}, "
+            f"k_p_psi {cfg.k_p_psi:g}"
         )
 
     # ------------------------------------------------------------------ helpers

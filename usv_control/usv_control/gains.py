@@ -10,8 +10,11 @@ import math
 from dataclasses import dataclass, field, fields
 
 
-def _doc(text: str) -> dict:
-    return {"doc": text}
+def _doc(text: str, range: tuple[float, float], live: bool = False) -> dict:
+    """Field metadata for ``usv_common.ros.params.declare_config``: description, inclusive
+    bounds (declared in the parameter descriptor) and whether the value may change while the
+    boat follows a path (every gain but corner_radius, which shapes the path when it loads)."""
+    return {"doc": text, "range": range, "live": live}
 
 
 @dataclass
@@ -20,84 +23,148 @@ class FollowerGains:
 
     # Vector field (eq. 3.3-3.5)
     eta: float = field(
-        default=0.5, metadata=_doc("cruise speed: norm of the field on straight legs, m/s")
+        default=0.5,
+        metadata=_doc(
+            "cruise speed: norm of the field on straight legs, m/s", range=(0.01, 3.0), live=True
+        ),
     )
     k_f: float = field(
-        default=8.0, metadata=_doc("convergence gain of G = 2/pi atan(k_f |D|), 1/m")
+        default=8.0,
+        metadata=_doc(
+            "convergence gain of G = 2/pi atan(k_f |D|), 1/m", range=(0.0, 100.0), live=True
+        ),
     )
     # Velocity tracking (eq. 3.9): force per velocity error, in map, rotated to base_link
     k_p: float = field(
-        default=20.0, metadata=_doc("proportional gain on the velocity error, N/(m/s)")
+        default=20.0,
+        metadata=_doc(
+            "proportional gain on the velocity error, N/(m/s)", range=(0.0, 1000.0), live=True
+        ),
     )
-    k_i: float = field(default=0.0, metadata=_doc("integral gain on the velocity error, N/m"))
+    k_i: float = field(
+        default=0.0,
+        metadata=_doc("integral gain on the velocity error, N/m", range=(0.0, 1000.0), live=True),
+    )
     k_d: float = field(
-        default=0.0, metadata=_doc("derivative gain on the velocity error, N/(m/s^2)")
+        default=0.0,
+        metadata=_doc(
+            "derivative gain on the velocity error, N/(m/s^2)", range=(0.0, 1000.0), live=True
+        ),
     )
     # Yaw tracking (eq. 3.10)
-    k_p_psi: float = field(default=5.0, metadata=_doc("proportional yaw gain, N m/rad"))
-    k_i_psi: float = field(default=0.0, metadata=_doc("integral yaw gain, N m/(rad s)"))
+    k_p_psi: float = field(
+        default=5.0, metadata=_doc("proportional yaw gain, N m/rad", range=(0.0, 500.0), live=True)
+    )
+    k_i_psi: float = field(
+        default=0.0, metadata=_doc("integral yaw gain, N m/(rad s)", range=(0.0, 500.0), live=True)
+    )
     k_d_psi: float = field(
-        default=0.0, metadata=_doc("derivative yaw gain on (dpsi_d/dt - r), N m s/rad")
+        default=0.0,
+        metadata=_doc(
+            "derivative yaw gain on (dpsi_d/dt - r), N m s/rad", range=(0.0, 500.0), live=True
+        ),
     )
     # Feedforward
     drag_feedforward: float = field(
         default=0.0,
         metadata=_doc(
             "fraction (0..1) of the vehicle model's hull drag at the desired velocity "
-            "added as feedforward (0 = thesis controller)"
+            "added as feedforward (0 = thesis controller)",
+            range=(0.0, 1.0),
+            live=True,
         ),
     )
     feedforward_filter: float = field(
-        default=0.1, metadata=_doc("time constant of the filter differentiating dpsi_d/dt, s")
+        default=0.1,
+        metadata=_doc(
+            "time constant of the filter differentiating dpsi_d/dt, s",
+            range=(0.001, 10.0),
+            live=True,
+        ),
     )
     # Anti-windup
     integral_force_limit: float = field(
-        default=6.0, metadata=_doc("bound of |k_i * integral of e_v|, N")
+        default=6.0,
+        metadata=_doc("bound of |k_i * integral of e_v|, N", range=(0.0, 100.0), live=True),
     )
     integral_torque_limit: float = field(
-        default=2.0, metadata=_doc("bound of |k_i_psi * integral of e_psi|, N m")
+        default=2.0,
+        metadata=_doc("bound of |k_i_psi * integral of e_psi|, N m", range=(0.0, 100.0), live=True),
     )
     # Path shaping and speed schedule
     corner_radius: float = field(
         default=0.25,
-        metadata=_doc("radius of the arcs that round the plan's corners, m (0 = sharp)"),
+        metadata=_doc(
+            "radius of the arcs that round the plan's corners, m (0 = sharp)", range=(0.0, 10.0)
+        ),
     )
     lateral_accel: float = field(
         default=0.3,
-        metadata=_doc("centripetal acceleration bound on arcs: eta <= sqrt(a r), m/s^2"),
+        metadata=_doc(
+            "centripetal acceleration bound on arcs: eta <= sqrt(a r), m/s^2",
+            range=(0.01, 5.0),
+            live=True,
+        ),
     )
     longitudinal_accel: float = field(
-        default=0.3, metadata=_doc("rate of change of the scheduled speed along the path, m/s^2")
+        default=0.3,
+        metadata=_doc(
+            "rate of change of the scheduled speed along the path, m/s^2",
+            range=(0.01, 5.0),
+            live=True,
+        ),
     )
     max_velocity_jump: float = field(
-        default=0.05, metadata=_doc("velocity step allowed at a corner left sharp, m/s")
+        default=0.05,
+        metadata=_doc(
+            "velocity step allowed at a corner left sharp, m/s", range=(0.001, 2.0), live=True
+        ),
     )
     min_speed: float = field(
         default=0.1,
         metadata=_doc(
             "floor of the scheduled speed, m/s: above the velocity error a "
-            "proportional-only loop leaves in wind, so the boat never stalls"
+            "proportional-only loop leaves in wind, so the boat never stalls",
+            range=(0.001, 2.0),
+            live=True,
         ),
     )
     end_speed: float = field(
-        default=0.1, metadata=_doc("scheduled speed at the end of the path, m/s")
+        default=0.1,
+        metadata=_doc("scheduled speed at the end of the path, m/s", range=(0.001, 2.0), live=True),
     )
     arrival_radius: float = field(
-        default=0.3, metadata=_doc("distance to the path's end at which the boat holds there, m")
+        default=0.3,
+        metadata=_doc(
+            "distance to the path's end at which the boat holds there, m",
+            range=(0.01, 10.0),
+            live=True,
+        ),
     )
     search_back: float = field(
-        default=0.5, metadata=_doc("nearest-point search window behind the progress, m of arc")
+        default=0.5,
+        metadata=_doc(
+            "nearest-point search window behind the progress, m of arc",
+            range=(0.0, 10.0),
+            live=True,
+        ),
     )
     search_ahead: float = field(
         default=1.0,
         metadata=_doc(
             "nearest-point search window ahead of the progress, m of arc; keep it "
-            "below the lane spacing so the search cannot reach the next lane"
+            "below the lane spacing so the search cannot reach the next lane",
+            range=(0.01, 10.0),
+            live=True,
         ),
     )
     max_dt: float = field(
         default=0.5,
-        metadata=_doc("a longer gap between updates restarts integrators and filters, s"),
+        metadata=_doc(
+            "a longer gap between updates restarts integrators and filters, s",
+            range=(0.01, 10.0),
+            live=True,
+        ),
     )
 
     def __post_init__(self) -> None:

@@ -6,17 +6,34 @@ A node describes its parameters once, as a dataclass whose fields carry defaults
 or in a ``--params-file``, and returns the validated dataclass, or raises ``ConfigError`` naming
 the parameter and the fault. No declare/get chains in the nodes.
 
+Field metadata:
+
+* ``doc``: the description ``ros2 param describe`` shows;
+* ``range``: ``(low, high)``, inclusive, for a float or int field: declared in the descriptor
+  (FloatingPointRange / IntegerRange), so ``describe`` shows it and rclpy refuses a value
+  outside it, at start-up and at run time, with the reason;
+* ``live``: the parameter may change at run time. It is writable only if the node passes
+  ``on_change``; every other parameter is declared read-only, so ``ros2 param set`` is refused
+  ("Trying to set a read-only parameter") instead of answering success and changing nothing.
+
+Types are static (no dynamic typing): a string for a float is refused with the reason. An
+integer for a float in a parameter file (YAML ``k_i: 0``) is accepted at start-up. A live change
+is validated by the dataclass (``__post_init__``, on a copy with the new values) before it is
+accepted; ``on_change(new_config)`` then runs, after the values are stored, in the executor's
+thread, so the node's next cycle uses them.
+
 Example::
 
     @dataclass
     class FollowerConfig:
-        rate_hz: float = field(default=50.0, metadata={"doc": "control rate, Hz"})
+        rate_hz: float = field(default=50.0, metadata={"doc": "rate, Hz", "range": (1, 500)})
+        eta: float = field(default=0.5, metadata={"doc": "speed, m/s", "live": True})
 
         def __post_init__(self):
             if not self.rate_hz > 0:
                 raise ValueError("rate_hz must be > 0")
 
-    cfg = declare_config(node, FollowerConfig)
+    cfg = declare_config(node, FollowerConfig, on_change=self.retune)
 """
 
 from __future__ import annotations
@@ -24,9 +41,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
+from collections.abc import Callable
 from typing import Any, TypeVar
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -84,21 +107,64 @@ def _coerce(name: str, value: Any, elem: type, is_array: bool) -> Any:
     return one(value)
 
 
-def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:
+def _descriptor(f: dataclasses.Field, elem: type, writable: bool) -> ParameterDescriptor:
+    descriptor = ParameterDescriptor(description=f.metadata.get("doc", ""), read_only=not writable)
+    bounds = f.metadata.get("range")
+    if bounds is not None:
+        low, high = bounds
+        if elem is float:
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)
+            ]
+        elif elem is int:
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(low), to_value=int(high), step=0)
+            ]
+        else:
+            raise TypeError(f"field '{f.name}': a range needs a float or int field")
+    return descriptor
+
+
+def _float_override(node: Node, name: str) -> None:
+    """Make an integer override of a float parameter (YAML ``k_i: 0``) a float.
+
+    rclpy checks an override's type against the declared one and has no public accessor for
+    the overrides, hence the private ``_parameter_overrides``.
+    """
+    overrides = getattr(node, "_parameter_overrides", {})
+    param = overrides.get(name)
+    if param is None:
+        return
+    if param.type_ == Parameter.Type.INTEGER:
+        overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(param.value))
+    elif param.type_ == Parameter.Type.INTEGER_ARRAY:
+        overrides[name] = Parameter(
+            name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value]
+        )
+
+
+def declare_config(
+    node: Node, cls: type[T], prefix: str = "", on_change: Callable[[T], None] | None = None
+) -> T:
     """Declare ``cls``'s fields as parameters of ``node`` and return the validated config.
 
     Parameters
     ----------
     node : the node that owns the parameters.
-    cls : a dataclass; field types float, int, bool, str or list of one of them.
+    cls : a dataclass; field types float, int, bool, str or list of one of them; metadata as
+        in the module docstring.
     prefix : prepended to each field name (``"ekf."`` gives ``ekf.rate_hz``).
+    on_change : called with the new validated config after a run-time change of ``live``
+        fields; without it every parameter is read-only.
 
     Raises
     ------
-    ConfigError : a value has the wrong type, is not finite, or ``cls`` rejects it.
+    ConfigError : a value has the wrong type, is out of range, is not finite, or ``cls``
+        rejects it.
     """
     hints = typing.get_type_hints(cls)
     values: dict[str, Any] = {}
+    kinds: dict[str, tuple[str, type, bool]] = {}  # parameter -> (field, element type, array)
     for f in dataclasses.fields(cls):
         if not f.init:
             continue
@@ -110,18 +176,16 @@ def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:
             default = f.default_factory()
         else:
             default = None
-        descriptor = ParameterDescriptor(
-            description=f.metadata.get("doc", ""),
-            # Floats accept integer values from YAML; the value is checked in _coerce.
-            dynamic_typing=elem is float,
-        )
+        live = bool(f.metadata.get("live")) and on_change is not None
+        descriptor = _descriptor(f, elem, live)
+        if live:
+            kinds[name] = (f.name, elem, is_array)
+        if elem is float:
+            _float_override(node, name)
         try:
             if default is None or (is_array and len(default) == 0):
-                # rclpy refuses a type together with dynamic typing: floats declare untyped
-                # (YAML [] then reads as unset, i.e. the default).
-                param = node.declare_parameter(
-                    name, None if descriptor.dynamic_typing else ros_type, descriptor
-                )
+                # Typed but unset (YAML [] reads as unset too): the default applies.
+                param = node.declare_parameter(name, ros_type, descriptor)
             else:
                 param = node.declare_parameter(
                     name, list(default) if is_array else default, descriptor
@@ -135,8 +199,48 @@ def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:
             value = default
         values[f.name] = _coerce(name, value, elem, is_array)
     try:
-        return cls(**values)
+        config = cls(**values)
     except ConfigError:
         raise
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"{node.get_name()}: invalid parameters: {exc}") from None
+    if kinds and on_change is not None:
+        _LiveConfig(node, config, kinds, on_change)
+    return config
+
+
+class _LiveConfig:
+    """The set-parameters callbacks of one config's live fields (see the module docstring)."""
+
+    def __init__(
+        self,
+        node: Node,
+        config: Any,
+        kinds: dict[str, tuple[str, type, bool]],
+        on_change: Callable[[Any], None],
+    ) -> None:
+        self.config, self.kinds, self.on_change = config, kinds, on_change
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
+
+    def _candidate(self, params: list[Parameter]) -> Any:
+        """The config with ``params`` applied; raises ConfigError / ValueError if invalid."""
+        changes = {}
+        for p in params:
+            if p.name in self.kinds:
+                field_name, elem, is_array = self.kinds[p.name]
+                changes[field_name] = _coerce(p.name, p.value, elem, is_array)
+        return dataclasses.replace(self.config, **changes) if changes else None
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        try:
+            self._candidate(params)
+        except (ValueError, TypeError) as exc:  # ConfigError is a ValueError
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, params: list[Parameter]) -> None:
+        candidate = self._candidate(params)
+        if candidate is not None:
+            self.config = candidate
+            self.on_change(candidate)
