@@ -195,13 +195,33 @@ def test_bridge_end_to_end(rig):
     assert any(r["event"] == "heartbeat" and not r["armed"] for r in tail)
 
 
+def _warnings(proc, text: str) -> int:
+    return sum(1 for line in proc.output().splitlines() if "[WARN]" in line and text in line)
+
+
+def test_missing_device_is_a_warning_once_then_connects(tmp_path, node_process, ros_node):
+    link = tmp_path / "teensy"
+    bridge = node_process(
+        "usv_drivers",
+        "teensy_bridge",
+        params_files=[CONFIG / "teensy_bridge.yaml"],
+        params={"device": str(link), "reconnect_period_s": 0.2},
+    )
+    assert bridge.wait_for_output("Teensy device down", 15.0), bridge.output()
+    ros_node.spin_until(lambda: False, 1.5)  # several retries fail the same way
+    assert _warnings(bridge, f"Teensy device down: {link}") == 1, bridge.output()
+    standin = node_process("usv_drivers", "teensy_standin", args=["--pty-link", str(link)])
+    assert standin.wait_for_output("listening", 10.0)
+    assert bridge.wait_for_output(f"connected to {link}", 10.0), bridge.output()
+
+
 def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, ros_node):
     link, record = tmp_path / "teensy", tmp_path / "a.jsonl"
     first = node_process(
         "usv_drivers", "teensy_standin", args=["--pty-link", str(link)], name="standin_a"
     )
     assert first.wait_for_output("listening", 10.0)
-    node_process(
+    bridge = node_process(
         "usv_drivers",
         "teensy_bridge",
         params_files=[CONFIG / "teensy_bridge.yaml"],
@@ -212,6 +232,10 @@ def test_bridge_reconnects_and_honours_the_arm_service(tmp_path, node_process, r
     assert ros_node.spin_until(lambda: h.link_level() == 0, 15.0)
     first.stop()  # the device disappears (USB unplugged)
     assert ros_node.spin_until(lambda: h.link_level() == 2, 3.0)
+    # Said on the console at WARN, once, while it stays away.
+    assert ros_node.spin_until(lambda: "Teensy device down" in bridge.output(), 5.0)
+    ros_node.spin_until(lambda: False, 1.5)
+    assert _warnings(bridge, "Teensy device down") == 1
     second = node_process(
         "usv_drivers",
         "teensy_standin",

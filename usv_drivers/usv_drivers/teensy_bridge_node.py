@@ -12,6 +12,10 @@ and must not stall with /clock. Message stamps use the node clock (sim time in s
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import threading
 import time
 from dataclasses import dataclass, field
@@ -166,6 +170,7 @@ class TeensyBridge(Node):
         self._commands_period = 0
         self._bad_reported = 0
         self._last_level: Level | None = None
+        self._device_down = False  # logged as down, not connected since
         self._clamped_reported = 0
         self._stale = 0
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
@@ -315,6 +320,7 @@ class TeensyBridge(Node):
         now = time.monotonic()
         self._send_frame(now)
         status = self.link.status()
+        self._log_device(status)
         with self._lock:
             new_bad = self.codec_rx.counters.bad_frames - self._bad_reported
             level, _ = self.monitor.grade(now, status.connected, new_bad, self.feedback.mismatch())
@@ -327,6 +333,18 @@ class TeensyBridge(Node):
                 else:
                     self.get_logger().warn(text)
             self._publish_diagnostics(now)
+
+    def _log_device(self, status) -> None:
+        """WARN once per change, as the other drivers do: the device missing at start or gone
+        (unplugged); once more only after it was connected again."""
+        if status.connected:
+            self._device_down = False
+        elif status.last_error and not self._device_down:
+            self._device_down = True
+            self.get_logger().warn(
+                f"Teensy device down: {status.last_error}; neutral thrust, retrying every "
+                f"{self.cfg.reconnect_period_s:g} s"
+            )
 
     def _publish_diagnostics(self, now: float) -> None:
         status = self.link.status()
