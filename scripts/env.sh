@@ -11,7 +11,15 @@ source "$USV_ROOT/install/setup.bash"
 [[ -n $_usv_nounset ]] && set -u; unset _usv_nounset
 export AMENT_PREFIX_PATH="$USV_ROOT/install/usv_msgs:${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$VIRTUAL_ENV"
 export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
-# DDS stays on this machine; a domain of its own unless the caller chose one.
+# DDS stays on this machine. One ROS domain per checkout, derived from its path (so every
+# terminal of this checkout sees the others, and other checkouts stay apart), unless the caller
+# chose one. 51..101: Linux-safe ids (ports below the ephemeral range); the test suite picks
+# its own from 1..50 unless the caller set ROS_DOMAIN_ID (tests/conftest.py).
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( 20 + RANDOM % 80 ))}
+if [[ -z ${ROS_DOMAIN_ID:-} ]]; then
+  _usv_hash=$(printf '%s' "$USV_ROOT" | cksum)
+  ROS_DOMAIN_ID=$(( 51 + ${_usv_hash%% *} % 51 )); unset _usv_hash
+  export USV_CHECKOUT_DOMAIN_ID=$ROS_DOMAIN_ID  # marks it as this script's choice
+fi
+export ROS_DOMAIN_ID
 export PYTHONUNBUFFERED=1

@@ -1,8 +1,9 @@
 """Suite-wide fixtures.
 
-DDS isolation: every test session runs in a ROS domain of its own (unless ROS_DOMAIN_ID is set
-by the caller) with discovery limited to localhost, so parallel runs never hear each other and
-nothing leaves loopback.
+DDS isolation: every test session runs in a ROS domain of its own, 1..50 (the checkouts'
+domains of scripts/env.sh are 51..101), with discovery limited to localhost, so parallel runs
+and a stack running in a terminal never hear each other and nothing leaves loopback. A
+ROS_DOMAIN_ID set by the caller (not by env.sh for the checkout) is kept.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import time
 import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
+if os.environ.get("ROS_DOMAIN_ID", "") in ("", os.environ.get("USV_CHECKOUT_DOMAIN_ID")):
+    os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 50))
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 from hypothesis import settings  # noqa: E402
