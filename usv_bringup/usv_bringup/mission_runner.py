@@ -22,6 +22,7 @@ import json
 import math
 import os
 import pathlib
+import resource
 import signal
 import sys
 import time
@@ -95,6 +96,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         default=STALL_TIMEOUT_S,
         help="end the run when sim time has not advanced for this long, wall s "
         f"(default {STALL_TIMEOUT_S:g}); a slow machine only makes the run longer",
+    )
+    parser.add_argument(
+        "--plant-seed",
+        type=int,
+        default=-1,
+        metavar="N",
+        help="simulate a hull that differs from the controller's model, drawn from seed N "
+        "(usv_sim.plant; the true values go to RUN/plant.json); default: the model's hull",
+    )
+    parser.add_argument(
+        "--gusts",
+        action="store_true",
+        help="gusts and short waves on top of the wind (config/sim_gusty.yaml)",
     )
     parser.add_argument(
         "--timeout",
@@ -190,12 +204,27 @@ class MissionRun:
         self.out: pathlib.Path = args.out
         self.processes: list[NodeProcess] = []
         self.stopping = False
+        self._runner_cpu_start: float | None = None
+
+    @staticmethod
+    def _own_cpu() -> float:
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        return usage.ru_utime + usage.ru_stime
+
+    def cpu_seconds(self) -> dict[str, float | None]:
+        """CPU s of every process of the run (after ``stop()``: final), and of this one (the
+        monitor) from the start of the stack; planning and evaluation here are not counted."""
+        cpu = {p.name: p.cpu_seconds() for p in self.processes}
+        if self._runner_cpu_start is not None:
+            cpu["mission_runner"] = self._own_cpu() - self._runner_cpu_start
+        return cpu
 
     def log(self, text: str) -> None:
         print(f"[mission] {text}", flush=True)
 
     # -- processes ----------------------------------------------------------------------------
     def start(self) -> None:
+        self._runner_cpu_start = self._own_cpu()
         logs = self.out / "logs"
         logs.mkdir(parents=True, exist_ok=True)
         device = str(self.out / "teensy.pty")
@@ -207,6 +236,8 @@ class MissionRun:
             wind_speed=wind[0],
             wind_direction=wind_toward_rad(wind[1]),
             seed=self.args.seed,
+            plant_seed=self.args.plant_seed,
+            gusts=self.args.gusts,
             teensy_device=device,
             bag_output=str(self.out / "bag"),
         )
@@ -320,6 +351,22 @@ class MissionRun:
         return result
 
 
+def cpu_figures(cpu: dict[str, float | None], sim_time_s: float) -> dict:
+    """``cpu_s`` per process and ``cpu_ms_per_sim_s``: the CPU of all of them per simulated
+    second (None if any process' CPU is unknown or no sim time passed)."""
+    known = [v for v in cpu.values() if v is not None]
+    per_sim_s = (
+        round(1000.0 * sum(known) / sim_time_s, 1)
+        if sim_time_s > 0 and len(known) == len(cpu)
+        else None
+    )
+    return {
+        "cpu_s": {k: (round(v, 2) if v is not None else None) for k, v in cpu.items()},
+        "cpu_total_s": round(sum(known), 2),
+        "cpu_ms_per_sim_s": per_sim_s,
+    }
+
+
 def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray, str] | None:
     """Plan once here too, with the planner's command line, for the run folder's plan/ files.
 
@@ -337,8 +384,18 @@ def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray
     return stats, np.asarray(mission.home, dtype=float), mission.name
 
 
+def _write_plant(seed: int, path: pathlib.Path) -> None:
+    """The true hull the simulator runs (the same pure draw as its node's plant_seed)."""
+    from usv_sim.plant import draw_plant
+
+    path.write_text(json.dumps(draw_plant(seed).to_dict(), indent=2) + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.plant_seed < -1:
+        print(f"mission: --plant-seed must be >= 0, got {args.plant_seed}", file=sys.stderr)
+        return 2
     out: pathlib.Path = args.out
     if out.exists() and any(out.iterdir()):
         print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
@@ -348,6 +405,8 @@ def main(argv: list[str] | None = None) -> int:
     if planned is None:
         return 2
     stats, home, name = planned
+    if args.plant_seed >= 0:
+        _write_plant(args.plant_seed, out / "plant.json")
     run = MissionRun(args)
     run.log(
         f"{name}: {stats['cells']} cells, {stats['turns']} turns, "
@@ -376,6 +435,7 @@ def main(argv: list[str] | None = None) -> int:
         result.returned_home = bool(
             np.hypot(*(np.asarray(result.final_xy) - home)) <= HOME_TOLERANCE_M
         )
+    cpu = run.cpu_seconds()
     unclean = {name: code for name, code in codes.items() if code != 0}
     left = [p.name for p in run.processes if p.alive()]
     run.log(f"stopped: {result.reason}" + (f"; non-zero exits {unclean}" if unclean else ""))
@@ -408,7 +468,10 @@ def main(argv: list[str] | None = None) -> int:
         planned=stats,
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
+        gusts=args.gusts,
+        plant_seed=args.plant_seed if args.plant_seed >= 0 else None,
         requested_rtf=args.rtf,
+        **cpu_figures(cpu, result.sim_time_s),
     )
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     keys = [
@@ -420,6 +483,7 @@ def main(argv: list[str] | None = None) -> int:
         "sim_time_s",
         "wall_time_s",
         "rtf",
+        "cpu_ms_per_sim_s",
     ]
     print(json.dumps({k: summary.get(k) for k in keys}))
     run.log(f"run folder: {out}")
