@@ -101,7 +101,7 @@ def _replay_bag(tmp: pathlib.Path) -> dict:
 CASES: dict[str, Case] = {
     "simulator": Case(
         "simulator",
-        lambda tmp: {"real_time_factor": 2.0, "mission_file": str(MISSIONS / "paper_lake.json")},
+        lambda tmp: {"real_time_factor": 2.0, "mission_file": str(MISSIONS / "paper_lake.geojson")},
     ),
     "ekf": Case("ekf"),
     "path_follower": Case("path_follower", params_files=(str(CONFIG / "follower.yaml"),)),
@@ -213,11 +213,12 @@ class ServiceLoad:
     """Keeps a request in flight: a new one as soon as the previous one is answered.
 
     A request sent before the server and client have fully matched may be lost, so one left
-    unanswered for a second is given up and sent again.
+    unanswered for ``resend_after`` s is given up and sent again.
     """
 
-    def __init__(self, client, make_request) -> None:
+    def __init__(self, client, make_request, resend_after: float = 1.0) -> None:
         self.client, self.make_request = client, make_request
+        self.resend_after = resend_after
         self.future = None
         self.sent = 0.0
         self.answered = 0
@@ -226,7 +227,7 @@ class ServiceLoad:
         if self.future is not None and self.future.done():
             self.answered += 1
             self.future = None
-        stale = self.future is not None and time.monotonic() - self.sent > 1.0
+        stale = self.future is not None and time.monotonic() - self.sent > self.resend_after
         if (self.future is None or stale) and self.client.service_is_ready():
             self.future = self.client.call_async(self.make_request())
             self.sent = time.monotonic()
@@ -263,13 +264,14 @@ def _services(ros_node, exe: str, case: Case, ns: str) -> list[ServiceLoad]:
 
         def plan_request():
             return PlanMission.Request(
-                mission_file=str(MISSIONS / "paper_lake.json"), lane_spacing=1.0, publish=True
+                mission_file=str(MISSIONS / "paper_lake.geojson"), lane_spacing=1.0, publish=True
             )
 
         loads.append(
             ServiceLoad(
                 ros_node.create_client(PlanMission, f"{ns}/{topics.PLAN_MISSION_SERVICE}"),
                 plan_request,
+                resend_after=60.0,  # one plan at a time: planning takes seconds here
             )
         )
     return loads
@@ -323,8 +325,9 @@ def test_stop_is_clean_while_busy(exe, stop, tmp_path, node_process, ros_node):
             else:
                 up = lambda: "listening" in proc.output()  # noqa: E731
             assert busy(30.0, up), proc.output()
-            # Messages flowing, requests being answered.
-            assert busy(30.0, lambda: all(load.answered for load in loads[:1])), proc.output()
+            # Messages flowing, requests being answered (the planner: one plan answered, the
+            # next one being computed).
+            assert busy(60.0, lambda: all(load.answered for load in loads)), proc.output()
             busy(0.3)
         for i, sig in enumerate(STOPS[stop]):
             if i:

@@ -159,7 +159,9 @@ def test_sigterm_finishes_the_file_and_unknown_type_is_reported(tmp_path, node_p
     assert (bag / "metadata.yaml").is_file()
 
 
-def test_sigkill_loses_at_most_the_open_chunk(tmp_path, node_process, ros_node):
+def test_sigkill_leaves_a_bag_that_opens_and_lacks_only_the_open_chunk(
+    tmp_path, node_process, ros_node
+):
     from usv_msgs.msg import ThrusterCommand
 
     pub = ros_node.create_publisher(ThrusterCommand, "thrusters/command", qos.COMMAND)
@@ -171,27 +173,25 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path, node_process, ros_node):
     )
     _wait_recording(rec, "/thrusters/command")
     ros_node.spin_until(lambda: pub.get_subscription_count() > 0, 10)
-    sent_at = []
     t_end = time.monotonic() + 2.0
     i = 0
     while time.monotonic() < t_end:
         pub.publish(ThrusterCommand(force=[float(i)]))
-        sent_at.append(time.monotonic())
         i += 1
         time.sleep(0.004)
-    kill_time = time.monotonic()
     os.kill(rec.proc.pid, signal.SIGKILL)  # mid-stream: the last chunk is still open
     assert rec.stop() == -signal.SIGKILL
     (path,) = bag_files(bag)
-    assert not (bag / "metadata.yaml").exists()
+    assert (bag / "metadata.yaml").exists()  # written at open, kept current
     f = McapFile(path)
     got = [int(_force0(m.data)) for m in f.messages()]
-    assert not f.complete and any("no footer" in x or "truncated" in x for x in f.faults)
-    # A gapless prefix of what was sent (reliable, in order) ...
+    # A gapless prefix of what was sent (reliable, in order), of the chunks written before
+    # the kill (how old the lost messages can be: test_mcap_bag_crash.py) ...
     assert got == list(range(len(got)))
-    # ... holding every message sent more than two flush intervals before the kill.
-    must_have = sum(1 for t in sent_at if t < kill_time - 2 * FAST["flush_interval"] - 0.1)
-    assert len(got) >= must_have > 100
+    assert len(got) > 100
+    # ... and the bag opens as it is with rosbags, with the same messages.
+    with AnyReader([bag]) as r:
+        assert [int(r.deserialize(raw, c.msgtype).force[0]) for c, _, raw in r.messages()] == got
     # The mcap library's streaming reader finds exactly the same complete chunks' messages.
     independent = 0
     with open(path, "rb") as fh:

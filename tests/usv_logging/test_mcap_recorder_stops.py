@@ -29,8 +29,9 @@ STOPS = {
 
 
 def _values(bag) -> list[float]:
-    with Reader(bag) as plain:
-        assert plain.duration >= 0
+    with Reader(bag) as plain:  # the rosbag2 directory reader: metadata.yaml and the files
+        if not plain.connections:
+            return []  # nothing subscribed yet (AnyReader refuses a bag without types)
     with AnyReader([bag]) as r:
         return [
             float(r.deserialize(raw, c.msgtype).force[0])

@@ -346,6 +346,9 @@ def run(args: argparse.Namespace) -> int:
             send(proto.feedback_message(int((now - t0) * 1e6), state.outputs))
             next_feedback = now + 1.0 / args.feedback_hz
 
+    # Exiting: a second Ctrl-C must not kill it (Python's finalisation resets the handlers).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     recorder.write("stop")
     recorder.close()
     endpoint.close()

@@ -362,7 +362,10 @@ class BagWriter:
                     },
                     "message_count": self._counts[t.name],
                 }
+                # Only topics with messages: their schema and channel are in a file (written
+                # with the first message); rosbags cannot type a listed topic that has none.
                 for t in self._topics.values()
+                if self._counts[t.name]
             ],
             "compression_format": "",
             "compression_mode": "",
@@ -452,7 +455,10 @@ class BagWriter:
         Readers take the topics and files from it (a topic missing there is not read); the
         message counts may lag by one interval.
         """
-        shape = (len(self._topics), len([f for f in self._files if f.count]))
+        shape = (
+            len([c for c in self._counts.values() if c]),
+            len([f for f in self._files if f.count]),
+        )
         now = time.monotonic()
         if (
             shape != self._metadata_written_for
