@@ -85,7 +85,7 @@ class Case:
     node: str = ""  # node name (its parameter services); "" = a plain program
     params: Callable[[pathlib.Path], dict] = lambda tmp: {}
     params_files: tuple[str, ...] = ()
-    args: Callable[[pathlib.Path], list[str]] = lambda tmp: []
+    args: Callable[[pathlib.Path, str], list[str]] = lambda tmp, ns: []  # (tmp dir, namespace)
     device: str = ""  # "nmea" or "mavlink": a pty fed with that stream, passed as ``device``
     ros_args: bool = True
     extra: dict = field(default_factory=dict)
@@ -121,9 +121,29 @@ CASES: dict[str, Case] = {
     ),
     "mcap_replay": Case("mcap_replay", _replay_bag),
     "teensy_standin": Case(
-        "", args=lambda tmp: ["--pty-link", str(tmp / "standin_link")], ros_args=False
+        "", args=lambda tmp, ns: ["--pty-link", str(tmp / "standin_link")], ros_args=False
+    ),
+    # Several nodes in one process: the allocator and the follower, each in the namespace.
+    "stack_host": Case(
+        "thrust_allocator", args=lambda tmp, ns: [_host_spec(tmp, ns)], ros_args=False
     ),
 }
+
+
+def _host_spec(tmp: pathlib.Path, ns: str) -> str:
+    import yaml
+
+    nodes = [
+        {
+            "package": "usv_control",
+            "executable": exe,
+            "ros_args": ["--ros-args", "-r", f"__ns:={ns}"],
+        }
+        for exe in ("thrust_allocator", "path_follower")
+    ]
+    path = tmp / "stack.yaml"
+    path.write_text(yaml.safe_dump({"nodes": nodes}))
+    return str(path)
 
 
 def test_every_executable_has_a_stop_case():
@@ -243,8 +263,8 @@ def _start(exe, case: Case, tmp_path, node_process, pty: Pty | None, namespace: 
         exe,
         params=params,
         params_files=list(case.params_files),
-        remaps={"__ns": namespace},
-        args=case.args(tmp_path),
+        remaps={"__ns": namespace} if case.ros_args else None,
+        args=case.args(tmp_path, namespace),
         ros_args=case.ros_args,
     )
 
@@ -291,7 +311,7 @@ STOPS = {
         (exe, stop)
         for exe in sorted(CASES)
         for stop in STOPS
-        # A plain program has no rclpy start-up: it handles signals from its first line.
+        # A plain program (the stand-in) has no rclpy start-up to interrupt.
         if CASES[exe].node or stop != "sigint_during_start_up"
     ],
 )

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -58,38 +58,45 @@ def make_executor(context: rclpy.context.Context | None = None) -> Executor:
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run the node ``factory()`` until shutdown; return the process exit code.
+    """Run the node ``factory()`` until shutdown; return the process exit code."""
+    return run_nodes([factory], args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None) -> int:
+    """Run the nodes ``factory()`` of ``factories`` on one executor (built in order, shut down
+    in reverse order) until shutdown; return the process exit code.
 
     0 after a stop signal (see the module docstring) or an external shutdown, 2 for a bad
-    configuration. A signal during start-up stops the node once it is built, before spinning.
-    When this returns the process is ending and further stop signals are ignored: Python's
-    finalisation resets handlers to the default action, and the second Ctrl-C of a pair would
-    then kill the exiting process (exit -2).
+    configuration. A signal during start-up stops the nodes once they are built, before
+    spinning. When this returns the process is ending and further stop signals are ignored:
+    Python's finalisation resets handlers to the default action, and the second Ctrl-C of a
+    pair would then kill the exiting process (exit -2).
     """
     if not STOP.installed:
         STOP.install()
     try:
         if STOP:  # stopped while the node module was importing: nothing to start or clean up
             return 0
-        return _run(factory, args, STOP)
+        return _run(factories, args, STOP)
     finally:
         STOP.ignore()
 
 
-def _run(factory: Callable[[], Node], args: list[str] | None, stop: StopRequest) -> int:
+def _run(factories: Sequence[Callable[[], Node]], args: list[str] | None, stop: StopRequest) -> int:
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # RCLError: unreadable --params-file, malformed --ros-args
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"[FATAL] cannot start: {first}", file=sys.stderr)
         return 2
-    node: Node | None = None
+    nodes: list[Node] = []
     executor: Executor | None = None
     code = 0
     try:
         executor = make_executor()
-        node = factory()
-        executor.add_node(node)
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
         # spin_once in a loop, not spin(): each return lets the loop see a stop request.
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
@@ -99,13 +106,13 @@ def _run(factory: Callable[[], Node], args: list[str] | None, stop: StopRequest)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             hook = getattr(node, "on_shutdown", None)
             if callable(hook):
                 hook()
         if executor is not None:
             executor.shutdown()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return code
@@ -117,4 +124,5 @@ def main_for(factory: Callable[[], Node]) -> Callable[[list[str] | None], None]:
     def main(args: list[str] | None = None) -> None:
         sys.exit(run_node(factory, args))
 
+    main.node_factory = factory  # type: ignore[attr-defined]  # for usv_bringup.stack_host
     return main
