@@ -20,8 +20,8 @@ Per gain file, one JSON line:
                           machine adds to the wall-time tail
   end_error_m, ...        distance from home 5 s after the follower reported done (m)
   at_home                 both runs done and ended within 0.1 m of home
-With --wind-sweep, one more line: the last gain file in that wind blowing toward each of 8
-directions (RMSE and largest error per direction, the worst RMSE).
+With --wind-sweep, one more line: the last gain file in that wind from each of 8 compass
+directions (deg the wind blows FROM; RMSE and largest error per direction, the worst RMSE).
 Usage: scripts/run.sh python scripts/bench_control.py [--gains config/a.yaml ...] [--wind-sweep]
 """
 
@@ -42,6 +42,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim"):
     sys.path.insert(0, str(ROOT / pkg))
 
+from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
 from usv_control.gains import FollowerGains  # noqa: E402
@@ -79,11 +80,22 @@ def load_environment(*files: pathlib.Path) -> EnvironmentConfig:
     return EnvironmentConfig(**env)
 
 
-def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> dict:
+def run(
+    plan,
+    gains: FollowerGains,
+    env: EnvironmentConfig,
+    seed: int = 0,
+    plant=None,
+    vehicle: VehicleModel = DEFAULT_VEHICLE,
+) -> dict:
+    """One closed-loop mission; ``plant`` (usv_sim.plant.Plant) is the true hull (default: the
+    model), ``vehicle`` the controller's and allocator's model of it."""
     home = np.asarray(plan.mission.home, dtype=float)
-    sim = HullSimulator(environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0)
-    follower = PathFollower(plan.path, gains)
-    allocator = ThrustAllocator()
+    sim = HullSimulator(
+        environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0, plant=plant
+    )
+    follower = PathFollower(plan.path, gains, vehicle)
+    allocator = ThrustAllocator(vehicle)
     control_hz = float(node_params(SHIPPED, "path_follower")["rate_hz"])
     steps = int(round(1.0 / (control_hz * DT)))
     nominal = follower.length / gains.eta
@@ -115,6 +127,8 @@ def run(plan, gains: FollowerGains, env: EnvironmentConfig, seed: int = 0) -> di
         "end_error_m": float(math.hypot(state.x - home[0], state.y - home[1])),
         "cycle_ns": cycle_ns,
         "cpu_ns": cpu_ns,
+        "track": np.array(track),
+        "xte": xte,
     }
 
 
@@ -173,18 +187,18 @@ def main() -> None:
         gains = load_gains(args.gains[-1])
         rmse, worst = {}, {}
         for k in range(8):
-            direction = k * math.pi / 4
-            r = run(plan, gains, dataclasses.replace(windy, wind_direction=direction))
-            rmse[f"{math.degrees(direction):.0f}"] = round(r["rmse_m"], 4)
-            worst[f"{math.degrees(direction):.0f}"] = round(r["max_xte_m"], 4)
+            from_deg = 45.0 * k
+            r = run(plan, gains, dataclasses.replace(windy, wind_from_deg=from_deg))
+            rmse[f"{from_deg:.0f}"] = round(r["rmse_m"], 4)
+            worst[f"{from_deg:.0f}"] = round(r["max_xte_m"], 4)
             if not (r["done"] and r["end_error_m"] <= AT_HOME_TOLERANCE):
-                rmse[f"{math.degrees(direction):.0f}"] = None  # did not end at home
+                rmse[f"{from_deg:.0f}"] = None  # did not end at home
         sweep = {
             "bench": "control_wind_sweep",
             "gains": str(args.gains[-1]),
             "wind_speed_m_s": windy.wind_speed,
-            "rmse_wind_by_direction_deg": rmse,
-            "max_xte_wind_by_direction_deg": worst,
+            "rmse_wind_by_from_deg": rmse,
+            "max_xte_wind_by_from_deg": worst,
             "rmse_wind_worst_m": max((v for v in rmse.values() if v is not None), default=None),
             "all_at_home": all(v is not None for v in rmse.values()),
         }

@@ -36,7 +36,13 @@ def _set(ros_node, client, name, value):
 def test_follower_speed_and_gains_change_live_and_bad_values_are_refused(node_process, ros_node):
     from nav_msgs.msg import Odometry
 
-    follower = node_process("usv_control", "path_follower", params_files=[CONFIG / "follower.yaml"])
+    # Proportional terms only, so that the push is k_p times the velocity error.
+    follower = node_process(
+        "usv_control",
+        "path_follower",
+        params_files=[CONFIG / "follower.yaml"],
+        params={"k_i": 0.0, "k_d": 0.0, "drag_feedforward": 0.0},
+    )
     rec = Recorder(ros_node)
     set_client = ros_node.create_client(SetParameters, "/path_follower/set_parameters")
     get_client = ros_node.create_client(GetParameters, "/path_follower/get_parameters")

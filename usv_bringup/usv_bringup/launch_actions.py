@@ -6,7 +6,8 @@ is on PyPI).
 
 from __future__ import annotations
 
-import math
+import dataclasses
+import typing
 
 from launch.actions import ExecuteProcess
 from launch.substitutions import LaunchConfiguration
@@ -15,33 +16,32 @@ from launch_ros.actions import Node
 from usv_bringup.launcher import executable_path
 from usv_bringup.stack import SIM, StackOptions, stack_nodes, teensy_standin
 
-#: Launch arguments and their defaults (strings, as launch passes them).
+#: Launch arguments: the fields of StackOptions but the profile, with its defaults (strings, as
+#: launch passes them), so that launch files and scripts/mission.sh share one set of defaults.
 ARGUMENTS = {
-    "mission_file": "",
-    "gains": "default",
-    "real_time_factor": "1.0",
-    "wind_speed": "0.0",
-    "wind_direction": "0.0",
-    "seed": "0",
-    "teensy_device": "/tmp/usv_teensy_standin",
-    "bag_output": "",
+    f.name: str(f.default)
+    for f in dataclasses.fields(StackOptions)
+    if f.name not in ("profile", "config")
 }
+
+
+def _parse(text: str, kind: type):
+    """A launch argument (a string) as the StackOptions field type ``kind``."""
+    if kind is bool:
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError(f"expected true or false, got '{text}'")
+        return text.lower() in ("true", "1")
+    return kind(text)
 
 
 def options_from(context, profile: str) -> StackOptions:
     """StackOptions from the launch arguments of ``context``."""
-    value = {k: context.perform_substitution(LaunchConfiguration(k)) for k in ARGUMENTS}
-    return StackOptions(
-        profile=profile,
-        mission_file=value["mission_file"],
-        gains=value["gains"],
-        real_time_factor=float(value["real_time_factor"]),
-        wind_speed=float(value["wind_speed"]),
-        wind_direction=float(value["wind_direction"]) % (2.0 * math.pi),
-        seed=int(value["seed"]),
-        teensy_device=value["teensy_device"],
-        bag_output=value["bag_output"],
-    )
+    kinds = typing.get_type_hints(StackOptions)
+    values = {
+        name: _parse(context.perform_substitution(LaunchConfiguration(name)), kinds[name])
+        for name in ARGUMENTS
+    }
+    return StackOptions(profile=profile, **values)
 
 
 def stack_actions(options: StackOptions) -> list:

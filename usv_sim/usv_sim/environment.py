@@ -69,9 +69,12 @@ class EnvironmentConfig:
         default=300.0, metadata={"doc": "period of the current variation, s (>= 10)"}
     )
     wind_speed: float = field(default=0.0, metadata={"doc": "wind speed over the lake, m/s"})
-    wind_direction: float = field(
-        default=0.0,
-        metadata={"doc": "map angle the wind blows TOWARD, rad from +x (east) CCW"},
+    wind_from_deg: float = field(
+        default=270.0,
+        metadata={
+            "doc": "compass direction the wind blows FROM, deg clockwise from north, as a "
+            "weather report gives it (270 = a west wind, blowing toward +x, east)"
+        },
     )
     disturbance_std: tuple[float, float, float] = field(
         default=(0.0, 0.0, 0.0),
@@ -137,7 +140,7 @@ class EnvironmentConfig:
             raise ValueError(
                 f"gust_direction_std must be <= pi/2 rad, got {self.gust_direction_std}"
             )
-        for name in ("current_period", "wind_speed", "wind_direction", "disturbance_period"):
+        for name in ("current_period", "wind_speed", "wind_from_deg", "disturbance_period"):
             value = float(getattr(self, name))
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {value}")
@@ -171,11 +174,19 @@ class EnvironmentConfig:
 
     @property
     def wind_velocity(self) -> tuple[float, float]:
-        """Air velocity in map (m/s): ``wind_speed`` toward ``wind_direction``."""
-        return (
-            self.wind_speed * math.cos(self.wind_direction),
-            self.wind_speed * math.sin(self.wind_direction),
-        )
+        """Air velocity in map (m/s): ``wind_speed`` from ``wind_from_deg``.
+
+        >>> west_wind = EnvironmentConfig(wind_speed=5.0, wind_from_deg=270.0)
+        >>> [round(v, 9) for v in west_wind.wind_velocity]  # blows toward +x, east
+        [5.0, 0.0]
+        """
+        toward = self.wind_toward
+        return (self.wind_speed * math.cos(toward), self.wind_speed * math.sin(toward))
+
+    @property
+    def wind_toward(self) -> float:
+        """Map angle (rad from +x east, CCW) the mean wind blows toward (from wind_from_deg)."""
+        return math.radians(270.0 - self.wind_from_deg)
 
     @property
     def has_gusts(self) -> bool:
@@ -221,7 +232,7 @@ class GustProcess:
     def wind(self) -> tuple[float, float]:
         """Current wind (east, north) in map, m/s."""
         speed = max(0.0, self.env.wind_speed + self.speed_deviation)
-        heading = self.env.wind_direction + self.direction_deviation
+        heading = self.env.wind_toward + self.direction_deviation
         return speed * math.cos(heading), speed * math.sin(heading)
 
 
@@ -235,7 +246,7 @@ class ShortWaves:
         self.moment_phase = tuple(rng.uniform(0.0, 2.0 * math.pi, n).tolist())
         self.force_amplitude = env.wave_force_amplitude / n  # N per component
         self.moment_amplitude = env.wave_moment_amplitude / n  # N m per component
-        self.direction = env.wind_direction  # rad in map: waves travel with the mean wind
+        self.direction = env.wind_toward  # rad in map: waves travel with the mean wind
 
     def body_force(self, time: float, yaw: float) -> tuple[float, float, float]:
         """(surge N, sway N, yaw N m) in base_link at sim time ``time`` (s), heading ``yaw``."""
