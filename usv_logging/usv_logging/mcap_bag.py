@@ -22,7 +22,7 @@ rewritten (temp file + ``os.replace``, so never half-written) after a chunk that
 topic or file, and otherwise at most every ``flush_interval``. A recorder killed by SIGKILL
 therefore loses only the messages of its open chunk (at most ``flush_interval`` old); a clean
 ``close()`` adds the summary and the ``rosbag2`` Metadata record; the ``mcap_recover``
-executable (:mod:`usv_logging.mcap_reader`) rebuilds a finished copy of an unfinished file.
+executable (:mod:`usv_logging.mcap_recovery`) rebuilds a finished copy of an unfinished file.
 """
 
 from __future__ import annotations

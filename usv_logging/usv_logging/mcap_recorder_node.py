@@ -16,7 +16,7 @@ The bag opens with rosbags (and ``ros2 bag``) after any stop. SIGINT (once, twic
 start-up) and SIGTERM finish it (``on_shutdown``: summary, final ``metadata.yaml``); after
 SIGKILL or a crash it is still a readable bag that lacks only the open chunk: messages of at
 most ``flush_interval`` plus one flush-timer period (0.5 s as shipped), see
-:mod:`usv_logging.mcap_bag`. ``python -m usv_logging.mcap_reader`` rebuilds a finished copy.
+:mod:`usv_logging.mcap_bag`. ``python -m usv_logging.mcap_recovery`` rebuilds a finished copy.
 """
 
 from __future__ import annotations
