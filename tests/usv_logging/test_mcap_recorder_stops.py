@@ -12,10 +12,9 @@ import os
 import signal
 
 import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
-
-from usv_common.ros import qos
 
 pytestmark = pytest.mark.ros
 
@@ -45,7 +44,10 @@ def test_bag_opens_with_rosbags_after_any_stop(stop, tmp_path, node_process, ros
     from usv_msgs.msg import ThrusterCommand
 
     bag = tmp_path / "bag"
-    pub = ros_node.create_publisher(ThrusterCommand, "thrusters/command", qos.COMMAND)
+    # Reliable with a deep history: no message is dropped on the way, even on a loaded machine,
+    # so any gap would be the recorder's.
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    pub = ros_node.create_publisher(ThrusterCommand, "thrusters/command", reliable)
     rec = node_process(
         "usv_logging",
         "mcap_recorder",
