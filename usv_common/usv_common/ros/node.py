@@ -24,6 +24,7 @@ every stop (SIGINT once or twice, during start-up, SIGTERM) is a clean exit 0.
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -97,6 +98,9 @@ def _run(factories: Sequence[Callable[[], Node]], args: list[str] | None, stop: 
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
+        # What start-up built (modules, plans, parameters) stays: the cyclic garbage collector
+        # then walks only what the callbacks allocate, not the whole heap at every collection.
+        gc.freeze()
         # spin_once in a loop, not spin(): each return lets the loop see a stop request.
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
