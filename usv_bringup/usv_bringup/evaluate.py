@@ -383,12 +383,15 @@ def _draw_lake(ax, mission) -> list:
             )  # fmt: skip
     from matplotlib.lines import Line2D
 
-    return [
-        Line2D([], [], color="#2b6a99", lw=1.2, label="shoreline"),
-        Line2D([], [], color="#8a6d3b", lw=4, alpha=0.6, label="island"),
-        Line2D([], [], color="tab:green", ls="--", label="target"),
-        Line2D([], [], color="tab:red", lw=4, alpha=0.5, label="dead zone"),
-    ]
+    has_island = any(len(w.interiors) for w in polys(mission.water))
+    handles = [Line2D([], [], color="#2b6a99", lw=1.2, label="shoreline")]
+    if has_island:
+        handles.append(Line2D([], [], color="#8a6d3b", lw=4, alpha=0.6, label="island"))
+    if mission.targets:
+        handles.append(Line2D([], [], color="tab:green", ls="--", label="target"))
+    if mission.dead_zones:
+        handles.append(Line2D([], [], color="tab:red", lw=4, alpha=0.5, label="dead zone"))
+    return handles
 
 
 def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces, mission=None) -> list[str]:
