@@ -103,7 +103,12 @@ def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:
         if not f.init:
             continue
         name = prefix + f.name
-        ros_type, elem, is_array = _ros_type(hints[f.name])
+        try:
+            ros_type, elem, is_array = _ros_type(hints[f.name])
+        except KeyError:
+            # No ROS parameter type (e.g. VehicleModel.hotel_load, a table of (source, W)):
+            # the field keeps its default rather than the node failing to start.
+            continue
         if f.default is not dataclasses.MISSING:
             default = f.default
         elif f.default_factory is not dataclasses.MISSING:
