@@ -8,6 +8,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
+    # The operator station's page: served by the node itself (no internet at the lake).
+    package_data={package_name: ["operator_web/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -32,6 +34,7 @@ setup(
             "mission = usv_bringup.mission_runner:main",
             "evaluate = usv_bringup.evaluate:main",
             "identify = usv_bringup.identify:main",
+            "operator_station = usv_bringup.operator_station:main",
             "stack_host = usv_bringup.stack_host:main",
         ],
     },

@@ -18,6 +18,9 @@ class FakeMonitor:
         self.cte_rms = 0.0
         self.status = None
 
+    def watch_pose(self) -> None:
+        pass
+
     def spin_for(self, seconds: float) -> None:
         self.spins += 1
         if self.stall_after is None or self.spins <= self.stall_after:

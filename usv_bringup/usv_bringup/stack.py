@@ -78,6 +78,12 @@ class StackOptions:
     params_files: str = ""  # os.pathsep-separated files layered on follower and allocator
     teensy_device: str = ""
     bag_output: str = ""
+    # The operator station (usv_bringup.operator_station): with it, the follower waits for the
+    # operator's start. Its token comes from USV_OPERATOR_TOKEN (or is generated), never argv.
+    operator: bool = False
+    operator_host: str = "127.0.0.1"
+    operator_port: int = 8080
+    operator_save_dir: str = ""
     config: str = field(default_factory=lambda: str(config_dir()))
 
     def __post_init__(self) -> None:
@@ -89,6 +95,8 @@ class StackOptions:
             raise ValueError(f"real-time factor must be > 0, got {self.real_time_factor}")
         if self.plant_seed < -1:
             raise ValueError(f"plant seed must be -1 (the model) or >= 0, got {self.plant_seed}")
+        if not 0 <= self.operator_port <= 65535:
+            raise ValueError(f"operator port must be in [0, 65535], got {self.operator_port}")
         if not 0.0 <= self.wind_speed < 40.0:
             raise ValueError(f"wind speed must be in [0, 40) m/s, got {self.wind_speed}")
         if not math.isfinite(self.wind_from_deg):
@@ -211,8 +219,13 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             files("path_follower", *GAIN_SETS[options.gains], *extra),
             # In simulation the status' readers are the recorder and the mission runner in
             # another process (progress, the end): 2 Hz serves both (changes go out at once),
-            # and each message to another process costs ~1 ms of the stack's time here.
-            {**clock, **({"status_rate_hz": 2.0} if sim else {})},
+            # and each message to another process costs ~1 ms of the stack's time here. The
+            # operator station's live page wants the shipped rate (>= 5 Hz).
+            {
+                **clock,
+                **({"status_rate_hz": 2.0} if sim and not options.operator else {}),
+                **({"wait_for_start": True} if options.operator else {}),
+            },
         ),
         NodeSpec(
             "usv_planner",
@@ -226,4 +239,22 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
         control = {"thrust_allocator", "path_follower", "coverage_planner"}
         nodes = [n for n in nodes if n.name not in control]
         nodes.append(NodeSpec("usv_control", "manoeuvre", "manoeuvre", (), dict(clock)))
+    if options.operator:
+        nodes.append(
+            NodeSpec(
+                "usv_bringup",
+                "operator_station",
+                "operator_station",
+                (),
+                {
+                    **clock,
+                    **mission,
+                    "host": options.operator_host,
+                    "port": int(options.operator_port),
+                    **(
+                        {"save_dir": options.operator_save_dir} if options.operator_save_dir else {}
+                    ),
+                },
+            )
+        )
     return nodes
