@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -46,3 +47,34 @@ def test_bad_wind_is_refused(tmp_path, bad):
     with pytest.raises(SystemExit) as exc:
         cli.main([str(MISSIONS / "01_convex_rect.geojson"), "--out", str(tmp_path), *bad])
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize(
+    "bad, word",
+    [
+        (["--battery-wh", "0"], "capacity"),
+        (["--battery-wh", "-3"], "capacity"),
+        (["--battery-wh", "nan"], "capacity"),
+        (["--battery-wh", "100", "--reserve", "95"], "reserve"),
+        (["--battery-wh", "100", "--reserve", "-1"], "reserve"),
+    ],
+)
+def test_bad_battery_or_reserve_is_refused_with_exit_2(tmp_path, capsys, bad, word):
+    with pytest.raises(SystemExit) as exc:
+        cli.main([str(MISSIONS / "01_convex_rect.geojson"), "--out", str(tmp_path), *bad])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert word in err[-1]
+
+
+def test_a_target_beyond_half_the_range_is_named_before_the_start(tmp_path, capsys):
+    args = [str(MISSIONS / "01_convex_rect.geojson"), "--out", str(tmp_path), "--no-png"]
+    assert cli.main([*args, "--battery-wh", "2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'rectangle'" in err and "sorties" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "plan.json").exists()
+    # A battery below the plan's need but with the range: the plan says how many sorties.
+    assert cli.main([*args, "--battery-wh", "10"]) == 0
+    stats = json.loads((tmp_path / "plan.json").read_text())
+    assert stats["sorties_needed"] == math.ceil(stats["energy_wh"] / 8.0)
+    assert stats["reserve"] == 0.2

@@ -17,8 +17,9 @@ import sys
 
 import numpy as np
 
-from usv_common.energy import Weather
+from usv_common.energy import DEFAULT_RESERVE, Weather, check_capacity, check_reserve
 from usv_planner.api import Plan, PlanningError, plan_mission_file
+from usv_planner.energy import targets_beyond_reach
 from usv_planner.mission import MissionError
 
 
@@ -115,6 +116,20 @@ def _finite(text: str) -> float:
     return value
 
 
+def _capacity(text: str) -> float:
+    try:
+        return check_capacity(float(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _reserve(text: str) -> float:
+    try:
+        return 100.0 * check_reserve(float(text) / 100.0)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="plan.sh", description="Plan a minimum-turn coverage path for a mission file."
@@ -139,6 +154,18 @@ def main(argv: list[str] | None = None) -> int:
         default=0.0,
         help="rad the wind blows TOWARD, from +x (east) CCW (default 0)",
     )
+    parser.add_argument(
+        "--battery-wh",
+        type=_capacity,
+        default=None,
+        help="battery capacity, Wh: names targets no sortie can reach; plan.json sorties_needed",
+    )
+    parser.add_argument(
+        "--reserve",
+        type=_reserve,
+        default=DEFAULT_RESERVE * 100.0,
+        help=f"%% of the battery each sortie brings home (0-90, default {DEFAULT_RESERVE:.0%})",
+    )
     parser.add_argument("--no-png", action="store_true", help="skip plan.png")
     args = parser.parse_args(argv)
     weather = Weather(args.wind_speed, args.wind_direction)
@@ -149,6 +176,23 @@ def main(argv: list[str] | None = None) -> int:
     except (MissionError, PlanningError) as exc:
         print(f"plan: error: {exc}", file=sys.stderr)
         return 2
+    if args.battery_wh is not None:
+        reserve = args.reserve / 100.0
+        far = targets_beyond_reach(plan, args.battery_wh, reserve)
+        if far:
+            name, distance, half = far[0]
+            more = f" (and {len(far) - 1} more)" if len(far) > 1 else ""
+            print(
+                f"plan: error: target '{name}' is {distance:.0f} m from home, beyond half the "
+                f"range of {args.battery_wh:g} Wh less a {args.reserve:g} % reserve ({half:.0f} m)"
+                f": it cannot be cleaned even in sorties{more}",
+                file=sys.stderr,
+            )
+            return 2
+        usable = args.battery_wh * (1.0 - reserve)
+        plan.stats["battery_wh"] = args.battery_wh
+        plan.stats["reserve"] = reserve
+        plan.stats["sorties_needed"] = max(1, math.ceil(plan.stats["energy_wh"] / usable))
     try:
         os.makedirs(args.out, exist_ok=True)
         with open(os.path.join(args.out, "plan.geojson"), "w") as fh:

@@ -7,6 +7,10 @@ each segment kind, for plan.json.
 
 from __future__ import annotations
 
+import numpy as np
+import shapely
+from shapely.geometry import Point
+
 from usv_common.energy import (
     CALM_WEATHER,
     FOLLOWER_LIMITS,
@@ -49,3 +53,31 @@ def energy_stats(
             "current_m_s": list(weather.current),
         },
     }
+
+
+def cruise_wh_per_m(
+    weather: Weather = CALM_WEATHER, limits: SpeedLimits = FOLLOWER_LIMITS
+) -> float:
+    """Energy per metre (Wh/m) on a long straight leg at cruise speed (calm unless given)."""
+    leg = 1000.0
+    return path_energy(np.array([[0.0, 0.0], [leg, 0.0]]), weather, limits).energy_wh / leg
+
+
+def targets_beyond_reach(plan, battery_wh: float, reserve: float) -> list[tuple[str, float, float]]:
+    """Targets no sortie can clean: some cleanable part farther from home than half the range of
+    the usable battery (capacity x (1 - reserve)) at cruise. (name, distance m, half range m).
+
+    The distance is the straight line from home to the target's farthest cleanable point, a lower
+    bound on the way by water, so every target named is truly out of reach."""
+    half_range = 0.5 * battery_wh * (1.0 - reserve) / cruise_wh_per_m()
+    mission = plan.mission
+    home = Point(np.asarray(mission.home, dtype=float))
+    far = []
+    for name, target in zip(mission.target_names, mission.targets, strict=True):
+        part = target.intersection(mission.cleanable)
+        if part.is_empty:
+            continue
+        distance = float(shapely.hausdorff_distance(home, part))
+        if distance > half_range:
+            far.append((name, distance, half_range))
+    return far
