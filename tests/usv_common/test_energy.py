@@ -36,12 +36,15 @@ def test_thruster_power_meets_the_t200_data_point_and_grows_with_thrust():
 
 
 def test_hotel_load_is_sourced_and_counted():
-    names = [name for name, _ in V.hotel_load]
-    assert set(names) == set(HOTEL_LOAD_SOURCES) == {"nuc", "pixhawk", "gps", "teensy", "router"}
-    assert V.hotel_power == pytest.approx(sum(w for _, w in V.hotel_load))
+    assert (
+        set(V.hotel_load)
+        == set(HOTEL_LOAD_SOURCES)
+        == {"nuc", "pixhawk", "gps", "teensy", "router"}
+    )
+    assert V.hotel_power == pytest.approx(sum(V.hotel_load.values()))
     assert V.electrical_power([0.0] * 4) == pytest.approx(V.hotel_power + 4 * 0.3)
     with pytest.raises(ValueError, match="power"):
-        VehicleModel(hotel_load=(("nuc", -1.0),))
+        VehicleModel(hotel_nuc=-1.0)
     with pytest.raises(ValueError, match="power"):
         VehicleModel(thruster_power_coefficient=math.nan)
 

@@ -31,7 +31,7 @@ hull's limit, P = 29.7 W per thruster. The fit is made at full throttle; momentu
 exponent carries it down to the small thrusts a 0.5 m/s cruise needs, where a real propeller is
 somewhat less efficient (so the model is, if anything, optimistic there).
 
-Hotel load (everything on the battery but the thrusters): ``VehicleModel.hotel_load`` (W), each
+Hotel load (everything on the battery but the thrusters): ``VehicleModel.hotel_*`` (W), each
 figure's source in ``HOTEL_LOAD_SOURCES``.
 """
 
@@ -124,14 +124,12 @@ class VehicleModel:
     thruster_idle_power: float = 0.3  # W, P0: ESC armed at zero thrust
     thruster_power_coefficient: float = 0.93  # W / N^1.5, k forward: (205 - 0.3) / 36.4^1.5
     thruster_reverse_power_coefficient: float = 1.34  # W / N^1.5: (205 - 0.3) / 28.6^1.5
-    #: Hotel load (W) by consumer, sources in HOTEL_LOAD_SOURCES.
-    hotel_load: tuple[tuple[str, float], ...] = (
-        ("nuc", 18.0),
-        ("pixhawk", 2.5),
-        ("gps", 0.8),
-        ("teensy", 0.5),
-        ("router", 4.0),
-    )
+    # Hotel load (W) by consumer, sources in HOTEL_LOAD_SOURCES (plain floats: node parameters)
+    hotel_nuc: float = 18.0  # W
+    hotel_pixhawk: float = 2.5  # W
+    hotel_gps: float = 0.8  # W
+    hotel_teensy: float = 0.5  # W
+    hotel_router: float = 4.0  # W
 
     thrusters: tuple[Thruster, ...] = field(init=False)
 
@@ -152,15 +150,20 @@ class VehicleModel:
             self.thruster_idle_power,
             self.thruster_power_coefficient,
             self.thruster_reverse_power_coefficient,
-            *(w for _, w in self.hotel_load),
+            *self.hotel_load.values(),
         )
         if not all(math.isfinite(p) and p >= 0.0 for p in powers):
             raise ValueError(f"power model values must be finite and >= 0 W, got {powers}")
 
     @property
+    def hotel_load(self) -> dict[str, float]:
+        """Hotel load (W) by consumer (keys of HOTEL_LOAD_SOURCES)."""
+        return {name: getattr(self, f"hotel_{name}") for name in HOTEL_LOAD_SOURCES}
+
+    @property
     def hotel_power(self) -> float:
         """Sum of the hotel load (W): computer, autopilot, GPS, Teensy, router."""
-        return float(sum(w for _, w in self.hotel_load))
+        return float(sum(self.hotel_load.values()))
 
     def thruster_power(self, forces: np.ndarray | list[float]) -> np.ndarray:
         """Electrical power (W) of each thruster at actual thrust ``forces`` (N, ... x n):
