@@ -8,11 +8,13 @@ mission_file in ``message`` and lane_spacing in ``plan.lane_spacing``.
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 import usv_msgs.msg
 import usv_msgs.srv
+from usv_common.ros import STOP
 
 MESSAGE_TYPES = [
     "ThrusterCommand",
@@ -25,7 +27,9 @@ MESSAGE_TYPES = [
 
 
 def main() -> int:
-    rclpy.init()
+    # As the nodes do (usv_common.ros): a stop signal is recorded, never raised in a callback.
+    STOP.install()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("usv_msgs_echo")
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     keep = []
@@ -42,11 +46,14 @@ def main() -> int:
 
     node.create_service(usv_msgs.srv.PlanMission, "roundtrip/plan_mission", plan)
     print("echo ready", flush=True)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not STOP:
+            executor.spin_once(timeout_sec=0.1)
     finally:
+        STOP.ignore()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -82,6 +82,6 @@ def test_enumeration_constants_are_distinct():
         for n in dir(usv_msgs.msg.PathSegment)
         if n.startswith("TYPE_")
     ]
-    assert len(states) == len(set(states)) == 5
+    assert len(states) == len(set(states)) == 7  # with PAUSED and RETURNING (operator)
     assert len(kinds) == len(set(kinds)) == 3
     assert usv_msgs.msg.ThrusterPwm.PULSE_NEUTRAL_US == 1500
