@@ -6,7 +6,7 @@ set -uo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 scripts/setup.sh || exit 1
-scripts/setup_browser.sh  # Chromium for the operator page's browser test (skips if impossible)
+scripts/setup_browser.sh  # Chromium for the operator page's browser test
 lint=0
 scripts/run.sh ruff check --quiet . || lint=1
 scripts/run.sh ruff format --check --quiet . || lint=1

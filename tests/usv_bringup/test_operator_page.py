@@ -62,7 +62,8 @@ def wait_for(predicate, timeout: float, what: str, period: float = 0.25):
 def browser():
     chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
     if not (chromium and driver_path):
-        pytest.skip(
+        # Part of the suite, not optional: scripts/test.sh installs them (setup_browser.sh).
+        pytest.fail(
             "chromium and chromium-driver are not installed and scripts/setup_browser.sh "
             "could not install them (needs root or passwordless sudo, and apt-get)"
         )
