@@ -205,9 +205,11 @@ def operate(browser, mission, tmp_path):
     ActionChains(driver).click_and_hold(handle).move_by_offset(
         -int(px_per_m), 0
     ).release().perform()
-    # the startup plan (the file's two targets: 2 cells) is on the page already; wait for ours
-    wait.until(lambda d: "cells2" in d.find_element(By.ID, "plan-figures").text.replace(" ", ""))
+    # The startup plan (the file's targets) is on the page already; ours replaces it.
+    wait.until(lambda d: "lane_length_m" in d.find_element(By.ID, "plan-figures").text)
+    startup_plan = driver.find_element(By.ID, "plan-figures").text
     driver.find_element(By.ID, "plan").click()
+    wait.until(lambda d: d.find_element(By.ID, "plan-figures").text not in ("", startup_plan))
     wait.until(lambda d: "cells1" in d.find_element(By.ID, "plan-figures").text.replace(" ", ""))
     wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, "#layer-plan path.lane"))
     wait.until(ec.text_to_be_present_in_element((By.ID, "plan-figures"), "turns"))

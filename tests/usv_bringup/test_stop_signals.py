@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from support.nodes import CONFIG, MISSIONS, ROOT
+from support.nodes import CONFIG, DATUM_PARAMS, MISSIONS, ROOT
 from usv_common import topics
 from usv_common.ros import qos
 
@@ -105,7 +105,7 @@ CASES: dict[str, Case] = {
         "simulator",
         lambda tmp: {"real_time_factor": 2.0, "mission_file": str(MISSIONS / "paper_lake.geojson")},
     ),
-    "ekf": Case("ekf"),
+    "ekf": Case("ekf", lambda tmp: dict(DATUM_PARAMS)),
     "path_follower": Case("path_follower", params_files=(str(CONFIG / "follower.yaml"),)),
     "thrust_allocator": Case("thrust_allocator"),
     "coverage_planner": Case("coverage_planner"),
