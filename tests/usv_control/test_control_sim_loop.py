@@ -59,6 +59,9 @@ def test_nodes_follow_a_path_faster_than_real_time(node_process, ros_node):
         COMMAND,
     )
     ros_node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, status.append, COMMAND)
+    # The path goes out only once this node hears both the truth and the follower: on a loaded
+    # machine discovery can take longer than the whole ~3 s wall-time run.
+    assert ros_node.spin_until(lambda: bool(track) and bool(status), 30.0), "no truth or status"
     path = PathMsg()
     path.header.frame_id = "map"
     for x, y in POINTS:
