@@ -47,17 +47,8 @@ def test_every_scenario_meets_the_swept_fraction_target(plans):
         assert plan.stats["swept_fraction"] == pytest.approx(
             swept_fraction(plan.mission, plan.path, plan.lane_spacing)
         )
-        if name != "paper_lake":
-            assert plan.stats["swept_fraction"] >= 0.99, name
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="known shortfall: at the per-piece coverage target 0.991 the paper lake's own swept "
-    "fraction is 0.98999 (the yardstick's, --safety 1.0: 0.9945)",
-)
-def test_paper_lake_meets_the_swept_fraction_target(plans):
-    assert plans["paper_lake"].stats["swept_fraction"] >= 0.99
+        # the paper lake's too: a pier head's pocket the lanes leave is swept by a spur
+        assert plan.stats["swept_fraction"] >= 0.99, name
 
 
 def test_segments_cover_the_path_end_to_end_and_stats_add_up(plans):

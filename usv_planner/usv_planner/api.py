@@ -50,6 +50,7 @@ from usv_planner.candidates import (
     choose,
     decomposition_candidates,
     grid_candidates,
+    with_spurs,
 )
 from usv_planner.energy import energy_stats
 from usv_planner.lanes import CORNERS
@@ -411,6 +412,8 @@ def candidates_stage(
             cands += decomposition_candidates(
                 region_id, outline, req.width, sp.exposed, near, decompose, portfolio
             )
+        if portfolio:
+            cands = with_spurs(cands, piece, near, req.width, sp.space)
         out.append(cands)
     return out
 

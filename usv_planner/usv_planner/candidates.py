@@ -33,6 +33,7 @@ from shapely.geometry import LineString, Polygon
 
 from usv_planner.grid import best_grids, grid_route
 from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
+from usv_planner.spurs import add_spurs, spur_turns
 from usv_planner.sweep_cells import (
     best_single_angle,
     grid_decompositions,
@@ -47,6 +48,7 @@ from usv_planner.turns import count_reversals
 COVERAGE_TARGET = 0.991
 DECOMPOSE_MAX_VERTICES = 150
 GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidates
+MAX_SPURS_ANY = 24  # spurs on a candidate when no candidate reaches the target
 MIN_PIECE_AREA = 1e-4  # m^2
 
 
@@ -313,6 +315,63 @@ def decomposition_candidates(
                 coverage_of([r.points for r in first], near, width),
             )
         )
+    return out
+
+
+#: Candidates short of the target tried with spurs (``with_spurs``): the fewest-turn ones
+#: within this much coverage of it.
+SPUR_CANDIDATES = 3
+SPUR_SPAN = 0.04
+
+
+def _reference_routes(cand: Candidate) -> list[int]:
+    """Per cell, the route the objective measured (a grid: the shorter of its two starts)."""
+    if cand.name == "grid" and len(cand.cells) == 1:
+        routes = cand.cells[0].routes
+        return [min(range(min(2, len(routes))), key=lambda i: routes[i].length)]
+    return [0] * len(cand.cells)
+
+
+def with_spurs(
+    candidates: list[Candidate], piece: Polygon, near, width: float, space: FreeSpace
+) -> list[Candidate]:
+    """``candidates`` and, for the few fewest-turn ones short of ``COVERAGE_TARGET``, the
+    same covering with spurs (``usv_planner.spurs``) that reaches it, if that costs fewer
+    turns than the best candidate that already does."""
+    good = [c.turns for c in candidates if c.coverage >= COVERAGE_TARGET]
+    best = min(good) if good else None
+    short = sorted(
+        (c for c in candidates if COVERAGE_TARGET - SPUR_SPAN <= c.coverage < COVERAGE_TARGET),
+        key=Candidate.key,
+    )
+    out = list(candidates)
+    for cand in short[:SPUR_CANDIDATES]:
+        budget = (best - cand.turns - 1) if best is not None else MAX_SPURS_ANY
+        if budget < 1:
+            continue
+        ref = _reference_routes(cand)
+        done = add_spurs(
+            [cw.routes for cw in cand.cells],
+            ref,
+            piece,
+            near,
+            width,
+            space.path_between,
+            COVERAGE_TARGET,
+            budget,
+        )
+        if done is None:
+            continue
+        routes, _, coverage = done
+        cells = [
+            CellWork(cw.region_id, cw.polygon, cw.sweep_angle, cw.altitude, r)
+            for cw, r in zip(cand.cells, routes, strict=True)
+        ]
+        turns = spur_turns(routes, ref, width) + (len(cells) - 1 if cand.name != "grid" else 0)
+        length = float(sum(r[i].length for r, i in zip(routes, ref, strict=True)))
+        out.append(Candidate(cand.name, cells, turns, length, coverage))
+        if best is None or turns < best:
+            best = turns
     return out
 
 
