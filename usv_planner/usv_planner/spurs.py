@@ -28,6 +28,8 @@ MIN_POCKET = 0.05
 MAX_SPURS = 24
 #: Pockets tried per candidate at most (some cannot be reached within w/2 of the piece).
 MAX_POCKETS = 48
+NEAREST_CELLS = 3  # cells whose routes a pocket's spur may leave from, the nearest ones
+LOCAL_REACH = 3.0  # lane spacings round a pocket in which a spur's gain is counted
 
 
 def _polys(geom) -> list[Polygon]:
@@ -69,6 +71,13 @@ def _best_tip(
 
 def insert_spur(route: CellRoute, tip: np.ndarray, path_between: Callable) -> CellRoute:
     """``route`` with an out-and-back from its nearest point to ``tip`` (a "lane" piece)."""
+    return _spurred(route, tip, path_between)[0]
+
+
+def _spurred(
+    route: CellRoute, tip: np.ndarray, path_between: Callable
+) -> tuple[CellRoute, np.ndarray]:
+    """``insert_spur``'s route, and the spur's own polyline (out and back)."""
     pts = route.points
     a, b = pts[:-1], pts[1:]
     d = b - a
@@ -94,13 +103,14 @@ def insert_spur(route: CellRoute, tip: np.ndarray, path_between: Callable) -> Ce
             pieces.append((kind, k + len(leg), e + shift))
     pieces = [(kind, s, e) for kind, s, e in pieces if e > s]
     spur_len = 2.0 * float(np.hypot(*np.diff(out, axis=0).T).sum())
-    return CellRoute(
+    spurred = CellRoute(
         new_pts,
         tuple(pieces),
         route.lane_count,
         route.lane_length + spur_len,
         route.turn_length,
     )
+    return spurred, np.vstack([q[None], leg])
 
 
 def add_spurs(
@@ -140,23 +150,25 @@ def add_spurs(
         pocket = max(pockets, key=lambda p: p.area)
         tried += 1
         cell, gain, tip = -1, -1.0, None
-        for c, (r, i) in enumerate(zip(routes, ref, strict=True)):
-            t, g = _best_tip(inner, pocket, miss, LineString(r[i].points), half)
+        lines = [LineString(r[i].points) for r, i in zip(routes, ref, strict=True)]
+        nearest = np.argsort(shapely.distance(lines, pocket))[:NEAREST_CELLS]
+        local = miss.intersection(pocket.buffer(LOCAL_REACH * width, quad_segs=2))
+        for c in nearest:
+            t, g = _best_tip(inner, pocket, local, lines[c], half)
             if g > gain:
-                cell, gain, tip = c, g, t
+                cell, gain, tip = int(c), g, t
         if gain < 0.5 * MIN_POCKET * width * width:
             skipped.append(pocket)
             continue
         try:
-            routes[cell] = [insert_spur(r, tip, path_between) for r in routes[cell]]
+            done = [_spurred(r, tip, path_between) for r in routes[cell]]
         except ValueError:  # no way through free space to the tip
             skipped.append(pocket)
             continue
+        routes[cell] = [r for r, _ in done]
         spurs += 1
-        spur = LineString(routes[cell][ref[cell]].points).buffer(
-            half, cap_style="flat", quad_segs=4
-        )
-        miss = miss.difference(spur)
+        leg = done[ref[cell]][1]
+        miss = miss.difference(LineString(leg).buffer(half, cap_style="flat", quad_segs=4))
         if 1.0 - miss.area / total >= target:
             return routes, spurs, 1.0 - miss.area / total
     return None
