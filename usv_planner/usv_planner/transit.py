@@ -208,6 +208,7 @@ class FreeSpace:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         k, n = len(points), len(self.vertices)
         rows, cols, w = [self._vv_edges[0] + k], [self._vv_edges[1] + k], [self._vv_edges[2]]
+        seeing = np.empty(0, int)  # query points that see a vertex
         # Query point -> reflex vertex: tangent at the vertex and visible.
         if n and k:
             qi, vj = np.meshgrid(np.arange(k), np.arange(n), indexing="ij")
@@ -216,6 +217,7 @@ class FreeSpace:
             qi, vj = qi[keep], vj[keep]
             vis = self.visible(points[qi], self.vertices[vj])
             qi, vj = qi[vis], vj[vis]
+            seeing = qi
             rows.append(qi)
             cols.append(vj + k)
             w.append(np.hypot(*(points[qi] - self.vertices[vj]).T))
@@ -227,12 +229,60 @@ class FreeSpace:
             rows.append(a)
             cols.append(b)
             w.append(np.hypot(*(points[a] - points[b]).T))
-        rows_a, cols_a, w_a = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
-        # Coincident points: a tiny positive weight keeps the edge in the sparse graph.
-        w_a = np.maximum(w_a, 1e-12)
-        graph = coo_matrix((w_a, (rows_a, cols_a)), shape=(k + n, k + n)).tocsr()
-        dist, pred = dijkstra(graph, directed=False, indices=np.arange(k), return_predecessors=True)
-        return Transits(points, np.vstack([points, self.vertices]), dist, pred)
+        extra: list = []
+        for attempt in range(2):
+            rows_a, cols_a, w_a = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
+            # Coincident points: a tiny positive weight keeps the edge in the sparse graph.
+            w_a = np.maximum(w_a, 1e-12)
+            size = k + n + len(extra)
+            graph = coo_matrix((w_a, (rows_a, cols_a)), shape=(size, size)).tocsr()
+            dist, pred = dijkstra(
+                graph, directed=False, indices=np.arange(k), return_predecessors=True
+            )
+            if attempt or np.all(np.isfinite(dist[:, :k])):
+                break
+            cut_off = np.flatnonzero(~np.all(np.isfinite(dist[:, :k]), axis=1))
+            extra, bridged = self._bridges(points, np.setdiff1d(cut_off, seeing), rows, cols, w)
+            if not bridged:
+                break
+        nodes = np.vstack([points, self.vertices, *([np.asarray(extra)] if extra else [])])
+        return Transits(points, nodes, dist, pred)
+
+    def _bridges(self, points: np.ndarray, lonely: np.ndarray, rows, cols, w) -> tuple[list, int]:
+        """Query points ``lonely`` that see no graph vertex and miss some other query point
+        (a pocket of a jagged shore the coarse graph misses): each is joined to its nearest
+        vertex (without vertices: to the nearest other query point) by an exact local
+        shortest path (``_local_path``), its inner points extra nodes, its edges appended to
+        rows, cols, w. Returns the extra nodes' coordinates and how many points were joined."""
+        k, n = len(points), len(self.vertices)
+        extra: list[np.ndarray] = []
+        bridged = 0
+        for q in lonely:
+            if n:
+                v = int(np.argmin(np.hypot(*(self.vertices - points[q]).T)))
+                end, end_id = self.vertices[v], k + v
+            else:
+                d = np.hypot(*(points - points[q]).T)
+                d[q] = np.inf
+                if not np.isfinite(d).any():
+                    continue
+                end_id = int(np.argmin(d))
+                end = points[end_id]
+            try:
+                poly = self._local_path(points[q], end)
+            except ValueError:
+                continue
+            ids = [int(q)]
+            for pt in poly[1:-1]:
+                ids.append(k + n + len(extra))
+                extra.append(pt)
+            ids.append(end_id)
+            chain = np.asarray([points[q], *poly[1:-1], end])
+            rows.append(np.asarray(ids[:-1]))
+            cols.append(np.asarray(ids[1:]))
+            w.append(np.hypot(*np.diff(chain, axis=0).T))
+            bridged += 1
+        return extra, bridged
 
 
 class Transits:
