@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT / "tests" / "usv_drivers"))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 import rclpy  # noqa: E402
+from benchref import ref_loop_s  # noqa: E402
 from drivers_support import bridge_mapper, read_records  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
@@ -133,6 +134,7 @@ def main() -> None:
         to_write_a = np.array(to_write) if to_write else np.array([np.nan])
 
         host = host_oversleep_ms()
+        ref = ref_loop_s()
         print(
             json.dumps(
                 {
@@ -146,6 +148,7 @@ def main() -> None:
                     "publish_to_write_ms_p99": round(float(np.percentile(to_write_a, 99)), 3),
                     "rate_hz": args.rate,
                     **host,
+                    "ref_loop_s": ref,
                 }
             )
         )

@@ -42,6 +42,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim"):
     sys.path.insert(0, str(ROOT / pkg))
 
+from benchref import ref_loop_s  # noqa: E402  (scripts/: this file's directory)
+
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
@@ -147,6 +149,7 @@ def main() -> None:
         help="also run the last gain file in the 5 m/s wind from 8 directions (one more line)",
     )
     args = ap.parse_args()
+    ref = ref_loop_s()
     plan = plan_mission_file(MISSION)
     cfg = ROOT / "config"
     calm = load_environment(cfg / "sim.yaml")
@@ -181,6 +184,7 @@ def main() -> None:
                 and b["done"]
                 and max(a["end_error_m"], b["end_error_m"]) <= AT_HOME_TOLERANCE
             ),
+            "ref_loop_s": ref,
         }
         print(json.dumps(line), flush=True)
     if args.wind_sweep:
@@ -201,6 +205,7 @@ def main() -> None:
             "max_xte_wind_by_from_deg": worst,
             "rmse_wind_worst_m": max((v for v in rmse.values() if v is not None), default=None),
             "all_at_home": all(v is not None for v in rmse.values()),
+            "ref_loop_s": ref,
         }
         print(json.dumps(sweep), flush=True)
 

@@ -25,6 +25,8 @@ from shapely.geometry import LineString, Point, Polygon, box
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path[:0] = [os.path.join(ROOT, "usv_planner"), os.path.join(ROOT, "usv_common")]
 
+from benchref import ref_loop_s  # noqa: E402
+
 from usv_planner.decomposition import (  # noqa: E402
     clean_polygon,
     decompose_region_detailed,
@@ -126,11 +128,12 @@ def main() -> int:
         ("holes_15", holey(5, 3), 2.0),
         ("holes_15_round", holey(5, 3, quad_segs=4), 2.0),
     ]
+    ref = {"ref_loop_s": ref_loop_s()}
     for name, region, w in cases:
-        print(json.dumps(measure(name, region, w)), flush=True)
+        print(json.dumps(measure(name, region, w) | ref), flush=True)
     if os.path.isdir(args.missions):
         for name, region, w in mission_cases(args.missions):
-            print(json.dumps(measure(name, region, w)), flush=True)
+            print(json.dumps(measure(name, region, w) | ref), flush=True)
     return 0
 
 

@@ -44,6 +44,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 for pkg in ("usv_common", "usv_estimation", "usv_sim", "usv_control", "usv_planner"):
     sys.path.insert(0, str(ROOT / pkg))
 
+from benchref import ref_loop_s  # noqa: E402  (scripts/ is sys.path[0])
+
 from usv_common.frames import wrap_angle  # noqa: E402
 from usv_common.geodesy import LocalFrame  # noqa: E402
 from usv_common.mission_header import read_header  # noqa: E402
@@ -60,18 +62,6 @@ from usv_sim.simulation import Simulation  # noqa: E402
 MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
 LEVER_ARM = (0.25, -0.10)  # m, antenna in base_link: exercises the lever-arm model
 CONTROL_PERIOD_STEPS = 2  # follower at 50 Hz on the 100 Hz sim
-
-
-def ref_loop_s() -> float:
-    """Machine reference, s: best of three timings of a 10-million-step Python loop."""
-    best = math.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(10_000_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def reference_path() -> tuple[np.ndarray, LocalFrame, str]:

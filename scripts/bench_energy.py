@@ -29,7 +29,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 from bench_control import SHIPPED, load_environment, load_gains, node_params  # noqa: E402
-from bench_station_keeping import ref_loop_s  # noqa: E402
+from benchref import ref_loop_s  # noqa: E402
 
 from usv_common.energy import Weather  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402

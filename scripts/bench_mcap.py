@@ -35,6 +35,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
+from benchref import ref_loop_s  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from usv_bringup.launcher import NodeProcess  # noqa: E402
@@ -201,6 +202,7 @@ def main() -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    result["ref_loop_s"] = ref_loop_s()
     print(json.dumps(result))
     return 0
 

@@ -29,7 +29,8 @@ import os
 import pathlib
 import sys
 import tempfile
-import time
+
+from benchref import ref_loop_s  # scripts/ is sys.path[0]
 
 from usv_bringup import mission_runner
 
@@ -46,18 +47,6 @@ KEYS = [
     "cpu_ms_per_sim_s",
     "cpu_s",
 ]
-
-
-def ref_loop_s() -> float:
-    """Machine reference, s: the best of three timings of a 10-million-step Python loop."""
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(10_000_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return round(best, 3)
 
 
 def main() -> int:

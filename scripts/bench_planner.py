@@ -38,6 +38,7 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
+from benchref import ref_loop_s  # noqa: E402
 from make_lakes import make_lake  # noqa: E402
 
 from usv_planner.api import PlanningError, plan_mission  # noqa: E402
@@ -51,18 +52,6 @@ SEEDS = ((1301, 32), (2718, 32))
 SWEPT_MIN = 0.99  # the yardstick's coverage threshold (issue 13)
 TURN_RATIO_MAX = 0.90
 CPU_MAX_S = 10.0
-
-
-def ref_loop_s() -> float:
-    """Machine reference: the best of 3 timings of a 10-million-step Python loop (s)."""
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(10_000_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return round(best, 3)
 
 
 def _yardstick(program: str, *args: str, timeout: float = 900.0) -> dict:

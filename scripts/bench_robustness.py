@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing
 import pathlib
 import sys
@@ -41,6 +40,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import bench_control as bc  # noqa: E402
+from benchref import ref_loop_s  # noqa: E402
 
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel  # noqa: E402
 from usv_planner.api import plan_mission_file, swept_fraction  # noqa: E402
@@ -54,17 +54,6 @@ LAKES = {
 ACCEPT_RMSE_P95 = {"calm": 0.05, "gusty": 0.10}  # m
 ACCEPT_SWEPT = 0.98
 HOME_TOLERANCE_M = 0.5  # as scripts/mission.sh
-
-
-def ref_loop_s() -> float:
-    best = math.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(10_000_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def load_vehicle(path: pathlib.Path | None) -> VehicleModel:

@@ -26,6 +26,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 for pkg in ("usv_common", "usv_sim", "usv_bringup"):  # usv_bringup: the node launcher
     sys.path.insert(0, str(ROOT / pkg))
 
+from benchref import ref_loop_s  # noqa: E402
+
 from usv_common.mission_header import read_header  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
 from usv_sim.environment import EnvironmentConfig  # noqa: E402
@@ -149,6 +151,7 @@ def main() -> None:
                 "imu_hz_received": round(fast["imu_hz"], 1),
                 "gps_hz_received": round(fast["gps_hz"], 1),
                 "dt_s": 0.01,
+                "ref_loop_s": ref_loop_s(),
             }
         )
     )

@@ -20,10 +20,8 @@ and ref_loop_s (machine reference). Usage: scripts/run.sh python scripts/bench_s
 from __future__ import annotations
 
 import json
-import math
 import pathlib
 import sys
-import time
 
 import numpy as np
 
@@ -33,6 +31,7 @@ for pkg in ("usv_common", "usv_control", "usv_sim", "usv_planner"):
     sys.path.insert(0, str(ROOT / pkg))
 
 from bench_control import SHIPPED, load_environment, load_gains, node_params  # noqa: E402
+from benchref import ref_loop_s  # noqa: E402
 
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower, command_follower  # noqa: E402
@@ -43,17 +42,6 @@ PAUSE_AT = 20.0  # s after the start (at cruise speed by then)
 HOLD_S = 120.0  # s of station keeping
 SETTLE_S = 10.0  # s the boat has to stop from cruise speed and settle on the pause point
 LIMIT_M = 0.5  # the bound for the settled hold
-
-
-def ref_loop_s() -> float:
-    best = math.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(10_000_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def measure(wind_from_deg: float, wind_speed: float = 5.0, seed: int = 0) -> dict:
