@@ -106,3 +106,17 @@ def test_split_files_are_listed_only_once_they_exist_and_read(tmp_path, clock):
     assert len(writer.paths) > 2
     writer.close()
     assert _read_rosbags(bag)["/thrusters/command"] == [float(i) for i in range(400)]
+
+
+def test_metadata_text_is_the_safe_dumpers_whatever_the_emitter(tmp_path, clock):
+    """dump_yaml may use libyaml's emitter (speed): the text stays the pure-Python one's."""
+    from usv_logging.mcap_bag import dump_yaml
+
+    bag = BagWriter(tmp_path / "bag", WriterOptions(flush_interval=0.5))
+    bag.add_topic(_topic("/thrusters/command", "usv_msgs/msg/ThrusterCommand"))
+    bag.write("/thrusters/command", _command(1), 1_000_000_000, 1_000_000_000)
+    data = {"rosbag2_bagfile_information": bag.close()}
+    data["odd"] = {"quote": 'it\'s: a "test"', "unicode": "Ümlaut – ok", "empty": "", "n": None}
+    pure = yaml.dump(data, Dumper=yaml.SafeDumper, sort_keys=False, width=10_000)
+    assert dump_yaml(data) == pure
+    assert yaml.safe_load(dump_yaml(data)) == data

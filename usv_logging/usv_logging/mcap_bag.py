@@ -92,9 +92,14 @@ def qos_dict(
     }
 
 
+#: libyaml's emitter where PyYAML has it: the same text as the pure-Python SafeDumper, about
+#: 7x faster (metadata.yaml is rewritten every flush interval while recording).
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
 def dump_yaml(data: Any) -> str:
     """Block-style YAML in the key order given (as yaml-cpp emits rosbag2's nodes)."""
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False, width=10_000)
+    return yaml.dump(data, Dumper=_DUMPER, sort_keys=False, default_flow_style=False, width=10_000)
 
 
 def request_for_offers(offers: list[dict[str, Any]]) -> tuple[str, str]:

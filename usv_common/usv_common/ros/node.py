@@ -10,6 +10,10 @@ tick costs a fraction of the Python wait-set executor's, which is what lets eigh
 simulation ten times faster than real time on two cores. ``USV_EXECUTOR=single`` selects the
 SingleThreadedExecutor (also the fallback on an rclpy without it).
 
+Several nodes in one process (``run_nodes``, usv_bringup.stack_host) share one ``/clock``
+subscription (``share_sim_clock``): each rclpy node would otherwise take every clock message
+itself.
+
 Signals: a terminal's Ctrl-C under ``ros2 launch`` reaches a node twice (the process group gets
 one, launch forwards another), and launch escalates to SIGTERM. rclpy's own handlers shut the
 context down from another thread and raise KeyboardInterrupt in whatever Python code runs next,
@@ -33,6 +37,7 @@ import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time_source import CLOCK_TOPIC
 
 from usv_common.ros import STOP, StopRequest
 from usv_common.ros.params import ConfigError
@@ -98,6 +103,7 @@ def _run(factories: Sequence[Callable[[], Node]], args: list[str] | None, stop: 
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
+        share_sim_clock(nodes)
         # What start-up built (modules, plans, parameters) stays: the cyclic garbage collector
         # then walks only what the callbacks allocate, not the whole heap at every collection.
         gc.freeze()
@@ -120,6 +126,32 @@ def _run(factories: Sequence[Callable[[], Node]], args: list[str] | None, stop: 
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def share_sim_clock(nodes: Sequence[Node]) -> int:
+    """Let the ``use_sim_time`` nodes of one process share one ``/clock`` subscription.
+
+    Each rclpy node's time source subscribes ``/clock`` itself, so N hosted nodes take every
+    clock message N times (a take, a deserialisation and a Python callback each). Here the
+    first sim-time node's time source keeps its subscription and drives the other nodes'
+    clocks too; theirs is removed. Every node's clock, and the sim-time timers on it, then
+    move together at each /clock, as before. Returns the number of subscriptions removed.
+    A node whose ``use_sim_time`` is set to false later reads the system time as rclpy's own
+    time source would make it do (the shared source only overrides the ROS time).
+    """
+    sim = [n for n in nodes if n.get_parameter("use_sim_time").value is True]
+    if len(sim) < 2:
+        return 0
+    # rclpy keeps a node's TimeSource private (Node._time_source): there is no public handle.
+    shared = sim[0]._time_source  # noqa: SLF001
+    removed = 0
+    for node in sim[1:]:
+        if not any(sub.topic_name == CLOCK_TOPIC for sub in node.subscriptions):
+            continue  # shared already
+        node._time_source.detach_node()  # noqa: SLF001  (destroys its /clock subscription)
+        shared.attach_clock(node.get_clock())
+        removed += 1
+    return removed
 
 
 def main_for(factory: Callable[[], Node]) -> Callable[[list[str] | None], None]:
