@@ -42,6 +42,18 @@ def _doc(usv: str) -> str:
         (_doc(HEADER.format(w=2, lat="NaN") + ', "home": [127.0, 37.0]'), "JSON"),
         (_doc(HEADER.format(w=-1, lat=37.0) + ', "home": [127.0, 37.0]'), "lane_spacing"),
         (_doc(HEADER.format(w=2, lat=37.0) + ', "home": [127.5, 37.0]'), "10 km"),
+        (
+            _doc(HEADER.format(w=2, lat=37.0) + ', "home": [127.0, 37.0], "battery_wh": 0'),
+            "battery",
+        ),
+        (
+            _doc(HEADER.format(w=2, lat=37.0) + ', "home": [127.0, 37.0], "battery_wh": -5'),
+            "battery",
+        ),
+        (
+            _doc(HEADER.format(w=2, lat=37.0) + ', "home": [127.0, 37.0], "battery_wh": "x"'),
+            "battery",
+        ),
     ],
 )
 def test_bad_mission_files_give_one_line_errors(tmp_path, content, match):
@@ -52,3 +64,13 @@ def test_bad_mission_files_give_one_line_errors(tmp_path, content, match):
         read_header(path)
     assert "\n" not in str(err.value)
     assert match.lower() in str(err.value).lower()
+
+
+def test_the_battery_capacity_is_optional_in_the_header(tmp_path):
+    path = tmp_path / "m.geojson"
+    path.write_text(_doc(HEADER.format(w=2, lat=37.0) + ', "home": [127.0, 37.0]'))
+    assert read_header(path).battery_wh is None
+    path.write_text(
+        _doc(HEADER.format(w=2, lat=37.0) + ', "home": [127.0, 37.0], "battery_wh": 12.5')
+    )
+    assert read_header(path).battery_wh == 12.5

@@ -36,7 +36,8 @@ class MissionHeader:
     """The ``usv`` member of a mission file.
 
     ``frame`` converts WGS84 <-> ``map`` (ENU at the datum, metres); ``home`` is in ``map`` (m),
-    ``home_lonlat`` in degrees; ``lane_spacing`` (m) is the cleaning width w.
+    ``home_lonlat`` in degrees; ``lane_spacing`` (m) is the cleaning width w; ``battery_wh``
+    the boat's battery capacity (Wh) if the file gives ``usv.battery_wh``, else None.
     """
 
     name: str
@@ -44,6 +45,7 @@ class MissionHeader:
     lane_spacing: float
     home: np.ndarray
     home_lonlat: tuple[float, float]
+    battery_wh: float | None = None
 
 
 def fail(where: str, fault: str) -> MissionFileError:
@@ -139,7 +141,19 @@ def header_of(doc: dict, label: str) -> MissionHeader:
         raise fail(label, f"usv.lane_spacing_m must be a finite number > 0, got {spacing!r}")
     home_lonlat = position(label, usv.get("home"), "usv.home")
     home = to_map(frame, label + ": usv.home", np.array([home_lonlat]))[0]
-    return MissionHeader(name.strip(), frame, float(spacing), np.asarray(home, float), home_lonlat)
+    battery = usv.get("battery_wh")
+    if battery is not None and (
+        not is_number(battery) or not math.isfinite(battery) or battery <= 0
+    ):
+        raise fail(label, f"usv.battery_wh must be a finite number > 0 (Wh), got {battery!r}")
+    return MissionHeader(
+        name.strip(),
+        frame,
+        float(spacing),
+        np.asarray(home, float),
+        home_lonlat,
+        float(battery) if battery is not None else None,
+    )
 
 
 def read_header(path: str | os.PathLike) -> MissionHeader:
