@@ -1,0 +1,156 @@
+"""Sorties (usv_planner.sorties): the split of a plan for a battery, the run-time return on the
+measured state of charge, and the resume where cleaning stopped. Pure: no ROS."""
+
+import math
+
+import numpy as np
+import pytest
+
+from support.nodes import ROOT
+from usv_common.energy import Weather
+from usv_planner.api import plan_mission_file
+from usv_planner.sorties import (
+    Budget,
+    EnergyWatch,
+    SortieError,
+    SortieMission,
+    SortiePlanner,
+    arc_length,
+    planner_for_plan,
+)
+
+SMALL_POND = ROOT / "tests" / "data" / "small_pond.geojson"
+
+
+def straight(a, b):
+    """Open water: the transit is the straight line."""
+    return np.array([a, b], dtype=float)
+
+
+def lawnmower(lanes: int = 8, length: float = 40.0, spacing: float = 2.0) -> np.ndarray:
+    """home (0, 0) -> boustrophedon lanes from (5, 0) -> home."""
+    pts = [[0.0, 0.0]]
+    for k in range(lanes):
+        y = k * spacing
+        xs = (5.0, 5.0 + length) if k % 2 == 0 else (5.0 + length, 5.0)
+        pts += [[xs[0], y], [xs[1], y]]
+    pts.append([0.0, 0.0])
+    return np.array(pts)
+
+
+def test_budget_refuses_bad_capacity_and_reserve():
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="capacity"):
+            Budget(bad)
+    for bad in (-0.01, 0.91, math.nan):
+        with pytest.raises(ValueError, match="reserve"):
+            Budget(10.0, bad)
+    b = Budget(100.0, 0.2)
+    assert b.usable_wh == pytest.approx(80.0)
+    assert b.sortie_wh < b.usable_wh
+
+
+def test_a_battery_that_covers_the_plan_gives_one_sortie_the_plan_itself():
+    work = lawnmower()
+    planner = SortiePlanner(straight, work[0], Budget(1000.0))
+    sorties = planner.split(work)
+    assert len(sorties) == 1
+    np.testing.assert_allclose(sorties[0].path, work)
+    assert sorties[0].clean_to == pytest.approx(arc_length(work)[-1])
+
+
+def test_each_sortie_ends_at_home_within_the_budget_and_together_they_cover_the_work():
+    work = lawnmower(lanes=10)
+    whole = SortiePlanner(straight, work[0], Budget(1000.0)).energy(work).energy_wh
+    budget = Budget(whole / 0.8 * 0.4, 0.2)  # usable energy = 40 % of the plan
+    planner = SortiePlanner(straight, work[0], budget)
+    sorties = planner.split(work)
+    assert len(sorties) >= 3
+    s = 0.0
+    for sortie in sorties:
+        np.testing.assert_allclose(sortie.path[0], work[0])
+        np.testing.assert_allclose(sortie.path[-1], work[0])
+        assert sortie.energy_wh <= budget.sortie_wh + 1e-9
+        assert sortie.clean_from == pytest.approx(s)  # the next starts where the last ended
+        assert sortie.clean_to > sortie.clean_from
+        s = sortie.clean_to
+    assert s == pytest.approx(arc_length(work)[-1])
+
+
+def test_work_too_far_for_the_battery_is_a_one_line_error():
+    work = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 2.0], [0.0, 0.0]])
+    planner = SortiePlanner(straight, work[0], Budget(5.0, 0.2))
+    with pytest.raises(SortieError) as err:
+        planner.split(work)
+    assert "\n" not in str(err.value) and "sortie" in str(err.value)
+
+
+def test_the_watch_keeps_going_when_the_rest_fits_and_turns_home_when_it_would_not():
+    work = lawnmower(lanes=6)
+    whole = SortiePlanner(straight, work[0], Budget(1000.0)).energy(work).energy_wh
+    capacity = whole / 0.8 * 1.2  # the whole plan in one sortie, with the margin
+    planner = SortiePlanner(straight, work[0], Budget(capacity, 0.2))
+    (sortie,) = planner.split(work)
+    watch = EnergyWatch(sortie, planner, start_soc=1.0)
+    half = 0.5 * sortie.length
+    planned_half = sortie.planned_wh_at(half)
+    # As planned: half the energy used at half way -> go on, ending above the reserve.
+    on_plan = watch.check(half, 1.0 - planned_half / capacity)
+    assert not on_plan.return_home and on_plan.predicted_end_soc >= 0.2
+    # Twice the planned consumption (a strong wind): the rest would break the reserve.
+    windy = watch.check(half, 1.0 - 2.0 * planned_half / capacity)
+    assert windy.return_home and windy.predicted_end_soc < 0.2
+    assert windy.soc_per_wh == pytest.approx(2.0 / capacity)
+    assert "reserve" in windy.reason
+
+
+def test_the_watch_goes_on_while_it_can_still_get_home_with_the_reserve():
+    work = lawnmower(lanes=6)
+    whole = SortiePlanner(straight, work[0], Budget(1000.0)).energy(work).energy_wh
+    capacity = whole / 0.8 * 1.2
+    planner = SortiePlanner(straight, work[0], Budget(capacity, 0.2))
+    (sortie,) = planner.split(work)
+    watch = EnergyWatch(sortie, planner, start_soc=1.0)
+    s = 0.2 * sortie.length
+    used = 1.3 * sortie.planned_wh_at(s) / capacity  # 30 % more than planned
+    decision = watch.check(s, 1.0 - used)
+    assert decision.predicted_end_soc < 0.2  # the whole sortie would not fit ...
+    assert not decision.return_home  # ... but the boat is near home with plenty left
+
+
+def test_a_mission_resumes_where_cleaning_stopped_and_finishes():
+    work = lawnmower(lanes=8)
+    whole = SortiePlanner(straight, work[0], Budget(1000.0)).energy(work).energy_wh
+    planner = SortiePlanner(straight, work[0], Budget(whole / 0.8 * 0.6, 0.2))
+    mission = SortieMission(planner, work)
+    first = mission.next_sortie()
+    # Turned home two thirds into its cleaning (e.g. the wind): the next starts there.
+    s_stop = first.out_length + 0.66 * (first.clean_to - first.clean_from)
+    resume = mission.returned_early(first, s_stop)
+    assert first.clean_from < resume < first.clean_to
+    assert resume == pytest.approx(first.work_s(s_stop) - 1.0, abs=1e-6)
+    second = mission.next_sortie()
+    assert second.clean_from == pytest.approx(resume)
+    flown = [first, second]
+    mission.completed(second)
+    while (nxt := mission.next_sortie()) is not None:
+        flown.append(nxt)
+        mission.completed(nxt)
+        assert len(flown) < 10
+    assert mission.finished and mission.returned_for_energy == 1
+    assert mission.next_s == pytest.approx(arc_length(work)[-1])
+
+
+def test_sorties_on_a_planned_pond_use_the_planners_transits():
+    plan = plan_mission_file(SMALL_POND)
+    whole = plan.stats["energy_wh"]
+    budget = Budget(whole / 0.8 * 0.5, 0.2)
+    planner = planner_for_plan(plan, budget)
+    sorties = planner.split(plan.path)
+    assert len(sorties) >= 2
+    for sortie in sorties:
+        assert sortie.energy_wh <= budget.sortie_wh + 1e-9
+        np.testing.assert_allclose(sortie.path[-1], plan.mission.home, atol=1e-6)
+    # in wind the same battery needs at least as many sorties
+    windy = planner_for_plan(plan, budget, Weather(5.0, 0.0))
+    assert len(windy.split(plan.path)) >= len(sorties)
