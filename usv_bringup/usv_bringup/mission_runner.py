@@ -12,8 +12,15 @@ mcap into a run folder::
     RUN/bag/            the mcap log (rosbag2 layout)
     RUN/plan/           plan.geojson, plan.json, plan.png (the planner's own outputs)
     RUN/summary.json    completed, returned_home, rmse_m, max_cte_m, swept_fraction, sim_time_s,
-                        wall_time_s, rtf, ... ; plus the evaluation's plots (PNG)
+                        wall_time_s, rtf, energy_used_wh, ... ; with a battery also sorties,
+                        min_soc, returned_for_energy; plus the evaluation's plots (PNG)
     RUN/logs/           one log per process (stack.yaml: the composed nodes' ROS arguments)
+
+With a battery (``--battery-wh`` or the mission file's ``usv.battery_wh``; ``--reserve``, default
+20 %) the plan is flown in sorties that each come home with the reserve (usv_planner.sorties,
+driven by usv_bringup.sortie_runner): the boat turns home early when its measured state of
+charge says the rest would break the reserve, is recharged at home, and the next sortie starts
+where cleaning stopped. A lake no sortie can clean is named before the start (exit 2).
 
 Exit code 0 only when the mission completed.
 """
@@ -39,6 +46,7 @@ from usv_bringup.launcher import NodeProcess, ros_arguments
 from usv_bringup.operator_http import TOKEN_ENV
 from usv_bringup.stack import GAIN_SETS, NodeSpec, StackOptions, stack_nodes, teensy_standin
 from usv_common import topics
+from usv_common.energy import DEFAULT_RESERVE, check_capacity, check_reserve
 
 ONE_PROCESS, PER_NODE = "one", "per-node"  # --processes
 OPERATOR_PORT = 8080  # --operator without a port
@@ -160,6 +168,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "CPU); 'per-node': every node its own process, as ros2 run / launch start them on the "
         "boat",
     )
+    parser.add_argument(
+        "--battery-wh",
+        default=None,
+        metavar="WH",
+        help="battery capacity, Wh (default: the mission file's usv.battery_wh, else none): "
+        "the plan is flown in sorties that each bring the reserve home",
+    )
+    parser.add_argument(
+        "--reserve",
+        default=None,
+        metavar="PERCENT",
+        help=f"%% of the battery each sortie brings home (0-90, default {DEFAULT_RESERVE:.0%})",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
     if not args.stall_timeout > 0 or args.timeout < 0:
@@ -257,6 +278,8 @@ class MissionRun:
 
             self.identify_until = ManoeuvreConfig().start_delay + sequence_duration() + 2.0
         self._runner_cpu_start: float | None = None
+        self.battery_wh = 0.0  # > 0: the simulated pack's capacity (sorties)
+        self.sorties = False  # True: the runner sends the sorties (the planner waits)
 
     @staticmethod
     def _own_cpu() -> float:
@@ -299,6 +322,8 @@ class MissionRun:
             operator=self.args.operator is not None,
             operator_port=self.args.operator or OPERATOR_PORT,
             operator_save_dir=str(self.out / "missions"),
+            battery_wh=self.battery_wh,
+            plan_at_start=not self.sorties,
         )
         if options.operator:
             # The children inherit it: the token never appears on a command line.
@@ -460,6 +485,119 @@ class MissionRun:
             result.final_xy = monitor.pose
         return result
 
+    def _stop_reason(self, monitor: Monitor, wall: float, stalled_s: float, sim_limit: float):
+        """Why the run must end now (a dead process, Ctrl-C, a limit), or ''."""
+        dead = self.dead()
+        if dead:
+            self.log(f"process(es) exited early: {', '.join(dead)}")
+            monitor.spin_for(FAILSAFE_GRACE_S)  # the fail-safes bring the thrusters to neutral
+            return f"process(es) exited early: {', '.join(dead)}", dead
+        if self.stopping:
+            return "interrupted", []
+        if monitor.sim_time > sim_limit:
+            return f"sim-time limit {sim_limit:.0f} s reached (wall {wall:.0f} s)", []
+        if stalled_s > self.args.stall_timeout:
+            return (
+                f"sim time stopped advancing at {monitor.sim_time:.1f} s for more than "
+                f"{self.args.stall_timeout:g} s (wall)",
+                [],
+            )
+        if self.args.timeout and wall > self.args.timeout:
+            return f"wall-clock limit --timeout {self.args.timeout:g} s reached", []
+        return "", []
+
+    def watch_sorties(self, monitor: Monitor, driver, sim_limit: float) -> MissionResult:
+        """Follow a mission flown in sorties (usv_bringup.sortie_runner.SortieDriver) until its
+        last sortie is home, it fails, or a limit of ``watch`` ends it."""
+        result = MissionResult()
+        start = time.monotonic()
+        last_print = 0.0
+        done_since: float | None = None
+        last_sim, last_advance = monitor.sim_time, start
+        while True:
+            monitor.spin_for(0.25)
+            now = time.monotonic()
+            wall = now - start
+            if monitor.sim_time > last_sim:
+                last_sim, last_advance = monitor.sim_time, now
+            status = monitor.status
+            if status is not None:
+                driver.step(status, monitor.sim_time)
+            if not self.args.quiet and wall - last_print >= 2.0 and status is not None:
+                last_print = wall
+                soc = driver.link.soc
+                self.log(
+                    f"sortie {driver.mission.flown + 1} ({driver.phase}) | "
+                    f"{100.0 * status.progress:5.1f} % of {status.path_length:.0f} m | "
+                    f"SoC {soc if soc is not None else math.nan:.3f} | "
+                    f"sim {monitor.sim_time:6.1f} s | {status.message}"
+                )
+            if driver.phase == "done":
+                done_since = monitor.sim_time if done_since is None else done_since
+                monitor.watch_pose()
+                if monitor.pose is not None or monitor.sim_time - done_since >= 5 * HOLD_CONFIRM_S:
+                    result.completed, result.reason = True, driver.reason
+                    break
+            if driver.phase == "failed":
+                result.reason = driver.reason
+                break
+            reason, dead = self._stop_reason(monitor, wall, now - last_advance, sim_limit)
+            if reason:
+                result.reason, result.dead_processes = reason, dead
+                break
+        result.sim_time_s = monitor.sim_time
+        result.wall_time_s = time.monotonic() - start
+        if monitor.pose is not None:
+            result.final_xy = monitor.pose
+        return result
+
+
+def energy_request(args: argparse.Namespace) -> tuple[float | None, float]:
+    """(battery capacity Wh or None, reserve fraction) from --battery-wh (else the mission
+    file's usv.battery_wh) and --reserve; ValueError with one line for a bad value."""
+    reserve = DEFAULT_RESERVE
+    if args.reserve is not None:
+        try:
+            value = float(args.reserve)
+        except ValueError:
+            raise ValueError(f"--reserve: not a number: {args.reserve!r}") from None
+        reserve = check_reserve(value / 100.0)
+    if args.battery_wh is not None:
+        try:
+            value = float(args.battery_wh)
+        except ValueError:
+            raise ValueError(f"--battery-wh: not a number: {args.battery_wh!r}") from None
+        return check_capacity(value), reserve
+    from usv_common.mission_header import MissionFileError, read_header
+
+    try:
+        return read_header(args.mission).battery_wh, reserve
+    except MissionFileError:
+        return None, reserve  # the planner names the fault
+
+
+def wind_weather(wind: list[float] | None):
+    """usv_common.energy.Weather of ``--wind SPEED FROM_DEG`` (compass, from) for the planner's
+    estimate: the direction it blows toward, rad from +x (east) CCW."""
+    from usv_common.energy import Weather
+
+    if not wind:
+        return Weather()
+    return Weather(float(wind[0]), math.radians(-90.0 - float(wind[1])))
+
+
+def sortie_mission(args: argparse.Namespace, battery_wh: float, reserve: float):
+    """The mission's sorties (usv_planner.sorties) and the planned split; SortieError or a
+    planning error (one line) when no split fits the battery."""
+    from usv_planner.api import plan_mission_file
+    from usv_planner.sorties import Budget, SortieMission, planner_for_plan
+
+    weather = wind_weather(args.wind)
+    plan = plan_mission_file(args.mission, weather=weather)
+    planner = planner_for_plan(plan, Budget(battery_wh, reserve), weather)
+    planned = planner.split(plan.path)
+    return SortieMission(planner, plan.path), planned
+
 
 def cpu_figures(cpu: dict[str, float | None], sim_time_s: float) -> dict:
     """``cpu_s`` per process and ``cpu_ms_per_sim_s``: the CPU of all of them per simulated
@@ -477,7 +615,9 @@ def cpu_figures(cpu: dict[str, float | None], sim_time_s: float) -> dict:
     }
 
 
-def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray, str] | None:
+def _plan(
+    args: argparse.Namespace, out: pathlib.Path, extra: tuple[str, ...] = ()
+) -> tuple[dict, np.ndarray, str] | None:
     """Plan once here too, with the planner's command line, for the run folder's plan/ files.
 
     The coverage_planner node plans the same file independently (both use usv_planner.api).
@@ -487,7 +627,7 @@ def _plan(args: argparse.Namespace, out: pathlib.Path) -> tuple[dict, np.ndarray
     from usv_planner import cli
     from usv_planner.api import load_mission
 
-    if cli.main([args.mission, "--out", str(out / "plan")]) != 0:
+    if cli.main([args.mission, "--out", str(out / "plan"), *extra]) != 0:
         return None
     mission = load_mission(args.mission)
     stats = json.loads((out / "plan" / "plan.json").read_text())
@@ -510,18 +650,50 @@ def main(argv: list[str] | None = None) -> int:
     if args.plant_seed < -1:
         print(f"mission: --plant-seed must be >= 0, got {args.plant_seed}", file=sys.stderr)
         return 2
+    try:
+        battery_wh, reserve = energy_request(args)
+    except ValueError as exc:
+        print(f"mission: {exc}", file=sys.stderr)
+        return 2
     out: pathlib.Path = args.out
     if out.exists() and any(out.iterdir()):
         print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
-    planned = _plan(args, out)
+    energy_args: tuple[str, ...] = ()
+    if battery_wh is not None:  # the planner names targets beyond reach (exit 2)
+        energy_args = ("--battery-wh", repr(battery_wh), "--reserve", repr(100.0 * reserve))
+        if args.wind:
+            weather = wind_weather(args.wind)
+            energy_args += (
+                "--wind-speed",
+                repr(weather.wind_speed),
+                "--wind-direction",
+                repr(weather.wind_direction),
+            )
+    planned = _plan(args, out, energy_args)
     if planned is None:
         return 2
     stats, home, name = planned
+    sorties = None
+    if battery_wh is not None and not args.identify:
+        from usv_planner.api import PlanningError
+        from usv_planner.sorties import SortieError
+
+        try:
+            sorties, planned_sorties = sortie_mission(args, battery_wh, reserve)
+        except (SortieError, PlanningError) as exc:
+            print(f"mission: {exc}", file=sys.stderr)
+            return 2
     if args.plant_seed >= 0:
         _write_plant(args.plant_seed, out / "plant.json")
     run = MissionRun(args)
+    if sorties is not None:
+        run.battery_wh, run.sorties = battery_wh, True
+        run.log(
+            f"battery {battery_wh:g} Wh, reserve {reserve:.0%}: {len(planned_sorties)} sorties "
+            f"planned ({', '.join(f'{p.energy_wh:.1f}' for p in planned_sorties)} Wh)"
+        )
     run.log(
         f"{name}: {stats['cells']} cells, {stats['turns']} turns, "
         f"{stats['length_m']:.0f} m; rtf {args.rtf:g}, gains {args.gains}"
@@ -534,10 +706,19 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGINT, interrupt)
     signal.signal(signal.SIGTERM, interrupt)
     monitor = None
+    driver = None
     try:
         run.start()
         monitor = Monitor()
-        result = run.watch(monitor, stats["length_m"])
+        if sorties is not None:
+            from usv_bringup.sortie_runner import SortieDriver, SortieLink
+
+            driver = SortieDriver(sorties, SortieLink(monitor), name, run.log)
+            lengths = sum(p.length for p in planned_sorties)
+            sim_limit = 2.0 * lengths / 0.25 + 300.0 * (len(planned_sorties) + 1)
+            result = run.watch_sorties(monitor, driver, sim_limit)
+        else:
+            result = run.watch(monitor, stats["length_m"])
     except (RuntimeError, ValueError) as exc:  # ValueError: e.g. a bad USV_EXECUTOR
         result = MissionResult(reason=str(exc))
     finally:
@@ -591,6 +772,21 @@ def main(argv: list[str] | None = None) -> int:
         requested_rtf=args.rtf,
         **cpu_figures(cpu, result.sim_time_s),
     )
+    if sorties is not None:
+        record = driver.record if driver is not None else None
+        summary.update(
+            battery_wh=battery_wh,
+            reserve=reserve,
+            sorties_planned=len(planned_sorties),
+            sorties=record.sorties if record else 0,
+            returned_for_energy=record.returned_for_energy if record else 0,
+            # Cross-track from the follower's status, against each sortie's own path (the
+            # evaluation's figures are against the last plan on record: the last sortie).
+            rmse_m=monitor.cte_rms if monitor is not None else None,
+            max_cte_m=monitor.cte_max if monitor is not None else None,
+        )
+        if summary.get("min_soc") is None and record and math.isfinite(record.min_soc):
+            summary["min_soc"] = record.min_soc
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     keys = [
         "completed",
@@ -602,7 +798,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time_s",
         "rtf",
         "cpu_ms_per_sim_s",
-    ]
+    ] + (["sorties", "returned_for_energy", "min_soc", "energy_used_wh"] if sorties else [])
     print(json.dumps({k: summary.get(k) for k in keys}))
     run.log(f"run folder: {out}")
     return 0 if completed else 1

@@ -84,6 +84,11 @@ class StackOptions:
     operator_host: str = "127.0.0.1"
     operator_port: int = 8080
     operator_save_dir: str = ""
+    # Energy (simulation): battery_wh > 0 sets the simulated pack's capacity (0: the simulator's
+    # own); plan_at_start False starts the planner without the mission (it waits for requests):
+    # the mission runner sends the sorties itself.
+    battery_wh: float = 0.0
+    plan_at_start: bool = True
     config: str = field(default_factory=lambda: str(config_dir()))
 
     def __post_init__(self) -> None:
@@ -101,6 +106,8 @@ class StackOptions:
             raise ValueError(f"wind speed must be in [0, 40) m/s, got {self.wind_speed}")
         if not math.isfinite(self.wind_from_deg):
             raise ValueError(f"wind direction must be finite (deg), got {self.wind_from_deg}")
+        if not (math.isfinite(self.battery_wh) and self.battery_wh >= 0.0):
+            raise ValueError(f"battery_wh must be a finite number >= 0 Wh, got {self.battery_wh}")
 
     @property
     def teensy_link(self) -> str:
@@ -187,6 +194,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "plant_seed": int(options.plant_seed),
                     "environment.wind_speed": float(options.wind_speed),
                     "environment.wind_from_deg": float(options.wind_from_deg) % 360.0,
+                    **({"battery_wh": float(options.battery_wh)} if options.battery_wh > 0 else {}),
                 },
             )
         )
@@ -232,7 +240,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "coverage_planner",
             "coverage_planner",
             files("coverage_planner"),
-            {**clock, **mission},
+            {**clock, **(mission if options.plan_at_start else {})},
         ),
     ]
     if options.identify:  # open-loop manoeuvre: nothing else commands the thrusters
