@@ -22,6 +22,10 @@ simulator:
                                 # drawn by usv_sim.plant.draw_plant(N) (mass/inertia +-25 %,
                                 # added mass and drag +-50 %, thruster gain +-15 %, dead band
                                 # <= 5 % PWM, delay <= 0.1 s, centre of mass <= 5 cm)
+    # --- obstacles (usv_sim.obstacles; file format in config/missions/README.md) ------------
+    obstacles: ""               # '' none | random:K (K seeded obstacles) | an obstacle GeoJSON;
+                                # needs mission_file (the lake they float on)
+    obstacle_seed: -1           # random obstacles and their walks; -1 = seed
     # --- where map is, and the start pose: one of mission_file or datum is required --------
     x: 0.0                      # m in map; a mission file's home wins over x, y
     y: 0.0
@@ -91,3 +95,13 @@ simulator:
       antenna_height: 0.3             # m above the water
       fixed_correlation_time: 0.0     # s, 0 = white
       float_correlation_time: 10.0    # s: float solutions wander
+
+    # --- lidar: a Velodyne Puck flattened to one plane (sensor_msgs/LaserScan on scan) -------
+    lidar:
+      enabled: true                   # publish scan (with a mission_file: shore, islands, obstacles)
+      rate_hz: 10.0                   # sim time
+      range_min: 0.3                  # m
+      range_max: 30.0                 # m; nothing within it = +inf (REP-117)
+      angle_increment_deg: 0.5        # 720 beams over 360 deg, from -pi, base_link
+      range_noise_std: 0.03           # m
+      dropout_probability: 0.02       # a dropped beam is NaN

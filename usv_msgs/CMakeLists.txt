@@ -14,6 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PathSegment.msg"
   "msg/CoveragePlan.msg"
   "msg/FollowerStatus.msg"
+  "msg/Obstacle.msg"
+  "msg/ObstacleArray.msg"
   "srv/PlanMission.srv"
   "srv/FollowerCommand.srv"
   DEPENDENCIES std_msgs geometry_msgs nav_msgs

@@ -30,6 +30,7 @@ def _configs() -> dict[str, list[tuple[str, type]]]:
     from usv_logging.mcap_recorder_node import RecorderConfig
     from usv_logging.mcap_replay_node import ReplayConfig
     from usv_planner.planner_node import PlannerConfig
+    from usv_sim.lidar import LidarConfig
     from usv_sim.sensors import GpsConfig, ImuConfig
     from usv_sim.simulator_node import LakeEnvironment, SimulatorConfig
 
@@ -43,6 +44,7 @@ def _configs() -> dict[str, list[tuple[str, type]]]:
             ("environment.", LakeEnvironment),
             ("imu.", ImuConfig),
             ("gps.", GpsConfig),
+            ("lidar.", LidarConfig),
         ],
         "teensy_bridge": [("", BridgeConfig)]
         + [(f"thruster_{i}.", CurveConfig) for i in range(1, 5)],

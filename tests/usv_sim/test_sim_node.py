@@ -88,6 +88,7 @@ def test_simulator_publishes_sensors_truth_and_clock(node_process, ros_node):
             "mission_file": str(MISSIONS / "paper_lake.geojson"),
             "yaw": 0.5,
             "gps.outages": [3.0, 4.0],
+            "lidar.enabled": False,  # the scan has its own test (test_sim_obstacles)
         },
     )
     # Endpoints match one by one: wait until every output has flowed for a while.

@@ -74,6 +74,9 @@ class StackOptions:
     seed: int = 0
     plant_seed: int = -1  # simulation: -1 = the model's hull, N = usv_sim.plant.draw_plant(N)
     gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)
+    # simulation: '' no obstacles (and no lidar: it costs CPU and sees only the mapped shore),
+    # 'random:K' or an obstacle GeoJSON (usv_sim.obstacles); the lidar's scan runs with them.
+    obstacles: str = ""
     identify: bool = False  # the identification manoeuvre instead of follower/allocator/planner
     params_files: str = ""  # os.pathsep-separated files layered on follower and allocator
     teensy_device: str = ""
@@ -185,6 +188,8 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
                     "plant_seed": int(options.plant_seed),
+                    "obstacles": options.obstacles,
+                    "lidar.enabled": bool(options.obstacles),
                     "environment.wind_speed": float(options.wind_speed),
                     "environment.wind_from_deg": float(options.wind_from_deg) % 360.0,
                 },

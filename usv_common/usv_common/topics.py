@@ -14,6 +14,10 @@ THRUSTER_COMMAND = "thrusters/command"
 THRUSTER_PWM = "thrusters/pwm"
 FOLLOWER_STATUS = "follower/status"
 GROUND_TRUTH = "sim/ground_truth"
+SCAN = "scan"  # sensor_msgs/LaserScan in base_link (or a frame given by the message): the lidar
+OBSTACLES_TRUTH = (
+    "sim/obstacles"  # usv_msgs/ObstacleArray: the simulator's true obstacles (scoring)
+)
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 STOP = "thrusters/stop"  # std_msgs/Bool: true = neutral thrust until false (teensy_bridge)
@@ -37,7 +41,12 @@ ALL = (
     THRUSTER_PWM,
     FOLLOWER_STATUS,
     GROUND_TRUTH,
+    OBSTACLES_TRUTH,
     BATTERY,
     CLOCK,
     DIAGNOSTICS,
 )
+
+#: Published but not recorded by default: 720 ranges at 10 Hz are ~30 kB/s, a 30-min mission
+#: ~55 MB (add it to the recorder's topics to keep the raw scans; sim/obstacles is recorded).
+NOT_RECORDED = (SCAN,)

@@ -8,6 +8,12 @@ base_link) and ``/clock`` (rosgraph_msgs/Clock). Every stamp is sim time. Servic
 ``battery/recharge`` (std_srvs/Trigger): refill the pack, accepted only within
 ``recharge_radius`` of home.
 
+Obstacles and lidar (``obstacles``: '' none, ``random:K`` or an obstacle GeoJSON; usv_sim.obstacles
+and usv_sim.lidar): ``scan`` (sensor_msgs/LaserScan in base_link, SENSOR QoS, ``lidar.rate_hz``
+of sim time: shore, islands and obstacles) and ``sim/obstacles`` (usv_msgs/ObstacleArray, map,
+the true states at the same instants: for scoring, never for control). A bad obstacle file
+stops the node at start with one line (exit 2).
+
 Pacing: a STEADY (wall) timer every ``batch_time / real_time_factor`` wall seconds; each tick
 runs the batch of physics steps that brings sim time to ``real_time_factor`` x elapsed wall
 time (the physics lives in usv_sim.simulation, not here). The node never paces on ROS time:
@@ -38,7 +44,7 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus
+from sensor_msgs.msg import BatteryState, Imu, LaserScan, NavSatFix, NavSatStatus
 from std_srvs.srv import Trigger
 
 from usv_common import frames, topics
@@ -48,10 +54,14 @@ from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
 from usv_common.vehicle import DEFAULT_VEHICLE
-from usv_msgs.msg import ThrusterCommand
+from usv_common.water import read_water
+from usv_msgs.msg import Obstacle as ObstacleMsg
+from usv_msgs.msg import ObstacleArray, ThrusterCommand
 from usv_sim.battery import Battery, BatteryReading
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
+from usv_sim.lidar import LidarConfig, LidarModel
+from usv_sim.obstacles import ObstacleField, obstacle_source
 from usv_sim.plant import NOMINAL_PLANT, draw_plant
 from usv_sim.sensors import GpsConfig, GpsModel, GpsSample, ImuConfig, ImuModel, ImuSample
 from usv_sim.simulation import (
@@ -124,6 +134,16 @@ class SimulatorConfig:
             "usv_sim.plant.draw_plant(N) (mass, drag, thruster gains, dead band, delay, "
             "centre of mass)"
         },
+    )
+    obstacles: str = field(
+        default="",
+        metadata={
+            "doc": "obstacles on the water: '' none, 'random:K' (K seeded), or an obstacle "
+            "GeoJSON (config/missions/README.md); needs mission_file"
+        },
+    )
+    obstacle_seed: int = field(
+        default=-1, metadata={"doc": "seed of random obstacles and their walks; -1 = seed"}
     )
     x: float = field(default=0.0, metadata={"doc": "start x in map, m (mission home wins)"})
     y: float = field(default=0.0, metadata={"doc": "start y in map, m (mission home wins)"})
@@ -241,10 +261,12 @@ class SimulatorNode(Node):
         env = declare_config(self, LakeEnvironment, "environment.")
         imu_cfg = declare_config(self, ImuConfig, "imu.")
         gps_cfg = declare_config(self, GpsConfig, "gps.")
+        lidar_cfg = declare_config(self, LidarConfig, "lidar.")
         try:
             frame, header = map_origin(cfg.mission_file, cfg.datum)
         except ValueError as exc:
             raise ConfigError(f"simulator: {exc}") from None
+        self._setup_world(cfg, header, lidar_cfg)
         x, y = map(float, header.home) if header is not None else (cfg.x, cfg.y)
         # Independent streams, so switching a sensor off leaves the disturbance sequence alone.
         seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(cfg.seed).spawn(3)]
@@ -337,6 +359,64 @@ class SimulatorNode(Node):
                 f"{env.gust_direction_time_constant:g} s); waves: {env.wave_force_amplitude:g} N, "
                 f"{env.wave_moment_amplitude:g} N m at {list(env.wave_frequencies)} Hz"
             )
+
+    def _setup_world(self, cfg: SimulatorConfig, header, lidar_cfg: LidarConfig) -> None:
+        """The lake the lidar sees and the obstacles on it (none without a mission file)."""
+        self.lidar: LidarModel | None = None
+        self.obstacles: ObstacleField | None = None
+        if not cfg.mission_file:
+            if cfg.obstacles:
+                raise ConfigError("simulator: parameter 'obstacles' needs 'mission_file'")
+            return
+        seed = cfg.obstacle_seed if cfg.obstacle_seed >= 0 else cfg.seed
+        try:
+            _, water = read_water(cfg.mission_file)
+            field_ = ObstacleField(obstacle_source(cfg.obstacles, header, water, seed), water, seed)
+        except ValueError as exc:
+            raise ConfigError(f"simulator: obstacles: {exc}") from None
+        self.obstacles = field_
+        self._scan_period_ns = int(round(1e9 / lidar_cfg.rate_hz))
+        self._next_scan_ns = 0
+        if lidar_cfg.enabled:
+            self.lidar = LidarModel(lidar_cfg, water, seed + 7)
+            self._scan_pub = self.create_publisher(LaserScan, topics.SCAN, SENSOR)
+            m = self._scan_msg = LaserScan()
+            m.header.frame_id = frames.BASE_LINK
+            m.angle_min = float(lidar_cfg.angle_min)
+            m.angle_increment = float(lidar_cfg.angle_increment)
+            m.angle_max = float(
+                lidar_cfg.angle_min + lidar_cfg.angle_increment * (lidar_cfg.beams - 1)
+            )
+            m.scan_time = float(1.0 / lidar_cfg.rate_hz)
+            m.time_increment = 0.0  # every beam at the stamp (the world is stepped per scan)
+            m.range_min, m.range_max = float(lidar_cfg.range_min), float(lidar_cfg.range_max)
+        self._obstacles_pub = self.create_publisher(ObstacleArray, topics.OBSTACLES_TRUTH, COMMAND)
+        kinds = {k: field_.kinds.count(k) for k in sorted(set(field_.kinds))}
+        self.get_logger().info(
+            f"{len(field_)} obstacles ({cfg.obstacles or 'none'}, seed {seed}): {kinds}; lidar "
+            + (f"{lidar_cfg.beams} beams at {lidar_cfg.rate_hz:g} Hz" if self.lidar else "off")
+        )
+
+    def _publish_scan(self, out: StepOutput) -> None:
+        """Move the obstacles to the scan's instant, publish the scan and their true states."""
+        period = self._scan_period_ns
+        field_ = self.obstacles
+        field_.advance(out.time - field_.time)
+        self._next_scan_ns = (out.time_ns // period + 1) * period
+        st = out.state
+        m = self._scan_msg
+        _set_stamp(m.header.stamp, out.time_ns)
+        m.ranges = self.lidar.scan(st.x, st.y, st.yaw, field_.position, field_.radius)
+        self._scan_pub.publish(m)
+        truth = ObstacleArray()
+        _set_stamp(truth.header.stamp, out.time_ns)
+        truth.header.frame_id = frames.MAP
+        for o in field_.truth():
+            msg = ObstacleMsg(id=o["id"], kind=o["kind"], radius=o["radius"])
+            msg.position.x, msg.position.y = o["x"], o["y"]
+            msg.velocity.x, msg.velocity.y = o["vx"], o["vy"]
+            truth.obstacles.append(msg)
+        self._obstacles_pub.publish(truth)
 
     # -- commands ------------------------------------------------------------------------------
     def _on_command(self, msg: ThrusterCommand) -> None:
@@ -434,6 +514,8 @@ class SimulatorNode(Node):
                 self.get_logger().info("thruster commands received")
         for out in sim.advance(command, steps):
             self._publish(out)
+            if self.lidar is not None and out.time_ns >= self._next_scan_ns:
+                self._publish_scan(out)
         self._report(now)
 
     def _limit_lead(self, steps: int, now: float) -> int:
