@@ -31,7 +31,7 @@ pytestmark = pytest.mark.ros
 #: orchestrator (its own SIGINT handling is covered by the mission tests).
 NOT_NODES = {"mission", "evaluate", "mcap_recover", "identify"}
 #: Executables that arrived without a stop case yet: named, so the gap is visible, not hidden.
-WITHOUT_CASE = {"manoeuvre", "operator_station"}
+WITHOUT_CASE: set[str] = set()
 BAD_OUTPUT = ("Traceback", "terminate called", "KeyboardInterrupt", "error_already_set")
 
 
@@ -89,6 +89,7 @@ class Case:
     params_files: tuple[str, ...] = ()
     args: Callable[[pathlib.Path, str], list[str]] = lambda tmp, ns: []  # (tmp dir, namespace)
     device: str = ""  # "nmea" or "mavlink": a pty fed with that stream, passed as ``device``
+    http: bool = False  # an HTTP server: keep a page request and an event stream in flight
     ros_args: bool = True
     extra: dict = field(default_factory=dict)
 
@@ -124,6 +125,16 @@ CASES: dict[str, Case] = {
     "mcap_replay": Case("mcap_replay", _replay_bag),
     "teensy_standin": Case(
         "", args=lambda tmp, ns: ["--pty-link", str(tmp / "standin_link")], ros_args=False
+    ),
+    "manoeuvre": Case("manoeuvre", lambda tmp: {"start_delay": 0.0}),
+    "operator_station": Case(
+        "operator_station",
+        lambda tmp: {
+            "port": 0,
+            "mission_file": str(MISSIONS / "paper_lake.geojson"),
+            "save_dir": str(tmp / "saved"),
+        },
+        http=True,
     ),
     # Several nodes in one process: the allocator and the follower, each in the namespace.
     "stack_host": Case(
@@ -255,6 +266,58 @@ class ServiceLoad:
             self.sent = time.monotonic()
 
 
+class HttpLoad:
+    """Keeps the operator page busy from a thread: state requests back to back, one open stream."""
+
+    def __init__(self, url: str) -> None:
+        import threading
+
+        self.base = url.split("?")[0].rstrip("/")
+        self.answered = 0
+        self.stop = threading.Event()
+        self.threads = [
+            threading.Thread(target=self._requests, daemon=True),
+            threading.Thread(target=self._stream, daemon=True),
+        ]
+        for thread in self.threads:
+            thread.start()
+
+    def _requests(self) -> None:
+        import urllib.request
+
+        while not self.stop.is_set():
+            try:
+                with urllib.request.urlopen(f"{self.base}/api/state", timeout=2.0) as reply:
+                    reply.read()
+                self.answered += 1
+            except OSError:  # the server is going away: that is the test
+                time.sleep(0.05)
+
+    def _stream(self) -> None:
+        import urllib.request
+
+        while not self.stop.is_set():
+            try:
+                with urllib.request.urlopen(f"{self.base}/api/stream", timeout=2.0) as reply:
+                    while not self.stop.is_set() and reply.readline():
+                        pass
+            except OSError:
+                time.sleep(0.05)
+
+    def step(self) -> None:
+        """Nothing to do on the test's thread (the threads keep the requests going)."""
+
+    def close(self) -> None:
+        self.stop.set()
+        for thread in self.threads:
+            thread.join(timeout=5.0)
+
+
+def _operator_url(output: str) -> str:
+    found = re.search(r"operator station on (http://\S+)", output)
+    return found.group(1) if found else ""
+
+
 def _start(exe, case: Case, tmp_path, node_process, pty: Pty | None, namespace: str):
     params = dict(case.params(tmp_path))
     if pty is not None:
@@ -320,6 +383,7 @@ STOPS = {
 def test_stop_is_clean_while_busy(exe, stop, tmp_path, node_process, ros_node):
     case = CASES[exe]
     pty = Pty(tmp_path / "device") if case.device else None
+    http = None
     try:
         # A namespace of its own: no other node of that name (another test) can answer for it.
         ns = f"/stop_{os.getpid()}_{next(_RUNS)}"
@@ -347,6 +411,10 @@ def test_stop_is_clean_while_busy(exe, stop, tmp_path, node_process, ros_node):
             else:
                 up = lambda: "listening" in proc.output()  # noqa: E731
             assert busy(30.0, up), proc.output()
+            if case.http:
+                assert busy(30.0, lambda: bool(_operator_url(proc.output()))), proc.output()
+                http = HttpLoad(_operator_url(proc.output()))
+                loads.append(http)
             # Messages flowing, requests being answered (the planner: one plan answered, the
             # next one being computed).
             assert busy(60.0, lambda: all(load.answered for load in loads)), proc.output()
@@ -359,6 +427,8 @@ def test_stop_is_clean_while_busy(exe, stop, tmp_path, node_process, ros_node):
         out = proc.output()
         code = proc.stop()
     finally:
+        if http is not None:
+            http.close()
         if pty is not None:
             pty.close()
     assert code == 0, f"{exe} exited {code}:\n{out[-3000:]}"

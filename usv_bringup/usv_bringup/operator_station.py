@@ -21,6 +21,10 @@ address. The server binds to ``host`` (127.0.0.1 by default; the boat's address 
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 import math
 import os
 import threading

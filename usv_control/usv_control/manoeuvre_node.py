@@ -8,6 +8,10 @@ step, then commands zero thrust and logs that the manoeuvre is done.
 
 from __future__ import annotations
 
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
 from dataclasses import dataclass, field
 
 from rclpy.node import Node
