@@ -1,0 +1,131 @@
+"""Sharing a plan among boats (usv_planner.fleet): the exact split against brute force, and
+whole plans shared with every lane swept once, each boat from and back to its own home."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from planner_helpers import mission_doc, rect, write
+from shapely.geometry import LineString, Point
+
+from support.nodes import MISSIONS
+from usv_planner import fleet
+from usv_planner.api import plan_mission, plan_mission_file
+from usv_planner.mission import load_mission
+
+
+def _random_instance(rng: np.random.Generator, n: int, m: int):
+    """Items along a random tour: start/end times and home <-> item costs, seeded."""
+    durations = rng.uniform(5.0, 60.0, m)
+    gaps = rng.uniform(0.0, 20.0, m)
+    t_start = np.cumsum(gaps + np.concatenate(([0.0], durations[:-1])))
+    t_end = t_start + durations
+    go = rng.uniform(0.0, 80.0, (n, m))
+    back = rng.uniform(0.0, 80.0, (n, m))
+    return go, back, t_start, t_end
+
+
+def _brute_force(go, back, t_start, t_end) -> float:
+    """Every cut of the tour into at most N contiguous runs, every assignment to boats."""
+    n, m = go.shape
+    best = np.inf
+    for cuts in itertools.combinations_with_replacement(range(m + 1), n - 1):
+        bounds = (0, *cuts, m)
+        runs = [(bounds[i], bounds[i + 1]) for i in range(n) if bounds[i + 1] > bounds[i]]
+        for boats in itertools.permutations(range(n), len(runs)):
+            span = max(
+                go[k, a] + t_end[b - 1] - t_start[a] + back[k, b - 1]
+                for k, (a, b) in zip(boats, runs, strict=True)
+            )
+            best = min(best, span)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_split_equals_brute_force_optimum(seed):
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(1, 4)), int(rng.integers(1, 8))
+    go, back, ts, te = _random_instance(rng, n, m)
+    value, runs = fleet.split_tour(fleet.block_costs(go, back, ts, te))
+    assert value == pytest.approx(_brute_force(go, back, ts, te), abs=1e-9)
+    # The runs cover the items once, in order, one per boat, and their cost is the value.
+    assert [a for _, a, _ in runs][0] == 0 and runs[-1][2] == m
+    assert all(runs[i][2] == runs[i + 1][1] for i in range(len(runs) - 1))
+    assert len({k for k, _, _ in runs}) == len(runs)
+    spans = [go[k, a] + te[b - 1] - ts[a] + back[k, b - 1] for k, a, b in runs]
+    assert max(spans) == pytest.approx(value)
+
+
+def test_more_boats_never_make_it_later():
+    rng = np.random.default_rng(7)
+    go, back, ts, te = _random_instance(rng, 4, 30)
+    spans = [fleet.split_tour(fleet.block_costs(go[:n], back[:n], ts, te))[0] for n in (1, 2, 3, 4)]
+    assert all(b <= a + 1e-9 for a, b in zip(spans, spans[1:], strict=False))
+
+
+def _check_share(plan, share, homes):
+    lanes = fleet.lane_items(plan)
+    swept = sorted(i for b in share.boats for i in range(*b.lanes))
+    assert swept == list(range(len(lanes)))  # every lane once
+    space = plan.mission.free_water.buffer(-plan.mission.safety_distance + 0.05)
+    for boat, home in zip(share.boats, homes, strict=True):
+        assert np.allclose(boat.path[0], home) and np.allclose(boat.path[-1], home)
+        if boat.lanes[1] > boat.lanes[0]:
+            assert space.buffer(0.05).covers(LineString(boat.path[1:-1]))
+            kinds = {s.kind for s in boat.segments}
+            assert "lane" in kinds and boat.segments[0].kind == "transit"
+            for s in boat.segments:  # segment indices run along the boat's own path
+                pts = boat.path[s.start : s.end + 1]
+                assert np.hypot(*np.diff(pts, axis=0).T).sum() == pytest.approx(s.length, rel=1e-6)
+    assert share.makespan_s == pytest.approx(max(b.duration_s for b in share.boats))
+
+
+def test_share_of_a_plan_on_the_bundled_rectangle():
+    plan = plan_mission_file(MISSIONS / "01_convex_rect.geojson")
+    spans = {}
+    for n in (1, 2, 3):
+        homes = fleet.home_points(plan, n)
+        share = fleet.share_plan(plan, homes)
+        _check_share(plan, share, homes)
+        assert share.exact
+        spans[n] = share.makespan_s
+    # One boat: the plan itself (the same lanes, transits by the same free water).
+    assert spans[1] == pytest.approx(plan.stats["duration_s"], rel=0.03)
+    assert spans[2] < 0.65 * spans[1] and spans[3] < 0.5 * spans[1]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_share_of_random_lakes_with_islands(tmp_path, seed):
+    """Seeded lakes: targets and an island placed at random; homes on the south shore."""
+    rng = np.random.default_rng(100 + seed)
+    slots = [(-90.0, -35.0), (-30.0, 25.0), (30.0, 85.0)]  # disjoint columns
+    targets = []
+    for lo, hi in [slots[i] for i in sorted(rng.choice(3, int(rng.integers(1, 4)), False))]:
+        x0, y0 = rng.uniform(lo, hi - 10.0), rng.uniform(-20.0, 10.0)
+        targets.append(rect(x0, y0, min(hi, x0 + rng.uniform(10, 45)), y0 + rng.uniform(8, 30)))
+    ix = rng.uniform(-60, 50)  # an island between home (0, -40) and the targets
+    island = rect(ix, -34.0, ix + rng.uniform(4, 20), -27.0)
+    doc = mission_doc(targets=targets, islands=[island], spacing=float(rng.uniform(2, 4)))
+    mission = load_mission(write(tmp_path, doc))
+    plan = plan_mission(mission)
+    n = int(rng.integers(2, 5))
+    homes = fleet.home_points(plan, n)
+    share = fleet.share_plan(plan, homes)
+    _check_share(plan, share, homes)
+    one = fleet.share_plan(plan, homes[:1]).makespan_s
+    assert share.makespan_s <= one + 1e-6
+
+
+def test_home_points_are_apart_and_in_water():
+    plan = plan_mission_file(MISSIONS / "01_convex_rect.geojson")
+    homes = fleet.home_points(plan, 4)
+    assert np.allclose(homes[0], plan.mission.home)
+    gaps = [np.hypot(*(a - b)) for a, b in itertools.combinations(homes, 2)]
+    assert min(gaps) >= fleet.HOME_SPACING_M - 1e-9
+    assert all(plan.mission.free_water.covers(Point(h)) for h in homes)
+    listed = fleet.home_points(plan, 2, listed=[homes[2], homes[3]])
+    assert np.allclose(listed, homes[2:4])
+    with pytest.raises(ValueError, match="boats must be"):
+        fleet.home_points(plan, 5)
