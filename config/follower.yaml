@@ -30,4 +30,26 @@
     arrival_radius: 0.3        # m
     search_back: 0.5           # m of arc behind the progress
     search_ahead: 1.0          # m of arc ahead (below the 2 m lane spacing)
-
+    # --- obstacle avoidance on scan (usv_control.avoidance; README "Obstacles") ------------
+    mission_file: ""           # the water and dead zones it keeps to; '' = no map
+    avoidance:
+      enabled: true
+      clearance: 2.0           # m, hull to any return
+      margin: 0.6              # m, planning margin on the clearance
+      hull_radius: 0.5122499389946279  # m, the hull's far corner (usv_common.vehicle)
+      horizon: 12.0            # s, velocity-obstacle look-ahead
+      heading_step_deg: 7.5
+      max_speed: 0.8           # m/s
+      map_tolerance: 0.75      # m: returns this close to the mapped shore are the map
+      map_margin: 0.8          # m, centre from land and dead zones while avoiding
+      map_lookahead: 5.0       # s
+      cluster_gap: 1.0         # m
+      track_gate: 2.5          # m
+      track_timeout: 2.0       # s
+      head_on_angle_deg: 30.0  # deg from a reciprocal course
+      head_on_speed: 0.5       # m/s
+      blocked_time: 40.0       # s avoiding without progress -> skip ahead
+      blocked_progress: 2.0    # m
+      scan_timeout: 1.0        # s
+      laser_frame: ""          # a scan frame other than base_link ...
+      laser_pose: [0.0, 0.0, 0.0]  # ... at [x, y, yaw] in base_link

@@ -21,6 +21,7 @@ from usv_bringup.stack import BOAT, GAIN_SETS, PARAMS_FILE, SIM, StackOptions, s
 def _configs() -> dict[str, list[tuple[str, type]]]:
     """Node name -> (parameter prefix, dataclass) of every config the node declares."""
     from usv_control.allocator_node import AllocatorConfig
+    from usv_control.avoidance import AvoidanceConfig
     from usv_control.follower_node import FollowerNodeConfig
     from usv_drivers.pixhawk_imu_node import ImuConfig as PixhawkConfig
     from usv_drivers.rtk_gps_node import GpsConfig as RtkConfig
@@ -36,7 +37,7 @@ def _configs() -> dict[str, list[tuple[str, type]]]:
 
     return {
         "ekf": [("", EkfNodeConfig), ("", EkfConfig)],
-        "path_follower": [("", FollowerNodeConfig)],
+        "path_follower": [("", FollowerNodeConfig), ("avoidance.", AvoidanceConfig)],
         "thrust_allocator": [("", AllocatorConfig)],
         "coverage_planner": [("", PlannerConfig)],
         "simulator": [

@@ -228,6 +228,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             # operator station's live page wants the shipped rate (>= 5 Hz).
             {
                 **clock,
+                **mission,  # the avoidance layer's map of the water
                 **({"status_rate_hz": 2.0} if sim and not options.operator else {}),
                 **({"wait_for_start": True} if options.operator else {}),
             },

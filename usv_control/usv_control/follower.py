@@ -14,6 +14,10 @@ Behaviour:
 * At the end (progress within ``arrival_radius`` of the path's end and the boat within
   ``arrival_radius`` of the end point) the follower holds position at the end point and the
   heading of the path's last leg, and reports ``done``; it stays so until a new follower is made.
+* Obstacles (``avoidance``, an optional usv_control.avoidance.Avoidance fed with scans by its
+  owner): while following, the layer may replace the field's desired velocity and yaw (status
+  message says so); when it reports the way blocked, the follower skips ahead past the
+  obstacles and records the stretch in ``skipped`` (arc-length intervals, m) for re-cleaning.
 * Bad input never raises: an unusable path puts the follower in FAULT, non-finite odometry in
   STOPPED; both give a zero wrench and say why in ``message``.
 * Operator commands (``command_follower``, used by the node's ``follower/command`` service):
@@ -37,7 +41,7 @@ from usv_control.controller import VelocityTracker
 from usv_control.gains import FollowerGains
 from usv_control.path import PathError, ReferencePath
 from usv_control.profile import SpeedProfile
-from usv_control.vector_field import hold_field, path_field
+from usv_control.vector_field import FieldSample, hold_field, path_field
 
 
 class FollowerState(enum.IntEnum):
@@ -135,6 +139,8 @@ class PathFollower:
         self._t_prev: float | None = None
         self._saturated = False
         self.state = FollowerState.FAULT if self.fault else FollowerState.FOLLOWING
+        self.avoidance = None  # usv_control.avoidance.Avoidance, or None: follow regardless
+        self.skipped: list[tuple[float, float]] = []  # (from s, to s) m skipped when blocked
 
     def _speed_profile(self) -> SpeedProfile:
         g = self.gains
@@ -248,6 +254,8 @@ class PathFollower:
                 state, message = FollowerState.RETURNING, "returning home"
             else:
                 state, message = FollowerState.FOLLOWING, "following the path"
+            if self.avoidance is not None:
+                sample, message = self._avoid(t, position, velocity, sample, message)
         wrench, e_psi = self.tracker.step(
             dt, sample, yaw, velocity, yaw_rate, integrate=not self._saturated
         )
@@ -267,6 +275,35 @@ class PathFollower:
             desired_velocity=sample.velocity,
             desired_yaw=sample.yaw,
             message=message,
+        )
+
+    def _avoid(self, t, position, velocity, sample, message):
+        """The avoidance layer's say on this cycle's field sample (see the module docstring)."""
+        res = self.avoidance.step(t, position, velocity, sample.velocity, sample.yaw, self.s)
+        note = self._skip_ahead(t) if res.skip else ""
+        if not res.active:
+            return sample, note or message
+        avoided = FieldSample(res.velocity, np.zeros(2), res.yaw, 0.0, sample.convergence)
+        return avoided, note or res.message
+
+    def _skip_ahead(self, t: float) -> str:
+        """Blocked: move the progress past the obstacles near the path ahead (recorded)."""
+        from usv_control.avoidance import skip_target
+
+        cfg = self.avoidance.config
+        s = np.arange(self.s, min(self.s + 80.0, self.path.length), 0.5)
+        if s.size < 2:
+            return ""
+        pts = np.array([self.path.point_at(v) for v in s])
+        target = skip_target(pts, s, self.s, self.avoidance.tracks(t), t, cfg.keep_out)
+        if target is None:
+            return ""
+        self.skipped.append((self.s, target))
+        skipped = target - self.s
+        self.s = target
+        return (
+            f"path blocked for {cfg.blocked_time:g} s: skipped {skipped:.1f} m "
+            "(re-cleaned at the end)"
         )
 
 

@@ -38,13 +38,16 @@ from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.time import Time
+from sensor_msgs.msg import LaserScan
 
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros.node import main_for
-from usv_common.ros.params import declare_config
-from usv_common.ros.qos import COMMAND, LATCHED
+from usv_common.ros.params import ConfigError, declare_config
+from usv_common.ros.qos import COMMAND, LATCHED, SENSOR
 from usv_common.vehicle import VehicleModel
+from usv_common.water import read_water
+from usv_control.avoidance import Avoidance, AvoidanceConfig, scan_points
 from usv_control.follower import (
     FollowerOutput,
     FollowerState,
@@ -108,6 +111,13 @@ class FollowerNodeConfig(FollowerGains):
         default=False,
         metadata={"doc": "a new path waits IDLE for 'start' on follower/command (operator)"},
     )
+    mission_file: str = field(
+        default="",
+        metadata={
+            "doc": "mission GeoJSON: the water and dead zones the avoidance layer keeps to "
+            "(and the shore it does not take for an obstacle); '' = no map"
+        },
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -159,6 +169,7 @@ class PathFollowerNode(Node):
         # The hull model of the feedforward and the saturation check: vehicle.* (e.g. the
         # parameter file scripts/identify.sh writes); unset = usv_common.vehicle's.
         self.vehicle = declare_config(self, VehicleModel, "vehicle.")
+        self.avoidance = self._avoidance_layer(declare_config(self, AvoidanceConfig, "avoidance."))
         self.follower: PathFollower | None = None
         self.segment_starts: list[int] = []
         self.source_index: np.ndarray | None = None
@@ -186,6 +197,42 @@ class PathFollowerNode(Node):
             f"eta {self.cfg.eta:g} m/s,"
             f" k_f {self.cfg.k_f:g}, corner radius {self.cfg.corner_radius:g} m"
         )
+
+    def _avoidance_layer(self, cfg: AvoidanceConfig) -> Avoidance | None:
+        """The avoidance layer (usv_control.avoidance) on ``scan``, with the mission's water."""
+        if not cfg.enabled:
+            return None
+        water = None
+        if self.cfg.mission_file:
+            try:
+                _, water = read_water(self.cfg.mission_file)
+            except ValueError as exc:
+                raise ConfigError(f"path_follower: parameter 'mission_file': {exc}") from None
+        self.create_subscription(LaserScan, topics.SCAN, self.on_scan, SENSOR)
+        return Avoidance(cfg, water)
+
+    def on_scan(self, msg: LaserScan) -> None:
+        """A scan in base_link (or avoidance.laser_frame at avoidance.laser_pose)."""
+        cfg = self.avoidance.config
+        frame = msg.header.frame_id
+        if _is_base_link(frame):
+            pose = (0.0, 0.0, 0.0)
+        elif cfg.laser_frame and (
+            frame == cfg.laser_frame or frame.endswith("/" + cfg.laser_frame)
+        ):
+            pose = tuple(cfg.laser_pose)
+        else:
+            self._throttled("scan_frame", f"scan rejected: frame '{frame}' (base_link expected)")
+            return
+        odom = self.odom
+        if odom is None or not math.isfinite(msg.angle_increment) or msg.angle_increment == 0.0:
+            return
+        points = scan_points(
+            np.asarray(msg.ranges, np.float32), msg.angle_min, msg.angle_increment,
+            msg.range_min, msg.range_max, pose,
+        )  # fmt: skip
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self.avoidance.observe(stamp, points, (odom.x, odom.y, odom.yaw))
 
     def _retune(self, cfg: FollowerNodeConfig) -> None:
         """A live parameter change (``ros2 param set``): the next cycle uses it."""
@@ -395,6 +442,7 @@ class PathFollowerNode(Node):
                 state=FollowerState.IDLE,
                 message=f"waiting for a path on {source}",
             )
+        f.avoidance = self.avoidance  # also on followers made by commands (return home, ...)
         odom = self.odom
         if odom is None:
             return f.halt("no valid odometry on " + topics.ODOMETRY)

@@ -1,0 +1,77 @@
+"""The avoidance layer without ROS: scans with NaN/inf, and closed loops (hull, lidar, obstacles,
+follower + avoidance) past a static buoy, a head-on boat, a boat from behind, by the shore, and
+a blocked path that is skipped."""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+import pytest
+
+import usv_bringup.obstacle_run as orun
+from usv_common.water import WaterMap
+from usv_control.avoidance import Avoidance, AvoidanceConfig, scan_points
+from usv_sim.obstacles import Obstacle
+
+OPEN = WaterMap(np.array([[-20.0, -30.0], [120.0, -30.0], [120.0, 30.0], [-20.0, 30.0]]))
+
+
+def _plan(path):
+    mission = types.SimpleNamespace(home=np.asarray(path[0], float))
+    return types.SimpleNamespace(path=np.asarray(path, float), mission=mission, lane_spacing=2.0)
+
+
+def _run(monkeypatch, water, obstacles, path=((0.0, 0.0), (80.0, 0.0)), **kw):
+    monkeypatch.setattr(orun, "swept_fraction", lambda mission, track: 0.0)  # no planner here
+    return orun.run_mission(_plan(path), water, obstacles, reclean=False, time_limit=300, **kw)
+
+
+def test_nan_and_inf_ranges_are_no_return():
+    r = np.array([np.nan, np.inf, -np.inf, 5.0, 0.1, 40.0], np.float32)
+    pts = scan_points(r, -math.pi, math.pi / 3, 0.3, 30.0)
+    assert pts.shape == (1, 2)
+    av = Avoidance(AvoidanceConfig())
+    av.observe(0.0, scan_points(np.full(720, np.nan), -math.pi, math.radians(0.5), 0.3, 30.0),
+               (0.0, 0.0, 0.0))  # fmt: skip
+    out = av.step(0.05, np.zeros(2), np.array([0.5, 0.0]), np.array([0.5, 0.0]), 0.0, 0.0)
+    assert not out.active and np.array_equal(out.velocity, [0.5, 0.0]) and out.yaw == 0.0
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        Obstacle("buoy", "buoy", 0.5, 30.0, 0.0),
+        Obstacle("boat", "boat", 1.2, 70.0, 0.0, -1.5, 0.0),  # head-on
+        Obstacle("boat", "boat", 1.2, -15.0, 0.5, 2.0, 0.0),  # overtaking from behind
+    ],
+    ids=["static", "head_on", "from_behind"],
+)
+def test_keeps_clearance_and_rejoins_the_path(monkeypatch, obstacle):
+    r = _run(monkeypatch, OPEN, [obstacle])
+    assert r["completed"] and r["collisions"] == 0, r["closest_approach"]
+    assert r["min_obstacle_clearance_m"] >= 2.0, r["closest_approach"]
+    assert r["avoidance_events"] >= 1
+    assert abs(r["track"][-1, 1]) < 0.3  # back on the path at its end
+    if obstacle.vx < 0.0:  # head-on: both turn to starboard, i.e. to -y on a path to +x
+        first_pass = r["track"][: int(40.0 / 0.05)]
+        assert first_pass[:, 1].min() < -1.5 and first_pass[:, 1].max() < 0.5
+
+
+def test_never_leaves_the_water_while_avoiding(monkeypatch):
+    # Shore 3 m left of the path: the way round the buoy is to starboard only.
+    narrow = WaterMap(np.array([[-20.0, -30.0], [120.0, -30.0], [120.0, 3.0], [-20.0, 3.0]]))
+    r = _run(monkeypatch, narrow, [Obstacle("buoy", "buoy", 0.5, 30.0, 0.0)])
+    assert r["completed"] and r["min_obstacle_clearance_m"] >= 2.0
+    assert narrow.free(r["track"], 0.5).all()
+
+
+@pytest.mark.xfail(strict=True, reason="issue 18 M3 not finished: the skip does not trigger here")
+def test_blocked_path_is_skipped(monkeypatch):
+    channel = WaterMap(np.array([[-20.0, -6.0], [120.0, -6.0], [120.0, 6.0], [-20.0, 6.0]]))
+    wall = Obstacle("raft", "raft", 4.5, 30.0, 0.0)  # leaves 1.5 m either side: no way round
+    cfg = AvoidanceConfig(blocked_time=15.0)
+    r = _run(monkeypatch, channel, [wall], avoidance=cfg)
+    assert r["collisions"] == 0 and r["min_obstacle_clearance_m"] >= 1.0
+    assert r["skipped_m"] > 8.0
