@@ -21,7 +21,7 @@ often a callback the C++ executor is running: pybind11 cannot carry that through
 process aborts (``terminate called after throwing ... error_already_set``). So ``run_node``
 initialises rclpy with ``SignalHandlerOptions.NO`` and installs handlers that only record the
 request (``usv_common.ros.STOP``, installed already while the node module imports if it
-imports ``usv_common.ros`` first); the loop sees it when ``spin_once`` returns (within
+imports ``usv_common.ros`` first); the loop sees it when a spin slice returns (within
 ``SPIN_TIMEOUT_S``), lets the running callback finish, and shuts down from the main thread, so
 every stop (SIGINT once or twice, during start-up, SIGTERM) is a clean exit 0.
 """
@@ -37,6 +37,7 @@ import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from rclpy.time_source import CLOCK_TOPIC
 
 from usv_common.ros import STOP, StopRequest
@@ -44,7 +45,7 @@ from usv_common.ros.params import ConfigError
 
 #: Environment variable choosing the executor: "events" (default) or "single".
 EXECUTOR_ENV = "USV_EXECUTOR"
-#: Longest wait of one ``spin_once``, s: how late the loop may notice a stop request.
+#: Length of one spin slice, s: how late the loop may notice a stop request.
 SPIN_TIMEOUT_S = 0.1
 
 
@@ -107,9 +108,12 @@ def _run(factories: Sequence[Callable[[], Node]], args: list[str] | None, stop: 
         # What start-up built (modules, plans, parameters) stays: the cyclic garbage collector
         # then walks only what the callbacks allocate, not the whole heap at every collection.
         gc.freeze()
-        # spin_once in a loop, not spin(): each return lets the loop see a stop request.
+        # Spin in slices of SPIN_TIMEOUT_S, not spin(): each return lets the loop see a stop
+        # request. A slice is spun against a future nobody completes: the EventsExecutor runs
+        # every event of the slice in C++, where spin_once would return to this loop (and its
+        # rclpy.ok() check) after each one, ~7 % of the stack's CPU in simulation.
         while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            executor.spin_until_future_complete(Future(), timeout_sec=SPIN_TIMEOUT_S)
     except ConfigError as exc:
         rclpy.logging.get_logger("usv").fatal(str(exc))
         code = 2
