@@ -14,6 +14,14 @@ One JSON line per lake:
   planned_wh, sim_wh, ratio (planned / simulated), planned_s, sim_s, ..._wind the same in wind,
   within_10pct  both ratios within 0.9-1.1
 then a summary line (worst ratios, all within 10 %), each with ref_loop_s.
+
+Sorties (``--sorties``, default on; ``--no-lakes`` skips the per-lake lines): the bundled lake
+(paper_lake) with a battery whose capacity is 40 % of the plan's estimated energy, reserve 20 %,
+flown in the same in-process loop with usv_planner.sorties (the split, EnergyWatch's reserve
+check every 2 s, the way home, a recharge at home, the next sortie from where cleaning stopped),
+calm and in the 5 m/s wind with the sorties planned for calm (so the boat must turn home on its
+measured state of charge). One JSON line per case: sorties, returned_for_energy, swept (the
+whole track's swept fraction, usv_planner.api.swept_fraction), min_soc, reserve, soc_ok.
 Usage: scripts/run.sh nice python scripts/bench_energy.py [--lakes 01_convex_rect ...]
 """
 
@@ -31,10 +39,16 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from bench_control import SHIPPED, load_environment, load_gains, node_params  # noqa: E402
 from bench_station_keeping import ref_loop_s  # noqa: E402
 
-from usv_common.energy import Weather  # noqa: E402
+from usv_common.energy import BatterySpec, Weather  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
-from usv_planner.api import plan_mission_file  # noqa: E402
+from usv_planner.api import plan_mission_file, swept_fraction  # noqa: E402
+from usv_planner.sorties import (  # noqa: E402
+    Budget,
+    EnergyWatch,
+    SortieMission,
+    planner_for_plan,
+)
 from usv_sim.battery import Battery  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
 
@@ -64,8 +78,86 @@ def simulate(path: np.ndarray, home, gains, env, seed: int = 0) -> dict:
     return {"done": bool(out.done), "sim_wh": r.energy_used_wh, "sim_s": sim.time}
 
 
+def fly_sorties(plan, gains, env, capacity_wh: float, reserve: float, seed: int = 0) -> dict:
+    """The plan flown in sorties planned for calm water (see the module doc)."""
+    home = np.asarray(plan.mission.home, dtype=float)
+    planner = planner_for_plan(plan, Budget(capacity_wh, reserve))
+    planned = planner.split(plan.path)
+    mission = SortieMission(planner, plan.path)
+    battery = Battery(BatterySpec(capacity_wh))
+    sim = HullSimulator(environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0)
+    allocator = ThrustAllocator()
+    steps = int(round(1.0 / (float(node_params(SHIPPED, "path_follower")["rate_hz"]) * DT)))
+    state = sim.state
+    track, min_soc, done = [(state.x, state.y)], 1.0, True
+    while (sortie := mission.next_sortie()) is not None and mission.flown < 4 * len(planned):
+        follower = PathFollower(sortie.path, gains)
+        watch = EnergyWatch(sortie, planner, battery.soc)
+        ratio = sortie.length / follower.length
+        limit = sim.time + 3.0 * sortie.length / gains.eta + 300.0
+        turned, last_check = False, -np.inf
+        while True:
+            vel = state.velocity_map
+            out = follower.update(sim.time, state.x, state.y, state.yaw, vel[0], vel[1], state.r)
+            if out.done or sim.time > limit:
+                done = done and out.done
+                break
+            if not turned and sim.time - last_check >= 2.0:
+                last_check = sim.time
+                s = out.along_track * ratio
+                if watch.check(s, battery.soc).return_home:
+                    follower = PathFollower(
+                        planner.way_home(sortie.point(s)), gains, returning=True
+                    )
+                    mission.returned_early(sortie, s)
+                    turned = True
+                    continue
+            forces = allocator.allocate(out.wrench).forces
+            for _ in range(steps):
+                state = sim.step(forces)
+            battery.drain(state.thrust, steps * DT)
+            min_soc = min(min_soc, battery.soc)
+            track.append((state.x, state.y))
+        if not turned:
+            mission.completed(sortie)
+        battery.recharge()
+    swept = swept_fraction(plan.mission, np.asarray(track))
+    return {
+        "sorties_planned": len(planned),
+        "sorties": mission.flown,
+        "returned_for_energy": mission.returned_for_energy,
+        "finished": mission.finished and done,
+        "swept": round(float(swept), 4),
+        "min_soc": round(min_soc, 4),
+        "soc_ok": min_soc >= reserve,
+        "sim_s": round(sim.time, 1),
+    }
+
+
+def bench_sorties(mission: pathlib.Path, gains, calm, windy, share: float = 0.4) -> list[dict]:
+    plan = plan_mission_file(mission)
+    capacity = share * plan.stats["energy_wh"]
+    lines = []
+    for tag, env in (("calm", calm), ("wind_5mps_planned_calm", windy)):
+        r = fly_sorties(plan, gains, env, capacity, 0.2)
+        lines.append(
+            {
+                "bench": "energy_sorties",
+                "mission": mission.stem,
+                "case": tag,
+                "battery_wh": round(capacity, 2),
+                "battery_share_of_plan": share,
+                "plan_wh": round(plan.stats["energy_wh"], 2),
+                "reserve": 0.2,
+                **r,
+                "swept_ok": r["swept"] >= 0.98,
+            }
+        )
+    return lines
+
+
 def bench_lake(mission: pathlib.Path, gains, calm, windy) -> dict:
-    weather = Weather(windy.wind_speed, windy.wind_direction, tuple(windy.current_velocity))
+    weather = Weather(windy.wind_speed, windy.wind_toward, tuple(windy.current_velocity))
     plan = plan_mission_file(mission)
     plan_w = plan_mission_file(mission, weather=weather)
     home = np.asarray(plan.mission.home, dtype=float)
@@ -92,15 +184,22 @@ def bench_lake(mission: pathlib.Path, gains, calm, windy) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lakes", nargs="*", help="mission stems (default: every public lake)")
+    ap.add_argument("--no-lakes", action="store_true", help="only the sortie case")
+    ap.add_argument("--no-sorties", action="store_true", help="only the per-lake lines")
     args = ap.parse_args()
     cfg = ROOT / "config"
     gains = load_gains(SHIPPED)
     calm = load_environment(cfg / "sim.yaml")
     windy = load_environment(cfg / "sim.yaml", cfg / "sim_wind.yaml")
-    missions = sorted(MISSIONS.glob("*.geojson"))
+    missions = [] if args.no_lakes else sorted(MISSIONS.glob("*.geojson"))
     if args.lakes:
         missions = [m for m in missions if m.stem in args.lakes]
     ref = ref_loop_s()
+    if not args.no_sorties:
+        for line in bench_sorties(MISSIONS / "paper_lake.geojson", gains, calm, windy):
+            print(json.dumps(line | {"ref_loop_s": ref}), flush=True)
+    if not missions:
+        return
     lines = []
     for mission in missions:
         line = bench_lake(mission, gains, calm, windy) | {"ref_loop_s": ref}

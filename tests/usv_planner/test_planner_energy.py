@@ -76,5 +76,10 @@ def test_a_target_beyond_half_the_range_is_named_before_the_start(tmp_path, caps
     # A battery below the plan's need but with the range: the plan says how many sorties.
     assert cli.main([*args, "--battery-wh", "10"]) == 0
     stats = json.loads((tmp_path / "plan.json").read_text())
-    assert stats["sorties_needed"] == math.ceil(stats["energy_wh"] / 8.0)
+    assert stats["sorties_needed"] == len(stats["sorties"]) >= math.ceil(stats["energy_wh"] / 8.0)
+    assert all(p["energy_wh"] <= 8.0 for p in stats["sorties"])  # each within the usable 8 Wh
+    ends = [(p["clean_from_m"], p["clean_to_m"]) for p in stats["sorties"]]
+    # each starts where the last ended
+    assert all(a[1] == b[0] for a, b in zip(ends[:-1], ends[1:], strict=True))
+    assert ends[-1][1] == pytest.approx(stats["length_m"], abs=0.1)
     assert stats["reserve"] == 0.2

@@ -580,10 +580,12 @@ def wind_weather(wind: list[float] | None):
     """usv_common.energy.Weather of ``--wind SPEED FROM_DEG`` (compass, from) for the planner's
     estimate: the direction it blows toward, rad from +x (east) CCW."""
     from usv_common.energy import Weather
+    from usv_sim.environment import EnvironmentConfig
 
     if not wind:
         return Weather()
-    return Weather(float(wind[0]), math.radians(-90.0 - float(wind[1])))
+    env = EnvironmentConfig(wind_speed=float(wind[0]), wind_from_deg=float(wind[1]))
+    return Weather(env.wind_speed, env.wind_toward)
 
 
 def sortie_mission(args: argparse.Namespace, battery_wh: float, reserve: float):

@@ -18,9 +18,11 @@ import sys
 import numpy as np
 
 from usv_common.energy import DEFAULT_RESERVE, Weather, check_capacity, check_reserve
+from usv_common.mission_header import read_header
 from usv_planner.api import Plan, PlanningError, plan_mission_file
 from usv_planner.energy import targets_beyond_reach
 from usv_planner.mission import MissionError
+from usv_planner.sorties import Budget, SortieError, planner_for_plan
 
 
 def _lonlat(plan: Plan, xy: np.ndarray) -> list[list[float]]:
@@ -158,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
         "--battery-wh",
         type=_capacity,
         default=None,
-        help="battery capacity, Wh: names targets no sortie can reach; plan.json sorties_needed",
+        help="battery capacity, Wh (default: the file's usv.battery_wh): names targets no "
+        "sortie can reach; plan.json sorties_needed and the sorties (usv_planner.sorties)",
     )
     parser.add_argument(
         "--reserve",
@@ -176,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
     except (MissionError, PlanningError) as exc:
         print(f"plan: error: {exc}", file=sys.stderr)
         return 2
+    if args.battery_wh is None:  # the mission file's usv.battery_wh, if it gives one
+        args.battery_wh = read_header(args.mission).battery_wh
     if args.battery_wh is not None:
         reserve = args.reserve / 100.0
         far = targets_beyond_reach(plan, args.battery_wh, reserve)
@@ -189,10 +194,26 @@ def main(argv: list[str] | None = None) -> int:
                 file=sys.stderr,
             )
             return 2
-        usable = args.battery_wh * (1.0 - reserve)
+        try:
+            split = planner_for_plan(plan, Budget(args.battery_wh, reserve), weather).split(
+                plan.path
+            )
+        except SortieError as exc:
+            print(f"plan: error: {exc}", file=sys.stderr)
+            return 2
         plan.stats["battery_wh"] = args.battery_wh
         plan.stats["reserve"] = reserve
-        plan.stats["sorties_needed"] = max(1, math.ceil(plan.stats["energy_wh"] / usable))
+        plan.stats["sorties_needed"] = len(split)
+        plan.stats["sorties"] = [
+            {
+                "clean_from_m": round(p.clean_from, 1),
+                "clean_to_m": round(p.clean_to, 1),
+                "length_m": round(p.length, 1),
+                "energy_wh": round(p.energy_wh, 3),
+                "duration_s": round(p.duration_s, 1),
+            }
+            for p in split
+        ]
     try:
         os.makedirs(args.out, exist_ok=True)
         with open(os.path.join(args.out, "plan.geojson"), "w") as fh:
