@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from support.nodes import ROOT
-from usv_common.energy import Weather
+from usv_common.energy import BatterySpec, Weather
 from usv_planner.api import plan_mission_file
 from usv_planner.sorties import (
     Budget,
@@ -85,37 +85,70 @@ def test_work_too_far_for_the_battery_is_a_one_line_error():
     assert "\n" not in str(err.value) and "sortie" in str(err.value)
 
 
-def test_the_watch_keeps_going_when_the_rest_fits_and_turns_home_when_it_would_not():
-    work = lawnmower(lanes=6)
+def soc_after(spec: BatterySpec, used_wh: float) -> float:
+    """The state of charge of a full pack after ``used_wh`` (bisection on energy_wh)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if spec.energy_wh(1.0) - spec.energy_wh(mid) < used_wh else (mid, hi)
+    return 0.5 * (lo + hi)
+
+
+def test_the_packs_energy_follows_its_ocv_curve():
+    spec = BatterySpec(100.0)
+    assert spec.energy_wh(0.0) == 0.0
+    assert spec.energy_wh(1.0) == pytest.approx(100.0, rel=0.06)  # nominal 3.7 V x Ah
+    # a Wh costs more charge near empty than near full
+    assert spec.energy_wh(1.0) - spec.energy_wh(0.9) > spec.energy_wh(0.3) - spec.energy_wh(0.2)
+
+
+def _one_sortie(lanes: int = 6):
+    work = lawnmower(lanes=lanes)
     whole = SortiePlanner(straight, work[0], Budget(1000.0)).energy(work).energy_wh
-    capacity = whole / 0.8 * 1.2  # the whole plan in one sortie, with the margin
+    capacity = whole / 0.8 * 1.25  # the whole plan in one sortie, with the margin
     planner = SortiePlanner(straight, work[0], Budget(capacity, 0.2))
     (sortie,) = planner.split(work)
+    return planner, sortie, BatterySpec(capacity)
+
+
+def test_the_watch_keeps_going_when_the_rest_fits_and_turns_home_when_it_would_not():
+    planner, sortie, spec = _one_sortie()
     watch = EnergyWatch(sortie, planner, start_soc=1.0)
     half = 0.5 * sortie.length
     planned_half = sortie.planned_wh_at(half)
-    # As planned: half the energy used at half way -> go on, ending above the reserve.
-    on_plan = watch.check(half, 1.0 - planned_half / capacity)
-    assert not on_plan.return_home and on_plan.predicted_end_soc >= 0.2
+    # As planned: the planned energy used at half way -> go on, ending above the reserve.
+    on_plan = watch.check(half, soc_after(spec, planned_half))
+    assert not on_plan.return_home and on_plan.predicted_end_wh >= 0.0
     # Twice the planned consumption (a strong wind): the rest would break the reserve.
-    windy = watch.check(half, 1.0 - 2.0 * planned_half / capacity)
-    assert windy.return_home and windy.predicted_end_soc < 0.2
-    assert windy.soc_per_wh == pytest.approx(2.0 / capacity)
+    windy = watch.check(half, soc_after(spec, 2.0 * planned_half))
+    assert windy.return_home and windy.predicted_end_wh < 0.0
+    assert windy.wh_per_planned_wh == pytest.approx(2.0 * 1.05, rel=1e-3)
     assert "reserve" in windy.reason
 
 
 def test_the_watch_goes_on_while_it_can_still_get_home_with_the_reserve():
-    work = lawnmower(lanes=6)
-    whole = SortiePlanner(straight, work[0], Budget(1000.0)).energy(work).energy_wh
-    capacity = whole / 0.8 * 1.2
-    planner = SortiePlanner(straight, work[0], Budget(capacity, 0.2))
-    (sortie,) = planner.split(work)
+    planner, sortie, spec = _one_sortie()
     watch = EnergyWatch(sortie, planner, start_soc=1.0)
     s = 0.2 * sortie.length
-    used = 1.3 * sortie.planned_wh_at(s) / capacity  # 30 % more than planned
-    decision = watch.check(s, 1.0 - used)
-    assert decision.predicted_end_soc < 0.2  # the whole sortie would not fit ...
+    decision = watch.check(s, soc_after(spec, 1.5 * sortie.planned_wh_at(s)))  # 50 % over plan
+    assert decision.predicted_end_wh < 0.0  # the whole sortie would not fit ...
     assert not decision.return_home  # ... but the boat is near home with plenty left
+
+
+def test_the_watch_turns_home_in_time_to_bring_the_reserve_home():
+    """Flown at 1.4 x the plan: where the watch turns, the way home at that rate still ends
+    above the reserve."""
+    planner, sortie, spec = _one_sortie()
+    watch = EnergyWatch(sortie, planner, start_soc=1.0)
+    for s in np.arange(0.0, sortie.length, 1.0):
+        soc = soc_after(spec, 1.4 * sortie.planned_wh_at(s))
+        if watch.check(s, soc).return_home:
+            break
+    else:
+        pytest.fail("the watch never turned home")
+    home_wh = 1.4 * planner.home_energy(sortie.point(s))
+    assert watch.above_reserve_wh(soc) - home_wh >= 0.0
+    assert s > sortie.out_length  # it cleaned first
 
 
 def test_a_mission_resumes_where_cleaning_stopped_and_finishes():

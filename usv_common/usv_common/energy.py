@@ -90,6 +90,16 @@ class BatterySpec:
         soc_pts, volts = zip(*self.cell_ocv, strict=True)
         return self.cells * float(np.interp(min(max(soc, 0.0), 1.0), soc_pts, volts))
 
+    def energy_wh(self, soc: float) -> float:
+        """Wh the pack holds at state of charge ``soc`` (0-1, clipped) down to empty, at the
+        open-circuit voltage: charge x OCV integrated over the curve (I R losses not counted)."""
+        soc = min(max(soc, 0.0), 1.0)
+        pts, volts = (np.asarray(v, dtype=float) for v in zip(*self.cell_ocv, strict=True))
+        x = np.concatenate([pts[pts < soc], [soc]])
+        v = np.interp(x, pts, volts)
+        integral = float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(x)))  # cell V x SoC
+        return self.cells * integral * self.capacity_ah
+
     def terminal(self, soc: float, power: float) -> tuple[float, float]:
         """(terminal voltage V, current A) delivering ``power`` W at ``soc``: V = OCV - I R,
         P = V I. Beyond the pack's peak power (OCV^2 / 4R) the current is the peak's."""

@@ -12,11 +12,13 @@ margin for the estimate's error), energies from ``usv_common.energy.estimate_pat
 planner's estimate). After a sortie comes home, ``SortieMission`` re-splits the rest of the work
 from where cleaning stopped, so the next sortie starts there.
 
-``EnergyWatch`` is the run-time rule: from the state of charge measured at the sortie's start
-and now, and the planned energy of the part flown, it learns how much SoC a planned Wh really
-costs (wind stronger than planned costs more); the boat turns home when the rest of the sortie
-at that rate would end below the reserve AND going on ``lookahead_m`` further before the way
-home would too. So it cleans as long as it can still get home with the reserve.
+``EnergyWatch`` is the run-time rule: the state of charge measured at the sortie's start and
+now gives the Wh drawn (``BatterySpec.energy_wh``: the OCV curve, so a Wh costs more SoC as
+the pack empties), and against the planned energy of the part flown, how many real Wh a
+planned Wh costs (wind stronger than planned costs more; ``WATCH_MARGIN`` on top). The boat
+turns home when the rest of the sortie at that rate would end below the reserve AND going on
+``lookahead_m`` further before the way home would too. So it cleans as long as it can still get
+home with the reserve.
 """
 
 from __future__ import annotations
@@ -29,8 +31,10 @@ import numpy as np
 
 from usv_common.energy import (
     CALM_WEATHER,
+    DEFAULT_BATTERY,
     DEFAULT_RESERVE,
     FOLLOWER_LIMITS,
+    BatterySpec,
     SpeedLimits,
     Weather,
     check_capacity,
@@ -46,6 +50,9 @@ ESTIMATE_MARGIN = 0.10
 #: m the resumed cleaning starts before where it stopped (the follower's rounded-corner arc
 #: length is mapped back onto the polyline's; this overlap covers the difference).
 RESUME_OVERLAP_M = 1.0
+#: The run-time check counts this much more than the measured rate (its later part of the pack
+#: and the hold at home before the recharge).
+WATCH_MARGIN = 0.05
 
 
 class SortieError(ValueError):
@@ -248,8 +255,8 @@ class Decision:
     """What EnergyWatch.check says: go on, or turn home now (with why)."""
 
     return_home: bool
-    soc_per_wh: float  # SoC fraction one planned Wh costs (measured, at least the nominal)
-    predicted_end_soc: float  # SoC at the sortie's end at that rate
+    wh_per_planned_wh: float  # real Wh one planned Wh costs (measured, >= 1, with the margin)
+    predicted_end_wh: float  # Wh above the reserve left at the sortie's end at that rate
     reason: str = ""
 
 
@@ -265,39 +272,54 @@ class EnergyWatch:
     planner: SortiePlanner
     start_soc: float
     lookahead_m: float = 10.0
-    #: planned Wh flown before the measured rate is trusted over the nominal 1 / capacity
-    learn_after_wh: float = 0.5
+    #: share of the capacity planned before the measured rate is trusted over 1 (the plan's)
+    learn_after: float = 0.05
+    pack: BatterySpec = DEFAULT_BATTERY  # the OCV curve and cells (the capacity: the budget's)
 
-    def soc_per_wh(self, s: float, soc: float) -> float:
-        nominal = 1.0 / self.planner.budget.capacity_wh
+    def __post_init__(self) -> None:
+        base = self.pack
+        self.spec = BatterySpec(
+            self.planner.budget.capacity_wh,
+            base.cells,
+            base.nominal_cell_voltage,
+            base.cell_ocv,
+            base.internal_resistance,
+        )
+
+    def above_reserve_wh(self, soc: float) -> float:
+        """Wh the pack holds above the reserve at ``soc`` (negative below it)."""
+        return self.spec.energy_wh(soc) - self.spec.energy_wh(self.planner.budget.reserve)
+
+    def rate(self, s: float, soc: float) -> float:
+        """Real Wh per planned Wh so far (at least 1), with WATCH_MARGIN."""
         planned = self.sortie.planned_wh_at(s)
-        if planned < self.learn_after_wh:
-            return nominal
-        return max(nominal, (self.start_soc - soc) / planned)
+        if planned < self.learn_after * self.planner.budget.capacity_wh:
+            return 1.0 + WATCH_MARGIN
+        used = self.spec.energy_wh(self.start_soc) - self.spec.energy_wh(soc)
+        return max(1.0, used / planned) * (1.0 + WATCH_MARGIN)
 
     def check(self, s: float, soc: float) -> Decision:
-        reserve = self.planner.budget.reserve
-        rate = self.soc_per_wh(s, soc)
-        remaining = self.sortie.energy_wh - self.sortie.planned_wh_at(s)
-        end_soc = soc - rate * remaining
-        if end_soc >= reserve:
-            return Decision(False, rate, end_soc)
+        rate = self.rate(s, soc)
+        left = self.above_reserve_wh(soc)
+        end_wh = left - rate * (self.sortie.energy_wh - self.sortie.planned_wh_at(s))
+        if end_wh >= 0.0:
+            return Decision(False, rate, end_wh)
         if s < self.sortie.out_length:  # still on the way out: nothing cleaned to come back for
             ahead = s
         else:
             ahead = min(s + self.lookahead_m, self.sortie.length)
         go_on = self.sortie.planned_wh_at(ahead) - self.sortie.planned_wh_at(s)
-        home_soc = soc - rate * (go_on + self.planner.home_energy(self.sortie.point(ahead)))
-        if home_soc >= reserve and ahead > s:
-            return Decision(False, rate, end_soc)
+        home_wh = left - rate * (go_on + self.planner.home_energy(self.sortie.point(ahead)))
+        if home_wh >= 0.0 and ahead > s:
+            return Decision(False, rate, end_wh)
         return Decision(
             True,
             rate,
-            end_soc,
-            f"SoC {soc:.3f}: the rest of the sortie would end at {end_soc:.3f} and going "
-            f"{ahead - s:.0f} m further before the way home at {home_soc:.3f}, below the reserve "
-            f"{reserve:.2f} (measured {rate * self.planner.budget.capacity_wh:.2f} x the "
-            "nominal SoC per planned Wh)",
+            end_wh,
+            f"SoC {soc:.3f} ({left:.2f} Wh above the reserve {self.planner.budget.reserve:.2f}):"
+            f" the rest of the sortie would end {-end_wh:.2f} Wh below it, and going "
+            f"{ahead - s:.0f} m further before the way home {max(-home_wh, 0.0):.2f} Wh below "
+            f"(measured {rate:.2f} Wh per planned Wh)",
         )
 
 
