@@ -121,6 +121,8 @@ def fly_sorties(plan, gains, env, capacity_wh: float, reserve: float, seed: int 
         if not turned:
             mission.completed(sortie)
         battery.recharge()
+        if mission.stalled:  # turned home before it cleaned anything: no progress possible
+            break
     swept = swept_fraction(plan.mission, np.asarray(track))
     return {
         "sorties_planned": len(planned),

@@ -59,6 +59,7 @@ def test_the_mission_files_battery_is_read_and_bad_values_refused(tmp_path, caps
 
 @pytest.mark.ros
 @pytest.mark.slow
+@pytest.mark.timeout(1500)  # ~500 sim s; 190-310 s wall on the loaded 2-core machine
 def test_a_small_pond_with_a_small_battery_is_cleaned_in_sorties(tmp_path):
     out = tmp_path / "run"
     doc = json.loads(SMALL_POND.read_text())

@@ -111,26 +111,32 @@ def _one_sortie(lanes: int = 6):
     return planner, sortie, BatterySpec(capacity)
 
 
+def fly(watch, spec, factor: float, until: float):
+    """Checks every metre to ``until`` drawing ``factor`` x the plan: the first decision to
+    turn home (and where), or the last decision."""
+    for s in np.arange(0.0, until + 1e-9, 1.0):
+        decision = watch.check(s, soc_after(spec, factor * watch.sortie.planned_wh_at(s)))
+        if decision.return_home:
+            return decision, s
+    return decision, s
+
+
 def test_the_watch_keeps_going_when_the_rest_fits_and_turns_home_when_it_would_not():
     planner, sortie, spec = _one_sortie()
-    watch = EnergyWatch(sortie, planner, start_soc=1.0)
     half = 0.5 * sortie.length
-    planned_half = sortie.planned_wh_at(half)
-    # As planned: the planned energy used at half way -> go on, ending above the reserve.
-    on_plan = watch.check(half, soc_after(spec, planned_half))
+    # As planned: on at half way, ending above the reserve.
+    on_plan, _ = fly(EnergyWatch(sortie, planner, start_soc=1.0), spec, 1.0, half)
     assert not on_plan.return_home and on_plan.predicted_end_wh >= 0.0
     # Twice the planned consumption (a strong wind): the rest would break the reserve.
-    windy = watch.check(half, soc_after(spec, 2.0 * planned_half))
-    assert windy.return_home and windy.predicted_end_wh < 0.0
-    assert windy.wh_per_planned_wh == pytest.approx(2.0 * 1.05, rel=1e-3)
+    windy, where = fly(EnergyWatch(sortie, planner, start_soc=1.0), spec, 2.0, half)
+    assert windy.return_home and windy.predicted_end_wh < 0.0 and where < half
+    assert windy.wh_per_planned_wh == pytest.approx(2.0 * 1.05, rel=0.02)
     assert "reserve" in windy.reason
 
 
 def test_the_watch_goes_on_while_it_can_still_get_home_with_the_reserve():
     planner, sortie, spec = _one_sortie()
-    watch = EnergyWatch(sortie, planner, start_soc=1.0)
-    s = 0.2 * sortie.length
-    decision = watch.check(s, soc_after(spec, 1.5 * sortie.planned_wh_at(s)))  # 50 % over plan
+    decision, _ = fly(EnergyWatch(sortie, planner, start_soc=1.0), spec, 1.5, 0.2 * sortie.length)
     assert decision.predicted_end_wh < 0.0  # the whole sortie would not fit ...
     assert not decision.return_home  # ... but the boat is near home with plenty left
 
@@ -187,3 +193,27 @@ def test_sorties_on_a_planned_pond_use_the_planners_transits():
     # in wind the same battery needs at least as many sorties
     windy = planner_for_plan(plan, budget, Weather(5.0, 0.0))
     assert len(windy.split(plan.path)) >= len(sorties)
+
+
+def test_a_sortie_that_turns_home_before_cleaning_is_flagged_as_stalled():
+    work = lawnmower(lanes=8)
+    whole = SortiePlanner(straight, work[0], Budget(1000.0)).energy(work).energy_wh
+    mission = SortieMission(SortiePlanner(straight, work[0], Budget(whole, 0.2)), work)
+    first = mission.next_sortie()
+    mission.completed(first)
+    second = mission.next_sortie()
+    mission.returned_early(second, 0.5 * second.out_length)  # still on its way out
+    assert mission.stalled and mission.next_s == pytest.approx(second.clean_from)
+
+
+def test_the_start_of_a_sortie_is_not_taken_for_its_rate():
+    """Turning on the spot at home costs energy the plan does not count: the rate is measured
+    from settle_m on, so a costly start does not send the boat home."""
+    planner, sortie, spec = _one_sortie()
+    watch = EnergyWatch(sortie, planner, start_soc=1.0)
+    start_cost = 0.03 * spec.capacity_wh  # 3 % of the pack before the boat gets going
+    for s in np.arange(0.0, 0.6 * sortie.length, 1.0):
+        used = (start_cost if s > 0 else 0.0) + sortie.planned_wh_at(s)
+        decision = watch.check(s, soc_after(spec, used))
+        assert not decision.return_home, (s, decision)
+    assert decision.wh_per_planned_wh == pytest.approx(1.05, rel=0.01)

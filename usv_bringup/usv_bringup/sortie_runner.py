@@ -199,6 +199,11 @@ class SortieDriver:
         self.record.returned_for_energy += 1
         self.log(f"{answer.message}; the next sortie resumes at {resume:.0f} m of the work")
         self.phase, self.seen_returning = "returning", False
+        if self.mission.stalled:
+            self._fail(
+                "the sortie had to turn home before it cleaned anything: the battery is too "
+                "small for these conditions (the boat is on its way home)"
+            )
 
     def _returning(self, status, sim_time, soc) -> None:
         if status.state == status.STATE_RETURNING:

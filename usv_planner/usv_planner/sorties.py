@@ -272,8 +272,12 @@ class EnergyWatch:
     planner: SortiePlanner
     start_soc: float
     lookahead_m: float = 10.0
-    #: share of the capacity planned before the measured rate is trusted over 1 (the plan's)
+    #: share of the capacity planned (from the baseline) before the measured rate is trusted
+    #: over 1 (the plan's)
     learn_after: float = 0.05
+    #: m along the sortie where the baseline of the rate is taken: the start (turning on the
+    #: spot at home, speeding up) costs energy the plan does not count, once, not per metre
+    settle_m: float = 5.0
     pack: BatterySpec = DEFAULT_BATTERY  # the OCV curve and cells (the capacity: the budget's)
 
     def __post_init__(self) -> None:
@@ -285,17 +289,23 @@ class EnergyWatch:
             base.cell_ocv,
             base.internal_resistance,
         )
+        self.baseline: tuple[float, float] | None = None  # (s m, SoC) the rate counts from
 
     def above_reserve_wh(self, soc: float) -> float:
         """Wh the pack holds above the reserve at ``soc`` (negative below it)."""
         return self.spec.energy_wh(soc) - self.spec.energy_wh(self.planner.budget.reserve)
 
     def rate(self, s: float, soc: float) -> float:
-        """Real Wh per planned Wh so far (at least 1), with WATCH_MARGIN."""
-        planned = self.sortie.planned_wh_at(s)
+        """Real Wh per planned Wh since the baseline (at least 1), with WATCH_MARGIN."""
+        if self.baseline is None and s >= min(self.settle_m, self.sortie.length):
+            self.baseline = (s, soc)
+        if self.baseline is None:
+            return 1.0 + WATCH_MARGIN
+        s0, soc0 = self.baseline
+        planned = self.sortie.planned_wh_at(s) - self.sortie.planned_wh_at(s0)
         if planned < self.learn_after * self.planner.budget.capacity_wh:
             return 1.0 + WATCH_MARGIN
-        used = self.spec.energy_wh(self.start_soc) - self.spec.energy_wh(soc)
+        used = self.spec.energy_wh(soc0) - self.spec.energy_wh(soc)
         return max(1.0, used / planned) * (1.0 + WATCH_MARGIN)
 
     def check(self, s: float, soc: float) -> Decision:
@@ -304,10 +314,8 @@ class EnergyWatch:
         end_wh = left - rate * (self.sortie.energy_wh - self.sortie.planned_wh_at(s))
         if end_wh >= 0.0:
             return Decision(False, rate, end_wh)
-        if s < self.sortie.out_length:  # still on the way out: nothing cleaned to come back for
-            ahead = s
-        else:
-            ahead = min(s + self.lookahead_m, self.sortie.length)
+        # On the way out the question is whether it can clean lookahead_m and come back.
+        ahead = min(max(s, self.sortie.out_length) + self.lookahead_m, self.sortie.length)
         go_on = self.sortie.planned_wh_at(ahead) - self.sortie.planned_wh_at(s)
         home_wh = left - rate * (go_on + self.planner.home_energy(self.sortie.point(ahead)))
         if home_wh >= 0.0 and ahead > s:
@@ -342,6 +350,8 @@ class SortieMission:
     def finished(self) -> bool:
         return self.flown > 0 and self.next_s >= self.work_length - 1e-6
 
+    stalled: bool = False  # a sortie turned home before it cleaned anything
+
     def next_sortie(self) -> Sortie | None:
         """The next sortie from where cleaning stopped (None once the work is done)."""
         if self.finished:
@@ -361,8 +371,8 @@ class SortieMission:
         self.returned_for_energy += 1
         stop = sortie.work_s(s * length_ratio)
         resume = max(stop - RESUME_OVERLAP_M, sortie.clean_from)
-        # Never go back before this sortie's own start: each sortie makes progress.
-        self.next_s = max(resume, self.next_s, min(sortie.clean_from + 1e-3, sortie.clean_to))
+        self.stalled = stop <= sortie.clean_from + RESUME_OVERLAP_M
+        self.next_s = max(resume, self.next_s)
         return self.next_s
 
 
