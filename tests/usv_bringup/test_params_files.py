@@ -21,6 +21,7 @@ from usv_bringup.stack import BOAT, GAIN_SETS, PARAMS_FILE, SIM, StackOptions, s
 def _configs() -> dict[str, list[tuple[str, type]]]:
     """Node name -> (parameter prefix, dataclass) of every config the node declares."""
     from usv_control.allocator_node import AllocatorConfig
+    from usv_control.avoidance import AvoidanceConfig
     from usv_control.follower_node import FollowerNodeConfig
     from usv_drivers.pixhawk_imu_node import ImuConfig as PixhawkConfig
     from usv_drivers.rtk_gps_node import GpsConfig as RtkConfig
@@ -30,12 +31,13 @@ def _configs() -> dict[str, list[tuple[str, type]]]:
     from usv_logging.mcap_recorder_node import RecorderConfig
     from usv_logging.mcap_replay_node import ReplayConfig
     from usv_planner.planner_node import PlannerConfig
+    from usv_sim.lidar import LidarConfig
     from usv_sim.sensors import GpsConfig, ImuConfig
     from usv_sim.simulator_node import LakeEnvironment, SimulatorConfig
 
     return {
         "ekf": [("", EkfNodeConfig), ("", EkfConfig)],
-        "path_follower": [("", FollowerNodeConfig)],
+        "path_follower": [("", FollowerNodeConfig), ("avoidance.", AvoidanceConfig)],
         "thrust_allocator": [("", AllocatorConfig)],
         "coverage_planner": [("", PlannerConfig)],
         "simulator": [
@@ -43,6 +45,7 @@ def _configs() -> dict[str, list[tuple[str, type]]]:
             ("environment.", LakeEnvironment),
             ("imu.", ImuConfig),
             ("gps.", GpsConfig),
+            ("lidar.", LidarConfig),
         ],
         "teensy_bridge": [("", BridgeConfig)]
         + [(f"thruster_{i}.", CurveConfig) for i in range(1, 5)],
