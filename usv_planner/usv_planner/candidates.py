@@ -48,7 +48,8 @@ from usv_planner.turns import count_reversals
 COVERAGE_TARGET = 0.991
 DECOMPOSE_MAX_VERTICES = 150
 GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidates
-MAX_SPURS_ANY = 24  # spurs on a candidate when no candidate reaches the target
+MAX_SPURS_ANY = 6  # spurs on a candidate when no candidate reaches the target (measured:
+#: more bought lake_1301_018 15 turns for 0.0003 of the yardstick's swept fraction)
 MIN_PIECE_AREA = 1e-4  # m^2
 
 
