@@ -28,6 +28,10 @@ simulator:
     yaw: 0.0
     mission_file: ""            # e.g. config/missions/paper_lake.geojson: its usv.datum is map
     datum: []                   # [lat, lon] deg WGS84, the map origin without a mission file
+    # --- a fleet in one world (scripts/mission.sh --boats N) ----------------------------------
+    boats: []                   # [] one hull on the node's own topics; [boat1, boat2, ...]: one
+                                # hull per namespace (/boat1/imu/data, ...), one /clock
+    boat_homes: []              # with boats: [x1, y1, x2, y2, ...] m in map, the start positions
     # --- thruster commands -------------------------------------------------------------------
     command_timeout: 0.5        # sim s without a valid command -> zero thrust
     max_command_age: 5.0        # reject stamps older (or newer) than this vs sim time, s: a

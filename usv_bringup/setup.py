@@ -33,6 +33,7 @@ setup(
         "console_scripts": [
             "mission = usv_bringup.mission_runner:main",
             "evaluate = usv_bringup.evaluate:main",
+            "fleet_coordinator = usv_bringup.fleet_coordinator:main",
             "identify = usv_bringup.identify:main",
             "operator_station = usv_bringup.operator_station:main",
             "stack_host = usv_bringup.stack_host:main",

@@ -100,8 +100,9 @@ def _path_xy(path_msg: Any) -> np.ndarray:
     ).reshape(-1, 2)
 
 
-def read_run(paths: Iterable[os.PathLike | str]) -> RunData:
-    """Decode the evaluation topics of every file of the run, in order."""
+def read_run(paths: Iterable[os.PathLike | str], namespace: str = "") -> RunData:
+    """Decode the evaluation topics of every file of the run, in order; with ``namespace``
+    (e.g. ``/boat1``) only that boat's."""
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
@@ -113,6 +114,8 @@ def read_run(paths: Iterable[os.PathLike | str]) -> RunData:
             decoders: dict[int, Any] = {}
             for m in f.messages():
                 key = _topic_key(m.channel.topic)
+                if namespace and not m.channel.topic.startswith(namespace + "/"):
+                    key = None
                 run.counts[m.channel.topic] = run.counts.get(m.channel.topic, 0) + 1
                 if key is None or m.channel.topic in run.undecodable:
                     continue

@@ -160,10 +160,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "CPU); 'per-node': every node its own process, as ros2 run / launch start them on the "
         "boat",
     )
+    parser.add_argument(
+        "--boats",
+        type=int,
+        default=1,
+        metavar="N",
+        help="a fleet of N boats (1-4) sharing the lake, each its own stack under /boatK in one "
+        "world (usv_bringup.fleet_run); 1 (default): the single boat",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
     if not args.stall_timeout > 0 or args.timeout < 0:
         parser.error("--stall-timeout must be > 0 s and --timeout >= 0 s")
+    if not 1 <= args.boats <= 4:
+        parser.error(f"--boats must be 1-4, got {args.boats}")
+    if args.boats > 1 and (args.operator is not None or args.identify):
+        parser.error("--boats N > 1 runs neither --operator nor --identify")
     if args.operator is not None and not 0 < args.operator < 65536:
         parser.error(f"--operator: port must be in [1, 65535], got {args.operator}")
     args.out = pathlib.Path(
@@ -515,6 +527,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
+    if args.boats > 1:
+        from usv_bringup.fleet_run import run_fleet
+
+        return run_fleet(args)
     planned = _plan(args, out)
     if planned is None:
         return 2

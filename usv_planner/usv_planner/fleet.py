@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from shapely.geometry import Point
+from shapely.geometry import LineString, Point
 
 from usv_common.energy import FOLLOWER_LIMITS, SpeedLimits, estimate_path_energy
 from usv_planner.api import JOIN_TOLERANCE, Plan, Segment, anchor_point, free_space
@@ -126,25 +126,31 @@ def _split_in_order(costs: np.ndarray, perm: tuple[int, ...]) -> tuple[float, li
 
 def home_points(plan: Plan, count: int, listed=(), spacing: float = HOME_SPACING_M) -> np.ndarray:
     """Homes of ``count`` boats (count, 2) m: the ``listed`` ones first (boat 1 = the mission's
-    home unless listed), then points ``spacing`` apart around the mission's home, in water
-    that keeps the safety distance and at least ``spacing`` from every other home."""
+    home unless listed), then points on rings ``spacing`` apart around the first home, in water
+    that keeps the safety distance, at least ``spacing`` from every other home and, of those,
+    farthest from the plan's path."""
     if not 1 <= count <= MAX_BOATS:
         raise ValueError(f"boats must be 1..{MAX_BOATS}, got {count}")
     homes = [np.asarray(h, float) for h in listed][:count]
     if not homes:
         homes = [np.asarray(plan.mission.home, float)]
     water = plan.mission.free_water.buffer(-plan.mission.safety_distance)
+    # Out of the way: of the free spots on a ring, the one farthest from the plan's path
+    # (the others' transits from home run along it).
+    route = LineString(plan.path) if len(plan.path) > 1 else Point(plan.path[0])
     origin = homes[0]
     ring = 1
     while len(homes) < count and ring <= 40:
+        spots = []
         for step in range(8 * ring):
             angle = 2.0 * math.pi * step / (8 * ring)
             xy = origin + ring * spacing * np.array([math.cos(angle), math.sin(angle)])
-            if not water.covers(Point(xy)):
-                continue
-            if all(np.hypot(*(xy - h)) >= spacing - 1e-9 for h in homes):
-                homes.append(xy)
-                break
+            if water.covers(Point(xy)) and all(
+                np.hypot(*(xy - h)) >= spacing - 1e-9 for h in homes
+            ):
+                spots.append((-route.distance(Point(xy)), step, xy))
+        if spots:
+            homes.append(min(spots, key=lambda s: s[:2])[2])
         else:
             ring += 1
     if len(homes) < count:
@@ -299,3 +305,64 @@ def boat_plan(plan: Plan, share: BoatShare) -> Plan:
         unreachable_targets=plan.unreachable_targets,
         lane_region=plan.lane_region,
     )
+
+
+# --------------------------------------------------------------------------- the schedule
+
+SEPARATION_M = 3.0  # hull centre to hull centre, never closer
+SCHEDULE_MARGIN_M = 1.5  # kept on top of it in the plan (tracking error, the EKF's error)
+SCHEDULE_STEP_S = 5.0  # start delays are multiples of this
+SCHEDULE_MAX_DELAY_S = 600.0
+
+
+def timed_positions(boat: BoatShare, times: np.ndarray, delay: float, limits=FOLLOWER_LIMITS):
+    """Where ``boat`` is at ``times`` (s) when it starts ``delay`` s late: at home before its
+    start and after its return, on its path at the follower's speed schedule in between."""
+    if len(boat.path) < 2 or boat.duration_s <= 0.0:
+        return np.broadcast_to(boat.home, (len(times), 2)).copy()
+    tau = estimate_path_energy(boat.path, limits=limits).time_at_waypoint
+    local = np.clip(times - delay, 0.0, tau[-1])
+    return np.column_stack(
+        [np.interp(local, tau, boat.path[:, 0]), np.interp(local, tau, boat.path[:, 1])]
+    )
+
+
+def start_delays(
+    share: FleetShare,
+    separation: float = SEPARATION_M + SCHEDULE_MARGIN_M,
+    step: float = SCHEDULE_STEP_S,
+    max_delay: float = SCHEDULE_MAX_DELAY_S,
+    dt: float = 1.0,
+) -> tuple[list[float], float, float]:
+    """Start delays (s) per boat that keep the planned tracks ``separation`` apart.
+
+    Greedy, longest boat first (it keeps delay 0: the makespan's boat): each next boat takes
+    the least multiple of ``step`` up to ``max_delay`` at which its planned track stays
+    ``separation`` from every boat already scheduled at every instant (``dt`` s apart), or the
+    delay with the widest gap if none does. Returns (delays, the planned tracks' least
+    distance m, makespan with the delays s)."""
+    boats = share.boats
+    n = len(boats)
+    delays = [0.0] * n
+    if n < 2:
+        return delays, math.inf, share.makespan_s
+    horizon = max(b.duration_s for b in boats) + max_delay + step
+    times = np.arange(0.0, horizon + dt, dt)
+    order = sorted(range(n), key=lambda k: -boats[k].duration_s)
+    placed: list[np.ndarray] = [timed_positions(boats[order[0]], times, 0.0)]
+    worst = math.inf
+    for k in order[1:]:
+        best = (-math.inf, 0.0)
+        for d in np.arange(0.0, max_delay + 1e-9, step):
+            xy = timed_positions(boats[k], times, float(d))
+            gap = min(float(np.min(np.hypot(*(xy - other).T))) for other in placed)
+            if gap > best[0] + 1e-9:
+                best = (gap, float(d))
+            if gap >= separation:
+                best = (gap, float(d))
+                break
+        delays[k] = best[1]
+        worst = min(worst, best[0])
+        placed.append(timed_positions(boats[k], times, best[1]))
+    makespan = max(b.duration_s + d for b, d in zip(boats, delays, strict=True))
+    return delays, worst, makespan

@@ -125,6 +125,18 @@ class SimulatorConfig:
             "centre of mass)"
         },
     )
+    boats: list[str] = field(
+        default_factory=list,
+        metadata={
+            "doc": "a fleet in one world: one hull per namespace (e.g. [boat1, boat2]), each "
+            "with its own /NS/ topics (commands in, sensors and truth out) and one /clock; "
+            "[] = one hull on the node's own (relative) topics"
+        },
+    )
+    boat_homes: list[float] = field(
+        default_factory=list,
+        metadata={"doc": "with boats: start positions [x1, y1, x2, y2, ...] in map, m"},
+    )
     x: float = field(default=0.0, metadata={"doc": "start x in map, m (mission home wins)"})
     y: float = field(default=0.0, metadata={"doc": "start y in map, m (mission home wins)"})
     yaw: float = field(default=0.0, metadata={"doc": "start yaw in map, rad from +x CCW"})
@@ -206,6 +218,12 @@ class SimulatorConfig:
             raise ValueError("max_command_lead must be >= 0 and lead_wait_timeout > 0")
         if not self.lead_startup_factor > 0.0:
             raise ValueError(f"lead_startup_factor must be > 0, got {self.lead_startup_factor}")
+        if self.boats and len(self.boat_homes) != 2 * len(self.boats):
+            raise ValueError("boat_homes must hold an (x, y) pair for each of the boats")
+        if len(set(self.boats)) != len(self.boats) or not all(
+            b.replace("_", "a").isalnum() and not b[0].isdigit() for b in self.boats
+        ):
+            raise ValueError(f"boats must be distinct namespace names, got {self.boats}")
         if self.batch_time < self.dt:
             raise ValueError(f"batch_time {self.batch_time} s must be >= dt {self.dt} s")
 
@@ -231,8 +249,199 @@ def _set_stamp(stamp: Time, time_ns: int) -> None:
     stamp.sec, stamp.nanosec = divmod(time_ns, 1_000_000_000)
 
 
+class _Hull:
+    """One hull of the world: its physics and sensors (usv_sim.simulation), its command gate
+    and its topics under ``prefix`` ('' = the node's own relative names, '/boat2/' = a boat of
+    a fleet). The node steps every hull by the same sim time."""
+
+    def __init__(self, node: Node, prefix: str, sim: Simulation, gate: CommandGate, home) -> None:
+        self.node, self.prefix, self.sim, self.gate, self.home = node, prefix, sim, gate, home
+        cfg = node.cfg
+        self.name = prefix.strip("/") or node.get_name()
+        self._imu_pub = node.create_publisher(Imu, self.topic(topics.IMU), SENSOR)
+        self._gps_pub = node.create_publisher(NavSatFix, self.topic(topics.GPS_FIX), SENSOR)
+        self._truth_pub = node.create_publisher(Odometry, self.topic(topics.GROUND_TRUTH), COMMAND)
+        self._battery_pub = node.create_publisher(BatteryState, self.topic(topics.BATTERY), COMMAND)
+        self._battery_msg = self._battery_template()
+        node.create_service(Trigger, self.topic(topics.BATTERY_RECHARGE_SERVICE), self._on_recharge)
+        node.create_subscription(
+            ThrusterCommand, self.topic(topics.THRUSTER_COMMAND), self._on_command, COMMAND
+        )
+        self.newest_estimate: float | None = None
+        if cfg.lead_estimate_topic and cfg.max_command_lead > 0.0:
+            node.create_subscription(
+                Odometry, self.topic(cfg.lead_estimate_topic), self._on_estimate, SENSOR
+            )
+        self._imu_msg = Imu()
+        self._imu_msg.header.frame_id = frames.IMU_LINK
+        self._imu_covariances = None
+        self._gps_msg = NavSatFix()
+        self._gps_msg.header.frame_id = frames.GPS_LINK
+        self._gps_msg.status.service = NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
+        self._truth_msg = Odometry()
+        self._truth_msg.header.frame_id = frames.MAP
+        self._truth_msg.child_frame_id = frames.BASE_LINK
+        self._rejections: dict[str, tuple[float, int]] = {}
+        self.timed_out = True
+        self.last_command_wall = -math.inf
+        self.last_estimate_wall = -math.inf
+
+    def topic(self, name: str) -> str:
+        return name if name.startswith("/") else self.prefix + name
+
+    def said(self, text: str) -> str:
+        """A log line about this hull (named in a fleet)."""
+        return f"{self.name}: {text}" if self.prefix else text
+
+    # -- commands ------------------------------------------------------------------------------
+    def _on_command(self, msg: ThrusterCommand) -> None:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        rejection = self.gate.offer(msg.force, stamp, self.sim.time)
+        if rejection is not None:
+            self._log_rejection(rejection.kind, rejection.reason)
+        else:
+            self.last_command_wall = time.monotonic()
+            if self.node.cfg.max_command_lead > 0.0:
+                # In lockstep the world moves on when the loop has answered, not at the next
+                # pacing tick: no polling for the command, and the tick may be coarse.
+                self.node._tick()
+
+    def _on_estimate(self, msg: Odometry) -> None:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if math.isfinite(stamp) and stamp <= self.sim.time + 1.0:  # ignore other clocks
+            self.newest_estimate = max(stamp, self.newest_estimate or 0.0)
+            self.last_estimate_wall = time.monotonic()
+
+    def _log_rejection(self, kind: str, reason: str) -> None:
+        """Warn once per kind per REJECTION_LOG_PERIOD wall seconds, counting the suppressed."""
+        now = time.monotonic()
+        last, suppressed = self._rejections.get(kind, (-math.inf, 0))
+        if now - last >= REJECTION_LOG_PERIOD:
+            more = f" ({suppressed} more since the last warning)" if suppressed else ""
+            self.node.get_logger().warning(
+                self.said(f"rejected thruster command ({kind}): {reason}{more}")
+            )
+            self._rejections[kind] = (now, 0)
+        else:
+            self._rejections[kind] = (last, suppressed + 1)
+
+    def _on_recharge(self, _request, response):
+        """Refill the pack if the hull is at home (within recharge_radius)."""
+        st, battery = self.sim.hull.state, self.sim.battery
+        radius = self.node.cfg.recharge_radius
+        away = math.hypot(st.x - self.home[0], st.y - self.home[1])
+        if battery is None:
+            response.success, response.message = False, "no battery simulated (battery_wh <= 0)"
+        elif away > radius:
+            response.success = False
+            response.message = f"refused: {away:.1f} m from home (recharge within {radius} m)"
+        else:
+            before = battery.soc
+            battery.recharge()
+            response.success = True
+            response.message = f"recharged from {before:.3f} to 1.000 at sim {self.sim.time:.1f} s"
+            self._publish_battery(self.sim.time_ns, battery.reading)
+        self.node.get_logger().info(self.said(f"battery/recharge: {response.message}"))
+        return response
+
+    # -- stepping ------------------------------------------------------------------------------
+    def advance(self, steps: int) -> list[StepOutput]:
+        """``steps`` physics steps with the gate's command; publishes the sensors and truth
+        due and returns the outputs (the node publishes /clock from the first hull's)."""
+        sim = self.sim
+        command = self.gate.command(sim.time)
+        timed_out = self.gate.timed_out(sim.time)
+        if timed_out != self.timed_out:
+            self.timed_out = timed_out
+            if timed_out:
+                timeout = self.node.cfg.command_timeout
+                self.node.get_logger().warning(
+                    self.said(
+                        f"no valid thruster command for {timeout} s: thrust zero from sim "
+                        f"time {sim.time:.3f} s"
+                    )
+                )
+            else:
+                self.node.get_logger().info(self.said("thruster commands received"))
+        return sim.advance(command, steps)
+
+    def publish(self, out: StepOutput) -> None:
+        if out.imu is not None:
+            self._publish_imu(out.time_ns, out.imu)
+        if out.gps is not None:
+            self._publish_gps(out.time_ns, out.gps)
+        if out.ground_truth:
+            self._publish_truth(out)
+        if out.battery is not None:
+            self._publish_battery(out.time_ns, out.battery)
+
+    # -- output --------------------------------------------------------------------------------
+    def _battery_template(self) -> BatteryState:
+        m = BatteryState()
+        m.header.frame_id = frames.BASE_LINK
+        spec = self.sim.battery.spec if self.sim.battery else BatterySpec()
+        m.design_capacity = m.capacity = float(spec.capacity_ah)
+        m.temperature = math.nan
+        m.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
+        m.power_supply_health = BatteryState.POWER_SUPPLY_HEALTH_GOOD
+        m.present = self.sim.battery is not None
+        m.location = "hull"
+        return m
+
+    def _publish_battery(self, time_ns: int, r: BatteryReading) -> None:
+        m = self._battery_msg
+        _set_stamp(m.header.stamp, time_ns)
+        m.voltage, m.current = float(r.voltage), -float(r.current)  # ROS: negative = discharging
+        m.charge, m.percentage = float(r.charge_ah), float(r.soc)
+        m.power_supply_status = (
+            BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+            if r.current > 0.0
+            else BatteryState.POWER_SUPPLY_STATUS_NOT_CHARGING
+        )
+        self._battery_pub.publish(m)
+
+    def _publish_imu(self, time_ns: int, s: ImuSample) -> None:
+        m = self._imu_msg
+        _set_stamp(m.header.stamp, time_ns)
+        q = m.orientation
+        q.x, q.y, q.z, q.w = s.orientation
+        w, a = m.angular_velocity, m.linear_acceleration
+        w.x, w.y, w.z = s.angular_velocity
+        a.x, a.y, a.z = s.linear_acceleration
+        if s.orientation_covariance is not self._imu_covariances:  # constant per model: set once
+            self._imu_covariances = s.orientation_covariance
+            m.orientation_covariance = s.orientation_covariance
+            m.angular_velocity_covariance = s.angular_velocity_covariance
+            m.linear_acceleration_covariance = s.linear_acceleration_covariance
+        self._imu_pub.publish(m)
+
+    def _publish_gps(self, time_ns: int, s: GpsSample) -> None:
+        if not s.has_fix and not self.node.cfg.publish_no_fix:
+            return
+        m = self._gps_msg
+        _set_stamp(m.header.stamp, time_ns)
+        m.status.status = int(s.status)
+        m.latitude, m.longitude, m.altitude = s.latitude, s.longitude, s.altitude
+        m.position_covariance = s.covariance
+        m.position_covariance_type = s.covariance_type
+        self._gps_pub.publish(m)
+
+    def _publish_truth(self, out: StepOutput) -> None:
+        m, st = self._truth_msg, out.state
+        _set_stamp(m.header.stamp, out.time_ns)
+        p = m.pose.pose
+        p.position.x, p.position.y = st.x, st.y
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
+            frames.yaw_to_quaternion(st.yaw)
+        )
+        t = m.twist.twist
+        t.linear.x, t.linear.y, t.angular.z = st.u, st.v, st.r
+        self._truth_pub.publish(m)
+
+
 class SimulatorNode(Node):
-    """Thin shell around usv_sim.simulation.Simulation."""
+    """Thin shell around usv_sim.simulation.Simulation: one hull, or one per boat of a fleet
+    (``boats``) in one world on one clock."""
 
     def __init__(self, **node_options) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) when composed in one process
@@ -246,60 +455,22 @@ class SimulatorNode(Node):
         except ValueError as exc:
             raise ConfigError(f"simulator: {exc}") from None
         x, y = map(float, header.home) if header is not None else (cfg.x, cfg.y)
-        # Independent streams, so switching a sensor off leaves the disturbance sequence alone.
-        seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(cfg.seed).spawn(3)]
+        starts = [(x, y, "")]
+        if cfg.boats:  # a fleet: hull k at its own home, topics under /boatK/
+            h = cfg.boat_homes
+            starts = [(h[2 * k], h[2 * k + 1], f"/{b}/") for k, b in enumerate(cfg.boats)]
         try:
             plant = draw_plant(cfg.plant_seed) if cfg.plant_seed >= 0 else NOMINAL_PLANT
-            hull = HullSimulator(DEFAULT_VEHICLE, env, cfg.dt, seeds[0], x, y, cfg.yaw, plant)
-            self.sim = Simulation(
-                hull,
-                ImuModel(imu_cfg, seeds[1]) if cfg.enable_imu else None,
-                GpsModel(gps_cfg, frame, seeds[2]) if cfg.enable_gps else None,
-                cfg.clock_hz,
-                cfg.ground_truth_hz,
-                Battery(BatterySpec(cfg.battery_wh), DEFAULT_VEHICLE, cfg.battery_initial_soc)
-                if cfg.battery_wh > 0.0
-                else None,
-                cfg.battery_hz,
-            )
-            self.gate = CommandGate(
-                CommandLimits(
-                    DEFAULT_VEHICLE.thruster_count,
-                    cfg.max_command_force,
-                    cfg.max_command_age,
-                    cfg.command_timeout,
+            self.hulls = [
+                _Hull(
+                    self, prefix, *self._world_hull(k, hx, hy, plant, env, imu_cfg, gps_cfg, frame)
                 )
-            )
+                for k, (hx, hy, prefix) in enumerate(starts)
+            ]
         except ValueError as exc:
             raise ConfigError(f"simulator: invalid parameters: {exc}") from None
-
-        self._imu_pub = self.create_publisher(Imu, topics.IMU, SENSOR)
-        self._gps_pub = self.create_publisher(NavSatFix, topics.GPS_FIX, SENSOR)
-        self._truth_pub = self.create_publisher(Odometry, topics.GROUND_TRUTH, COMMAND)
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
-        self._home = (x, y)
-        self._battery_pub = self.create_publisher(BatteryState, topics.BATTERY, COMMAND)
-        self._battery_msg = self._battery_template()
-        self.create_service(Trigger, topics.BATTERY_RECHARGE_SERVICE, self._on_recharge)
-        self.create_subscription(
-            ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND
-        )
-        self._newest_estimate: float | None = None
-        if cfg.lead_estimate_topic and cfg.max_command_lead > 0.0:
-            self.create_subscription(Odometry, cfg.lead_estimate_topic, self._on_estimate, SENSOR)
-        self._publish_no_fix = cfg.publish_no_fix
-        self._imu_msg = Imu()
-        self._imu_msg.header.frame_id = frames.IMU_LINK
-        self._imu_covariances = None
-        self._gps_msg = NavSatFix()
-        self._gps_msg.header.frame_id = frames.GPS_LINK
-        self._gps_msg.status.service = NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
-        self._truth_msg = Odometry()
-        self._truth_msg.header.frame_id = frames.MAP
-        self._truth_msg.child_frame_id = frames.BASE_LINK
         self._clock_msg = ClockMsg()
-        self._rejections: dict[str, tuple[float, int]] = {}
-        self._timed_out = True
         self._holding = cfg.wait_for_command_publisher
         # With use_sim_time set on the simulator, its own time source subscribes /clock too.
         self._own_clock_subscriptions = int(bool(self.get_parameter("use_sim_time").value))
@@ -307,8 +478,6 @@ class SimulatorNode(Node):
         self._anchor: tuple[float, float] | None = None  # (wall s, sim s) of the pacing origin
         self._status = (time.monotonic(), 0.0)
         self._last_hold_clock = 0.0
-        self._last_command_wall = -math.inf
-        self._last_estimate_wall = -math.inf
         self._waits = 0  # ticks spent waiting for the control loop (max_command_lead)
         self._running_since: tuple[float, float] | None = None  # (wall s, sim s), start-up pace
         self._publish_clock(0)
@@ -318,8 +487,13 @@ class SimulatorNode(Node):
         period = 1e-4 if self._fast else max(MIN_TICK, cfg.batch_time / cfg.real_time_factor)
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         rtf = "as fast as possible" if self._fast else f"{cfg.real_time_factor:g}"
+        where = (
+            ", ".join(f"{h.name} ({h.home[0]:.2f}, {h.home[1]:.2f}) m" for h in self.hulls)
+            if cfg.boats
+            else f"({x:.2f}, {y:.2f}) m"
+        )
         self.get_logger().info(
-            f"hull at ({x:.2f}, {y:.2f}) m yaw {cfg.yaw:.3f} rad, dt {cfg.dt} s RK4, real-time "
+            f"hull at {where} yaw {cfg.yaw:.3f} rad, dt {cfg.dt} s RK4, real-time "
             f"factor {rtf}; imu {'on' if cfg.enable_imu else 'off'}, gps "
             f"{gps_cfg.mode if cfg.enable_gps else 'off'}; wind {env.wind_speed:g} m/s; "
             f"current ({env.current_velocity[0]:g}, {env.current_velocity[1]:g}) m/s"
@@ -338,62 +512,50 @@ class SimulatorNode(Node):
                 f"{env.wave_moment_amplitude:g} N m at {list(env.wave_frequencies)} Hz"
             )
 
-    # -- commands ------------------------------------------------------------------------------
-    def _on_command(self, msg: ThrusterCommand) -> None:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        rejection = self.gate.offer(msg.force, stamp, self.sim.time)
-        if rejection is not None:
-            self._log_rejection(rejection.kind, rejection.reason)
-        else:
-            self._last_command_wall = time.monotonic()
-            if self.cfg.max_command_lead > 0.0:
-                # In lockstep the world moves on when the loop has answered, not at the next
-                # pacing tick: no polling for the command, and the tick may be coarse.
-                self._tick()
-
-    def _on_estimate(self, msg: Odometry) -> None:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        if math.isfinite(stamp) and stamp <= self.sim.time + 1.0:  # ignore other clocks
-            self._newest_estimate = max(stamp, self._newest_estimate or 0.0)
-            self._last_estimate_wall = time.monotonic()
-
-    def _log_rejection(self, kind: str, reason: str) -> None:
-        """Warn once per kind per REJECTION_LOG_PERIOD wall seconds, counting the suppressed."""
-        now = time.monotonic()
-        last, suppressed = self._rejections.get(kind, (-math.inf, 0))
-        if now - last >= REJECTION_LOG_PERIOD:
-            more = f" ({suppressed} more since the last warning)" if suppressed else ""
-            self.get_logger().warning(f"rejected thruster command ({kind}): {reason}{more}")
-            self._rejections[kind] = (now, 0)
-        else:
-            self._rejections[kind] = (last, suppressed + 1)
-
-    def _on_recharge(self, _request, response):
-        """Refill the pack if the hull is at home (within recharge_radius)."""
-        st, battery = self.sim.hull.state, self.sim.battery
-        away = math.hypot(st.x - self._home[0], st.y - self._home[1])
-        if battery is None:
-            response.success, response.message = False, "no battery simulated (battery_wh <= 0)"
-        elif away > self.cfg.recharge_radius:
-            response.success = False
-            response.message = (
-                f"refused: {away:.1f} m from home (recharge within {self.cfg.recharge_radius} m)"
+    def _world_hull(self, k, x, y, plant, env, imu_cfg, gps_cfg, frame):
+        """Hull k's Simulation, command gate and home. Hull 0 keeps the single hull's seeds;
+        each other hull has independent streams of its own."""
+        cfg = self.cfg
+        entropy = cfg.seed if k == 0 else [cfg.seed, k]
+        # Independent streams, so switching a sensor off leaves the disturbance sequence alone.
+        seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(entropy).spawn(3)]
+        hull = HullSimulator(DEFAULT_VEHICLE, env, cfg.dt, seeds[0], x, y, cfg.yaw, plant)
+        sim = Simulation(
+            hull,
+            ImuModel(imu_cfg, seeds[1]) if cfg.enable_imu else None,
+            GpsModel(gps_cfg, frame, seeds[2]) if cfg.enable_gps else None,
+            cfg.clock_hz,
+            cfg.ground_truth_hz,
+            Battery(BatterySpec(cfg.battery_wh), DEFAULT_VEHICLE, cfg.battery_initial_soc)
+            if cfg.battery_wh > 0.0
+            else None,
+            cfg.battery_hz,
+        )
+        gate = CommandGate(
+            CommandLimits(
+                DEFAULT_VEHICLE.thruster_count,
+                cfg.max_command_force,
+                cfg.max_command_age,
+                cfg.command_timeout,
             )
-        else:
-            before = battery.soc
-            battery.recharge()
-            response.success = True
-            response.message = f"recharged from {before:.3f} to 1.000 at sim {self.sim.time:.1f} s"
-            self._publish_battery(self.sim.time_ns, battery.reading)
-        self.get_logger().info(f"battery/recharge: {response.message}")
-        return response
+        )
+        return sim, gate, (x, y)
+
+    @property
+    def sim(self) -> Simulation:
+        """The first (or only) hull's simulation: its time is the world's."""
+        return self.hulls[0].sim
+
+    @property
+    def gate(self) -> CommandGate:
+        return self.hulls[0].gate
 
     # -- pacing --------------------------------------------------------------------------------
     def _tick(self) -> None:
         now = time.monotonic()
         if self._holding:
             if not (
-                self.count_publishers(topics.THRUSTER_COMMAND)
+                all(self.count_publishers(h.topic(topics.THRUSTER_COMMAND)) for h in self.hulls)
                 and self.count_subscribers(topics.CLOCK) > self._own_clock_subscriptions
             ):
                 if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
@@ -421,29 +583,26 @@ class SimulatorNode(Node):
         steps = self._limit_lead(steps, now)
         if steps <= 0:
             return
-        command = self.gate.command(sim.time)
-        timed_out = self.gate.timed_out(sim.time)
-        if timed_out != self._timed_out:
-            self._timed_out = timed_out
-            if timed_out:
-                self.get_logger().warning(
-                    f"no valid thruster command for {self.cfg.command_timeout} s: thrust zero "
-                    f"from sim time {sim.time:.3f} s"
-                )
-            else:
-                self.get_logger().info("thruster commands received")
-        for out in sim.advance(command, steps):
-            self._publish(out)
+        outputs = [h.advance(steps) for h in self.hulls]
+        # Clock first: a node then never holds data stamped later than its own time.
+        for first in outputs[0]:
+            if first.clock:
+                self._publish_clock(first.time_ns)
+            self.hulls[0].publish(first)
+        for hull, outs in zip(self.hulls[1:], outputs[1:], strict=True):
+            for out in outs:
+                hull.publish(out)
         self._report(now)
 
     def _limit_lead(self, steps: int, now: float) -> int:
         """Steps allowed by max_command_lead: never more than the lead past the newest command
-        (and the newest estimate, with lead_estimate_topic) that still arrives."""
+        (and the newest estimate, with lead_estimate_topic) that still arrives, of every hull."""
         lead, wait = self.cfg.max_command_lead, self.cfg.lead_wait_timeout
         if lead <= 0.0:
             return steps
         dt = self.sim.hull.dt
-        if self.cfg.lead_estimate_topic and self._newest_estimate is None:
+        estimates = [h.newest_estimate for h in self.hulls]
+        if self.cfg.lead_estimate_topic and all(e is None for e in estimates):
             if self._running_since is None:
                 self._running_since = (now, self.sim.time)
             wall0, sim0 = self._running_since
@@ -451,9 +610,10 @@ class SimulatorNode(Node):
             steps = min(steps, max(int(math.floor((limit - self.sim.time) / dt + 1e-9)), 0))
         bounds = [
             stamp
+            for h in self.hulls
             for stamp, seen in (
-                (self.gate.newest_stamp, self._last_command_wall),
-                (self._newest_estimate, self._last_estimate_wall),
+                (h.gate.newest_stamp, h.last_command_wall),
+                (h.newest_estimate, h.last_estimate_wall),
             )
             if stamp is not None and now - seen <= wait
         ]
@@ -479,85 +639,9 @@ class SimulatorNode(Node):
             self._status = (now, self.sim.time)
             self._waits = 0
 
-    # -- output --------------------------------------------------------------------------------
-    def _publish(self, out: StepOutput) -> None:
-        # Clock first: a node then never holds data stamped later than its own time.
-        if out.clock:
-            self._publish_clock(out.time_ns)
-        if out.imu is not None:
-            self._publish_imu(out.time_ns, out.imu)
-        if out.gps is not None:
-            self._publish_gps(out.time_ns, out.gps)
-        if out.ground_truth:
-            self._publish_truth(out)
-        if out.battery is not None:
-            self._publish_battery(out.time_ns, out.battery)
-
-    def _battery_template(self) -> BatteryState:
-        m = BatteryState()
-        m.header.frame_id = frames.BASE_LINK
-        spec = self.sim.battery.spec if self.sim.battery else BatterySpec()
-        m.design_capacity = m.capacity = float(spec.capacity_ah)
-        m.temperature = math.nan
-        m.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
-        m.power_supply_health = BatteryState.POWER_SUPPLY_HEALTH_GOOD
-        m.present = self.sim.battery is not None
-        m.location = "hull"
-        return m
-
-    def _publish_battery(self, time_ns: int, r: BatteryReading) -> None:
-        m = self._battery_msg
-        _set_stamp(m.header.stamp, time_ns)
-        m.voltage, m.current = float(r.voltage), -float(r.current)  # ROS: negative = discharging
-        m.charge, m.percentage = float(r.charge_ah), float(r.soc)
-        m.power_supply_status = (
-            BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
-            if r.current > 0.0
-            else BatteryState.POWER_SUPPLY_STATUS_NOT_CHARGING
-        )
-        self._battery_pub.publish(m)
-
     def _publish_clock(self, time_ns: int) -> None:
         _set_stamp(self._clock_msg.clock, time_ns)
         self._clock_pub.publish(self._clock_msg)
-
-    def _publish_imu(self, time_ns: int, s: ImuSample) -> None:
-        m = self._imu_msg
-        _set_stamp(m.header.stamp, time_ns)
-        q = m.orientation
-        q.x, q.y, q.z, q.w = s.orientation
-        w, a = m.angular_velocity, m.linear_acceleration
-        w.x, w.y, w.z = s.angular_velocity
-        a.x, a.y, a.z = s.linear_acceleration
-        if s.orientation_covariance is not self._imu_covariances:  # constant per model: set once
-            self._imu_covariances = s.orientation_covariance
-            m.orientation_covariance = s.orientation_covariance
-            m.angular_velocity_covariance = s.angular_velocity_covariance
-            m.linear_acceleration_covariance = s.linear_acceleration_covariance
-        self._imu_pub.publish(m)
-
-    def _publish_gps(self, time_ns: int, s: GpsSample) -> None:
-        if not s.has_fix and not self._publish_no_fix:
-            return
-        m = self._gps_msg
-        _set_stamp(m.header.stamp, time_ns)
-        m.status.status = int(s.status)
-        m.latitude, m.longitude, m.altitude = s.latitude, s.longitude, s.altitude
-        m.position_covariance = s.covariance
-        m.position_covariance_type = s.covariance_type
-        self._gps_pub.publish(m)
-
-    def _publish_truth(self, out: StepOutput) -> None:
-        m, st = self._truth_msg, out.state
-        _set_stamp(m.header.stamp, out.time_ns)
-        p = m.pose.pose
-        p.position.x, p.position.y = st.x, st.y
-        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
-            frames.yaw_to_quaternion(st.yaw)
-        )
-        t = m.twist.twist
-        t.linear.x, t.linear.y, t.angular.z = st.u, st.v, st.r
-        self._truth_pub.publish(m)
 
 
 main = main_for(SimulatorNode)

@@ -1,0 +1,215 @@
+"""ROS 2 node ``fleet_coordinator``: plans the mission once and gives each boat its share.
+
+Parameters (``CoordinatorConfig``): ``mission_file``, ``boats`` (namespaces, e.g. [boat1,
+boat2]), ``boat_homes`` ([x1, y1, x2, y2, ...] m in map; [] = the mission's home and points
+5 m apart: ``usv_planner.fleet.home_points``), ``lane_spacing``, ``safety_distance``.
+
+At start it plans the mission (``usv_planner.api``), shares its lanes among the boats for the
+least makespan (``usv_planner.fleet.share_plan``) and publishes boat k's part on
+``/<boat>/coverage/plan`` (usv_msgs/CoveragePlan) and ``/<boat>/coverage/path``
+(nav_msgs/Path), latched, so each boat's follower (``/<boat>/path_follower``) follows its own
+share from its own home back to it. The same node serves a fleet of boats on separate machines
+(one DDS domain): it is the only node that knows every boat.
+
+Separation (hull centres >= 3 m): the share keeps each boat in its own run of lanes; the
+schedule (``usv_planner.fleet.start_delays``) holds a boat's plan back (sim s) where its
+planned track would pass another's too closely; at run time (``rule_hz``) the rule of
+``usv_bringup.right_of_way`` reads every boat's ``odometry/filtered`` and pauses the boat that
+gives way (``/<boat>/follower/command`` pause), resuming it once the pair is clear or after
+``max_wait`` s (a boat that has stopped on another's path must not freeze it for ever).
+"""
+
+from __future__ import annotations
+
+# First, before rclpy: from here a Ctrl-C during start-up is a clean stop (usv_common.ros).
+import usv_common.ros  # noqa: F401
+
+# isort: split
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+
+from usv_bringup.right_of_way import BoatState, give_way
+from usv_common import frames, topics
+from usv_common.frames import quaternion_to_yaw
+from usv_common.ros import qos
+from usv_common.ros.node import main_for
+from usv_common.ros.params import ConfigError, declare_config
+from usv_msgs.msg import CoveragePlan, FollowerStatus
+from usv_msgs.srv import FollowerCommand
+from usv_planner import fleet
+from usv_planner.api import PlanningError, plan_mission_file
+from usv_planner.mission import DEFAULT_SAFETY_DISTANCE, MissionError
+from usv_planner.planner_node import plan_to_msg
+
+
+@dataclass(frozen=True)
+class CoordinatorConfig:
+    mission_file: str = field(default="", metadata={"doc": "mission GeoJSON (required)"})
+    boats: list[str] = field(
+        default_factory=lambda: ["boat1"], metadata={"doc": "the boats' namespaces, 1-4"}
+    )
+    boat_homes: list[float] = field(
+        default_factory=list,
+        metadata={"doc": "[x1, y1, ...] m in map; [] = mission home, then 5 m apart"},
+    )
+    lane_spacing: float = field(
+        default=0.0, metadata={"doc": "lane spacing w, m; <= 0: the mission file's"}
+    )
+    safety_distance: float = field(
+        default=DEFAULT_SAFETY_DISTANCE,
+        metadata={"doc": "m the boats' centres keep from land, islands and dead zones"},
+    )
+
+    schedule: bool = field(
+        default=True, metadata={"doc": "hold plans back where planned tracks would meet"}
+    )
+    rule_hz: float = field(
+        default=5.0, metadata={"doc": "run-time give-way rule rate (sim), Hz; 0 = off"}
+    )
+    max_wait: float = field(
+        default=60.0, metadata={"doc": "longest a boat gives way before it goes on, s"}
+    )
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rule_hz) and self.rule_hz >= 0.0 and self.max_wait > 0.0):
+            raise ValueError("rule_hz must be >= 0 and max_wait > 0")
+        if not 1 <= len(self.boats) <= fleet.MAX_BOATS:
+            raise ValueError(f"boats must name 1-{fleet.MAX_BOATS} namespaces, got {self.boats}")
+        if self.boat_homes and len(self.boat_homes) != 2 * len(self.boats):
+            raise ValueError("boat_homes must hold an (x, y) pair for each of the boats")
+        if not (math.isfinite(self.safety_distance) and self.safety_distance >= 0.0):
+            raise ValueError(f"safety_distance must be >= 0 m, got {self.safety_distance}")
+
+
+class FleetCoordinatorNode(Node):
+    def __init__(self, **node_options) -> None:
+        super().__init__("fleet_coordinator", **node_options)
+        self.cfg = cfg = declare_config(self, CoordinatorConfig)
+        if not cfg.mission_file:
+            raise ConfigError("fleet_coordinator: parameter 'mission_file' is required")
+        try:
+            plan = plan_mission_file(
+                cfg.mission_file,
+                cfg.lane_spacing if cfg.lane_spacing > 0 else None,
+                None,
+                cfg.safety_distance,
+            )
+            listed = np.asarray(cfg.boat_homes, float).reshape(-1, 2)
+            homes = fleet.home_points(plan, len(cfg.boats), listed)
+            self.share = fleet.share_plan(plan, homes)
+        except (MissionError, PlanningError, ValueError) as exc:
+            raise ConfigError(f"fleet_coordinator: {exc}") from None
+        self.plan = plan
+        self._plan_pubs = {
+            b: self.create_publisher(CoveragePlan, f"/{b}/{topics.COVERAGE_PLAN}", qos.LATCHED)
+            for b in cfg.boats
+        }
+        self._path_pubs = {
+            b: self.create_publisher(Path, f"/{b}/{topics.COVERAGE_PATH}", qos.LATCHED)
+            for b in cfg.boats
+        }
+        delays, gap, makespan = (
+            fleet.start_delays(self.share) if cfg.schedule else ([0.0] * len(cfg.boats), 0, 0)
+        )
+        self.pending = {}  # boat -> (sim s to publish at, share)
+        for name, boat, delay in zip(cfg.boats, self.share.boats, delays, strict=True):
+            if boat.lanes[1] <= boat.lanes[0]:  # more boats than the makespan can use
+                self.get_logger().info(f"{name}: nothing to sweep (stays at home)")
+            elif delay <= 0.0:
+                self.publish_share(name, boat)
+            else:
+                self.pending[name] = (delay, boat)
+                self.get_logger().info(f"{name}: starts {delay:.0f} s late (schedule)")
+        self.get_logger().info(
+            f"planned '{plan.mission.name}' once: {plan.stats['lanes']} lanes shared among "
+            f"{len(cfg.boats)} boats, makespan {self.share.makespan_s:.0f} s (one boat "
+            f"{plan.stats.get('duration_s', math.nan):.0f} s)"
+            + (f"; scheduled {makespan:.0f} s, tracks >= {gap:.1f} m apart" if delays else "")
+        )
+        self.active = {
+            n: b.lanes[1] > b.lanes[0] for n, b in zip(cfg.boats, self.share.boats, strict=True)
+        }
+        self.odometry: dict[str, BoatState] = {}
+        self.status: dict[str, FollowerStatus] = {}
+        self.waiting: dict[str, float] = {}  # boat -> sim s it started giving way
+        self.decided: dict = {}  # pair -> the boat giving way (right_of_way.give_way)
+        self._command_clients = {}
+        for b in cfg.boats:
+            self.create_subscription(
+                Odometry, f"/{b}/{topics.ODOMETRY}", lambda m, b=b: self._on_odom(b, m), qos.SENSOR
+            )
+            self.create_subscription(
+                FollowerStatus,
+                f"/{b}/{topics.FOLLOWER_STATUS}",
+                lambda m, b=b: self.status.__setitem__(b, m),
+                qos.SENSOR,
+            )
+            self._command_clients[b] = self.create_client(
+                FollowerCommand, f"/{b}/{topics.FOLLOWER_COMMAND_SERVICE}"
+            )
+        if self.pending or cfg.rule_hz > 0.0:
+            self.create_timer(1.0 / (cfg.rule_hz or 2.0), self._on_timer)
+
+    def publish_share(self, name: str, boat: fleet.BoatShare) -> None:
+        header = CoveragePlan().header
+        header.frame_id = frames.MAP
+        header.stamp = self.get_clock().now().to_msg()
+        msg = plan_to_msg(fleet.boat_plan(self.plan, boat), header)
+        msg.home.x, msg.home.y = float(boat.home[0]), float(boat.home[1])
+        self._plan_pubs[name].publish(msg)
+        self._path_pubs[name].publish(msg.path)
+        self.get_logger().info(
+            f"{name}: lanes {boat.lanes[0]}-{boat.lanes[1] - 1}, cells {list(boat.cells)}, "
+            f"{boat.length_m:.0f} m, {boat.duration_s:.0f} s, home ({boat.home[0]:.1f}, "
+            f"{boat.home[1]:.1f})"
+        )
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_odom(self, boat: str, msg: Odometry) -> None:
+        q, v = msg.pose.pose.orientation, msg.twist.twist.linear
+        yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        c, s = math.cos(yaw), math.sin(yaw)  # twist is in base_link
+        p = msg.pose.pose.position
+        status = self.status.get(boat)
+        active = self.active[boat] and boat not in self.pending and not (status and status.done)
+        self.odometry[boat] = BoatState(p.x, p.y, yaw, c * v.x - s * v.y, s * v.x + c * v.y, active)
+
+    def _on_timer(self) -> None:
+        now = self._now()
+        for name, (delay, boat) in list(self.pending.items()):
+            if now >= delay:
+                del self.pending[name]
+                self.publish_share(name, boat)
+        if self.cfg.rule_hz <= 0.0 or len(self.odometry) < 2:
+            return
+        states = {b: self.odometry[b] for b in self.cfg.boats if b in self.odometry}
+        waits, self.decided = give_way(states, self.decided)
+        for b, why in waits.items():
+            since = self.waiting.get(b)
+            if since is None:
+                self.waiting[b] = now
+                self._command(b, FollowerCommand.Request.PAUSE, why)
+            elif now - since > self.cfg.max_wait:
+                self.get_logger().warning(f"{b}: waited {now - since:.0f} s; goes on ({why})")
+                self.waiting[b] = math.inf  # never again paused for this conflict's pair
+                self._command(b, FollowerCommand.Request.RESUME, "waited max_wait")
+        for b in [b for b in self.waiting if b not in waits]:
+            del self.waiting[b]
+            self._command(b, FollowerCommand.Request.RESUME, "clear")
+
+    def _command(self, boat: str, command: str, why: str) -> None:
+        client = self._command_clients[boat]
+        if not client.service_is_ready():
+            self.get_logger().warning(f"{boat}: follower command service not ready ({command})")
+            return
+        self.get_logger().info(f"{boat}: {command} ({why})")
+        client.call_async(FollowerCommand.Request(command=command))
+
+
+main = main_for(FleetCoordinatorNode)

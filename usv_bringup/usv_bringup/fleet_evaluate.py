@@ -1,0 +1,192 @@
+"""Evaluation of a fleet's recorded run: per boat and for the whole fleet, from ground truth.
+
+``evaluate_fleet(bag, out, mission, boats, homes)`` reads each boat's topics (``/boatK/...``,
+``evaluate.read_run``) and returns the fleet's figures under the single boat's keys
+(``rmse_m``, ``max_cte_m``, ``swept_fraction``, ``distance_m``, ...) plus ``boats`` (per boat
+``completed``, ``returned_home``, ``rmse_m``, ``distance_m``, ``cells``, ``finish_time_s``) and
+``fleet`` (``makespan_s``, ``swept_fraction``, ``min_separation_m``, ``separation_violations``,
+``reassigned_cells``). ``min_separation`` compares the hulls' true positions at the same
+instants (one world, one clock: the simulator stamps every hull on one grid).
+``plan_vs_track.png``: every boat's plan and track in its own colour over the lake.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+
+from usv_bringup.evaluate import TRACK_MIN_DT, _draw_lake, read_run, thin_by_time, track_distance
+
+SEPARATION_M = 3.0  # boats' hull centres never closer than this
+HOME_TOLERANCE_M = 0.5
+
+
+def min_separation(tracks: dict[str, np.ndarray], stamp_ms: int = 1) -> tuple[float, float, str]:
+    """Least distance between two boats at one instant: (m, sim s, 'boatA-boatB').
+
+    ``tracks``: boat -> (n, 3) [t, x, y]; instants are matched on stamps rounded to
+    ``stamp_ms``. inf with fewer than two boats or no common instant."""
+    best = (math.inf, math.nan, "")
+    for (a, ta), (b, tb) in itertools.combinations(tracks.items(), 2):
+        if not len(ta) or not len(tb):
+            continue
+        ka = np.round(ta[:, 0] * 1000.0 / stamp_ms).astype(np.int64)
+        kb = np.round(tb[:, 0] * 1000.0 / stamp_ms).astype(np.int64)
+        _, ia, ib = np.intersect1d(ka, kb, assume_unique=False, return_indices=True)
+        if not len(ia):
+            continue
+        d = np.hypot(*(ta[ia, 1:3] - tb[ib, 1:3]).T)
+        i = int(np.argmin(d))
+        if d[i] < best[0]:
+            best = (float(d[i]), float(ta[ia[i], 0]), f"{a}-{b}")
+    return best
+
+
+def separation_violations(tracks: dict[str, np.ndarray], limit: float = SEPARATION_M) -> int:
+    """Instants (of any pair) at which two hulls were closer than ``limit``."""
+    count = 0
+    for ta, tb in itertools.combinations(tracks.values(), 2):
+        if not len(ta) or not len(tb):
+            continue
+        _, ia, ib = np.intersect1d(
+            np.round(ta[:, 0] * 1000).astype(np.int64),
+            np.round(tb[:, 0] * 1000).astype(np.int64),
+            return_indices=True,
+        )
+        count += int(np.sum(np.hypot(*(ta[ia, 1:3] - tb[ib, 1:3]).T) < limit))
+    return count
+
+
+def fleet_swept_fraction(mission, tracks: list[np.ndarray]) -> float:
+    """Share of the reachable cleanable area that the union of the boats' tracks sweeps."""
+    import shapely
+    from shapely.geometry import LineString, Point
+
+    from usv_planner.api import SWEPT_QUAD_SEGS, overlap_area, reachable_area
+
+    w = mission.lane_spacing
+    region = reachable_area(mission, w)
+    if region.is_empty or region.area <= 0.0:
+        return 1.0
+    parts = []
+    for xy in tracks:
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        if len(xy) == 1:
+            parts.append(Point(xy[0]).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS))
+        elif len(xy) > 1:
+            parts.append(LineString(xy).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS))
+    if not parts:
+        return 0.0
+    return float(min(1.0, overlap_area(shapely.union_all(parts), region) / region.area))
+
+
+def _boat_figures(run, home, cells: int) -> tuple[dict, np.ndarray, np.ndarray]:
+    from usv_control.path import polyline_cross_track
+    from usv_msgs.msg import FollowerStatus
+
+    samples = sorted(run.track["ground_truth"])
+    arr = np.asarray(samples, float).reshape(-1, 3)
+    t, xy = arr[:, 0], arr[:, 1:3]
+    done_t = next((s[0] for s in run.status if s[2]), None)
+    following = [s[0] for s in run.status if s[1] == FollowerStatus.STATE_FOLLOWING]
+    cte = np.empty(0)
+    if run.plan_xy is not None and len(t) and following:
+        t1 = done_t if done_t is not None else t[-1]
+        sel = np.flatnonzero((t >= min(following)) & (t <= t1))
+        sel = sel[thin_by_time(t[sel], TRACK_MIN_DT)] if len(sel) else sel
+        if len(sel):
+            cte = polyline_cross_track(run.plan_xy, xy[sel])
+    final = xy[-1] if len(xy) else np.array([math.nan, math.nan])
+    home_dist = float(np.hypot(*(final - np.asarray(home, float))))
+    figures = {
+        "completed": done_t is not None if cells else True,
+        "returned_home": bool(home_dist <= HOME_TOLERANCE_M),
+        "rmse_m": float(np.sqrt(np.mean(cte**2))) if len(cte) else None,
+        "max_cte_m": float(np.max(cte)) if len(cte) else None,
+        "distance_m": track_distance(xy) if len(xy) > 1 else 0.0,
+        "cells": cells,
+        "finish_time_s": float(done_t) if done_t is not None else None,
+        "home_m": [round(float(v), 3) for v in home],
+        "final_position_m": [round(float(v), 3) for v in final],
+        "track_samples": int(len(t)),
+    }
+    return figures, arr, cte
+
+
+def evaluate_fleet(
+    bag: Path,
+    out: Path,
+    mission_file: str,
+    boats: list[str],
+    homes: np.ndarray,
+    cells: list[int],
+    reassigned_cells: int = 0,
+    plots: bool = True,
+) -> dict:
+    """The fleet's summary figures (module doc); writes plan_vs_track.png into ``out``."""
+    from usv_planner.mission import load_mission
+
+    mission = load_mission(mission_file)
+    per_boat, tracks, plans, all_cte = [], {}, {}, []
+    for b, home, n_cells in zip(boats, homes, cells, strict=True):
+        run = read_run([bag], namespace=f"/{b}")
+        figures, arr, cte = _boat_figures(run, home, n_cells)
+        per_boat.append({"boat": b, **figures})
+        tracks[b], plans[b] = arr, run.plan_xy
+        all_cte.append(cte)
+    cte = np.concatenate(all_cte) if all_cte else np.empty(0)
+    sep, sep_t, pair = min_separation(tracks)
+    finish = [p["finish_time_s"] for p in per_boat if p["cells"]]
+    swept = fleet_swept_fraction(mission, [a[:, 1:3] for a in tracks.values()])
+    summary = {
+        "rmse_m": float(np.sqrt(np.mean(cte**2))) if len(cte) else None,
+        "max_cte_m": float(np.max(cte)) if len(cte) else None,
+        "cross_track_rmse_m": float(np.sqrt(np.mean(cte**2))) if len(cte) else None,
+        "swept_fraction": swept,
+        "distance_m": float(sum(p["distance_m"] for p in per_boat)),
+        "mission_file": mission_file,
+        "boats": per_boat,
+        "fleet": {
+            "boats": len(boats),
+            "makespan_s": max(finish) if finish and None not in finish else None,
+            "swept_fraction": swept,
+            "min_separation_m": sep if math.isfinite(sep) else None,
+            "min_separation_at_s": sep_t if math.isfinite(sep) else None,
+            "min_separation_pair": pair or None,
+            "separation_violations": separation_violations(tracks),
+            "reassigned_cells": int(reassigned_cells),
+        },
+    }
+    if plots:
+        summary["plots"] = [_plot(out, mission, tracks, plans)]
+    return summary
+
+
+def _plot(out: Path, mission, tracks: dict[str, np.ndarray], plans: dict) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 6))
+    extra = _draw_lake(ax, mission)
+    for k, (b, arr) in enumerate(tracks.items()):
+        colour = f"C{k}"
+        plan = plans.get(b)
+        if plan is not None:
+            ax.plot(plan[:, 0], plan[:, 1], "--", color=colour, lw=0.7, alpha=0.6)
+        if len(arr):
+            ax.plot(arr[:, 1], arr[:, 2], "-", color=colour, lw=1.2, label=f"{b} track")
+            ax.plot(arr[0, 1], arr[0, 2], "o", color=colour)
+    ax.set(xlabel="x east (m)", ylabel="y north (m)", title="fleet: plans (dashed) and tracks")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + extra, loc="best", fontsize=8)
+    ax.grid(True, lw=0.3)
+    fig.savefig(out / "plan_vs_track.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return "plan_vs_track.png"

@@ -1,0 +1,355 @@
+"""``scripts/mission.sh --boats N`` (N = 2..4): a fleet cleaning one lake in one world.
+
+The mission is planned once and its lanes shared for the least makespan
+(``usv_planner.fleet``; the ``fleet_coordinator`` node gives each boat its share at run time).
+One ``stack_host`` process runs every boat's stack under ``/boatK`` and the one simulator
+holding every hull (``usv_bringup.fleet_stack``); each boat's bridge talks to its own Teensy
+stand-in. The run ends when every boat with work has reported the end of its path and held it
+(or on a failure, a limit or Ctrl-C); the recorded mcap is evaluated per boat and for the fleet
+(``usv_bringup.fleet_evaluate``) into ``RUN/summary.json`` and ``RUN/plan_vs_track.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import signal
+import time
+
+import numpy as np
+import yaml
+
+from usv_bringup import fleet_stack
+from usv_bringup.launcher import NodeProcess, ros_arguments
+from usv_bringup.mission_runner import (
+    FAILSAFE_GRACE_S,
+    HOLD_CONFIRM_S,
+    MissionResult,
+    MissionRun,
+    _plan,
+    cpu_figures,
+)
+from usv_bringup.stack import StackOptions
+from usv_common import topics
+
+
+class FleetMonitor:
+    """An rclpy node in the runner following every boat's ``follower/status`` (and, once a
+    boat is done, its ground truth for the final pose)."""
+
+    def __init__(self, boats: list[str]) -> None:
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.task import Future
+
+        from usv_common.ros.node import make_executor
+        from usv_msgs.msg import FollowerStatus
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(
+            context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
+        )
+        self.node = rclpy.create_node("fleet_monitor", context=self.context)
+        self._qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._odometry = Odometry
+        self.status: dict[str, FollowerStatus | None] = dict.fromkeys(boats)
+        self.pose: dict[str, tuple[float, float] | None] = dict.fromkeys(boats)
+        self._watched: set[str] = set()
+        self.sim_time = 0.0
+        for b in boats:
+            self.node.create_subscription(
+                FollowerStatus,
+                f"/{b}/{topics.FOLLOWER_STATUS}",
+                lambda m, b=b: self._on_status(b, m),
+                self._qos,
+            )
+        self._never = Future()
+        self.executor = make_executor(self.context)
+        self.executor.add_node(self.node)
+
+    def _on_status(self, boat: str, msg) -> None:
+        self.status[boat] = msg
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+
+    def watch_pose(self, boat: str) -> None:
+        if boat not in self._watched:
+            self._watched.add(boat)
+
+            def on_truth(msg, b=boat):
+                self.pose[b] = (msg.pose.pose.position.x, msg.pose.pose.position.y)
+
+            self.node.create_subscription(
+                self._odometry, f"/{boat}/{topics.GROUND_TRUTH}", on_truth, self._qos
+            )
+
+    def spin_for(self, seconds: float) -> None:
+        self.executor.spin_until_future_complete(self._never, timeout_sec=seconds)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)
+
+
+class FleetRun(MissionRun):
+    """Start, watch and stop a fleet's mission (processes: stand-ins, then the stack)."""
+
+    def __init__(self, args, homes: np.ndarray, active: list[bool]) -> None:
+        super().__init__(args)
+        self.homes = homes
+        self.boats = fleet_stack.boat_names(len(homes))
+        self.active = dict(zip(self.boats, active, strict=True))
+        self.finish: dict[str, float | None] = dict.fromkeys(self.boats)
+
+    def options(self) -> StackOptions:
+        wind = self.args.wind or (StackOptions.wind_speed, StackOptions.wind_from_deg)
+        return StackOptions(
+            mission_file=str(pathlib.Path(self.args.mission).resolve()),
+            gains=self.args.gains,
+            real_time_factor=self.args.rtf,
+            wind_speed=wind[0],
+            wind_from_deg=wind[1],
+            seed=self.args.seed,
+            plant_seed=self.args.plant_seed,
+            gusts=self.args.gusts,
+            params_files=os.pathsep.join(
+                str(pathlib.Path(f).resolve()) for f in self.args.params_file
+            ),
+            bag_output=str(self.out / "bag"),
+        )
+
+    def start(self) -> None:
+        self._runner_cpu_start = self._own_cpu()
+        logs = self.out / "logs"
+        logs.mkdir(parents=True, exist_ok=True)
+        for program in fleet_stack.fleet_programs(self.boats, self.out):
+            self.processes.append(
+                NodeProcess(
+                    program.package,
+                    program.executable,
+                    args=program.args,
+                    name=program.name,
+                    log_dir=logs,
+                    ros_args=False,
+                )
+            )
+        deadline = time.monotonic() + 10.0
+        devices = [fleet_stack.boat_device(self.out, b) for b in self.boats]
+        while not all(map(os.path.exists, devices)) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        missing = [d for d in devices if not os.path.exists(d)]
+        if missing:
+            raise RuntimeError(f"a Teensy stand-in did not create {', '.join(missing)}")
+        specs = fleet_stack.fleet_nodes(self.options(), [tuple(h) for h in self.homes], self.out)
+        nodes = []
+        for s in specs:
+            label = fleet_stack.label(s)
+            args = ros_arguments(s.params, s.params_files, s.remaps, s.name, logs, label)
+            nodes.append({"package": s.package, "executable": s.executable, "ros_args": args})
+        spec_path = logs / "stack.yaml"
+        spec_path.write_text(yaml.safe_dump({"nodes": nodes}, sort_keys=False))
+        self.processes.append(
+            NodeProcess(
+                "usv_bringup",
+                "stack_host",
+                args=[str(spec_path)],
+                name="stack",
+                log_dir=logs,
+                ros_args=False,
+            )
+        )
+        self.log(
+            f"started {len(self.processes)} processes for {len(self.boats)} boats: "
+            + ", ".join(p.name for p in self.processes)
+        )
+
+    def watch_fleet(self, monitor: FleetMonitor, sim_limit: float) -> MissionResult:
+        """Until every boat with work has held the end of its path (or a failure / limit)."""
+        result = MissionResult()
+        start = time.monotonic()
+        last_print = 0.0
+        done_since: dict[str, float | None] = dict.fromkeys(self.boats)
+        last_sim, last_advance = monitor.sim_time, start
+        while True:
+            monitor.spin_for(0.25)
+            now = time.monotonic()
+            wall = now - start
+            if monitor.sim_time > last_sim:
+                last_sim, last_advance = monitor.sim_time, now
+            finished = []
+            for b in self.boats:
+                st = monitor.status[b]
+                if not self.active[b]:
+                    finished.append(b)
+                    continue
+                if st is None or not st.done:
+                    done_since[b] = None
+                    continue
+                if done_since[b] is None:
+                    done_since[b] = monitor.sim_time
+                    self.finish[b] = self.finish[b] or monitor.sim_time
+                monitor.watch_pose(b)
+                held = monitor.sim_time - done_since[b]
+                if held >= HOLD_CONFIRM_S and (
+                    monitor.pose[b] is not None or held >= 5 * HOLD_CONFIRM_S
+                ):
+                    finished.append(b)
+            if not self.args.quiet and wall - last_print >= 2.0:
+                last_print = wall
+                parts = [
+                    f"{b} {100.0 * st.progress:5.1f} % cte {st.cross_track_error:+.3f}"
+                    for b in self.boats
+                    if (st := monitor.status[b]) is not None and self.active[b]
+                ]
+                rtf = monitor.sim_time / wall if wall > 0 else 0.0
+                self.log(f"sim {monitor.sim_time:6.1f} s | rtf {rtf:4.1f} | " + " | ".join(parts))
+            if len(finished) == len(self.boats):
+                result.completed = True
+                result.reason = "every boat reached the end of its path"
+                break
+            dead = self.dead()
+            if dead:
+                result.dead_processes = dead
+                result.reason = f"process(es) exited early: {', '.join(dead)}"
+                self.log(f"{result.reason}; the others keep running {FAILSAFE_GRACE_S:g} s")
+                monitor.spin_for(FAILSAFE_GRACE_S)
+                break
+            if self.stopping:
+                result.reason = "interrupted"
+                break
+            if monitor.sim_time > sim_limit:
+                result.reason = f"sim-time limit {sim_limit:.0f} s reached (wall {wall:.0f} s)"
+                break
+            if now - last_advance > self.args.stall_timeout:
+                result.reason = (
+                    f"sim time stopped advancing at {monitor.sim_time:.1f} s for more than "
+                    f"{self.args.stall_timeout:g} s (wall)"
+                )
+                break
+            if self.args.timeout and wall > self.args.timeout:
+                result.reason = f"wall-clock limit --timeout {self.args.timeout:g} s reached"
+                break
+        result.sim_time_s = monitor.sim_time
+        result.wall_time_s = time.monotonic() - start
+        return result
+
+
+def _share(args, out: pathlib.Path):
+    """Plan in-process too (the coordinator plans the same file the same way) for the
+    share's figures: homes, lanes and cells per boat, the planned makespan."""
+    from usv_planner import fleet
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(args.mission)
+    homes = fleet.home_points(plan, args.boats)
+    share = fleet.share_plan(plan, homes)
+    doc = {
+        "boats": [
+            {
+                "boat": f"boat{b.index + 1}",
+                "home_m": [round(float(v), 3) for v in b.home],
+                "lanes": list(b.lanes),
+                "cells": list(b.cells),
+                "planned_duration_s": round(b.duration_s, 1),
+                "planned_length_m": round(b.length_m, 1),
+            }
+            for b in share.boats
+        ],
+        "planned_makespan_s": round(share.makespan_s, 1),
+        "one_boat_duration_s": plan.stats.get("duration_s"),
+        "exact": share.exact,
+    }
+    (out / "plan" / "fleet_share.json").write_text(json.dumps(doc, indent=2) + "\n")
+    return plan, share, homes
+
+
+def run_fleet(args) -> int:
+    """The fleet's mission (``args`` of ``mission_runner.parse_args``, ``args.boats`` >= 2)."""
+    out: pathlib.Path = args.out
+    planned = _plan(args, out)
+    if planned is None:
+        return 2
+    stats, _, name = planned
+    try:
+        plan, share, homes = _share(args, out)
+    except ValueError as exc:
+        print(f"mission: --boats {args.boats}: {exc}", flush=True)
+        return 2
+    active = [b.lanes[1] > b.lanes[0] for b in share.boats]
+    run = FleetRun(args, homes, active)
+    run.log(
+        f"{name}: {stats['lanes']} lanes shared among {args.boats} boats, planned makespan "
+        f"{share.makespan_s:.0f} s (one boat {stats.get('duration_s', math.nan):.0f} s); "
+        f"rtf {args.rtf:g}"
+    )
+
+    def interrupt(signum, frame):
+        run.stopping = True
+
+    previous = signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
+    monitor = None
+    longest = max(b.length_m for b in share.boats)
+    try:
+        run.start()
+        monitor = FleetMonitor(run.boats)
+        result = run.watch_fleet(monitor, longest / 0.25 + 300.0)
+    except (RuntimeError, ValueError) as exc:
+        result = MissionResult(reason=str(exc))
+    finally:
+        if monitor is not None:
+            monitor.close()
+        codes = run.stop()
+        signal.signal(signal.SIGINT, previous)
+    cpu = run.cpu_seconds()
+    left = [p.name for p in run.processes if p.alive()]
+    unclean = {k: c for k, c in codes.items() if c != 0}
+    run.log(f"stopped: {result.reason}" + (f"; non-zero exits {unclean}" if unclean else ""))
+    summary: dict = {}
+    try:
+        from usv_bringup.fleet_evaluate import evaluate_fleet
+
+        summary.update(
+            evaluate_fleet(
+                out / "bag",
+                out,
+                str(pathlib.Path(args.mission).resolve()),
+                run.boats,
+                homes,
+                [len(b.cells) for b in share.boats],
+            )
+        )
+    except Exception as exc:  # an unreadable log must not hide the run's own result
+        summary["evaluation_error"] = f"{type(exc).__name__}: {exc}"
+    boats = summary.get("boats", [])
+    returned = bool(boats) and all(b["returned_home"] for b in boats)
+    completed = result.completed and returned and not left and all(b["completed"] for b in boats)
+    summary.update(
+        completed=completed,
+        returned_home=returned,
+        end_of_path=result.completed,
+        reason=result.reason,
+        sim_time_s=round(result.sim_time_s, 3),
+        wall_time_s=round(result.wall_time_s, 3),
+        rtf=round(result.sim_time_s / result.wall_time_s, 2) if result.wall_time_s > 0 else 0.0,
+        home_m=[round(float(v), 3) for v in homes[0]],
+        exit_codes=codes,
+        processes_left=left,
+        planned=stats,
+        planned_makespan_s=round(share.makespan_s, 1),
+        gains=args.gains,
+        wind=list(args.wind) if args.wind else None,
+        requested_rtf=args.rtf,
+        **cpu_figures(cpu, result.sim_time_s),
+    )
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    keys = ["completed", "returned_home", "rmse_m", "swept_fraction", "sim_time_s", "rtf"]
+    line = {k: summary.get(k) for k in keys}
+    line["fleet"] = summary.get("fleet")
+    print(json.dumps(line))
+    run.log(f"run folder: {out}")
+    return 0 if completed else 1

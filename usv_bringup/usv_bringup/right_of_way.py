@@ -1,0 +1,118 @@
+"""The fleet's run-time rule: who gives way when two boats would come too close (pure).
+
+The share and the schedule (``usv_planner.fleet``) keep the planned tracks apart; this rule
+resolves what they could not (tracking error, a boat that paused or failed). For every pair
+whose closest approach within ``horizon`` s, at their present velocities, is under
+``separation + margin`` (or that is already that close), one boat gives way: it pauses
+(station keeping) until the pair is clear again. As on the water (COLREG rule 15), the boat
+that has the other on its starboard side gives way; when each has the other on its starboard
+side, or neither has, the higher-numbered boat does. A boat that is not moving never gives
+way (it cannot clear the other's path by waiting), so the moving one waits for it.
+
+Frames: map (ENU), m, m/s, yaw rad CCW from +x; starboard = the right side of the heading.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from dataclasses import dataclass
+
+SEPARATION_M = 3.0
+MARGIN_M = 1.5
+HORIZON_S = 8.0
+STILL_M_S = 0.05  # slower than this: not moving
+
+
+@dataclass(frozen=True)
+class BoatState:
+    x: float
+    y: float
+    yaw: float
+    vx: float  # map frame
+    vy: float
+    active: bool = True  # False: done, failed or idle (never gives way, keeps its place)
+
+
+def closest_approach(a: BoatState, b: BoatState, horizon: float) -> tuple[float, float]:
+    """(least distance m, when s in [0, horizon]) at constant velocities."""
+    px, py = b.x - a.x, b.y - a.y
+    vx, vy = b.vx - a.vx, b.vy - a.vy
+    vv = vx * vx + vy * vy
+    t = 0.0 if vv < 1e-12 else min(max(-(px * vx + py * vy) / vv, 0.0), horizon)
+    return math.hypot(px + vx * t, py + vy * t), t
+
+
+def on_starboard(a: BoatState, b: BoatState) -> bool:
+    """True if ``b`` lies on ``a``'s starboard (right) side, ahead of its beam or abeam."""
+    bearing = math.atan2(b.y - a.y, b.x - a.x) - a.yaw
+    bearing = math.atan2(math.sin(bearing), math.cos(bearing))  # relative, CCW +
+    return -math.radians(112.5) <= bearing < 0.0
+
+
+def moving(s: BoatState) -> bool:
+    return s.active and math.hypot(s.vx, s.vy) >= STILL_M_S
+
+
+def give_way(
+    states: dict[str, BoatState],
+    decided: dict[tuple, str] | None = None,
+    separation: float = SEPARATION_M,
+    margin: float = MARGIN_M,
+    horizon: float = HORIZON_S,
+) -> tuple[dict[str, str], dict[tuple, str]]:
+    """Boats that must wait now -> why, and the pairs' decisions (pair -> the boat giving way).
+
+    ``states`` in boat order (boat1 first); ``decided``: the decisions of the last call. A
+    decision stands until the pair is clear (farther than ``separation + 2 margin`` and no
+    closer than ``separation + margin`` ahead), so the waiting boat does not swap roles with
+    the other once it has slowed down. If the boat that gives way stands on the other's way
+    (closest approach under ``separation``), the other waits too, until the first goes on (the
+    node's ``max_wait`` releases the one that waited longest)."""
+    names = list(states)
+    decided = dict(decided or {})
+    waits: dict[str, str] = {}
+    for i, j in itertools.combinations(range(len(names)), 2):
+        a, b = names[i], names[j]
+        sa, sb = states[a], states[b]
+        gap, when = closest_approach(sa, sb, horizon)
+        now = math.hypot(sb.x - sa.x, sb.y - sa.y)
+        loser = decided.get((a, b))
+        if loser is not None:
+            if now >= separation + 2.0 * margin and gap >= separation + margin:
+                del decided[(a, b)]
+                decided.pop((a, b, "both"), None)
+                continue
+        else:
+            if min(gap, now) >= separation + margin or not (sa.active or sb.active):
+                continue
+            ma, mb = moving(sa), moving(sb)
+            if not (ma or mb):
+                continue
+            if ma and not mb:
+                loser = a
+            elif mb and not ma:
+                loser = b
+            else:
+                a_gives, b_gives = on_starboard(sa, sb), on_starboard(sb, sa)
+                loser = a if a_gives and not b_gives else b
+            decided[(a, b)] = loser
+        other = b if loser == a else a
+        if not states[loser].active:  # done or failed: it cannot give way; the other waits
+            loser, other = other, loser
+        waits.setdefault(
+            loser, f"gives way to {other}: closest {gap:.1f} m in {when:.1f} s (now {now:.1f} m)"
+        )
+        # The one giving way stands (or will be) on the other's way: both wait, until the
+        # node's max_wait lets the first waiter go on (a hysteresis of one margin).
+        blocked = (a, b, "both")
+        still = dataclasses.replace(states[loser], vx=0.0, vy=0.0)
+        block, _ = closest_approach(still, states[other], horizon)
+        if block < separation or (blocked in decided and block < separation + margin):
+            decided[blocked] = loser
+            if states[other].active:
+                waits.setdefault(other, f"{loser} is on its way ({block:.1f} m)")
+        else:
+            decided.pop(blocked, None)
+    return waits, decided
