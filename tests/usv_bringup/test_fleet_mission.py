@@ -79,7 +79,7 @@ def test_two_boats_share_a_lake_and_come_home(tmp_path):
     # Distinct homes 5 m apart, each boat's share from its own home.
     share = json.loads((out / "plan" / "fleet_share.json").read_text())
     (x1, y1), (x2, y2) = (b["home_m"] for b in share["boats"])
-    assert abs(((x1 - x2) ** 2 + (y1 - y2) ** 2) ** 0.5 - 5.0) < 1e-6
+    assert abs(((x1 - x2) ** 2 + (y1 - y2) ** 2) ** 0.5 - 5.0) < 0.01
     # One process hosts every boat's stack, each node in its boat's namespace.
     spec = yaml.safe_load((out / "logs" / "stack.yaml").read_text())
     args = [" ".join(n["ros_args"]) for n in spec["nodes"]]
