@@ -74,6 +74,9 @@ class StackOptions:
     seed: int = 0
     plant_seed: int = -1  # simulation: -1 = the model's hull, N = usv_sim.plant.draw_plant(N)
     gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)
+    # simulation: '' no obstacles (and no lidar: it costs CPU and sees only the mapped shore),
+    # 'random:K' or an obstacle GeoJSON (usv_sim.obstacles); the lidar's scan runs with them.
+    obstacles: str = ""
     identify: bool = False  # the identification manoeuvre instead of follower/allocator/planner
     params_files: str = ""  # os.pathsep-separated files layered on follower and allocator
     teensy_device: str = ""
@@ -84,6 +87,11 @@ class StackOptions:
     operator_host: str = "127.0.0.1"
     operator_port: int = 8080
     operator_save_dir: str = ""
+    # Energy (simulation): battery_wh > 0 sets the simulated pack's capacity (0: the simulator's
+    # own); plan_at_start False starts the planner without the mission (it waits for requests):
+    # the mission runner sends the sorties itself.
+    battery_wh: float = 0.0
+    plan_at_start: bool = True
     config: str = field(default_factory=lambda: str(config_dir()))
 
     def __post_init__(self) -> None:
@@ -101,6 +109,8 @@ class StackOptions:
             raise ValueError(f"wind speed must be in [0, 40) m/s, got {self.wind_speed}")
         if not math.isfinite(self.wind_from_deg):
             raise ValueError(f"wind direction must be finite (deg), got {self.wind_from_deg}")
+        if not (math.isfinite(self.battery_wh) and self.battery_wh >= 0.0):
+            raise ValueError(f"battery_wh must be a finite number >= 0 Wh, got {self.battery_wh}")
 
     @property
     def teensy_link(self) -> str:
@@ -185,8 +195,11 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
                     "plant_seed": int(options.plant_seed),
+                    "obstacles": options.obstacles,
+                    "lidar.enabled": bool(options.obstacles),
                     "environment.wind_speed": float(options.wind_speed),
                     "environment.wind_from_deg": float(options.wind_from_deg) % 360.0,
+                    **({"battery_wh": float(options.battery_wh)} if options.battery_wh > 0 else {}),
                 },
             )
         )
@@ -232,7 +245,7 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "coverage_planner",
             "coverage_planner",
             files("coverage_planner"),
-            {**clock, **mission},
+            {**clock, **(mission if options.plan_at_start else {})},
         ),
     ]
     if options.identify:  # open-loop manoeuvre: nothing else commands the thrusters
