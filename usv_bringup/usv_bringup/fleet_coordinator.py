@@ -34,7 +34,7 @@ from rclpy.node import Node
 
 from usv_bringup.right_of_way import BoatState, give_way
 from usv_common import frames, topics
-from usv_common.frames import quaternion_to_yaw
+from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros import qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
@@ -174,11 +174,11 @@ class FleetCoordinatorNode(Node):
     def _on_odom(self, boat: str, msg: Odometry) -> None:
         q, v = msg.pose.pose.orientation, msg.twist.twist.linear
         yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
-        c, s = math.cos(yaw), math.sin(yaw)  # twist is in base_link
+        vx, vy = body_to_map(yaw, v.x, v.y)  # the twist is in base_link
         p = msg.pose.pose.position
         status = self.status.get(boat)
         active = self.active[boat] and boat not in self.pending and not (status and status.done)
-        self.odometry[boat] = BoatState(p.x, p.y, yaw, c * v.x - s * v.y, s * v.x + c * v.y, active)
+        self.odometry[boat] = BoatState(p.x, p.y, yaw, vx, vy, active)
 
     def _on_timer(self) -> None:
         now = self._now()

@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Fleet bench: makespan, separation, swept area and real-time factor for N = 1, 2, 3 boats.
+
+    nice scripts/run.sh python scripts/bench_fleet.py [--lakes A.geojson ...] [--boats 1 2 3]
+                                                      [--plan-only] [--out DIR]
+
+Per lake and N, one JSON line: the share's planned figures (``usv_planner.fleet``: makespan
+of the share, with the schedule's start delays, its ratio to one boat, the planned tracks'
+least distance) and, unless ``--plan-only``, the full stack's run (``scripts/mission.sh
+--boats N``: makespan from the boats' end-of-path reports, least hull distance from ground
+truth, separation violations, swept fraction of the fleet's tracks, rtf, cpu_ms_per_sim_s).
+``ref_loop_s`` beside every line. Default lakes: the bundled lake (paper_lake) and
+config/missions/08_big_lake.geojson (a full-stack run of the big lake takes ~8 h of sim time
+for one boat: use ``--plan-only`` there on a shared machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DEFAULT_LAKES = [
+    ROOT / "config" / "missions" / "paper_lake.geojson",
+    ROOT / "config" / "missions" / "08_big_lake.geojson",
+]
+
+
+def ref_loop_s() -> float:
+    """Machine reference, s: the best of three timings of a 10-million-step Python loop."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return round(best, 3)
+
+
+def planned(lake: pathlib.Path, boats: list[int]) -> dict[int, dict]:
+    from usv_planner import fleet
+    from usv_planner.api import plan_mission_file
+
+    t0 = time.process_time()
+    plan = plan_mission_file(lake)
+    plan_cpu = time.process_time() - t0
+    out = {}
+    for n in boats:
+        t0 = time.process_time()
+        share = fleet.share_plan(plan, fleet.home_points(plan, n))
+        delays, gap, scheduled = fleet.start_delays(share)
+        out[n] = {
+            "planned_makespan_s": round(share.makespan_s, 1),
+            "scheduled_makespan_s": round(scheduled, 1),
+            "start_delays_s": delays,
+            "planned_min_separation_m": round(gap, 3) if gap != float("inf") else None,
+            "lanes": share.lanes,
+            "exact": share.exact,
+            "share_cpu_s": round(time.process_time() - t0, 3),
+            "plan_cpu_s": round(plan_cpu, 2),
+        }
+    return out
+
+
+def run_stack(lake: pathlib.Path, n: int, out: pathlib.Path, rtf: float | None) -> dict:
+    cmd = [str(ROOT / "scripts" / "mission.sh"), "--mission", str(lake), "--out", str(out)]
+    cmd += ["--boats", str(n), "--quiet"] + (["--rtf", str(rtf)] if rtf else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    try:
+        s = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return {"exit_code": proc.returncode, "error": proc.stdout[-500:] + proc.stderr[-500:]}
+    fleet = s.get("fleet") or {}
+    done = [b.get("finish_time_s") for b in s.get("boats", [])] if n > 1 else []
+    return {
+        "exit_code": proc.returncode,
+        "completed": s.get("completed"),
+        "makespan_s": fleet.get("makespan_s") if n > 1 else s.get("time_to_done_s"),
+        "finish_time_s": done,
+        "min_separation_m": fleet.get("min_separation_m"),
+        "separation_violations": fleet.get("separation_violations", 0 if n == 1 else None),
+        "swept_fraction": s.get("swept_fraction"),
+        "rmse_m": s.get("rmse_m"),
+        "sim_time_s": s.get("sim_time_s"),
+        "rtf": s.get("rtf"),
+        "cpu_ms_per_sim_s": s.get("cpu_ms_per_sim_s"),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--lakes", nargs="*", type=pathlib.Path, default=DEFAULT_LAKES)
+    parser.add_argument("--boats", nargs="*", type=int, default=[1, 2, 3])
+    parser.add_argument("--plan-only", action="store_true", help="the share's figures only")
+    parser.add_argument("--rtf", type=float, help="pacing factor (default: mission.sh's)")
+    parser.add_argument("--out", type=pathlib.Path, help="keep the runs here")
+    args = parser.parse_args()
+    ref = ref_loop_s()
+    out_root = args.out or pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-"))
+    for lake in args.lakes:
+        plans = planned(lake, args.boats)
+        one = plans[min(args.boats)]["planned_makespan_s"]
+        for n in args.boats:
+            line = {"lake": lake.stem, "boats": n, **plans[n]}
+            line["planned_ratio_to_one"] = round(plans[n]["scheduled_makespan_s"] / one, 3)
+            if not args.plan_only:
+                line["run"] = run_stack(lake, n, out_root / f"{lake.stem}_{n}", args.rtf)
+            line["ref_loop_s"] = ref
+            print(json.dumps(line), flush=True)
+    print(json.dumps({"runs": str(out_root), "ref_loop_s": ref_loop_s()}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("USV_ROOT", str(ROOT))
+    sys.exit(main())
