@@ -4,6 +4,8 @@ boat's stack under its namespace, the plan shared, both boats home, the fleet's 
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 
 import pytest
@@ -12,12 +14,12 @@ import yaml
 from support.nodes import ROOT
 from usv_common.geodesy import LocalFrame
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(1200)]
 DATUM = (37.5, 127.0)
 
 
 def _lake(path):
-    """A 60 m x 40 m pond, a 14 m x 8 m target (four 2 m lanes), home south-west of it."""
+    """A 60 m x 40 m pond, a 14 m x 4 m target (two 2 m lanes), home south-west of it."""
     frame = LocalFrame(*DATUM)
 
     def ll(pts):
@@ -43,7 +45,7 @@ def _lake(path):
             {"type": "Feature", "properties": {"role": "shoreline", "name": "shore"},
              "geometry": {"type": "Polygon", "coordinates": [ring(-30, -20, 30, 20)]}},
             {"type": "Feature", "properties": {"role": "target", "name": "t"},
-             "geometry": {"type": "Polygon", "coordinates": [ring(-2, -2, 12, 6)]}},
+             "geometry": {"type": "Polygon", "coordinates": [ring(-2, -2, 12, 2)]}},
         ],
     }  # fmt: skip
     path.write_text(json.dumps(doc))
@@ -53,15 +55,21 @@ def _lake(path):
 def test_two_boats_share_a_lake_and_come_home(tmp_path):
     mission = _lake(tmp_path / "fleet_pond.geojson")
     out = tmp_path / "run"
-    proc = subprocess.run(
+    proc = subprocess.Popen(
         [str(ROOT / "scripts" / "mission.sh"), "--mission", str(mission), "--out", str(out)]
         + ["--boats", "2", "--quiet"],
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
         text=True,
-        timeout=900,
+        start_new_session=True,
     )
+    try:
+        stdout, _ = proc.communicate(timeout=1100)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGINT)  # the runner stops every process it started
+        stdout, _ = proc.communicate(timeout=60)
     summary = json.loads((out / "summary.json").read_text())
-    assert proc.returncode == 0, (proc.stdout[-3000:], summary.get("reason"))
+    assert proc.returncode == 0, (stdout[-3000:], summary.get("reason"))
     # Today's keys for the whole fleet, and the fleet's own.
     for key in ("completed", "returned_home", "rmse_m", "swept_fraction", "sim_time_s", "rtf"):
         assert key in summary

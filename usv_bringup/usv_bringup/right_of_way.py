@@ -65,8 +65,8 @@ def give_way(
     """Boats that must wait now -> why, and the pairs' decisions (pair -> the boat giving way).
 
     ``states`` in boat order (boat1 first); ``decided``: the decisions of the last call. A
-    decision stands until the pair is clear (farther than ``separation + 2 margin`` and no
-    closer than ``separation + margin`` ahead), so the waiting boat does not swap roles with
+    decision stands until the pair is clear (now and ahead farther than ``separation + 2
+    margin``: a hysteresis of one margin), so the waiting boat does not swap roles with
     the other once it has slowed down. If the boat that gives way stands on the other's way
     (closest approach under ``separation``), the other waits too, until the first goes on (the
     node's ``max_wait`` releases the one that waited longest)."""
@@ -80,7 +80,7 @@ def give_way(
         now = math.hypot(sb.x - sa.x, sb.y - sa.y)
         loser = decided.get((a, b))
         if loser is not None:
-            if now >= separation + 2.0 * margin and gap >= separation + margin:
+            if min(now, gap) >= separation + 2.0 * margin:
                 del decided[(a, b)]
                 decided.pop((a, b, "both"), None)
                 continue
