@@ -25,23 +25,13 @@ import sys
 import tempfile
 import time
 
+from benchref import ref_loop_s  # scripts/ is sys.path[0]
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DEFAULT_LAKES = [
     ROOT / "config" / "missions" / "paper_lake.geojson",
     ROOT / "config" / "missions" / "08_big_lake.geojson",
 ]
-
-
-def ref_loop_s() -> float:
-    """Machine reference, s: the best of three timings of a 10-million-step Python loop."""
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(10_000_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return round(best, 3)
 
 
 def planned(lake: pathlib.Path, boats: list[int]) -> dict[int, dict]:
