@@ -19,7 +19,7 @@ DATUM = (37.5, 127.0)
 
 
 def _lake(path):
-    """A 60 m x 40 m pond, a 14 m x 4 m target (two 2 m lanes), home south-west of it."""
+    """A 60 m x 40 m pond, a 14 m x 8 m target (four 2 m lanes), home south-west of it."""
     frame = LocalFrame(*DATUM)
 
     def ll(pts):
@@ -45,7 +45,7 @@ def _lake(path):
             {"type": "Feature", "properties": {"role": "shoreline", "name": "shore"},
              "geometry": {"type": "Polygon", "coordinates": [ring(-30, -20, 30, 20)]}},
             {"type": "Feature", "properties": {"role": "target", "name": "t"},
-             "geometry": {"type": "Polygon", "coordinates": [ring(-2, -2, 12, 2)]}},
+             "geometry": {"type": "Polygon", "coordinates": [ring(-2, -2, 12, 6)]}},
         ],
     }  # fmt: skip
     path.write_text(json.dumps(doc))

@@ -27,7 +27,7 @@ def test_crossing_the_boat_with_the_other_on_starboard_gives_way():
     b = north(3.0, -3.0)
     assert on_starboard(a, b) and not on_starboard(b, a)
     waits, decided = give_way({"boat1": a, "boat2": b})
-    assert set(waits) == {"boat1"} and decided == {("boat1", "boat2"): "boat1"}
+    assert set(waits) == {"boat1"} and decided[("boat1", "boat2")] == "boat1"
     # Apart and diverging: nobody waits.
     assert give_way({"boat1": east(0.0, 0.0), "boat2": east(0.0, 20.0)})[0] == {}
 

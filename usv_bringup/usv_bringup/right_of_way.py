@@ -57,11 +57,11 @@ def moving(s: BoatState) -> bool:
 
 def give_way(
     states: dict[str, BoatState],
-    decided: dict[tuple, str] | None = None,
+    decided: dict | None = None,
     separation: float = SEPARATION_M,
     margin: float = MARGIN_M,
     horizon: float = HORIZON_S,
-) -> tuple[dict[str, str], dict[tuple, str]]:
+) -> tuple[dict[str, str], dict]:
     """Boats that must wait now -> why, and the pairs' decisions (pair -> the boat giving way).
 
     ``states`` in boat order (boat1 first); ``decided``: the decisions of the last call. A
@@ -80,9 +80,18 @@ def give_way(
         now = math.hypot(sb.x - sa.x, sb.y - sa.y)
         loser = decided.get((a, b))
         if loser is not None:
-            if min(now, gap) >= separation + 2.0 * margin:
-                del decided[(a, b)]
-                decided.pop((a, b, "both"), None)
+            # Cleared on the velocities the boats had when the decision was taken: the one
+            # giving way has slowed down since, which alone must not clear the pair.
+            va = decided.get((a, b, "v"), {}).get(a, (sa.vx, sa.vy))
+            vb = decided.get((a, b, "v"), {}).get(b, (sb.vx, sb.vy))
+            ga, _ = closest_approach(
+                dataclasses.replace(sa, vx=va[0], vy=va[1]),
+                dataclasses.replace(sb, vx=vb[0], vy=vb[1]),
+                horizon,
+            )
+            if min(now, ga) >= separation + 2.0 * margin:
+                for key in ((a, b), (a, b, "both"), (a, b, "v")):
+                    decided.pop(key, None)
                 continue
         else:
             if min(gap, now) >= separation + margin or not (sa.active or sb.active):
@@ -98,6 +107,7 @@ def give_way(
                 a_gives, b_gives = on_starboard(sa, sb), on_starboard(sb, sa)
                 loser = a if a_gives and not b_gives else b
             decided[(a, b)] = loser
+            decided[(a, b, "v")] = {a: (sa.vx, sa.vy), b: (sb.vx, sb.vy)}
         other = b if loser == a else a
         if not states[loser].active:  # done or failed: it cannot give way; the other waits
             loser, other = other, loser
