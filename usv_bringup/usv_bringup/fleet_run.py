@@ -24,7 +24,6 @@ import yaml
 from usv_bringup import fleet_stack
 from usv_bringup.launcher import NodeProcess, ros_arguments
 from usv_bringup.mission_runner import (
-    FAILSAFE_GRACE_S,
     HOLD_CONFIRM_S,
     MissionResult,
     MissionRun,
@@ -211,27 +210,9 @@ class FleetRun(MissionRun):
                 result.completed = True
                 result.reason = "every boat reached the end of its path"
                 break
-            dead = self.dead()
-            if dead:
-                result.dead_processes = dead
-                result.reason = f"process(es) exited early: {', '.join(dead)}"
-                self.log(f"{result.reason}; the others keep running {FAILSAFE_GRACE_S:g} s")
-                monitor.spin_for(FAILSAFE_GRACE_S)
-                break
-            if self.stopping:
-                result.reason = "interrupted"
-                break
-            if monitor.sim_time > sim_limit:
-                result.reason = f"sim-time limit {sim_limit:.0f} s reached (wall {wall:.0f} s)"
-                break
-            if now - last_advance > self.args.stall_timeout:
-                result.reason = (
-                    f"sim time stopped advancing at {monitor.sim_time:.1f} s for more than "
-                    f"{self.args.stall_timeout:g} s (wall)"
-                )
-                break
-            if self.args.timeout and wall > self.args.timeout:
-                result.reason = f"wall-clock limit --timeout {self.args.timeout:g} s reached"
+            reason, dead = self._stop_reason(monitor, wall, now - last_advance, sim_limit)
+            if reason:
+                result.reason, result.dead_processes = reason, dead
                 break
         result.sim_time_s = monitor.sim_time
         result.wall_time_s = time.monotonic() - start

@@ -128,17 +128,21 @@ def home_points(plan: Plan, count: int, listed=(), spacing: float = HOME_SPACING
     """Homes of ``count`` boats (count, 2) m: the ``listed`` ones first (boat 1 = the mission's
     home unless listed), then points on rings ``spacing`` apart around the first home, in water
     that keeps the safety distance, at least ``spacing`` from every other home and, of those,
-    farthest from the plan's path."""
+    most nearly across the direction to the lanes, then farthest from the plan's path."""
     if not 1 <= count <= MAX_BOATS:
         raise ValueError(f"boats must be 1..{MAX_BOATS}, got {count}")
     homes = [np.asarray(h, float) for h in listed][:count]
     if not homes:
         homes = [np.asarray(plan.mission.home, float)]
     water = plan.mission.free_water.buffer(-plan.mission.safety_distance)
-    # Out of the way: of the free spots on a ring, the one farthest from the plan's path
-    # (the others' transits from home run along it).
+    # Side by side, across the way to the work: of the free spots on a ring, the one most
+    # nearly perpendicular to the direction from the first home to the lanes (so no boat's
+    # way out or home passes another's home), then the one farthest from the plan's path.
     route = LineString(plan.path) if len(plan.path) > 1 else Point(plan.path[0])
     origin = homes[0]
+    work = plan.lane_region.centroid if not plan.lane_region.is_empty else Point(origin)
+    toward = np.asarray(work.coords[0]) - origin
+    toward = toward / max(float(np.hypot(*toward)), 1e-9)
     ring = 1
     while len(homes) < count and ring <= 40:
         spots = []
@@ -148,9 +152,10 @@ def home_points(plan: Plan, count: int, listed=(), spacing: float = HOME_SPACING
             if water.covers(Point(xy)) and all(
                 np.hypot(*(xy - h)) >= spacing - 1e-9 for h in homes
             ):
-                spots.append((-route.distance(Point(xy)), step, xy))
+                along = abs(float(np.dot(xy - origin, toward))) / (ring * spacing)
+                spots.append((round(along, 1), -route.distance(Point(xy)), step, xy))
         if spots:
-            homes.append(min(spots, key=lambda s: s[:2])[2])
+            homes.append(min(spots, key=lambda s: s[:3])[3])
         else:
             ring += 1
     if len(homes) < count:
