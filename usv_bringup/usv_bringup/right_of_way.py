@@ -20,8 +20,8 @@ import math
 from dataclasses import dataclass
 
 SEPARATION_M = 3.0
-MARGIN_M = 1.5
-HORIZON_S = 8.0
+MARGIN_M = 0.5  # run time: only a real threat (the schedule keeps 1.5 m more)
+HORIZON_S = 6.0
 STILL_M_S = 0.05  # slower than this: not moving
 
 
