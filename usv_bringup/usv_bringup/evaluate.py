@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from usv_common import topics
+from usv_common.frames import quaternion_to_yaw
 from usv_logging.mcap_reader import McapFile, McapFormatError, bag_files
 
 NS = 1e9
@@ -51,6 +52,7 @@ _WANTED = {
     topics.THRUSTER_COMMAND: "thrusters",
     topics.FOLLOWER_STATUS: "status",
     topics.BATTERY: "battery",
+    topics.OBSTACLES_TRUTH: "obstacles",
 }
 
 
@@ -73,6 +75,9 @@ class RunData:
     thrust_f: list[list[float]] = field(default_factory=list)
     status: list[tuple[float, int, bool, float]] = field(default_factory=list)
     battery: list[tuple[float, float, float, float]] = field(default_factory=list)  # t, V, A, SoC
+    truth_yaw: list[float] = field(default_factory=list)  # rad, per ground-truth sample
+    obstacles: list[tuple[float, np.ndarray]] = field(default_factory=list)  # t, (K, 3) x y r
+    status_messages: list[tuple[float, str]] = field(default_factory=list)  # when it changed
     counts: dict[str, int] = field(default_factory=dict)
     faults: list[str] = field(default_factory=list)
     undecodable: dict[str, str] = field(default_factory=dict)
@@ -146,6 +151,12 @@ def _collect(run: RunData, key: str, msg: Any, log_time: int) -> None:
     if key in ("ground_truth", "odometry"):
         p = msg.pose.pose.position
         run.track[key].append((_stamp(msg, log_time), p.x, p.y))
+        if key == "ground_truth":
+            q = msg.pose.pose.orientation
+            run.truth_yaw.append(quaternion_to_yaw(q.x, q.y, q.z, q.w))
+    elif key == "obstacles":
+        xyr = [(o.position.x, o.position.y, o.radius) for o in msg.obstacles]
+        run.obstacles.append((_stamp(msg, log_time), np.array(xyr, float).reshape(-1, 3)))
     elif key == "plan":
         xy = _path_xy(msg.path)
         if len(xy) >= 2:
@@ -171,6 +182,8 @@ def _collect(run: RunData, key: str, msg: Any, log_time: int) -> None:
         run.status.append(
             (_stamp(msg, log_time), int(msg.state), bool(msg.done), float(msg.cross_track_error))
         )
+        if not run.status_messages or run.status_messages[-1][1] != msg.message:
+            run.status_messages.append((_stamp(msg, log_time), str(msg.message)))
 
 
 # ---------------------------------------------------------------------- metrics (pure numpy)
@@ -357,6 +370,7 @@ def evaluate_run(
     ft = np.array(run.thrust_t, dtype=float)
     summary.update(thruster_effort(ft, forces))
     summary.update(battery_figures(run.battery, done_t))
+    summary.update(obstacle_figures(run))
     summary["thruster_commands"] = int(len(ft))
     summary["topics"] = dict(sorted(run.counts.items()))
     summary["undecodable_topics"] = run.undecodable
@@ -367,6 +381,52 @@ def evaluate_run(
         )
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def obstacle_figures(run: RunData) -> dict[str, Any]:
+    """Clearance between the hull (ground truth) and the true obstacles (sim/obstacles),
+    collisions (contact episodes), and the follower's avoidance events and skips (its status
+    messages, usv_control.avoidance / follower)."""
+    import re
+
+    from usv_bringup.obstacle_run import hull_clearance
+
+    events = skipped = 0.0
+    previous = ""
+    for _, text in run.status_messages:
+        avoiding = text.startswith(("avoiding", "head-on"))
+        events += avoiding and not previous.startswith(("avoiding", "head-on"))
+        hit = re.search(r"skipped ([0-9.]+) m", text)
+        skipped += float(hit.group(1)) if hit else 0.0
+        previous = text
+    out: dict[str, Any] = {
+        "min_obstacle_clearance_m": None,
+        "collisions": 0,
+        "avoidance_events": int(events),
+        "skipped_m": round(skipped, 2),
+        "recleaned_m": 0.0,  # the full stack does not re-clean yet (the in-process run does)
+    }
+    truth = run.track["ground_truth"]
+    if not run.obstacles or not truth or len(run.truth_yaw) != len(truth):
+        return out
+    ot = np.array([t for t, _ in run.obstacles])
+    least, contact, collisions = math.inf, None, 0
+    for (t, x, y), yaw in zip(truth, run.truth_yaw, strict=True):
+        i = int(np.clip(np.searchsorted(ot, t), 0, len(ot) - 1))
+        obs = run.obstacles[i][1]
+        if len(obs) == 0:
+            continue
+        clear = hull_clearance(x, y, yaw, obs[:, :2], obs[:, 2])
+        least = min(least, float(clear.min()))
+        now = clear < 0.0
+        if contact is not None and len(contact) == len(now):
+            collisions += int(np.count_nonzero(now & ~contact))
+        else:
+            collisions += int(np.count_nonzero(now))
+        contact = now
+    out["min_obstacle_clearance_m"] = round(least, 3) if math.isfinite(least) else None
+    out["collisions"] = collisions
+    return out
 
 
 def force_bands(t: np.ndarray, forces: np.ndarray, window: float) -> tuple[np.ndarray, ...]:
@@ -439,6 +499,14 @@ def _plots(out: Path, run: RunData, t, xy, cte_t, cte, ft, forces, mission=None)
     if run.plan_xy is not None:
         ax.plot(run.plan_xy[:, 0], run.plan_xy[:, 1], "-", color="0.6", lw=1.0, label="plan")
     ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:blue", lw=1.2, label="track")
+    if run.obstacles and len(run.obstacles[-1][1]):
+        k = min(len(o) for _, o in run.obstacles)
+        paths = np.array([o[:k] for _, o in run.obstacles])  # (T, K, 3)
+        for j in range(k):
+            label = "obstacle tracks" if j == 0 else None
+            ax.plot(paths[:, j, 0], paths[:, j, 1], "-", color="tab:red", lw=0.7, alpha=0.7,
+                    label=label)  # fmt: skip
+            ax.add_patch(plt.Circle(paths[-1, j, :2], paths[-1, j, 2], color="tab:red", alpha=0.5))
     ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:green", label="start")
     ax.set(xlabel="x east (m)", ylabel="y north (m)", title="plan vs. track (map frame)")
     ax.set_aspect("equal", adjustable="datalim")

@@ -109,6 +109,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of disturbances and sensor noise")
     parser.add_argument(
+        "--obstacles",
+        default="",
+        metavar="FILE|random:K",
+        help="obstacles on the water: an obstacle GeoJSON (config/missions/README.md) or K "
+        "seeded random ones (--seed); the simulator's lidar publishes scan, the follower avoids",
+    )
+    parser.add_argument(
         "--stall-timeout",
         type=float,
         default=STALL_TIMEOUT_S,
@@ -297,6 +304,10 @@ class MissionRun:
     def log(self, text: str) -> None:
         print(f"[mission] {text}", flush=True)
 
+    def _obstacles(self) -> str:
+        spec = self.args.obstacles
+        return spec if not spec or spec.startswith("random:") else str(pathlib.Path(spec).resolve())
+
     # -- processes ----------------------------------------------------------------------------
     def start(self) -> None:
         self._runner_cpu_start = self._own_cpu()
@@ -312,6 +323,7 @@ class MissionRun:
             wind_from_deg=wind[1],
             seed=self.args.seed,
             plant_seed=self.args.plant_seed,
+            obstacles=self._obstacles(),
             gusts=self.args.gusts,
             identify=self.args.identify,
             params_files=os.pathsep.join(
@@ -641,6 +653,17 @@ def _write_plant(seed: int, path: pathlib.Path) -> None:
     path.write_text(json.dumps(draw_plant(seed).to_dict(), indent=2) + "\n")
 
 
+def check_obstacles(args) -> None:
+    """--obstacles is read as the simulator will read it; ValueError (one line) if it is bad."""
+    if not args.obstacles:
+        return
+    from usv_common.water import read_water
+    from usv_sim.obstacles import obstacle_source
+
+    header, water = read_water(args.mission)
+    obstacle_source(args.obstacles, header, water, args.seed)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     missing = [f for f in args.params_file if not os.path.isfile(f)]
@@ -652,6 +675,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         battery_wh, reserve = energy_request(args)
+        check_obstacles(args)
     except ValueError as exc:
         print(f"mission: {exc}", file=sys.stderr)
         return 2

@@ -171,6 +171,8 @@ def run_mission(
                     break
         hull.step(forces)
         steps += 1
+    if phase == "clean":  # out of time: what was skipped so far
+        skipped = list(follower.skipped)
     track_xy = np.array(track)
     return {
         "completed": done_at is not None,

@@ -152,6 +152,10 @@ def clusters(
     for g in groups:
         c = g.mean(axis=0)
         radius = max(float(np.max(np.hypot(*(g - c).T))), 0.1)
+        fit = _circle_fit(g, radius) if origin is not None else None
+        if fit is not None:
+            out.append(fit)
+            continue
         if origin is not None:
             rel = g - origin
             dist = np.hypot(*rel.T)
@@ -159,6 +163,25 @@ def clusters(
             c = g[k] + radius * rel[k] / max(float(dist[k]), 1e-6)
         out.append((c, radius))
     return out
+
+
+def _circle_fit(points: np.ndarray, half_chord: float) -> tuple[np.ndarray, float] | None:
+    """Least-squares circle (Kasa) through an arc of >= 8 returns, if it is plausible (radius
+    between the arc's half chord and 3 times it): a large object's visible arc is shorter than
+    its diameter, so the half chord alone would shrink it."""
+    if len(points) < 8:
+        return None
+    a = np.column_stack([points, np.ones(len(points))])
+    b = np.einsum("ij,ij->i", points, points)
+    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
+    centre = 0.5 * sol[:2]
+    r2 = sol[2] + centre @ centre
+    if not r2 > 0.0:
+        return None
+    radius = math.sqrt(r2)
+    if not half_chord <= radius <= 3.0 * half_chord:
+        return None
+    return centre, radius
 
 
 @dataclass
@@ -288,7 +311,8 @@ class Avoidance:
             return self._inactive(desired, desired_yaw)
         centres = np.array([tr.at(t) for tr in tracks]) - position
         vels = np.array([tr.moving_velocity for tr in tracks])
-        keep_out = np.array([tr.radius for tr in tracks]) + cfg.keep_out
+        # A moving object gets room for its tracked velocity's error: 0.5 s of its speed.
+        keep_out = np.array([tr.radius for tr in tracks]) + cfg.keep_out + 0.5 * np.hypot(*vels.T)
         nearest = float(np.min(np.hypot(*centres.T) - keep_out + cfg.clearance + cfg.margin))
         # Hysteresis: while avoiding, Psi must clear a wider circle before it stands again.
         wider = keep_out + (0.5 if self.active else 0.0)

@@ -141,6 +141,7 @@ class PathFollower:
         self.state = FollowerState.FAULT if self.fault else FollowerState.FOLLOWING
         self.avoidance = None  # usv_control.avoidance.Avoidance, or None: follow regardless
         self.skipped: list[tuple[float, float]] = []  # (from s, to s) m skipped when blocked
+        self._s_floor = 0.0  # m: the progress never goes back before the last skip's end
 
     def _speed_profile(self) -> SpeedProfile:
         g = self.gains
@@ -227,6 +228,8 @@ class PathFollower:
         position = np.array([x, y])
         velocity = np.array([vx, vy])
         proj = self.path.project(position, self.s, g.search_back, g.search_ahead)
+        if proj.s < self._s_floor:  # skipped ahead: never creep back before the skip's end
+            proj = self.path.project(position, self._s_floor, 0.0, g.search_ahead)
         self.s = proj.s
         end = self.path.waypoints[-1]
         paused = self.hold_pose is not None
@@ -300,7 +303,7 @@ class PathFollower:
             return ""
         self.skipped.append((self.s, target))
         skipped = target - self.s
-        self.s = target
+        self.s = self._s_floor = target
         return (
             f"path blocked for {cfg.blocked_time:g} s: skipped {skipped:.1f} m "
             "(re-cleaned at the end)"

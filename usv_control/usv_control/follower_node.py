@@ -27,6 +27,7 @@ import usv_common.ros  # noqa: F401
 
 # isort: split
 import bisect
+import collections
 import math
 import time
 from dataclasses import dataclass, field
@@ -61,6 +62,10 @@ from usv_msgs.srv import FollowerCommand
 
 #: Seconds (wall) between two logs of the same kind of rejected message.
 LOG_PERIOD = 2.0
+
+
+#: A scan is placed with the odometry pose nearest its stamp, if that is this close (s).
+SCAN_POSE_TOLERANCE = 0.1
 
 
 @dataclass
@@ -169,6 +174,7 @@ class PathFollowerNode(Node):
         # The hull model of the feedforward and the saturation check: vehicle.* (e.g. the
         # parameter file scripts/identify.sh writes); unset = usv_common.vehicle's.
         self.vehicle = declare_config(self, VehicleModel, "vehicle.")
+        self._poses: collections.deque = collections.deque(maxlen=100)  # (stamp, x, y, yaw)
         self.avoidance = self._avoidance_layer(declare_config(self, AvoidanceConfig, "avoidance."))
         self.follower: PathFollower | None = None
         self.segment_starts: list[int] = []
@@ -224,15 +230,23 @@ class PathFollowerNode(Node):
         else:
             self._throttled("scan_frame", f"scan rejected: frame '{frame}' (base_link expected)")
             return
-        odom = self.odom
-        if odom is None or not math.isfinite(msg.angle_increment) or msg.angle_increment == 0.0:
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if not self._poses or not math.isfinite(msg.angle_increment) or msg.angle_increment == 0:
+            return
+        # The pose at the scan's stamp, not the newest: a scan queued behind odometry, seen
+        # from a pose some degrees on, would put the shore metres off the map.
+        seen, x, y, yaw = min(self._poses, key=lambda p: abs(p[0] - stamp))
+        if abs(seen - stamp) > SCAN_POSE_TOLERANCE:
+            self._throttled(
+                "scan_pose",
+                f"scan rejected: no odometry within {SCAN_POSE_TOLERANCE} s of its stamp",
+            )
             return
         points = scan_points(
             np.asarray(msg.ranges, np.float32), msg.angle_min, msg.angle_increment,
             msg.range_min, msg.range_max, pose,
         )  # fmt: skip
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        self.avoidance.observe(stamp, points, (odom.x, odom.y, odom.yaw))
+        self.avoidance.observe(stamp, points, (x, y, yaw))
 
     def _retune(self, cfg: FollowerNodeConfig) -> None:
         """A live parameter change (``ros2 param set``): the next cycle uses it."""
@@ -326,6 +340,7 @@ class PathFollowerNode(Node):
             self._throttled("odom_order", "odometry rejected: older than the previous message")
             return
         yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        self._poses.append((stamp, p.x, p.y, yaw))
         # twist in base_link (nav_msgs convention); the follower works in map
         vx, vy = body_to_map(yaw, tw.linear.x, tw.linear.y)
         self.odom = _Odom(

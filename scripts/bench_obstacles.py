@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Obstacle avoidance on seeded random scenes of the bundled lake (issue 18).
+
+In-process, no DDS (CPU is scarce on the shared machine): usv_bringup.obstacle_run, i.e. the
+simulator's cores (hull, obstacles, the lidar at 10 Hz), the follower with its avoidance layer
+fed by the scans, the allocator, TRUE-state feedback (no EKF), and the skipped stretches
+re-planned with the coverage planner at the end. Scenes: ``--scenarios`` seeds from
+``--first-seed``; each has 2-10 obstacles drawn by usv_sim.obstacles.random_obstacles (static
+buoys, swimmers 0.3-1 m/s, rowing boats 1-2 m/s, drifting logs).
+
+One JSON line per scene (seed, obstacles by kind, completed, min_obstacle_clearance_m,
+collisions, avoidance_events, skipped_m, recleaned_m, swept_fraction, mission_s, extra_time_s
+against the obstacle-free run, cpu_s) and a summary line (all figures against the issue's
+bars: zero collisions, clearance >= 2 m, swept >= 0.98), each with ``ref_loop_s``.
+
+Usage: nice scripts/run.sh python scripts/bench_obstacles.py [--scenarios 20] [--mission F]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim", "usv_bringup"):
+    sys.path.insert(0, str(ROOT / pkg))
+
+from usv_bringup.obstacle_run import run_mission  # noqa: E402
+from usv_common.water import read_water  # noqa: E402
+from usv_planner.api import plan_mission_file  # noqa: E402
+from usv_sim.obstacles import random_obstacles  # noqa: E402
+
+MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
+
+
+def ref_loop_s() -> float:
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return round(best, 3)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", type=int, default=20)
+    ap.add_argument("--first-seed", type=int, default=1800)
+    ap.add_argument("--mission", type=pathlib.Path, default=MISSION)
+    args = ap.parse_args()
+    ref = ref_loop_s()
+    header, water = read_water(args.mission)
+    plan = plan_mission_file(args.mission)
+    c0 = time.process_time()
+    base = run_mission(plan, water, [], seed=0)
+    print(
+        json.dumps(
+            {
+                "bench": "obstacles_reference",
+                "mission": args.mission.name,
+                "mission_s": round(base["mission_s"], 1),
+                "swept_fraction": round(base["swept_fraction"], 4),
+                "cpu_s": round(time.process_time() - c0, 1),
+                "ref_loop_s": ref,
+            }
+        ),  # fmt: skip
+        flush=True,
+    )
+    lines = []
+    for k in range(args.scenarios):
+        seed = args.first_seed + k
+        count = int(np.random.default_rng(seed).integers(2, 11))
+        obstacles = random_obstacles(count, water, header.home, seed)
+        c0 = time.process_time()
+        r = run_mission(plan, water, obstacles, seed=seed)
+        kinds = {}
+        for o in obstacles:
+            kinds[o.kind] = kinds.get(o.kind, 0) + 1
+        line = {
+            "bench": "obstacles",
+            "seed": seed,
+            "obstacles": kinds,
+            "completed": r["completed"],
+            "min_obstacle_clearance_m": round(r["min_obstacle_clearance_m"], 3),
+            "collisions": r["collisions"],
+            "closest_approach": r["closest_approach"],
+            "avoidance_events": r["avoidance_events"],
+            "skipped_m": round(r["skipped_m"], 1),
+            "recleaned_m": round(r["recleaned_m"], 1),
+            "swept_fraction": round(r["swept_fraction"], 4),
+            "mission_s": round(r["mission_s"], 1),
+            "extra_time_s": round(r["mission_s"] - base["mission_s"], 1),
+            "cpu_s": round(time.process_time() - c0, 1),
+            "ref_loop_s": ref,
+        }
+        lines.append(line)
+        print(json.dumps(line), flush=True)
+    if lines:
+        clear = [x["min_obstacle_clearance_m"] for x in lines]
+        summary = {
+            "bench": "obstacles_summary",
+            "scenarios": len(lines),
+            "completed": sum(x["completed"] for x in lines),
+            "collisions": sum(x["collisions"] for x in lines),
+            "min_clearance_m": min(clear),
+            "scenes_below_2m": sum(c < 2.0 for c in clear),
+            "min_swept_fraction": min(x["swept_fraction"] for x in lines),
+            "scenes_swept_below_098": sum(x["swept_fraction"] < 0.98 for x in lines),
+            "extra_time_s_median": float(np.median([x["extra_time_s"] for x in lines])),
+            "ref_loop_s": ref_loop_s(),
+        }
+        print(json.dumps(summary), flush=True)
+
+
+if __name__ == "__main__":
+    main()
