@@ -29,6 +29,9 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim", "usv_bringup"):
     sys.path.insert(0, str(ROOT / pkg))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+from benchref import ref_loop_s  # noqa: E402
 
 from usv_bringup.obstacle_run import run_mission  # noqa: E402
 from usv_common.water import read_water  # noqa: E402
@@ -36,17 +39,6 @@ from usv_planner.api import plan_mission_file  # noqa: E402
 from usv_sim.obstacles import random_obstacles  # noqa: E402
 
 MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
-
-
-def ref_loop_s() -> float:
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        s = 0
-        for i in range(10_000_000):
-            s += i
-        best = min(best, time.perf_counter() - t0)
-    return round(best, 3)
 
 
 def main() -> None:
