@@ -96,10 +96,24 @@ def point_at(path: np.ndarray, s_vertex: np.ndarray, s: float) -> np.ndarray:
     return np.array([np.interp(s, s_vertex, path[:, 0]), np.interp(s, s_vertex, path[:, 1])])
 
 
+#: m: interior vertices closer than this to the last kept one are dropped when a sortie is
+#: joined (a transit from a lane end just outside the eroded free space starts with a jog of
+#: ~0.1 m to its nearest inside point; the follower circled on it, drawing 2.6 x the plan).
+MIN_LEG_M = 0.5
+
+
 def _join(*parts: np.ndarray) -> np.ndarray:
-    """Polylines joined end to start, repeated points kept once."""
+    """Polylines joined end to start, without repeated points or legs under MIN_LEG_M."""
     pts = np.vstack([p for p in parts if len(p)])
-    keep = np.concatenate(([True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9))
+    keep = [0]
+    for i in range(1, len(pts) - 1):
+        if np.hypot(*(pts[i] - pts[keep[-1]])) >= MIN_LEG_M:
+            keep.append(i)
+    last = len(pts) - 1
+    if last > 0:
+        if np.hypot(*(pts[last] - pts[keep[-1]])) < MIN_LEG_M and len(keep) > 1:
+            keep.pop()  # the end (home) is kept; the vertex just before it goes
+        keep.append(last)
     return pts[keep]
 
 
