@@ -169,6 +169,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "boat",
     )
     parser.add_argument(
+        "--boats",
+        type=int,
+        default=1,
+        metavar="N",
+        help="a fleet of N boats (1-4) sharing the lake, each its own stack under /boatK in one "
+        "world (usv_bringup.fleet_run); 1 (default): the single boat",
+    )
+    parser.add_argument(
         "--battery-wh",
         default=None,
         metavar="WH",
@@ -185,6 +193,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if not args.stall_timeout > 0 or args.timeout < 0:
         parser.error("--stall-timeout must be > 0 s and --timeout >= 0 s")
+    if not 1 <= args.boats <= 4:
+        parser.error(f"--boats must be 1-4, got {args.boats}")
+    if args.boats > 1 and (args.operator is not None or args.identify):
+        parser.error("--boats N > 1 runs neither --operator nor --identify")
     if args.operator is not None and not 0 < args.operator < 65536:
         parser.error(f"--operator: port must be in [1, 65535], got {args.operator}")
     args.out = pathlib.Path(
@@ -662,6 +674,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
+    if args.boats > 1:
+        from usv_bringup.fleet_run import run_fleet
+
+        return run_fleet(args)
     energy_args: tuple[str, ...] = ()
     if battery_wh is not None:  # the planner names targets beyond reach (exit 2)
         energy_args = ("--battery-wh", repr(battery_wh), "--reserve", repr(100.0 * reserve))
