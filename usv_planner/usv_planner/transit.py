@@ -86,6 +86,7 @@ class FreeSpace:
 
     def __init__(self, free, slack: float = 0.0, max_vertices: int = MAX_GRAPH_VERTICES) -> None:
         self._max_vertices = max_vertices
+        self._local = False  # True for _local_path's spaces (no bridges: no recursion)
         self._slack = slack
         self.polygons = _polygons(free)
         self.geometry = MultiPolygon(self.polygons) if self.polygons else MultiPolygon()
@@ -155,6 +156,7 @@ class FreeSpace:
             lo, hi = np.minimum(a, b) - grow * span, np.maximum(a, b) + grow * span
             local = self.geometry.intersection(shapely.box(*lo, *hi))
             space = FreeSpace(local, self._slack, max_vertices=4 * self._max_vertices)
+            space._local = True
             paths = space.shortest_paths(np.array([a, b]))
             if np.isfinite(paths.distance[0, 1]):
                 return paths.path(0, 1)
@@ -239,7 +241,8 @@ class FreeSpace:
             dist, pred = dijkstra(
                 graph, directed=False, indices=np.arange(k), return_predecessors=True
             )
-            if attempt or np.all(np.isfinite(dist[:, :k])):
+            # A local space (from _local_path) does not bridge again: that recursed forever.
+            if attempt or self._local or np.all(np.isfinite(dist[:, :k])):
                 break
             cut_off = np.flatnonzero(~np.all(np.isfinite(dist[:, :k]), axis=1))
             extra, bridged = self._bridges(points, np.setdiff1d(cut_off, seeing), rows, cols, w)
