@@ -39,14 +39,14 @@ import numpy as np
 import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim"):
+for pkg in ("usv_common", "usv_planner", "usv_control", "usv_sim", "usv_estimation"):
     sys.path.insert(0, str(ROOT / pkg))
 
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
-from usv_control.follower import PathFollower  # noqa: E402
+from usv_control.follower import FollowerState, PathFollower  # noqa: E402
 from usv_control.gains import FollowerGains  # noqa: E402
-from usv_control.path import leg_cross_track  # noqa: E402
+from usv_control.path import leg_cross_track, polyline_cross_track  # noqa: E402
 from usv_planner.api import plan_mission_file  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
 from usv_sim.environment import EnvironmentConfig  # noqa: E402
@@ -80,6 +80,56 @@ def load_environment(*files: pathlib.Path) -> EnvironmentConfig:
     return EnvironmentConfig(**env)
 
 
+class EkfFeedback:
+    """The full stack's estimate, in process: the simulator's IMU and RTK GPS models with the
+    parameters of config/sim.yaml feed the EKF core (usv_estimation.estimator.Estimator, the
+    parameters of config/ekf.yaml) as the ekf node does; the follower gets the odometry the
+    node would publish, and a zero wrench while there is none or its position std is above the
+    follower's ``max_position_std`` (the node's STOPPED "odometry too uncertain")."""
+
+    def __init__(self, hull: HullSimulator, frame, seed: int) -> None:
+        from usv_estimation.ekf_core import EkfConfig
+        from usv_estimation.estimator import Estimator
+        from usv_sim.sensors import GpsConfig, GpsModel, ImuConfig, ImuModel
+        from usv_sim.simulation import Simulation
+
+        sim_params = node_params(ROOT / "config" / "sim.yaml", "simulator")
+        ekf_params = node_params(ROOT / "config" / "ekf.yaml", "ekf")
+        names = {f.name for f in dataclasses.fields(EkfConfig)}
+        seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(seed).spawn(3)]
+        self.sim = Simulation(
+            hull,
+            ImuModel(ImuConfig(**sim_params["imu"]), seeds[1]),
+            GpsModel(GpsConfig(**sim_params["gps"]), frame, seeds[2]),
+        )
+        self.estimator = Estimator(
+            EkfConfig(**{k: v for k, v in ekf_params.items() if k in names}), frame
+        )
+        self.frame = frame
+        self.max_position_std = float(node_params(SHIPPED, "path_follower")["max_position_std"])
+
+    def advance(self, forces, steps: int) -> None:
+        """``steps`` sim steps with ``forces``; every sensor sample into the filter."""
+        from bench_ekf import to_gps, to_imu  # the same sample conversion as bench_ekf's
+
+        est = self.estimator
+        for out in self.sim.advance(forces, steps):
+            if out.imu is not None:
+                est.add_imu(to_imu(out.imu), out.imu.stamp)
+            if out.gps is not None:
+                est.add_gps(to_gps(out.gps, self.frame, None), out.gps.stamp)
+
+    def odometry(self) -> tuple | None:
+        """(x, y, yaw, vx, vy, yaw rate) in map, or None when the follower would stop."""
+        od = self.estimator.odometry()
+        if od is None:
+            return None
+        cov = od.pose_covariance
+        if math.sqrt(max(cov[0], cov[7], 0.0)) > self.max_position_std:
+            return None
+        return od.x, od.y, od.yaw, od.velocity_map[0], od.velocity_map[1], od.body_rates[2]
+
+
 def run(
     plan,
     gains: FollowerGains,
@@ -87,13 +137,18 @@ def run(
     seed: int = 0,
     plant=None,
     vehicle: VehicleModel = DEFAULT_VEHICLE,
+    feedback: str = "truth",
 ) -> dict:
     """One closed-loop mission; ``plant`` (usv_sim.plant.Plant) is the true hull (default: the
-    model), ``vehicle`` the controller's and allocator's model of it."""
+    model), ``vehicle`` the controller's and allocator's model of it; ``feedback`` "truth"
+    (the true state) or "ekf" (EkfFeedback: simulated sensors through the EKF core)."""
+    if feedback not in ("truth", "ekf"):
+        raise ValueError(f"feedback must be 'truth' or 'ekf', got {feedback!r}")
     home = np.asarray(plan.mission.home, dtype=float)
     sim = HullSimulator(
         environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0, plant=plant
     )
+    ekf = EkfFeedback(sim, plan.mission.frame, seed) if feedback == "ekf" else None
     follower = PathFollower(plan.path, gains, vehicle)
     allocator = ThrustAllocator(vehicle)
     control_hz = float(node_params(SHIPPED, "path_follower")["rate_hz"])
@@ -102,23 +157,40 @@ def run(
     track, legs, cycle_ns, cpu_ns = [], [], [], []
     done_at = None
     state = sim.state
+    stopped_cycles = 0
+    following = False
     while sim.time < 3.0 * nominal + 120.0:
         vel = state.velocity_map
         t0, c0 = time.perf_counter_ns(), time.thread_time_ns()
-        out = follower.update(sim.time, state.x, state.y, state.yaw, vel[0], vel[1], state.r)
+        odom = (state.x, state.y, state.yaw, vel[0], vel[1], state.r) if ekf is None else None
+        if ekf is not None:
+            odom = ekf.odometry()
+        if odom is None:
+            out = follower.halt("no odometry the follower accepts yet")
+            stopped_cycles += 1
+        else:
+            out = follower.update(sim.time, *odom)
         forces = allocator.allocate(out.wrench).forces
         cycle_ns.append(time.perf_counter_ns() - t0)
         cpu_ns.append(time.thread_time_ns() - c0)
+        following = following or out.state == FollowerState.FOLLOWING
         if done_at is None:
-            track.append((state.x, state.y))
-            legs.append(out.waypoint)
-            if out.done:
-                done_at = sim.time
+            if following:  # scored as evaluate does: from the first FOLLOWING cycle to done
+                track.append((state.x, state.y))
+                legs.append(out.waypoint)
+                done_at = sim.time if out.done else None
         elif sim.time >= done_at + HOLD_AFTER_DONE:
             break
-        for _ in range(steps):
-            state = sim.step(forces)
+        if ekf is not None:
+            ekf.advance(forces, steps)
+            state = sim.state
+        else:
+            for _ in range(steps):
+                state = sim.step(forces)
     xte = leg_cross_track(plan.path, np.array(track), np.array(legs))
+    # The independent figure: ground truth against the planned polyline, walked by progress
+    # without the follower's leg index (usv_bringup.evaluate's scorer).
+    xte_plan = polyline_cross_track(plan.path, np.array(track))
     return {
         "rmse_m": float(np.sqrt(np.mean(xte**2))),
         "max_xte_m": float(xte.max()),
@@ -129,6 +201,8 @@ def run(
         "cpu_ns": cpu_ns,
         "track": np.array(track),
         "xte": xte,
+        "xte_plan": xte_plan,
+        "stopped_cycles": stopped_cycles,
     }
 
 

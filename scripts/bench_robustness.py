@@ -3,25 +3,34 @@
 
 In-process closed loop, no DDS (scripts/bench_control.py's loop: the planner's plan of the
 bundled lake, PathFollower + ThrustAllocator cores at the follower's rate_hz, HullSimulator at
-0.01 s RK4), with feedback from the TRUE state (no EKF: the EKF's own error is bench_ekf's and
-the full stack's business; scripts/mission.sh --plant-seed N runs the same hulls through every
-node with the EKF in the loop). The simulator runs the perturbed hull
-``usv_sim.plant.draw_plant(seed)`` for seeds 0..N-1; the controller keeps the model
-(usv_common.vehicle) unless --vehicle gives it an identified one.
+0.01 s RK4). Feedback (--feedback): "ekf" (default) = the full stack's estimate: the
+simulator's IMU (100 Hz) and RTK GPS (10 Hz) models with config/sim.yaml's parameters feed the
+EKF core (usv_estimation.estimator, config/ekf.yaml) and the follower gets its odometry, zero
+wrench while the position std is above max_position_std, as the nodes do; "truth" = the true
+state. What the in-process loop leaves out of the full stack: DDS transport and the follower
+node's latency compensation, the Teensy bridge's PWM quantisation. scripts/mission.sh
+--plant-seed N [--wind 5 270 --gusts] runs the same hulls through every node.
+The simulator runs the perturbed hull ``usv_sim.plant.draw_plant(seed)``; the controller keeps
+the model (usv_common.vehicle) unless --vehicle gives it an identified one.
 
 Two lakes per seed, from the simulator's parameter files:
   calm  = config/sim.yaml (light chop, no wind)
-  gusty = sim.yaml + sim_wind.yaml + sim_gusty.yaml (5 m/s wind, Gauss-Markov gusts, waves)
+  gusty = sim.yaml + sim_wind.yaml + sim_gusty.yaml (5 m/s wind, Gauss-Markov gusts, waves;
+          what mission.sh --wind 5 270 --gusts runs)
 
 One JSON line per seed and lake (bench "robustness_run"): cross-track RMSE, p95 and max (m)
-of the true track against the PLANNED polyline (bench_control's leg-aware distance, not the
-follower's own figure), swept fraction of the cleanable area (usv_planner.api.swept_fraction
-of the true track), done, end error from home (m) 5 s after done, completed (done and within
-HOME_TOLERANCE_M of home). Then one summary line per lake (bench "robustness"): p95 over the
-seeds of the RMSE, the worst RMSE and max, min swept, all completed, and the acceptance
-verdict (p95 RMSE <= 5 cm calm, <= 10 cm gusty; every run completed; swept >= 0.98).
-Usage: scripts/run.sh python scripts/bench_robustness.py [--seeds 20] [--workers 2]
-       [--gains config/follower.yaml] [--vehicle identified.yaml] [--lakes calm gusty]
+of the TRUE track against the PLANNED polyline from the first FOLLOWING cycle to done, walked
+by progress as usv_bringup.evaluate scores a recorded run (usv_control.path.
+polyline_cross_track: independent of the follower's own figures; rmse_leg_m is bench_control's
+leg-aware figure), swept fraction of the cleanable area (usv_planner.api.swept_fraction of the
+true track), done, end error from home (m) 5 s after done, completed (done and within
+HOME_TOLERANCE_M of home), stopped_cycles (control cycles without accepted odometry). Then one
+summary line per lake (bench "robustness"): p95 over the seeds of the RMSE, the worst RMSE,
+p95 and max, min swept, all completed, and the acceptance verdict (p95 RMSE <= 5 cm calm,
+<= 10 cm gusty; every run completed; swept >= 0.98), with ref_loop_s.
+Usage: scripts/run.sh python scripts/bench_robustness.py [--seeds 20] [--first-seed 0]
+       [--workers 2] [--feedback ekf|truth] [--gains config/follower.yaml]
+       [--vehicle identified.yaml] [--lakes calm gusty]
 """
 
 from __future__ import annotations
@@ -90,7 +99,7 @@ _PLAN = None
 
 def _job(args: tuple) -> dict:
     global _PLAN
-    seed, lake, gains_file, vehicle_file = args
+    seed, lake, gains_file, vehicle_file, feedback = args
     if _PLAN is None:
         _PLAN = plan_mission_file(bc.MISSION)
     plan = _PLAN
@@ -98,25 +107,38 @@ def _job(args: tuple) -> dict:
     env = bc.load_environment(*LAKES[lake])
     vehicle = load_vehicle(vehicle_file)
     t0 = time.process_time()
-    r = bc.run(plan, gains, env, seed=seed, plant=draw_plant(seed), vehicle=vehicle)
-    xte = np.abs(r["xte"])
+    r = bc.run(
+        plan, gains, env, seed=seed, plant=draw_plant(seed), vehicle=vehicle, feedback=feedback
+    )
+    xte = np.abs(r["xte_plan"])
     return {
         "bench": "robustness_run",
         "lake": lake,
         "plant_seed": seed,
-        "rmse_m": round(r["rmse_m"], 4),
+        "feedback": feedback,
+        "rmse_m": round(float(np.sqrt(np.mean(xte**2))), 4),
         "p95_m": round(float(np.percentile(xte, 95)), 4),
-        "max_m": round(r["max_xte_m"], 4),
+        "max_m": round(float(xte.max()), 4),
+        "rmse_leg_m": round(r["rmse_m"], 4),
         "swept_fraction": round(float(swept_fraction(plan.mission, r["track"])), 4),
         "done": r["done"],
         "mission_s": round(r["mission_s"], 1),
         "end_error_m": round(r["end_error_m"], 4),
         "completed": bool(r["done"] and r["end_error_m"] <= HOME_TOLERANCE_M),
+        "stopped_cycles": r["stopped_cycles"],
         "cpu_s": round(time.process_time() - t0, 1),
     }
 
 
-def summarise(lake: str, runs: list[dict], ref: float, gains: str, vehicle: str) -> dict:
+FEEDBACK = {
+    "truth": "true state (in-process loop, no DDS)",
+    "ekf": "EKF core on simulated IMU and RTK GPS (in-process loop, no DDS)",
+}
+
+
+def summarise(
+    lake: str, runs: list[dict], ref: float, gains: str, vehicle: str, feedback: str = "truth"
+) -> dict:
     rmse = np.array([r["rmse_m"] for r in runs])
     p95 = float(np.percentile(rmse, 95))
     swept = min(r["swept_fraction"] for r in runs)
@@ -124,7 +146,7 @@ def summarise(lake: str, runs: list[dict], ref: float, gains: str, vehicle: str)
     return {
         "bench": "robustness",
         "lake": lake,
-        "feedback": "true state (in-process loop)",
+        "feedback": FEEDBACK[feedback],
         "gains": gains,
         "controller_vehicle": vehicle,
         "seeds": len(runs),
@@ -153,12 +175,22 @@ def main() -> None:
         help="parameter file with the controller's vehicle.* (default: the model)",
     )
     ap.add_argument("--lakes", nargs="+", choices=sorted(LAKES), default=["calm", "gusty"])
+    ap.add_argument(
+        "--feedback",
+        choices=sorted(FEEDBACK),
+        default="ekf",
+        help="the follower's odometry: ekf = the EKF core on the simulated IMU and GPS, as "
+        "the full stack (default); truth = the true state",
+    )
     args = ap.parse_args()
     if args.seeds < 1 or args.workers < 1 or args.first_seed < 0:
         raise SystemExit("--seeds and --workers must be >= 1, --first-seed >= 0")
     ref = ref_loop_s()
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    jobs = [(s, lake, args.gains, args.vehicle) for lake in args.lakes for s in seeds]
+    # Seed by seed (both lakes of a seed together): a partial run still covers every lake.
+    jobs = [
+        (s, lake, args.gains, args.vehicle, args.feedback) for s in seeds for lake in args.lakes
+    ]
     runs: dict[str, list[dict]] = {lake: [] for lake in args.lakes}
     with multiprocessing.Pool(args.workers) as pool:
         for line in pool.imap(_job, jobs):
@@ -167,7 +199,8 @@ def main() -> None:
     gains = str(args.gains.relative_to(bc.ROOT) if args.gains.is_absolute() else args.gains)
     vehicle = str(args.vehicle) if args.vehicle else "model (usv_common.vehicle)"
     for lake in args.lakes:
-        print(json.dumps(summarise(lake, runs[lake], ref, gains, vehicle)), flush=True)
+        summary = summarise(lake, runs[lake], ref, gains, vehicle, args.feedback)
+        print(json.dumps(summary), flush=True)
 
 
 if __name__ == "__main__":

@@ -159,12 +159,14 @@ def test_stack_passes_the_plant_seed_and_the_gusty_preset_to_the_simulator():
         s for s in stack_nodes(StackOptions(plant_seed=4, gusts=True)) if s.name == "simulator"
     )
     assert sim.params["plant_seed"] == 4
-    assert sim.params_files[-1].endswith("sim_gusty.yaml")
+    # The gusty day is bench_robustness' lake: sim.yaml, then sim_wind.yaml, then sim_gusty.yaml.
+    names = [f.rsplit("/", 1)[-1] for f in sim.params_files]
+    assert names[-2:] == ["sim_wind.yaml", "sim_gusty.yaml"]
     for f in sim.params_files:
         assert (ROOT / "config" / f.split("/config/")[-1]).exists(), f
     plain = next(s for s in stack_nodes(StackOptions()) if s.name == "simulator")
     assert plain.params["plant_seed"] == -1
-    assert not any(f.endswith("sim_gusty.yaml") for f in plain.params_files)
+    assert not any(f.endswith(("sim_wind.yaml", "sim_gusty.yaml")) for f in plain.params_files)
 
 
 def test_one_set_of_defaults_for_mission_sh_and_both_launch_files(fake_launch):

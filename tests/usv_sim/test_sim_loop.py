@@ -10,7 +10,13 @@ import pytest
 from usv_common.geodesy import LocalFrame
 from usv_sim.dynamics import HullSimulator
 from usv_sim.sensors import GpsConfig, GpsModel, ImuModel
-from usv_sim.simulation import CommandGate, CommandLimits, Simulation, steps_per_period
+from usv_sim.simulation import (
+    CommandGate,
+    CommandLimits,
+    LoopSilence,
+    Simulation,
+    steps_per_period,
+)
 
 FRAME = LocalFrame(37.459, 126.952)
 
@@ -73,3 +79,32 @@ def test_gate_rejects_each_kind_of_bad_command_and_keeps_the_last_valid():
     assert gate.command(10.61) == (0.0,) * 4  # timed out 0.5 s after it arrived
     assert gate.offer([-7.0, 0.0, 0.0, 12.0], 10.6, 10.7) is None  # saturating is physics
     assert gate.command(10.7) == (-7.0, 0.0, 0.0, 12.0) and not gate.timed_out(10.7)
+
+
+def test_loop_silence_counts_only_time_the_simulator_ran():
+    """The lockstep's escape measures the control loop's silence; a stall of the simulator
+    itself (its process or executor blocked) is nobody's silence."""
+    silence = LoopSilence(period=0.005)
+    assert silence.silence("command", 0.0) == math.inf  # never heard
+    silence.heard("command", 10.0)
+    for k in range(1, 101):  # ticking at its period for 0.5 s: silence accumulates
+        silence.tick(10.0 + 0.005 * k)
+    assert silence.silence("command", 10.5) == pytest.approx(0.5)
+    silence.heard("command", 10.5)
+    silence.tick(10.505)
+    silence.tick(12.505)  # the process did not run for 2 s: not the loop's silence
+    assert silence.silence("command", 12.505) == pytest.approx(0.01)  # two periods
+    assert silence.stalled == pytest.approx(1.995)
+    for k in range(1, 101):  # a dead loop is still found once the simulator runs again
+        silence.tick(12.505 + 0.005 * k)
+    assert silence.silence("command", 13.005) == pytest.approx(0.51)
+
+
+def test_loop_silence_never_negative_and_rejects_bad_period():
+    silence = LoopSilence(period=0.01)
+    silence.tick(1.0)
+    silence.heard("estimate", 1.5)  # heard after the last tick, then a long gap
+    silence.tick(5.0)
+    assert silence.silence("estimate", 5.0) == 0.0
+    with pytest.raises(ValueError):
+        LoopSilence(period=0.0)

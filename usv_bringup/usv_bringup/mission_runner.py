@@ -132,7 +132,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--gusts",
         action="store_true",
-        help="gusts and short waves on top of the wind (config/sim_gusty.yaml)",
+        help="gusts and short waves on top of the wind, with the 5 m/s day's surface drift and "
+        "chop (config/sim_wind.yaml + config/sim_gusty.yaml; give the wind with --wind)",
     )
     parser.add_argument(
         "--timeout",

@@ -73,7 +73,7 @@ class StackOptions:
     wind_from_deg: float = 270.0  # a west wind (toward +x), when wind_speed > 0
     seed: int = 0
     plant_seed: int = -1  # simulation: -1 = the model's hull, N = usv_sim.plant.draw_plant(N)
-    gusts: bool = False  # simulation: gusts and chop (config/sim_gusty.yaml)
+    gusts: bool = False  # simulation: gusts and chop (config/sim_wind.yaml + sim_gusty.yaml)
     identify: bool = False  # the identification manoeuvre instead of follower/allocator/planner
     params_files: str = ""  # os.pathsep-separated files layered on follower and allocator
     teensy_device: str = ""
@@ -172,7 +172,9 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                 "usv_sim",
                 "simulator",
                 "simulator",
-                files("simulator", *(("sim_gusty.yaml",) if options.gusts else ())),
+                # The gusty lake day is the preset pair over sim.yaml (as bench_robustness):
+                # sim_wind.yaml's surface drift and chop, sim_gusty.yaml's gusts and waves.
+                files("simulator", *(("sim_wind.yaml", "sim_gusty.yaml") if options.gusts else ())),
                 {
                     **mission,
                     "real_time_factor": float(options.real_time_factor),

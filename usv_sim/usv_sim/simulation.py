@@ -198,3 +198,48 @@ class CommandGate:
     def command(self, now: float) -> tuple[float, ...]:
         """The command to apply at sim time ``now``: the last valid one, or zero after timeout."""
         return self._zero if self.timed_out(now) else self._last
+
+
+class LoopSilence:
+    """How long (wall s) each input stream has been silent while the simulator was running.
+
+    The lockstep (``max_command_lead``) runs on regardless once the control loop has not
+    answered for ``lead_wait_timeout``: a dead controller must not freeze the world. Wall time
+    since the last message overstates that silence when the simulator itself did not run: its
+    process descheduled on a loaded machine, or its executor busy with another node's long
+    callback (the planner's seconds of CPU in one ``stack_host``). Nobody could have answered
+    then; counting it ran the world on unsupervised for a whole tick (up to
+    ``max_steps_per_tick``, 1 s of sim), and the commands computed before the stall arrived
+    1 s stale, were refused, and the hull drifted without thrust. So the part of each gap
+    between two ticks beyond the tick ``period`` is not counted as anyone's silence.
+    """
+
+    def __init__(self, period: float) -> None:
+        if not (math.isfinite(period) and period > 0.0):
+            raise ValueError(f"period must be > 0 s, got {period}")
+        self.period = period
+        self._seen: dict[str, float] = {}
+        self._last_tick: float | None = None
+        #: Wall s left out so far (the simulator's own stalls), for the logs.
+        self.stalled = 0.0
+
+    def heard(self, stream: str, now: float) -> None:
+        """A message of ``stream`` arrived at wall time ``now`` (s, monotonic)."""
+        self._seen[stream] = now
+
+    def tick(self, now: float) -> float:
+        """The simulator runs at wall time ``now``; returns the stall left out (s)."""
+        stall = 0.0
+        if self._last_tick is not None:
+            stall = max(0.0, now - self._last_tick - self.period)
+            if stall > 0.0:
+                self.stalled += stall
+                for stream, seen in self._seen.items():
+                    self._seen[stream] = min(seen + stall, now)
+        self._last_tick = now if self._last_tick is None else max(self._last_tick, now)
+        return stall
+
+    def silence(self, stream: str, now: float) -> float:
+        """Wall s the simulator has been running since ``stream`` was last heard (inf: never)."""
+        seen = self._seen.get(stream)
+        return math.inf if seen is None else max(0.0, now - seen)

@@ -60,6 +60,7 @@ from usv_sim.simulation import (
     GROUND_TRUTH_HZ,
     CommandGate,
     CommandLimits,
+    LoopSilence,
     Simulation,
     StepOutput,
 )
@@ -307,8 +308,6 @@ class SimulatorNode(Node):
         self._anchor: tuple[float, float] | None = None  # (wall s, sim s) of the pacing origin
         self._status = (time.monotonic(), 0.0)
         self._last_hold_clock = 0.0
-        self._last_command_wall = -math.inf
-        self._last_estimate_wall = -math.inf
         self._waits = 0  # ticks spent waiting for the control loop (max_command_lead)
         self._running_since: tuple[float, float] | None = None  # (wall s, sim s), start-up pace
         self._publish_clock(0)
@@ -316,6 +315,9 @@ class SimulatorNode(Node):
         # at every factor (what keeps use_sim_time nodes' behaviour factor-independent).
         self._fast_steps = max(1, int(round(cfg.fast_batch_time / cfg.dt)))
         period = 1e-4 if self._fast else max(MIN_TICK, cfg.batch_time / cfg.real_time_factor)
+        # The control loop's silence, not counting the simulator's own stalls (lockstep escape).
+        self._silence = LoopSilence(period)
+        self._ran_on = False  # the last tick ran on without the control loop (logged once)
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         rtf = "as fast as possible" if self._fast else f"{cfg.real_time_factor:g}"
         self.get_logger().info(
@@ -345,7 +347,7 @@ class SimulatorNode(Node):
         if rejection is not None:
             self._log_rejection(rejection.kind, rejection.reason)
         else:
-            self._last_command_wall = time.monotonic()
+            self._silence.heard("command", time.monotonic())
             if self.cfg.max_command_lead > 0.0:
                 # In lockstep the world moves on when the loop has answered, not at the next
                 # pacing tick: no polling for the command, and the tick may be coarse.
@@ -355,7 +357,7 @@ class SimulatorNode(Node):
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         if math.isfinite(stamp) and stamp <= self.sim.time + 1.0:  # ignore other clocks
             self._newest_estimate = max(stamp, self._newest_estimate or 0.0)
-            self._last_estimate_wall = time.monotonic()
+            self._silence.heard("estimate", time.monotonic())
 
     def _log_rejection(self, kind: str, reason: str) -> None:
         """Warn once per kind per REJECTION_LOG_PERIOD wall seconds, counting the suppressed."""
@@ -391,6 +393,7 @@ class SimulatorNode(Node):
     # -- pacing --------------------------------------------------------------------------------
     def _tick(self) -> None:
         now = time.monotonic()
+        self._silence.tick(now)
         if self._holding:
             if not (
                 self.count_publishers(topics.THRUSTER_COMMAND)
@@ -449,14 +452,19 @@ class SimulatorNode(Node):
             wall0, sim0 = self._running_since
             limit = sim0 + (now - wall0) * self.cfg.lead_startup_factor
             steps = min(steps, max(int(math.floor((limit - self.sim.time) / dt + 1e-9)), 0))
+        streams = (("command", self.gate.newest_stamp), ("estimate", self._newest_estimate))
         bounds = [
             stamp
-            for stamp, seen in (
-                (self.gate.newest_stamp, self._last_command_wall),
-                (self._newest_estimate, self._last_estimate_wall),
-            )
-            if stamp is not None and now - seen <= wait
+            for name, stamp in streams
+            if stamp is not None and self._silence.silence(name, now) <= wait
         ]
+        ran_on = not bounds and any(stamp is not None for _, stamp in streams)
+        if ran_on and not self._ran_on:
+            self.get_logger().warning(
+                f"the control loop has not answered for {wait:g} s (wall, while the simulator "
+                "ran): running on without it"
+            )
+        self._ran_on = ran_on
         if not bounds:
             return steps
         newest = min(bounds)
