@@ -70,6 +70,7 @@ from usv_sim.simulation import (
     GROUND_TRUTH_HZ,
     CommandGate,
     CommandLimits,
+    LoopSilence,
     Simulation,
     StepOutput,
 )
@@ -303,8 +304,6 @@ class _Hull:
         self._truth_msg.child_frame_id = frames.BASE_LINK
         self._rejections: dict[str, tuple[float, int]] = {}
         self.timed_out = True
-        self.last_command_wall = -math.inf
-        self.last_estimate_wall = -math.inf
 
     def topic(self, name: str) -> str:
         return name if name.startswith("/") else self.prefix + name
@@ -320,7 +319,7 @@ class _Hull:
         if rejection is not None:
             self._log_rejection(rejection.kind, rejection.reason)
         else:
-            self.last_command_wall = time.monotonic()
+            self.node._silence.heard(self.prefix + "command", time.monotonic())
             if self.node.cfg.max_command_lead > 0.0:
                 # In lockstep the world moves on when the loop has answered, not at the next
                 # pacing tick: no polling for the command, and the tick may be coarse.
@@ -330,7 +329,7 @@ class _Hull:
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         if math.isfinite(stamp) and stamp <= self.sim.time + 1.0:  # ignore other clocks
             self.newest_estimate = max(stamp, self.newest_estimate or 0.0)
-            self.last_estimate_wall = time.monotonic()
+            self.node._silence.heard(self.prefix + "estimate", time.monotonic())
 
     def _log_rejection(self, kind: str, reason: str) -> None:
         """Warn once per kind per REJECTION_LOG_PERIOD wall seconds, counting the suppressed."""
@@ -507,6 +506,9 @@ class SimulatorNode(Node):
         # at every factor (what keeps use_sim_time nodes' behaviour factor-independent).
         self._fast_steps = max(1, int(round(cfg.fast_batch_time / cfg.dt)))
         period = 1e-4 if self._fast else max(MIN_TICK, cfg.batch_time / cfg.real_time_factor)
+        # The control loop's silence, not counting the simulator's own stalls (lockstep escape).
+        self._silence = LoopSilence(period)
+        self._ran_on = False  # the last tick ran on without the control loop (logged once)
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         rtf = "as fast as possible" if self._fast else f"{cfg.real_time_factor:g}"
         where = (
@@ -633,6 +635,7 @@ class SimulatorNode(Node):
     # -- pacing --------------------------------------------------------------------------------
     def _tick(self) -> None:
         now = time.monotonic()
+        self._silence.tick(now)
         if self._holding:
             if not (
                 all(self.count_publishers(h.topic(topics.THRUSTER_COMMAND)) for h in self.hulls)
@@ -690,15 +693,23 @@ class SimulatorNode(Node):
             wall0, sim0 = self._running_since
             limit = sim0 + (now - wall0) * self.cfg.lead_startup_factor
             steps = min(steps, max(int(math.floor((limit - self.sim.time) / dt + 1e-9)), 0))
-        bounds = [
-            stamp
+        streams = [
+            (key, stamp)
             for h in self.hulls
-            for stamp, seen in (
-                (h.gate.newest_stamp, h.last_command_wall),
-                (h.newest_estimate, h.last_estimate_wall),
+            for key, stamp in (
+                (h.prefix + "command", h.gate.newest_stamp),
+                (h.prefix + "estimate", h.newest_estimate),
             )
-            if stamp is not None and now - seen <= wait
+            if stamp is not None
         ]
+        bounds = [stamp for key, stamp in streams if self._silence.silence(key, now) <= wait]
+        ran_on = bool(streams) and not bounds
+        if ran_on and not self._ran_on:
+            self.get_logger().warning(
+                f"the control loop has not answered for {wait:g} s (wall, while the simulator "
+                "ran): running on without it"
+            )
+        self._ran_on = ran_on
         if not bounds:
             return steps
         newest = min(bounds)
