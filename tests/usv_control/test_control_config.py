@@ -8,6 +8,7 @@ import dataclasses
 import pytest
 
 from support.params import file_params, thesis_gains
+from usv_control.avoidance import AvoidanceConfig
 from usv_control.follower_node import FollowerNodeConfig
 from usv_control.gains import FollowerGains
 
@@ -15,9 +16,17 @@ from usv_control.gains import FollowerGains
 @pytest.mark.parametrize("name", ["gains_sim.yaml", "gains_experiment.yaml", "follower.yaml"])
 def test_every_parameter_file_is_a_valid_follower_config(name):
     p = file_params(name, "path_follower")
+    # The follower declares the avoidance layer's config under "avoidance.".
+    avoidance = {
+        k.removeprefix("avoidance."): v for k, v in p.items() if k.startswith("avoidance.")
+    }
+    p = {k: v for k, v in p.items() if not k.startswith("avoidance.")}
     known = {f.name for f in dataclasses.fields(FollowerNodeConfig)}
     assert set(p) <= known, f"unknown parameters: {set(p) - known}"
+    known_avoidance = {f.name for f in dataclasses.fields(AvoidanceConfig)}
+    assert set(avoidance) <= known_avoidance, f"unknown: {set(avoidance) - known_avoidance}"
     FollowerNodeConfig(**p)  # validates
+    AvoidanceConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in avoidance.items()})
 
 
 def test_defaults_are_the_shipped_tuning_not_the_thesis_controller():
