@@ -138,7 +138,10 @@ class SortieDriver:
 
     def step(self, status, sim_time: float) -> None:
         soc = self.link.soc
-        if soc is not None:
+        # The reserve is what a sortie brings home: the wait for the charger (a service call
+        # whose wall time the simulated hull spends holding, longer on a slower machine) and the
+        # hold after the last sortie are the dock's, not the sortie's.
+        if soc is not None and self.phase not in ("recharging", "done", "failed"):
             self.record.min_soc = min(self.record.min_soc, soc)
         getattr(self, "_" + self.phase)(status, sim_time, soc)
 
