@@ -127,6 +127,13 @@ CASES: dict[str, Case] = {
         "", args=lambda tmp, ns: ["--pty-link", str(tmp / "standin_link")], ros_args=False
     ),
     "manoeuvre": Case("manoeuvre", lambda tmp: {"start_delay": 0.0}),
+    "fleet_coordinator": Case(
+        "fleet_coordinator",
+        lambda tmp: {
+            "mission_file": str(MISSIONS / "01_convex_rect.geojson"),
+            "boats": [f"stop_fleet_{os.getpid()}_a", f"stop_fleet_{os.getpid()}_b"],
+        },
+    ),
     "operator_station": Case(
         "operator_station",
         lambda tmp: {
