@@ -268,9 +268,6 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
             **DATUM_PARAMS,
             "real_time_factor": factor,
             "wait_for_command_publisher": True,
-            # The world waits for the commands (as missions run): the first command's wall
-            # transport delay is then no more sim time at factor 10 than at factor 1.
-            "max_command_lead": 0.1,
             "enable_gps": False,
             "enable_imu": False,
             "ground_truth_hz": 10.0,

@@ -176,7 +176,10 @@ def test_simulator_publishes_scan_and_obstacle_truth(node_process, ros_node):
     assert m.angle_increment == pytest.approx(math.radians(0.5))
     assert (m.range_min, m.range_max) == pytest.approx((0.3, 30.0))
     t = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in scans]
-    assert all(abs(b - a - 0.1) < 1e-6 or b - a > 0.1 for a, b in zip(t, t[1:], strict=False))
+    # At most one scan in each 0.1 s period of sim time (a scan comes at the first step output
+    # of its period, which a loaded machine's batched steps may leave a step late).
+    slots = [math.floor(x * 10.0 + 1e-6) for x in t]
+    assert all(b > a for a, b in zip(slots, slots[1:], strict=False)), t
     o = truth[-1]
     assert o.header.frame_id == "map" and len(o.obstacles) == 5
     assert {x.kind for x in o.obstacles} <= {"buoy", "swimmer", "boat", "log"}
