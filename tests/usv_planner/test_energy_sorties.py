@@ -10,6 +10,7 @@ from support.nodes import ROOT
 from usv_common.energy import BatterySpec, Weather
 from usv_planner.api import plan_mission_file
 from usv_planner.sorties import (
+    WATCH_MARGIN,
     Budget,
     EnergyWatch,
     SortieError,
@@ -130,7 +131,7 @@ def test_the_watch_keeps_going_when_the_rest_fits_and_turns_home_when_it_would_n
     # Twice the planned consumption (a strong wind): the rest would break the reserve.
     windy, where = fly(EnergyWatch(sortie, planner, start_soc=1.0), spec, 2.0, half)
     assert windy.return_home and windy.predicted_end_wh < 0.0 and where < half
-    assert windy.wh_per_planned_wh == pytest.approx(2.0 * 1.05, rel=0.02)
+    assert windy.wh_per_planned_wh == pytest.approx(2.0 * (1.0 + WATCH_MARGIN), rel=0.02)
     assert "reserve" in windy.reason
 
 
@@ -216,4 +217,4 @@ def test_the_start_of_a_sortie_is_not_taken_for_its_rate():
         used = (start_cost if s > 0 else 0.0) + sortie.planned_wh_at(s)
         decision = watch.check(s, soc_after(spec, used))
         assert not decision.return_home, (s, decision)
-    assert decision.wh_per_planned_wh == pytest.approx(1.05, rel=0.01)
+    assert decision.wh_per_planned_wh == pytest.approx(1.0 + WATCH_MARGIN, rel=0.01)

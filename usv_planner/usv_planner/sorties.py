@@ -50,9 +50,10 @@ ESTIMATE_MARGIN = 0.10
 #: m the resumed cleaning starts before where it stopped (the follower's rounded-corner arc
 #: length is mapped back onto the polyline's; this overlap covers the difference).
 RESUME_OVERLAP_M = 1.0
-#: The run-time check counts this much more than the measured rate (its later part of the pack
-#: and the hold at home before the recharge).
-WATCH_MARGIN = 0.05
+#: The run-time check counts this much more than the measured rate (its later part of the pack,
+#: the turns and the hold at home, which the plan's estimate leaves out: the full stack drew
+#: ~1.15 Wh per planned Wh on the pond's short sorties, and 5 % let the reserve slip to 0.193).
+WATCH_MARGIN = 0.15
 
 
 class SortieError(ValueError):
