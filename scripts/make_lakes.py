@@ -18,10 +18,13 @@ arms, 500-3,000 vertices jagged at 0.5-5 m, scaled down on small lakes) and a ra
   2,000-vertex zigzag edge (1,000 reflex vertices);
 - lane spacing 1.5-5 m, extent 50 m - 2 km (log-uniform), datum anywhere in +-60 deg latitude.
 
-Each file is checked with the planner's own mission reader (all ten validity rules); a draw
-that breaks one is redrawn (the attempt number is part of the lake's random stream). Sizes are
-kept to at most ``MAX_LANE_KM`` km of lanes (cleanable area / spacing) per lake, so that the
-corpus stays quick to plan and score. Prints one JSON line per lake written.
+Each file is checked with the planner's own mission reader (all ten validity rules), and home
+must reach the targets: at least ``HOME_REACH`` of the cleanable area the safety distance
+leaves (1 m, the planner's default) must lie in the part of the free water, eroded by as
+much, that holds home (a net across the whole lake, or a jagged neck, can cut home off). A
+draw that breaks a rule is redrawn (the attempt number is part of the lake's random stream).
+Sizes are kept to at most ``MAX_LANE_KM`` km of lanes (cleanable area / spacing) per lake, so
+that the corpus stays quick to plan and score. Prints one JSON line per lake written.
 """
 
 from __future__ import annotations
@@ -39,10 +42,11 @@ import shapely.ops
 from shapely.geometry import LineString, Point, Polygon
 
 from usv_common.geodesy import LocalFrame
-from usv_planner.mission import MissionError, parse_mission
+from usv_planner.mission import DEFAULT_SAFETY_DISTANCE, MissionError, parse_mission
 
 MAX_LANE_KM = 12.0  # km of lanes (cleanable area / lane spacing) per lake, at most
 MAX_ATTEMPTS = 12
+HOME_REACH = 0.995  # of the eroded cleanable area in home's part of the eroded free water
 INGREDIENTS = (
     "shore",
     "arm",
@@ -508,13 +512,31 @@ def _document(lake: Lake, seed: int, index: int) -> dict:
     }
 
 
+def home_reach(mission) -> float:
+    """Share of the cleanable area eroded by the safety distance that lies in the component
+    of the free water (eroded by as much, plus 1 cm) holding home (1.0: nothing cut off)."""
+    s = DEFAULT_SAFETY_DISTANCE
+    eroded = mission.cleanable.buffer(-s, quad_segs=8)
+    if eroded.area <= 0:
+        return 1.0
+    home = Point(mission.home)
+    parts = _polys(mission.free_water.buffer(-(s + 0.01), quad_segs=8))
+    if not parts:
+        return 0.0
+    comp = min(parts, key=lambda p: p.distance(home))
+    return float(eroded.intersection(comp.buffer(0.02)).area / eroded.area)
+
+
 def make_lake(seed: int, index: int) -> tuple[dict, list[str]]:
-    """A valid lake (checked by the mission reader), redrawn until one is."""
+    """A valid lake (checked by the mission reader, home reaching the targets), redrawn until
+    one is."""
     last = None
     for attempt in range(MAX_ATTEMPTS):
         try:
             doc, kinds = draw_lake(seed, index, attempt)
-            parse_mission(json.dumps(doc), doc["usv"]["name"])
+            mission = parse_mission(json.dumps(doc), doc["usv"]["name"])
+            if home_reach(mission) < HOME_REACH:
+                raise ValueError(f"home reaches only {home_reach(mission):.3f} of the targets")
             return doc, kinds
         except (MissionError, ValueError, shapely.errors.GEOSException) as exc:
             last = exc

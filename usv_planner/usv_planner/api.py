@@ -55,6 +55,7 @@ from usv_planner.candidates import (
 from usv_planner.energy import energy_stats
 from usv_planner.lanes import CORNERS
 from usv_planner.mission import Mission, MissionError, load_mission
+from usv_planner.near import NearArea
 from usv_planner.sweep_cells import polygons_of
 from usv_planner.tour import EXACT_MAX_CELLS, solve_tour
 from usv_planner.transit import FreeSpace
@@ -395,6 +396,20 @@ def free_space_stage(req: _Request) -> tuple[_Space, list[Polygon]]:
     return out, unreachable
 
 
+def near_area(req: _Request, sp: _Space, region_id: int) -> NearArea:
+    """What piece ``region_id``'s candidates are judged on (``usv_planner.near``): the
+    reachable and the cleanable area within w of it, less the other lane-region pieces (their
+    own candidates sweep them: counting them here would ask one piece's lanes to sweep its
+    neighbour's, and pass over the fewest-turn covering where a net or a neck splits a
+    target)."""
+    piece = sp.pieces[region_id]
+    zone = piece.buffer(req.width, quad_segs=2)
+    others = [p for k, p in enumerate(sp.pieces) if k != region_id and p.intersects(zone)]
+    if others:
+        zone = zone.difference(shapely.union_all(others))
+    return NearArea(sp.reach.intersection(zone), req.mission.cleanable.intersection(zone))
+
+
 def candidates_stage(
     req: _Request, sp: _Space, decompose: Callable, portfolio: bool
 ) -> list[list[Candidate]]:
@@ -403,7 +418,7 @@ def candidates_stage(
     baselines' hook (``baselines.bcd_plan``): ``decompose`` alone, on any outline."""
     out = []
     for region_id, (piece, outline) in enumerate(zip(sp.pieces, sp.outlines, strict=True)):
-        near = sp.reach.intersection(piece.buffer(req.width, quad_segs=2))
+        near = near_area(req, sp, region_id)
         cands = []
         if portfolio:
             cands = grid_candidates(region_id, outline, req.width, sp.space, near)

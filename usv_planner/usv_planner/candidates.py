@@ -33,6 +33,7 @@ from shapely.geometry import LineString, Polygon
 
 from usv_planner.grid import best_grids, grid_route
 from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
+from usv_planner.near import near_parts, swept_share
 from usv_planner.spurs import add_spurs, spur_turns
 from usv_planner.sweep_cells import (
     best_single_angle,
@@ -51,6 +52,10 @@ GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidat
 MAX_SPURS_ANY = 6  # spurs on a candidate when no candidate reaches the target (measured:
 #: more bought lake_1301_018 15 turns for 0.0003 of the yardstick's swept fraction)
 MIN_PIECE_AREA = 1e-4  # m^2
+#: Smoothed headland laps (``smoothed_outline``): opening radius and simplification, in lane
+#: spacings.
+SMOOTH_RADIUS = 1.0
+SMOOTH_TOLERANCE = 0.05
 
 
 @dataclass
@@ -87,27 +92,47 @@ def _reversed(route: CellRoute) -> CellRoute:
     )
 
 
-def coverage_of(lines: list[np.ndarray], region, width: float) -> float:
-    """Fraction of ``region`` swept by the polylines buffered by w/2 with flat caps."""
-    if region.is_empty or region.area <= 0:
+def coverage_of(lines: list[np.ndarray], near, width: float) -> float:
+    """The yardstick's swept fraction (``usv_planner.near``) of the polylines buffered by w/2
+    with flat caps, on ``near`` (a ``NearArea`` or a plain geometry)."""
+    reach, _ = near_parts(near)
+    if reach.is_empty or reach.area <= 0:
         return 1.0
     geoms = [LineString(p) for p in lines if len(p) >= 2]
     if not geoms:
         return 0.0
     try:
         swept = shapely.union_all(shapely.buffer(geoms, 0.5 * width, cap_style="flat", quad_segs=4))
-        return float(swept.intersection(region).area / region.area)
+        return swept_share(swept, near)
     except shapely.errors.GEOSException:
         return 0.0
 
 
-def _with_headlands(route: CellRoute, outline: Polygon, rings: str, space: FreeSpace) -> CellRoute:
+def smoothed_outline(outline: Polygon, width: float) -> list[Polygon]:
+    """The outline's morphological opening by ``SMOOTH_RADIUS`` x w, shrunk by a further
+    ``SMOOTH_TOLERANCE`` x w and simplified within as much: inside the outline (so a lap on it
+    keeps the safety distance), without the spikes and inlets narrower than 2 r at which a lap
+    on the jagged outline reverses (the yardstick's 150 deg within 3 w)."""
+    r, tol = SMOOTH_RADIUS * width, SMOOTH_TOLERANCE * width
+    opened = outline.buffer(-(r + tol), quad_segs=4).buffer(r, quad_segs=4).simplify(tol)
+    return [p for p in polygons_of(opened) if p.area > MIN_PIECE_AREA]
+
+
+def _with_headlands(
+    route: CellRoute, outline: Polygon, rings: str, space: FreeSpace, smooth: float = 0.0
+) -> CellRoute:
     """``route`` preceded by headland laps: once round the outline's exterior (``rings`` =
     "exterior") or round every ring ("all"), each lap starting and ending at its vertex
     nearest to where the boat is, joined by free-space transits. A lap sweeps the band beyond
     the lane region next to land and the crescents between lane ends on oblique sides, with
-    no reversal where the outline turns gently."""
-    loops = [outline.exterior] + (list(outline.interiors) if rings == "all" else [])
+    no reversal where the outline turns gently. ``smooth`` (the lane spacing w, or 0): laps
+    on ``smoothed_outline`` instead, that pay no reversal at the spikes of a jagged shore."""
+    shapes = smoothed_outline(outline, smooth) if smooth > 0 else [outline]
+    if not shapes:
+        raise ValueError("nothing left of the outline to lap")
+    loops = [sh.exterior for sh in shapes]
+    if rings == "all":
+        loops += [ring for sh in shapes for ring in sh.interiors]
     pts: list[np.ndarray] = []
     pieces: list[tuple[str, int, int]] = []
     lane_len = 0.0
@@ -170,11 +195,12 @@ def grid_candidates(
         ]
         variants = [("grid", plain)]
         for rings in ("exterior", "all") if outline.interiors else ("exterior",):
-            try:
-                laps = [_with_headlands(r, outline, rings, space) for r in plain]
-            except ValueError:  # a lap's transit found no way through free space
-                continue
-            variants.append(("grid", laps))
+            for smooth in (0.0, width):
+                try:
+                    laps = [_with_headlands(r, outline, rings, space, smooth) for r in plain]
+                except ValueError:  # a lap's transit found no way through free space
+                    continue
+                variants.append(("grid", laps))
         out.extend(
             _grid_candidate(region_id, outline, grid, width, near, name, cell_routes)
             for name, cell_routes in variants

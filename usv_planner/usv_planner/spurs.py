@@ -20,6 +20,7 @@ import shapely.ops
 from shapely.geometry import LineString, Polygon
 
 from usv_planner.lanes import CellRoute
+from usv_planner.near import near_parts, swept_share
 from usv_planner.turns import count_reversals
 
 #: Pockets under this many w^2 are not worth a turn.
@@ -123,19 +124,23 @@ def add_spurs(
     target: float,
     turn_budget: int,
 ) -> tuple[list[list[CellRoute]], int, float] | None:
-    """Spurs (module doc) on a covering until it sweeps ``target`` of ``near``.
+    """Spurs (module doc) on a covering until it sweeps ``target`` of ``near`` (a
+    ``usv_planner.near.NearArea`` or a plain geometry), measured as the yardstick measures.
 
     ``routes_per_cell``: each cell's routes; ``ref``: per cell, the route the objective
     measures. Returns (routes, spur count, coverage) or None if the target is not reached
     within ``MAX_SPURS`` spurs or ``turn_budget`` spurs."""
-    if near.is_empty or near.area <= 0:
+    reach, clean = near_parts(near)
+    if reach.is_empty or reach.area <= 0:
         return None
     lines = [LineString(r[i].points) for r, i in zip(routes_per_cell, ref, strict=True)]
     half = 0.5 * width
     swept = shapely.union_all(shapely.buffer(lines, half, cap_style="flat", quad_segs=4))
-    miss = near.difference(swept)
-    total = near.area
-    if 1.0 - miss.area / total >= target:
+    miss = reach.difference(swept)
+    total = reach.area
+    # what the lanes sweep of the cleanable area beyond the reachable one (module near)
+    bonus = (swept_share(swept, near) * total - (total - miss.area)) / total
+    if 1.0 - miss.area / total + bonus >= target:
         return None
     inner = piece.buffer(-1e-3) if piece.area > 0 else piece
     inner = inner if not inner.is_empty else piece
@@ -169,8 +174,8 @@ def add_spurs(
         spurs += 1
         leg = done[ref[cell]][1]
         miss = miss.difference(LineString(leg).buffer(half, cap_style="flat", quad_segs=4))
-        if 1.0 - miss.area / total >= target:
-            return routes, spurs, 1.0 - miss.area / total
+        if 1.0 - miss.area / total + bonus >= target:
+            return routes, spurs, 1.0 - miss.area / total + bonus
     return None
 
 

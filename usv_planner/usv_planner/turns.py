@@ -14,21 +14,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import shapely
-from shapely.geometry import LineString
 
 REVERSAL_DEG = 150.0
 REVERSAL_WINDOW = 3.0  # lane spacings of arc
 
 
 def _samples(points: np.ndarray, width: float) -> np.ndarray:
-    line = LineString(points)
-    length = line.length
+    """Points every length / n of arc (n = length // step), as the yardstick interpolates them;
+    by linear interpolation over the cumulative arc length (GEOS's interpolation walks the line
+    from its start for every sample: quadratic on a long path)."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    keep = np.concatenate([[True], seg > 0.0])
+    pts = points[keep]
+    cum = np.concatenate([[0.0], np.cumsum(seg[seg > 0.0])])
+    length = float(cum[-1])
     step = max(width / 8.0, 0.05)
     n = max(int(length / step), 2)
-    return shapely.get_coordinates(
-        shapely.line_interpolate_point(line, np.arange(n + 1) * (length / n))
-    )
+    at = np.arange(n + 1) * (length / n)
+    return np.column_stack([np.interp(at, cum, pts[:, 0]), np.interp(at, cum, pts[:, 1])])
 
 
 def count_reversals(points: np.ndarray, width: float) -> int:
