@@ -42,13 +42,25 @@ def test_no_path_point_closer_than_the_safety_distance_on_every_scenario(plans):
             assert dz.distance(line) >= s - 1e-6, (name, dz_name)
 
 
+def _yardstick_swept(plan) -> float:
+    """The yardstick's swept fraction (``../shared/yardstick/eval_plan.py``, here in the test's
+    own code): the path buffered by w/2 with flat caps, inside the cleanable area, over the
+    cleanable area eroded by the safety distance and grown by w/2."""
+    m, w = plan.mission, plan.lane_spacing
+    reach = m.cleanable.buffer(-m.safety_distance).buffer(w / 2).intersection(m.cleanable)
+    swept = LineString(plan.path).buffer(w / 2, cap_style="flat").intersection(m.cleanable)
+    return swept.area / reach.area
+
+
 def test_every_scenario_meets_the_swept_fraction_target(plans):
     for name, plan in plans.items():
         assert plan.stats["swept_fraction"] == pytest.approx(
             swept_fraction(plan.mission, plan.path, plan.lane_spacing)
         )
-        # the paper lake's too: a pier head's pocket the lanes leave is swept by a spur
-        assert plan.stats["swept_fraction"] >= 0.99, name
+        # the choice's threshold is the yardstick's (usv_planner.near): 0.99 on its measure;
+        # the plan's own figure (round caps, only the reachable area counted) is stricter
+        assert _yardstick_swept(plan) >= 0.99, name
+        assert plan.stats["swept_fraction"] >= 0.985, name
 
 
 def test_segments_cover_the_path_end_to_end_and_stats_add_up(plans):

@@ -98,6 +98,8 @@ def _spurred(
             pieces.append((kind, s, e))
         elif s > j:
             pieces.append((kind, s + shift, e + shift))
+        elif kind == "turn":  # a spur from a turn is part of it: still one turn
+            pieces.append((kind, s, e + shift))
         else:  # the piece holding segment j: split round the spur
             pieces.append((kind, s, k))
             pieces.append(("lane", k, k + len(leg)))
