@@ -3,6 +3,7 @@
 
     nice scripts/run.sh python scripts/bench_fleet.py [--lakes A.geojson ...] [--boats 1 2 3]
                                                       [--plan-only] [--out DIR]
+                                                      [--loop-ponds K]
 
 Per lake and N, one JSON line: the share's planned figures (``usv_planner.fleet``: makespan
 of the share, with the schedule's start delays, its ratio to one boat, the planned tracks'
@@ -12,6 +13,9 @@ truth, separation violations, swept fraction of the fleet's tracks, rtf, cpu_ms_
 ``ref_loop_s`` beside every line. Default lakes: the bundled lake (paper_lake) and
 config/missions/08_big_lake.geojson (a full-stack run of the big lake takes ~8 h of sim time
 for one boat: use ``--plan-only`` there on a shared machine).
+``--loop-ponds K``: instead, the in-process closed loop (``usv_bringup.fleet_loop``: the same
+share, schedule and give-way rule over simulated hulls, true state, no DDS) on K seeded ponds
+(tests/support/fleet_lakes.py) for each N: least hull distance, violations, swept, makespan.
 """
 
 from __future__ import annotations
@@ -84,6 +88,25 @@ def run_stack(lake: pathlib.Path, n: int, out: pathlib.Path, rtf: float | None) 
     }
 
 
+def loop_ponds(count: int, boats: list[int], ref: float) -> None:
+    sys.path.insert(0, str(ROOT / "tests"))
+    from support.fleet_lakes import pond
+    from usv_bringup.fleet_loop import run_fleet_loop
+    from usv_planner.api import plan_mission_file
+
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-ponds-"))
+    for seed in range(count):
+        plan = plan_mission_file(pond(tmp / f"pond{seed}.geojson", seed))
+        for n in [b for b in boats if b >= 2]:
+            t0 = time.process_time()
+            r = run_fleet_loop(plan, n, seed=seed)
+            r.pop("tracks")
+            line = {"bench": "fleet_loop", "pond_seed": seed, **r}
+            line["cpu_s"] = round(time.process_time() - t0, 1)
+            line["ref_loop_s"] = ref
+            print(json.dumps(line, default=float), flush=True)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lakes", nargs="*", type=pathlib.Path, default=DEFAULT_LAKES)
@@ -91,8 +114,12 @@ def main() -> int:
     parser.add_argument("--plan-only", action="store_true", help="the share's figures only")
     parser.add_argument("--rtf", type=float, help="pacing factor (default: mission.sh's)")
     parser.add_argument("--out", type=pathlib.Path, help="keep the runs here")
+    parser.add_argument("--loop-ponds", type=int, help="in-process closed loop on K ponds")
     args = parser.parse_args()
     ref = ref_loop_s()
+    if args.loop_ponds:
+        loop_ponds(args.loop_ponds, args.boats, ref)
+        return 0
     out_root = args.out or pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-"))
     for lake in args.lakes:
         plans = planned(lake, args.boats)

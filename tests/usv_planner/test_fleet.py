@@ -129,3 +129,46 @@ def test_home_points_are_apart_and_in_water():
     assert np.allclose(listed, homes[2:4])
     with pytest.raises(ValueError, match="boats must be"):
         fleet.home_points(plan, 5)
+
+
+def test_usv_home_may_list_the_fleets_homes(tmp_path):
+    """``usv.home`` as a list: boat k's home is the k-th (mission_header, the one reader)."""
+    from planner_helpers import lonlat
+
+    from usv_common.mission_header import MissionFileError, read_header
+
+    spots = [(0.0, -40.0), (8.0, -40.0), (-8.0, -40.0)]
+    doc = mission_doc()
+    doc["usv"]["home"] = lonlat(spots)
+    path = write(tmp_path, doc)
+    header = read_header(path)
+    assert header.homes.shape == (3, 2) and np.allclose(header.home, header.homes[0])
+    plan = plan_mission(load_mission(path))
+    homes = fleet.home_points(plan, 4)  # three listed, the fourth placed 5 m from the rest
+    assert np.allclose(homes[:3], spots, atol=1e-3)
+    assert min(np.hypot(*(homes[3] - h)) for h in homes[:3]) >= fleet.HOME_SPACING_M - 1e-9
+    doc["usv"]["home"] = lonlat([(0.0, -40.0), (0.0, -60.0)])  # the second on land
+    with pytest.raises(MissionFileError, match=r"usv.home\[1\] is not in the water"):
+        load_mission(write(tmp_path, doc))
+    doc["usv"]["home"] = lonlat(spots + spots)
+    with pytest.raises(MissionFileError, match="lists 6 homes"):
+        read_header(write(tmp_path, doc))
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_transits_keep_clear_of_the_other_boats_homes(tmp_path, seed):
+    """A boat waiting at its home is an obstacle no start delay removes: every other boat's
+    transits keep the schedule's distance from it (seeded ponds)."""
+    from support.fleet_lakes import pond
+
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", seed))
+    for n in (2, 3):
+        share = fleet.share_plan(plan, fleet.home_points(plan, n))
+        keep = fleet.SEPARATION_M + fleet.SCHEDULE_MARGIN_M
+        for boat in share.boats:
+            for seg in (s for s in boat.segments if s.kind == "transit"):
+                line = LineString(boat.path[seg.start : seg.end + 1])
+                for other in share.boats:
+                    if other.index != boat.index:
+                        # (the discs are polygons: their chords lie 0.5 % inside)
+                        assert line.distance(Point(other.home)) >= 0.99 * keep

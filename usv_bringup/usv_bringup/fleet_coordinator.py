@@ -32,7 +32,7 @@ import numpy as np
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 
-from usv_bringup.right_of_way import BoatState, give_way
+from usv_bringup.right_of_way import BoatState, GiveWayRule
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros import qos
@@ -135,8 +135,7 @@ class FleetCoordinatorNode(Node):
         }
         self.odometry: dict[str, BoatState] = {}
         self.status: dict[str, FollowerStatus] = {}
-        self.waiting: dict[str, float] = {}  # boat -> sim s it started giving way
-        self.decided: dict = {}  # pair -> the boat giving way (right_of_way.give_way)
+        self.rule = GiveWayRule(cfg.max_wait)
         self._command_clients = {}
         for b in cfg.boats:
             self.create_subscription(
@@ -186,22 +185,13 @@ class FleetCoordinatorNode(Node):
             if now >= delay:
                 del self.pending[name]
                 self.publish_share(name, boat)
-        if self.cfg.rule_hz <= 0.0 or len(self.odometry) < 2:
+        if self.cfg.rule_hz <= 0.0:
             return
         states = {b: self.odometry[b] for b in self.cfg.boats if b in self.odometry}
-        waits, self.decided = give_way(states, self.decided)
-        for b, why in waits.items():
-            since = self.waiting.get(b)
-            if since is None:
-                self.waiting[b] = now
-                self._command(b, FollowerCommand.Request.PAUSE, why)
-            elif now - since > self.cfg.max_wait:
-                self.get_logger().warning(f"{b}: waited {now - since:.0f} s; goes on ({why})")
-                self.waiting[b] = math.inf  # never again paused for this conflict's pair
-                self._command(b, FollowerCommand.Request.RESUME, "waited max_wait")
-        for b in [b for b in self.waiting if b not in waits]:
-            del self.waiting[b]
-            self._command(b, FollowerCommand.Request.RESUME, "clear")
+        for boat, command, why in self.rule.update(now, states):
+            if why.startswith("waited"):
+                self.get_logger().warning(f"{boat}: {why}")
+            self._command(boat, command, why)
 
     def _command(self, boat: str, command: str, why: str) -> None:
         client = self._command_clients[boat]

@@ -27,6 +27,7 @@ from usv_bringup.mission_runner import (
     HOLD_CONFIRM_S,
     MissionResult,
     MissionRun,
+    Monitor,
     _plan,
     cpu_figures,
 )
@@ -34,64 +35,44 @@ from usv_bringup.stack import StackOptions
 from usv_common import topics
 
 
-class FleetMonitor:
-    """An rclpy node in the runner following every boat's ``follower/status`` (and, once a
+class FleetMonitor(Monitor):
+    """``mission_runner.Monitor`` for every boat: each one's ``follower/status`` (and, once a
     boat is done, its ground truth for the final pose)."""
 
     def __init__(self, boats: list[str]) -> None:
-        import rclpy
-        from nav_msgs.msg import Odometry
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rclpy.task import Future
+        self.boats = list(boats)
+        super().__init__("fleet_monitor")
 
-        from usv_common.ros.node import make_executor
+    def _subscribe(self) -> None:
         from usv_msgs.msg import FollowerStatus
 
-        self._rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(
-            context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
-        )
-        self.node = rclpy.create_node("fleet_monitor", context=self.context)
-        self._qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self._odometry = Odometry
-        self.status: dict[str, FollowerStatus | None] = dict.fromkeys(boats)
-        self.pose: dict[str, tuple[float, float] | None] = dict.fromkeys(boats)
+        self.status: dict = dict.fromkeys(self.boats)
+        self.pose: dict[str, tuple[float, float] | None] = dict.fromkeys(self.boats)
         self._watched: set[str] = set()
-        self.sim_time = 0.0
-        for b in boats:
+        for b in self.boats:
             self.node.create_subscription(
                 FollowerStatus,
                 f"/{b}/{topics.FOLLOWER_STATUS}",
-                lambda m, b=b: self._on_status(b, m),
+                lambda m, b=b: self._on_boat_status(b, m),
                 self._qos,
             )
-        self._never = Future()
-        self.executor = make_executor(self.context)
-        self.executor.add_node(self.node)
 
-    def _on_status(self, boat: str, msg) -> None:
+    def _on_boat_status(self, boat: str, msg) -> None:
         self.status[boat] = msg
-        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self._stamped(msg)
 
     def watch_pose(self, boat: str) -> None:
         if boat not in self._watched:
+            from nav_msgs.msg import Odometry
+
             self._watched.add(boat)
 
             def on_truth(msg, b=boat):
                 self.pose[b] = (msg.pose.pose.position.x, msg.pose.pose.position.y)
 
             self.node.create_subscription(
-                self._odometry, f"/{boat}/{topics.GROUND_TRUTH}", on_truth, self._qos
+                Odometry, f"/{boat}/{topics.GROUND_TRUTH}", on_truth, self._qos
             )
-
-    def spin_for(self, seconds: float) -> None:
-        self.executor.spin_until_future_complete(self._never, timeout_sec=seconds)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.shutdown(context=self.context)
 
 
 class FleetRun(MissionRun):

@@ -221,33 +221,43 @@ class Monitor:
     to carry between processes) only once the follower reports done, for the final pose.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, name: str = "mission_monitor") -> None:
         import rclpy
-        from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
-        from usv_msgs.msg import FollowerStatus
 
         self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(
             context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
         )
-        self.node = rclpy.create_node("mission_monitor", context=self.context)
-        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.status: FollowerStatus | None = None
-        self.pose: tuple[float, float] | None = None
+        self.node = rclpy.create_node(name, context=self.context)
+        self._qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.sim_time = 0.0
-        self.cte_sq_sum = 0.0
-        self.cte_count = 0
-        self.cte_max = 0.0
-        self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
-        self._truth = (Odometry, qos)  # subscribed by watch_pose()
+        self._subscribe()
         self._never = Future()
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
+
+    def _subscribe(self) -> None:
+        from nav_msgs.msg import Odometry
+
+        from usv_msgs.msg import FollowerStatus
+
+        self.status: FollowerStatus | None = None
+        self.pose: tuple[float, float] | None = None
+        self.cte_sq_sum = 0.0
+        self.cte_count = 0
+        self.cte_max = 0.0
+        self.node.create_subscription(
+            FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, self._qos
+        )
+        self._truth = (Odometry, self._qos)  # subscribed by watch_pose()
+
+    def _stamped(self, msg) -> None:
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     def watch_pose(self) -> None:
         """Subscribe the ground truth (once): ``pose`` is set from the next message on."""
@@ -259,7 +269,7 @@ class Monitor:
 
     def _on_status(self, msg) -> None:
         self.status = msg
-        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self._stamped(msg)
         if msg.state == msg.STATE_FOLLOWING and math.isfinite(msg.cross_track_error):
             self.cte_sq_sum += msg.cross_track_error**2
             self.cte_count += 1
@@ -267,7 +277,7 @@ class Monitor:
 
     def _on_truth(self, msg) -> None:
         self.pose = (msg.pose.pose.position.x, msg.pose.pose.position.y)
-        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self._stamped(msg)
 
     @property
     def cte_rms(self) -> float:

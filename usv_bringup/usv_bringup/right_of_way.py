@@ -94,7 +94,9 @@ def give_way(
                     decided.pop(key, None)
                 continue
         else:
-            if min(gap, now) >= separation + margin or not (sa.active or sb.active):
+            # A parked boat (done, idle, failed) will not move: only a real breach counts.
+            need = separation + margin if sa.active and sb.active else separation
+            if min(gap, now) >= need or not (sa.active or sb.active):
                 continue
             ma, mb = moving(sa), moving(sb)
             if not (ma or mb):
@@ -126,3 +128,37 @@ def give_way(
         else:
             decided.pop(blocked, None)
     return waits, decided
+
+
+class GiveWayRule:
+    """``give_way`` over time, as the coordinator applies it at ``rule_hz``: which boats to
+    pause or resume now. A boat pauses when it must give way, resumes once its pair is clear,
+    or after ``max_wait`` s (sim) of waiting (a boat stopped on another's way must not freeze
+    it for ever); after that, that conflict never pauses it again."""
+
+    def __init__(self, max_wait: float = 60.0, **rule) -> None:
+        if not max_wait > 0.0:
+            raise ValueError(f"max_wait must be > 0 s, got {max_wait}")
+        self.max_wait = max_wait
+        self.rule = rule  # separation, margin, horizon of give_way
+        self.decided: dict = {}
+        self.waiting: dict[str, float] = {}  # boat -> s it started giving way (inf: let go)
+
+    def update(self, now: float, states: dict[str, BoatState]) -> list[tuple[str, str, str]]:
+        """Commands to send now: (boat, "pause" | "resume", why)."""
+        if len(states) < 2:
+            return []
+        waits, self.decided = give_way(states, self.decided, **self.rule)
+        commands = []
+        for boat, why in waits.items():
+            since = self.waiting.get(boat)
+            if since is None:
+                self.waiting[boat] = now
+                commands.append((boat, "pause", why))
+            elif now - since > self.max_wait:
+                self.waiting[boat] = math.inf
+                commands.append((boat, "resume", f"waited {now - since:.0f} s, goes on ({why})"))
+        for boat in [b for b in self.waiting if b not in waits]:
+            del self.waiting[boat]
+            commands.append((boat, "resume", "clear"))
+        return commands

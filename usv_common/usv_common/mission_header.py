@@ -38,6 +38,8 @@ class MissionHeader:
     ``frame`` converts WGS84 <-> ``map`` (ENU at the datum, metres); ``home`` is in ``map`` (m),
     ``home_lonlat`` in degrees; ``lane_spacing`` (m) is the cleaning width w; ``battery_wh``
     the boat's battery capacity (Wh) if the file gives ``usv.battery_wh``, else None.
+    ``homes`` (K, 2) m in ``map``: every home ``usv.home`` lists (a fleet's, boat 1 first;
+    one position: K = 1); ``home`` is the first.
     """
 
     name: str
@@ -46,6 +48,24 @@ class MissionHeader:
     home: np.ndarray
     home_lonlat: tuple[float, float]
     battery_wh: float | None = None
+    homes: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.homes is None:
+            object.__setattr__(self, "homes", np.asarray(self.home, float).reshape(1, 2))
+
+
+MAX_HOMES = 4  # a fleet's boats
+
+
+def home_positions(label: str, value) -> list[tuple[float, float]]:
+    """``usv.home``: one position [lon, lat] or a list of 1..MAX_HOMES of them (a fleet's
+    homes, boat 1 first). Returns (lon, lat) degrees per home."""
+    if isinstance(value, list) and value and all(isinstance(v, list) for v in value):
+        if len(value) > MAX_HOMES:
+            raise fail(label, f"usv.home lists {len(value)} homes (max {MAX_HOMES})")
+        return [position(label, v, f"usv.home[{i}]") for i, v in enumerate(value)]
+    return [position(label, value, "usv.home")]
 
 
 def fail(where: str, fault: str) -> MissionFileError:
@@ -139,8 +159,9 @@ def header_of(doc: dict, label: str) -> MissionHeader:
     spacing = usv.get("lane_spacing_m")
     if not is_number(spacing) or not math.isfinite(spacing) or spacing <= 0.0:
         raise fail(label, f"usv.lane_spacing_m must be a finite number > 0, got {spacing!r}")
-    home_lonlat = position(label, usv.get("home"), "usv.home")
-    home = to_map(frame, label + ": usv.home", np.array([home_lonlat]))[0]
+    homes_lonlat = home_positions(label, usv.get("home"))
+    homes = to_map(frame, label + ": usv.home", np.array(homes_lonlat))
+    home_lonlat, home = homes_lonlat[0], homes[0]
     battery = usv.get("battery_wh")
     if battery is not None and (
         not is_number(battery) or not math.isfinite(battery) or battery <= 0
@@ -153,6 +174,7 @@ def header_of(doc: dict, label: str) -> MissionHeader:
         np.asarray(home, float),
         home_lonlat,
         float(battery) if battery is not None else None,
+        np.asarray(homes, float),
     )
 
 

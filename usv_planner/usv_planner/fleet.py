@@ -25,15 +25,25 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import shapely
 from shapely.geometry import LineString, Point
 
 from usv_common.energy import FOLLOWER_LIMITS, SpeedLimits, estimate_path_energy
-from usv_planner.api import JOIN_TOLERANCE, Plan, Segment, anchor_point, free_space
+from usv_planner.api import (
+    JOIN_TOLERANCE,
+    Plan,
+    Segment,
+    anchor_point,
+    free_space,
+)
+from usv_planner.transit import FreeSpace
 
 MAX_BOATS = 4
 HOME_SPACING_M = 5.0  # boats without listed homes start this far apart
 MAX_ITEMS = 1500  # lanes per DP (more are grouped in runs of consecutive lanes)
 MAX_LAZY_ROUNDS = 60
+SEPARATION_M = 3.0  # hull centre to hull centre, never closer
+SCHEDULE_MARGIN_M = 1.5  # kept on top of it in the plan (tracking error, the EKF's error)
 
 
 @dataclass(frozen=True)
@@ -125,12 +135,15 @@ def _split_in_order(costs: np.ndarray, perm: tuple[int, ...]) -> tuple[float, li
 
 
 def home_points(plan: Plan, count: int, listed=(), spacing: float = HOME_SPACING_M) -> np.ndarray:
-    """Homes of ``count`` boats (count, 2) m: the ``listed`` ones first (boat 1 = the mission's
-    home unless listed), then points on rings ``spacing`` apart around the first home, in water
-    that keeps the safety distance, at least ``spacing`` from every other home and, of those,
-    most nearly across the direction to the lanes, then farthest from the plan's path."""
+    """Homes of ``count`` boats (count, 2) m: the ``listed`` ones first (default: the
+    mission file's ``usv.home`` list; boat 1 = the mission's home unless listed), then points
+    on rings ``spacing`` apart around the first home, in water that keeps the safety distance,
+    at least ``spacing`` from every other home and, of those, most nearly across the direction
+    to the lanes, then farthest from the plan's path."""
     if not 1 <= count <= MAX_BOATS:
         raise ValueError(f"boats must be 1..{MAX_BOATS}, got {count}")
+    if len(listed) == 0 and getattr(plan.mission, "homes", None) is not None:
+        listed = plan.mission.homes  # usv.home's list (one home: boat 1's)
     homes = [np.asarray(h, float) for h in listed][:count]
     if not homes:
         homes = [np.asarray(plan.mission.home, float)]
@@ -178,23 +191,47 @@ def _groups(lanes: list[Segment]) -> list[tuple[int, int]]:
 
 
 class _Transits:
-    """Free-water transits home <-> point with their lengths, computed on demand."""
+    """Free-water transits home <-> point with their lengths, computed on demand. Boat k's
+    transits keep ``keep`` m from every other boat's home (a boat waiting there, before its
+    start or after its return, is an obstacle the schedule cannot time away)."""
 
-    def __init__(self, plan: Plan) -> None:
+    def __init__(self, plan: Plan, homes: np.ndarray, keep: float) -> None:
         self.space = free_space(plan.mission, plan.mission.safety_distance)
+        self.homes = np.asarray(homes, float).reshape(-1, 2)
+        self.keep = keep
+        self._spaces: dict[int, FreeSpace] = {}
         self._cache: dict[tuple, np.ndarray] = {}
 
-    def path(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        key = (*np.round(a, 6), *np.round(b, 6))
+    def _space(self, boat: int) -> FreeSpace:
+        if boat not in self._spaces:
+            others = [Point(h).buffer(self.keep) for i, h in enumerate(self.homes) if i != boat]
+            space = self.space
+            if others and self.keep > 0.0:
+                free = self.space.geometry.difference(shapely.union_all(others))
+                if not free.is_empty:
+                    space = FreeSpace(free)
+            self._spaces[boat] = space
+        return self._spaces[boat]
+
+    def path(self, boat: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        key = (boat, *np.round(a, 6), *np.round(b, 6))
         if key not in self._cache:
-            a_in, _ = anchor_point(self.space, a)
-            b_in, _ = anchor_point(self.space, b)
-            middle = self.space.path_between(a_in, b_in)
+            space = self._space(boat)
+            try:
+                a_in, ca = anchor_point(space, a)
+                b_in, cb = anchor_point(space, b)
+                if ca != cb:  # the other homes' discs cut the way: the plain free water
+                    raise ValueError("the other homes cut the way")
+                middle = space.path_between(a_in, b_in)
+            except ValueError:  # PlanningError, or no way through the cut free space
+                a_in, _ = anchor_point(self.space, a)
+                b_in, _ = anchor_point(self.space, b)
+                middle = self.space.path_between(a_in, b_in)
             self._cache[key] = _dedupe(np.vstack([a[None], middle, b[None]]))
         return self._cache[key]
 
-    def length(self, a: np.ndarray, b: np.ndarray) -> float:
-        p = self.path(a, b)
+    def length(self, boat: int, a: np.ndarray, b: np.ndarray) -> float:
+        p = self.path(boat, a, b)
         return float(np.hypot(*np.diff(p, axis=0).T).sum())
 
 
@@ -224,17 +261,17 @@ def share_plan(plan: Plan, homes: np.ndarray, limits: SpeedLimits = FOLLOWER_LIM
     back = np.hypot(*(p_last[None] - homes[:, None]).transpose(2, 0, 1)) / speed
     true_go = np.zeros(go.shape, bool)
     true_back = np.zeros(back.shape, bool)
-    transits = _Transits(plan)
+    transits = _Transits(plan, homes, SEPARATION_M + SCHEDULE_MARGIN_M)
     exact = False
     for _ in range(MAX_LAZY_ROUNDS):
         _, runs = split_tour(block_costs(go, back, tau[first], tau[last]))
         stale = False
         for k, a, b in runs:
             if not true_go[k, a]:
-                go[k, a] = transits.length(homes[k], p_first[a]) / speed
+                go[k, a] = transits.length(k, homes[k], p_first[a]) / speed
                 true_go[k, a] = stale = True
             if not true_back[k, b - 1]:
-                back[k, b - 1] = transits.length(p_last[b - 1], homes[k]) / speed
+                back[k, b - 1] = transits.length(k, p_last[b - 1], homes[k]) / speed
                 true_back[k, b - 1] = stale = True
         if not stale:
             exact = True
@@ -260,8 +297,8 @@ def _share_from_runs(plan, homes, runs, lane_count, exact, limits, transits=None
 
 def _boat(plan, k, home, lanes, a, b, transits, limits) -> BoatShare:
     s0, s1 = lanes[a].start, lanes[b - 1].end
-    out = transits.path(home, plan.path[s0])
-    ret = transits.path(plan.path[s1], home)
+    out = transits.path(k, home, plan.path[s0])
+    ret = transits.path(k, plan.path[s1], home)
     body = plan.path[s0 : s1 + 1]
     offset = len(out) - 1 - s0  # plan index i -> boat index i + offset
     segments = [Segment("transit", -1, 0, len(out) - 1, _length(out))]
@@ -314,8 +351,6 @@ def boat_plan(plan: Plan, share: BoatShare) -> Plan:
 
 # --------------------------------------------------------------------------- the schedule
 
-SEPARATION_M = 3.0  # hull centre to hull centre, never closer
-SCHEDULE_MARGIN_M = 1.5  # kept on top of it in the plan (tracking error, the EKF's error)
 SCHEDULE_STEP_S = 5.0  # start delays are multiples of this
 SCHEDULE_MAX_DELAY_S = 600.0
 

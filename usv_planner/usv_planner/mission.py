@@ -82,6 +82,7 @@ class Mission:
     safety_distance: float = DEFAULT_SAFETY_DISTANCE
     source: str = ""
     extra: dict = field(default_factory=dict)
+    homes: np.ndarray | None = None  # (K, 2) m, map: usv.home's list (a fleet's), boat 1 first
 
     @property
     def obstacles(self) -> Polygon | MultiPolygon:
@@ -206,13 +207,14 @@ def parse_mission(text: str, label: str = "mission") -> Mission:
             if overlap > OVERLAP_TOLERANCE:
                 raise fail(targets[b][2], f"overlaps target '{targets[a][0]}' by {overlap:.2f} m^2")
 
-    # Rule 10: home in the water and outside every dead zone.
-    home_pt = Point(home)
-    if not water.covers(home_pt):
-        raise fail(label, "usv.home is not in the water")
-    for dname, poly in dead:
-        if poly.covers(home_pt):
-            raise fail(label, f"usv.home lies in dead zone '{dname}'")
+    # Rule 10: every home in the water and outside every dead zone.
+    for i, xy in enumerate(header.homes):
+        home_pt, which = Point(xy), "usv.home" if len(header.homes) == 1 else f"usv.home[{i}]"
+        if not water.covers(home_pt):
+            raise fail(label, f"{which} is not in the water")
+        for dname, poly in dead:
+            if poly.covers(home_pt):
+                raise fail(label, f"{which} lies in dead zone '{dname}'")
 
     target_union = shapely.union_all([t[1] for t in targets])
     cleanable = target_union.intersection(water)
@@ -231,6 +233,7 @@ def parse_mission(text: str, label: str = "mission") -> Mission:
         target_names=tuple(t[0] for t in targets),
         dead_zone_names=tuple(d[0] for d in dead),
         source=label,
+        homes=np.asarray(header.homes, dtype=float),
     )
 
 
