@@ -12,8 +12,9 @@ share from its own home back to it. The same node serves a fleet of boats on sep
 (one DDS domain): it is the only node that knows every boat.
 
 Separation (hull centres >= 3 m): the share keeps each boat in its own run of lanes; the
-schedule (``usv_planner.fleet.start_delays``) holds a boat's plan back (sim s) where its
-planned track would pass another's too closely; at run time (``rule_hz``) the rule of
+schedule (``usv_planner.fleet.start_delays``) holds a boat back (sim s: paused at its home
+on its share, then resumed) where its planned track would pass another's too closely; at run
+time (``rule_hz``) the rule of
 ``usv_bringup.right_of_way`` reads every boat's ``odometry/filtered`` and pauses the boat that
 gives way (``/<boat>/follower/command`` pause), resuming it once the pair is clear or after
 ``max_wait`` s (a boat that has stopped on another's path must not freeze it for ever).
@@ -119,11 +120,13 @@ class FleetCoordinatorNode(Node):
         for name, boat, delay in zip(cfg.boats, self.share.boats, delays, strict=True):
             if boat.lanes[1] <= boat.lanes[0]:  # more boats than the makespan can use
                 self.get_logger().info(f"{name}: nothing to sweep (stays at home)")
-            elif delay <= 0.0:
-                self.publish_share(name, boat)
             else:
-                self.pending[name] = (delay, boat)
-                self.get_logger().info(f"{name}: starts {delay:.0f} s late (schedule)")
+                # Every share goes out at once; a boat the schedule holds back keeps station at
+                # its home (paused) until its start, rather than drifting without a path.
+                self.publish_share(name, boat)
+                if delay > 0.0:
+                    self.pending[name] = (delay, boat)
+                    self.get_logger().info(f"{name}: starts {delay:.0f} s late (schedule)")
         self.get_logger().info(
             f"planned '{plan.mission.name}' once: {plan.stats['lanes']} lanes shared among "
             f"{len(cfg.boats)} boats, makespan {self.share.makespan_s:.0f} s (one boat "
@@ -136,6 +139,7 @@ class FleetCoordinatorNode(Node):
         self.odometry: dict[str, BoatState] = {}
         self.status: dict[str, FollowerStatus] = {}
         self.rule = GiveWayRule(cfg.max_wait)
+        self.held: set[str] = set()  # pending boats paused at home
         self._command_clients = {}
         for b in cfg.boats:
             self.create_subscription(
@@ -181,10 +185,14 @@ class FleetCoordinatorNode(Node):
 
     def _on_timer(self) -> None:
         now = self._now()
-        for name, (delay, boat) in list(self.pending.items()):
+        for name, (delay, _) in list(self.pending.items()):
             if now >= delay:
                 del self.pending[name]
-                self.publish_share(name, boat)
+                self.held.discard(name)
+                self._command(name, "resume", "its scheduled start")
+            elif name not in self.held and self._following(name):
+                self.held.add(name)
+                self._command(name, "pause", f"held at home until {delay:.0f} s (schedule)")
         if self.cfg.rule_hz <= 0.0:
             return
         states = {b: self.odometry[b] for b in self.cfg.boats if b in self.odometry}
@@ -192,6 +200,10 @@ class FleetCoordinatorNode(Node):
             if why.startswith("waited"):
                 self.get_logger().warning(f"{boat}: {why}")
             self._command(boat, command, why)
+
+    def _following(self, boat: str) -> bool:
+        status = self.status.get(boat)
+        return status is not None and status.state == status.STATE_FOLLOWING
 
     def _command(self, boat: str, command: str, why: str) -> None:
         client = self._command_clients[boat]

@@ -67,13 +67,14 @@ class _Boat:
     sim: HullSimulator
     start_s: float
     follower: PathFollower | None = None
+    held: bool = True  # paused at home until start_s (the schedule)
     done_at: float | None = None
     track: list = dataclasses.field(default_factory=list)  # [t, x, y]
 
     def state(self) -> BoatState:
         s = self.sim.state
         v = s.velocity_map
-        working = self.follower is not None and self.done_at is None
+        working = self.follower is not None and self.done_at is None and not self.held
         return BoatState(s.x, s.y, s.yaw, float(v[0]), float(v[1]), working)
 
 
@@ -114,9 +115,15 @@ def run_fleet_loop(
     cycle = 0
     t = 0.0
     while t < limit:
-        for b in fleet_boats:
-            if b.follower is None and t >= b.start_s:
+        for b in fleet_boats:  # as the coordinator: shares at once, late ones held at home
+            s = b.sim.state
+            if b.follower is None and math.isfinite(b.start_s):
                 b.follower = PathFollower(b.share.path, gains, DEFAULT_VEHICLE)
+                if b.start_s > 0.0:
+                    command_follower(b.follower, "pause", (s.x, s.y, s.yaw))
+            elif b.held and t >= b.start_s:
+                b.held = False
+                command_follower(b.follower, "resume", (s.x, s.y, s.yaw))
         if rule_every and cycle % rule_every == 0:
             states = {b.name: b.state() for b in fleet_boats}
             for name, command, _why in rule.update(t, states):

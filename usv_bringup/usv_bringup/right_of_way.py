@@ -120,7 +120,11 @@ def give_way(
         # node's max_wait lets the first waiter go on (a hysteresis of one margin).
         blocked = (a, b, "both")
         still = dataclasses.replace(states[loser], vx=0.0, vy=0.0)
-        block, _ = closest_approach(still, states[other], horizon)
+        going = states[other]
+        if blocked in decided:  # judged on its velocity before it stopped (no pause chatter)
+            v = decided.get((a, b, "v"), {}).get(other, (going.vx, going.vy))
+            going = dataclasses.replace(going, vx=v[0], vy=v[1])
+        block, _ = closest_approach(still, going, horizon)
         if block < separation or (blocked in decided and block < separation + margin):
             decided[blocked] = loser
             if states[other].active:
