@@ -41,6 +41,26 @@ def test_bad_battery_values_are_refused_with_one_line(tmp_path, capsys, argv, ma
     assert not (tmp_path / "run").exists()  # refused before anything is written
 
 
+def test_mission_sh_refuses_a_bad_reserve_with_one_line_and_exit_2(tmp_path):
+    """The script as an operator runs it: after the set-up's own log lines, one error line."""
+    proc = subprocess.run(
+        [str(ROOT / "scripts" / "mission.sh"), "--mission", str(SMALL_POND)]
+        + ["--out", str(tmp_path / "run"), "--battery-wh", "50", "--reserve", "95"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    lines = [x for x in proc.stderr.splitlines() if not x.startswith("[setup]")]
+    assert proc.returncode == 2 and len(lines) == 1 and "reserve" in lines[0], proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_help_is_printed(capsys):
+    with pytest.raises(SystemExit) as exc:
+        mission_runner.main(["--help"])
+    assert exc.value.code == 0 and "--reserve" in capsys.readouterr().out
+
+
 def test_a_lake_beyond_half_the_batterys_range_is_named_before_the_start(tmp_path, capsys):
     err = _refused(tmp_path, capsys, "--battery-wh", "0.3")
     assert "target" in err and "cannot be cleaned even in sorties" in err

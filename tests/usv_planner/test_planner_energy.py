@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
 
 import pytest
 
-from support.nodes import MISSIONS
+from support.nodes import MISSIONS, ROOT
 from usv_common.energy import Weather
 from usv_planner import cli
 from usv_planner.api import plan_mission_file
@@ -55,16 +56,51 @@ def test_bad_wind_is_refused(tmp_path, bad):
         (["--battery-wh", "0"], "capacity"),
         (["--battery-wh", "-3"], "capacity"),
         (["--battery-wh", "nan"], "capacity"),
+        (["--battery-wh", "inf"], "capacity"),
+        (["--battery-wh", "lots"], "--battery-wh"),
         (["--battery-wh", "100", "--reserve", "95"], "reserve"),
         (["--battery-wh", "100", "--reserve", "-1"], "reserve"),
+        (["--battery-wh", "100", "--reserve", "nan"], "reserve"),
+        (["--reserve", "half"], "--reserve"),
     ],
 )
-def test_bad_battery_or_reserve_is_refused_with_exit_2(tmp_path, capsys, bad, word):
+def test_bad_battery_or_reserve_is_refused_with_one_line_and_exit_2(tmp_path, capsys, bad, word):
+    out = tmp_path / "plan"
+    assert cli.main([str(MISSIONS / "01_convex_rect.geojson"), "--out", str(out), *bad]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "usage" not in err, err
+    assert err.startswith("plan: error:") and word in err
+    assert not out.exists()  # refused before anything is planned or written
+
+
+def test_the_mission_files_bad_battery_is_refused_with_one_line(tmp_path, capsys):
+    doc = json.loads((MISSIONS / "01_convex_rect.geojson").read_text())
+    doc["usv"]["battery_wh"] = -1
+    bad = tmp_path / "bad.geojson"
+    bad.write_text(json.dumps(doc))
+    assert cli.main([str(bad), "--out", str(tmp_path / "plan"), "--no-png"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "battery_wh" in err, err
+
+
+def test_plan_sh_refuses_a_bad_battery_with_one_line_and_exit_2(tmp_path):
+    """The script as an operator runs it: after the set-up's own log lines, one error line."""
+    proc = subprocess.run(
+        [str(ROOT / "scripts" / "plan.sh"), str(MISSIONS / "01_convex_rect.geojson")]
+        + ["--out", str(tmp_path), "--battery-wh", "0"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    lines = [x for x in proc.stderr.splitlines() if not x.startswith("[setup]")]
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert len(lines) == 1 and lines[0].startswith("plan: error: battery capacity"), proc.stderr
+
+
+def test_help_is_printed(capsys):
     with pytest.raises(SystemExit) as exc:
-        cli.main([str(MISSIONS / "01_convex_rect.geojson"), "--out", str(tmp_path), *bad])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert word in err[-1]
+        cli.main(["--help"])
+    assert exc.value.code == 0 and "--reserve" in capsys.readouterr().out
 
 
 def test_a_target_beyond_half_the_range_is_named_before_the_start(tmp_path, capsys):

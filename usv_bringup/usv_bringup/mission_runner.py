@@ -195,7 +195,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--reserve",
         default=None,
         metavar="PERCENT",
-        help=f"%% of the battery each sortie brings home (0-90, default {DEFAULT_RESERVE:.0%})",
+        help="%% of the battery each sortie brings home "
+        f"(0-90, default {DEFAULT_RESERVE * 100:g} %%)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)

@@ -119,17 +119,21 @@ def _finite(text: str) -> float:
 
 
 def _capacity(text: str) -> float:
+    """--battery-wh: a finite number > 0 (Wh), else ValueError with one line."""
     try:
-        return check_capacity(float(text))
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"--battery-wh must be a number of Wh, got {text!r}") from None
+    return check_capacity(value)
 
 
 def _reserve(text: str) -> float:
+    """--reserve in % -> a fraction in [0, 0.9], else ValueError with one line."""
     try:
-        return 100.0 * check_reserve(float(text) / 100.0)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"--reserve must be a number (%), got {text!r}") from None
+    return check_reserve(value / 100.0)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -158,19 +162,26 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--battery-wh",
-        type=_capacity,
         default=None,
+        metavar="WH",
         help="battery capacity, Wh (default: the file's usv.battery_wh): names targets no "
         "sortie can reach; plan.json sorties_needed and the sorties (usv_planner.sorties)",
     )
     parser.add_argument(
         "--reserve",
-        type=_reserve,
-        default=DEFAULT_RESERVE * 100.0,
-        help=f"%% of the battery each sortie brings home (0-90, default {DEFAULT_RESERVE:.0%})",
+        default=None,
+        metavar="PERCENT",
+        help="%% of the battery each sortie brings home "
+        f"(0-90, default {DEFAULT_RESERVE * 100:g} %%)",
     )
     parser.add_argument("--no-png", action="store_true", help="skip plan.png")
     args = parser.parse_args(argv)
+    try:  # checked here, not by argparse: one line, no usage block (issue 19)
+        battery_wh = None if args.battery_wh is None else _capacity(args.battery_wh)
+        reserve = DEFAULT_RESERVE if args.reserve is None else _reserve(args.reserve)
+    except ValueError as exc:
+        print(f"plan: error: {exc}", file=sys.stderr)
+        return 2
     weather = Weather(args.wind_speed, args.wind_direction)
     try:
         plan = plan_mission_file(
@@ -179,29 +190,26 @@ def main(argv: list[str] | None = None) -> int:
     except (MissionError, PlanningError) as exc:
         print(f"plan: error: {exc}", file=sys.stderr)
         return 2
-    if args.battery_wh is None:  # the mission file's usv.battery_wh, if it gives one
-        args.battery_wh = read_header(args.mission).battery_wh
-    if args.battery_wh is not None:
-        reserve = args.reserve / 100.0
-        far = targets_beyond_reach(plan, args.battery_wh, reserve)
+    if battery_wh is None:  # the mission file's usv.battery_wh, if it gives one
+        battery_wh = read_header(args.mission).battery_wh
+    if battery_wh is not None:
+        far = targets_beyond_reach(plan, battery_wh, reserve)
         if far:
             name, distance, half = far[0]
             more = f" (and {len(far) - 1} more)" if len(far) > 1 else ""
             print(
                 f"plan: error: target '{name}' is {distance:.0f} m from home, beyond half the "
-                f"range of {args.battery_wh:g} Wh less a {args.reserve:g} % reserve ({half:.0f} m)"
+                f"range of {battery_wh:g} Wh less a {reserve * 100:g} % reserve ({half:.0f} m)"
                 f": it cannot be cleaned even in sorties{more}",
                 file=sys.stderr,
             )
             return 2
         try:
-            split = planner_for_plan(plan, Budget(args.battery_wh, reserve), weather).split(
-                plan.path
-            )
+            split = planner_for_plan(plan, Budget(battery_wh, reserve), weather).split(plan.path)
         except SortieError as exc:
             print(f"plan: error: {exc}", file=sys.stderr)
             return 2
-        plan.stats["battery_wh"] = args.battery_wh
+        plan.stats["battery_wh"] = battery_wh
         plan.stats["reserve"] = reserve
         plan.stats["sorties_needed"] = len(split)
         plan.stats["sorties"] = [
