@@ -17,6 +17,8 @@ from usv_common.energy import (
     check_capacity,
     check_reserve,
     estimate_path_energy,
+    hold_power,
+    turn_on_the_spot,
 )
 from usv_common.vehicle import DEFAULT_VEHICLE, HOTEL_LOAD_SOURCES, VehicleModel
 
@@ -89,6 +91,7 @@ def test_speed_limits_are_the_followers():
     for name in ("lateral_accel", "longitudinal_accel", "corner_radius", "end_speed"):
         assert getattr(lim, name) == shipped[name], name
     assert lim.min_speed == shipped.get("min_speed", gains.min_speed)
+    assert (lim.heading_kp, lim.heading_kd) == (shipped["k_p_psi"], shipped["k_d_psi"])
 
 
 def test_straight_line_costs_hotel_and_drag_over_its_time():
@@ -133,3 +136,25 @@ def test_degenerate_paths_cost_nothing():
         est = estimate_path_energy(path)
         assert est.energy_wh == 0.0 and est.duration_s == 0.0
         assert len(est.energy_at_waypoint) == len(path)
+
+
+def test_a_turn_on_the_spot_costs_more_the_further_it_turns():
+    """Starting off the path's heading costs the heading loop's moment and the broadside
+    water while the hull swings round: nothing when aligned, more for a wider turn, and
+    a few seconds (the heading loop's response), not minutes."""
+    assert turn_on_the_spot(0.0) == (0.0, 0.0)
+    costs = [turn_on_the_spot(math.radians(d)) for d in (30, 90, 180)]
+    assert 0.0 < costs[0][0] < costs[1][0] < costs[2][0] < 0.2  # Wh
+    assert all(0.5 < t < 20.0 for _, t in costs)  # s of the heading loop's response
+    assert turn_on_the_spot(-math.pi) == turn_on_the_spot(math.pi)
+
+
+def test_holding_position_costs_the_hotel_load_and_more_against_wind_and_current():
+    calm = hold_power()
+    assert DEFAULT_VEHICLE.hotel_power < calm < DEFAULT_VEHICLE.hotel_power + 5.0
+    assert hold_power(weather=Weather(5.0, 0.0)) > calm
+    assert hold_power(weather=Weather(current=(0.2, 0.0))) > calm
+    # Broadside to the wind costs more than bow on (the larger side area).
+    assert hold_power(weather=Weather(5.0, 0.0), heading=math.pi / 2) > hold_power(
+        weather=Weather(5.0, 0.0)
+    )

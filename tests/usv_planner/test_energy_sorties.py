@@ -8,8 +8,11 @@ import pytest
 
 from support.nodes import ROOT
 from usv_common.energy import BatterySpec, Weather
+from usv_common.vehicle import DEFAULT_VEHICLE
 from usv_planner.api import plan_mission_file
 from usv_planner.sorties import (
+    HOLD_AFTER_S,
+    HOLD_BEFORE_S,
     WATCH_MARGIN,
     Budget,
     EnergyWatch,
@@ -218,3 +221,19 @@ def test_the_start_of_a_sortie_is_not_taken_for_its_rate():
         decision = watch.check(s, soc_after(spec, used))
         assert not decision.return_home, (s, decision)
     assert decision.wh_per_planned_wh == pytest.approx(1.0 + WATCH_MARGIN, rel=0.01)
+
+
+def test_a_sorties_estimate_counts_its_turn_and_holds_at_home():
+    """Beyond its path: the hold before it, the turn on the spot to the first leg, and the
+    hold after it, all on the sortie's charge (in energy_wh and its duration)."""
+    work = lawnmower(lanes=2)
+    planner = SortiePlanner(straight, work[0], Budget(1000.0))
+    sortie = planner.split(work)[0]
+    path = planner.energy(sortie.path)
+    before, after = planner.dock_wh
+    hotel_s = DEFAULT_VEHICLE.hotel_power / 3600.0
+    assert before > HOLD_BEFORE_S * hotel_s and after > HOLD_AFTER_S * hotel_s
+    assert sortie.energy_wh == pytest.approx(path.energy_wh + before + after)
+    assert sortie.duration_s == pytest.approx(path.duration_s + HOLD_BEFORE_S + HOLD_AFTER_S)
+    assert sortie.planned_wh_at(0.0) == pytest.approx(before)  # spent at home, before s = 0
+    assert sortie.planned_wh_at(sortie.length) == pytest.approx(sortie.energy_wh)

@@ -130,8 +130,8 @@ def check_reserve(reserve: float) -> float:
 
 @dataclass(frozen=True)
 class SpeedLimits:
-    """The follower's speed schedule parameters (config/follower.yaml path_follower; a test
-    checks that the two agree): m/s, m/s^2, m."""
+    """The follower's speed schedule and heading-loop parameters (config/follower.yaml
+    path_follower; a test checks that the two agree): m/s, m/s^2, m."""
 
     cruise_speed: float = 0.5
     lateral_accel: float = 0.3
@@ -139,6 +139,9 @@ class SpeedLimits:
     corner_radius: float = 0.25
     end_speed: float = 0.1
     min_speed: float = 0.1
+    #: the heading loop's gains (k_p_psi N m/rad, k_d_psi N m s/rad): a turn on the spot
+    heading_kp: float = 5.0
+    heading_kd: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -277,3 +280,67 @@ def estimate_path_energy(
         energy_at_waypoint=e_wp,
         time_at_waypoint=t_wp,
     )
+
+
+def turn_on_the_spot(
+    angle: float,
+    vehicle: VehicleModel = DEFAULT_VEHICLE,
+    limits: SpeedLimits = SpeedLimits(),
+    dt: float = 0.02,
+    max_s: float = 60.0,
+) -> tuple[float, float]:
+    """(thruster Wh, s) a start from rest costs on top of the same start heading along the
+    path, when the hull first points ``angle`` rad off it (e.g. the heading it held at home).
+
+    The hull is fully actuated: it speeds up along the path at ``longitudinal_accel`` while the
+    heading loop's PD moment ``k_p e - k_d r`` turns it, ``(I_z + added) r' = M - yaw drag(r)``;
+    meanwhile the water meets it partly broadside (sway drag, sway added mass). Thruster forces
+    by the minimum-norm allocation, clipped at their limits, until the heading error is under
+    1 deg and the yaw rate under 0.02 rad/s. The hotel load's time is the path's, not extra."""
+    veh = vehicle
+    inertia = veh.iz + veh.added_inertia_yaw
+    pinv = np.linalg.pinv(veh.thruster_matrix)
+    e, r, t, v, wh = abs(float(angle)), 0.0, 0.0, 0.0, 0.0
+    while t < max_s and (e > math.radians(1.0) or abs(r) > 0.02):
+        accel = limits.longitudinal_accel if v < limits.cruise_speed else 0.0
+        moment = limits.heading_kp * e - limits.heading_kd * r
+        watts = []
+        for err, mz in ((e, moment), (0.0, 0.0)):  # this start, and the aligned one
+            u, w = v * math.cos(err), v * math.sin(err)  # body-frame velocity
+            fx = veh.drag_quad_surge * abs(u) * u + veh.drag_lin_surge * u
+            fy = veh.drag_quad_sway * abs(w) * w + veh.drag_lin_sway * w
+            fx += (veh.mass + veh.added_mass_surge) * accel * math.cos(err)
+            fy += (veh.mass + veh.added_mass_sway) * accel * math.sin(err)
+            forces = np.clip(pinv @ np.array([fx, fy, mz]), veh.thrust_lower, veh.thrust_upper)
+            watts.append(float(veh.thruster_power(forces).sum()))
+            if err:
+                moment = float(veh.thruster_matrix[2] @ forces)  # what the thrusters give
+        wh += (watts[0] - watts[1]) * dt / 3600.0
+        r += (moment - veh.drag_quad_yaw * abs(r) * r - veh.drag_lin_yaw * r) / inertia * dt
+        e -= r * dt
+        v = min(v + accel * dt, limits.cruise_speed)
+        t += dt
+    return max(wh, 0.0), t
+
+
+def hold_power(
+    vehicle: VehicleModel = DEFAULT_VEHICLE, weather: Weather = Weather(), heading: float = 0.0
+) -> float:
+    """Battery load (W) holding position at ``heading`` (rad, map): hotel load plus the thrust
+    against the current's drag and the wind's force on the hull at rest."""
+    veh = vehicle
+    c, s = math.cos(heading), math.sin(heading)
+    cur = np.asarray(weather.current, dtype=float)
+    u_r = -(cur[0] * c + cur[1] * s)  # water past the hull, body frame
+    v_r = -(-cur[0] * s + cur[1] * c)
+    fx = veh.drag_quad_surge * abs(u_r) * u_r + veh.drag_lin_surge * u_r
+    fy = veh.drag_quad_sway * abs(v_r) * v_r + veh.drag_lin_sway * v_r
+    wx = weather.wind_speed * math.cos(weather.wind_direction)
+    wy = weather.wind_speed * math.sin(weather.wind_direction)
+    a_u, a_v = wx * c + wy * s, -wx * s + wy * c
+    q = 0.5 * AIR_DENSITY * veh.wind_drag_coefficient
+    fx -= q * veh.windage_area_front * abs(a_u) * a_u
+    fy -= q * veh.windage_area_side * abs(a_v) * a_v
+    forces = np.linalg.pinv(veh.thruster_matrix) @ np.array([fx, fy, 0.0])
+    forces = np.clip(forces, veh.thrust_lower, veh.thrust_upper)
+    return float(veh.electrical_power(forces))

@@ -9,8 +9,12 @@ to a vertex, and the transit home from there (the last sortie ends with the plan
 ``SortiePlanner.split`` is greedy: each sortie runs to the farthest work vertex whose transit
 home still fits the sortie budget (``Budget.sortie_wh``: capacity x (1 - reserve), less a
 margin for the estimate's error), energies from ``usv_common.energy.estimate_path_energy`` (the
-planner's estimate). After a sortie comes home, ``SortieMission`` re-splits the rest of the work
-from where cleaning stopped, so the next sortie starts there.
+planner's estimate) plus the sortie's phases at home (``SortiePlanner.dock_wh``): the hold
+before it while the follower takes it, the turn on the spot from the heading held at home to
+its first leg (``turn_on_the_spot``, counted as pi) and the hold after it
+(``hold_power``: hotel load and station keeping). After a sortie comes home,
+``SortieMission`` re-splits the rest of the work from where cleaning stopped, so the next
+sortie starts there.
 
 ``EnergyWatch`` is the run-time rule: the state of charge measured at the sortie's start and
 now gives the Wh drawn (``BatterySpec.energy_wh``: the OCV curve, so a Wh costs more SoC as
@@ -40,20 +44,30 @@ from usv_common.energy import (
     check_capacity,
     check_reserve,
     estimate_path_energy,
+    hold_power,
+    turn_on_the_spot,
 )
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
-#: The estimate came within 4 % of the simulated energy on whole lakes (bench_energy) and 8 %
-#: on a short sortie through the full stack (the small pond): a sortie is planned to use at most
+#: The estimate came within 4 % of the simulated energy on whole lakes (bench_energy) and 3 %
+#: on the small pond's sorties through the full stack (with the turn and the holds at home,
+#: ``dock_wh``; 15 % low without them): a sortie is planned to use at most
 #: 1 / (1 + ESTIMATE_MARGIN) of the usable energy; EnergyWatch covers what the margin does not.
 ESTIMATE_MARGIN = 0.10
 #: m the resumed cleaning starts before where it stopped (the follower's rounded-corner arc
 #: length is mapped back onto the polyline's; this overlap covers the difference).
 RESUME_OVERLAP_M = 1.0
-#: The run-time check counts this much more than the measured rate (its later part of the pack,
-#: the turns and the hold at home, which the plan's estimate leaves out: the full stack drew
-#: ~1.15 Wh per planned Wh on the pond's short sorties, and 5 % let the reserve slip to 0.193).
-WATCH_MARGIN = 0.15
+#: The run-time check counts this much more than the measured rate (its later part of the pack).
+#: The turn and the holds at home are in each sortie's estimate (``SortiePlanner.dock_wh``).
+WATCH_MARGIN = 0.05
+#: s the boat holds at home before a sortie (the follower taking the sent sortie after the
+#: recharge: 5.6-8.5 sim s measured through the full stack at rtf 20) and after it (the
+#: runner's 2 s hold confirmation and its recharge request: 4.4-7.4 s), on the sortie's charge.
+HOLD_BEFORE_S = 10.0
+HOLD_AFTER_S = 5.0
+#: rad the boat may turn on the spot at home before a sortie: it holds the heading of its way
+#: home, about the reverse of the way out (measured 155-180 deg): counted as the worst, pi.
+HOME_TURN_RAD = math.pi
 
 
 class SortieError(ValueError):
@@ -172,6 +186,13 @@ class SortiePlanner:
         self.limits = limits
         self.vehicle = vehicle
         self._home_cache: dict[tuple[float, float], tuple[np.ndarray, float]] = {}
+        hold_w = hold_power(vehicle, weather)
+        #: Wh of a sortie's phases at home, not on its path: (before: the hold and the turn on
+        #: the spot to the first leg, after: the hold), usv_common.energy's models
+        self.dock_wh = (
+            hold_w * HOLD_BEFORE_S / 3600.0 + turn_on_the_spot(HOME_TURN_RAD, vehicle, limits)[0],
+            hold_w * HOLD_AFTER_S / 3600.0,
+        )
 
     def energy(self, path: np.ndarray):
         return estimate_path_energy(path, self.vehicle, self.limits, self.weather)
@@ -207,16 +228,18 @@ class SortiePlanner:
         back = np.empty((0, 2)) if last else self.way_home(work[b])
         path = _join(out, cleaning, back)
         est = self.energy(path)
-        s_vertex = arc_length(path)
+        before, after = self.dock_wh
+        at_vertex = before + np.asarray(est.energy_at_waypoint, dtype=float)
+        at_vertex[-1] += after
         return Sortie(
             path=path,
             clean_from=start_s,
             clean_to=float(s_work[b]),
             out_length=float(arc_length(out)[-1]),
-            energy_wh=est.energy_wh,
-            duration_s=est.duration_s,
-            s_vertex=s_vertex,
-            energy_at_vertex=np.asarray(est.energy_at_waypoint, dtype=float),
+            energy_wh=float(at_vertex[-1]),
+            duration_s=est.duration_s + HOLD_BEFORE_S + HOLD_AFTER_S,
+            s_vertex=arc_length(path),
+            energy_at_vertex=at_vertex,
         )
 
     def next_sortie(self, work: np.ndarray, start_s: float = 0.0) -> Sortie:
@@ -231,7 +254,7 @@ class SortiePlanner:
         first = int(np.searchsorted(s_work, start_s, side="right"))
         rest = np.vstack([point_at(work, s_work, start_s)[None], work[first:]])
         e_rest = np.asarray(self.energy(rest).energy_at_waypoint, dtype=float)
-        e_out = self.home_energy(rest[0])
+        e_out = self.home_energy(rest[0]) + sum(self.dock_wh)
         last_vertex = len(work) - 1
         # Candidates: the vertices after start_s whose cleaning alone fits, farthest first.
         fits = np.flatnonzero(e_out + e_rest[1:] <= budget)
@@ -291,7 +314,8 @@ class EnergyWatch:
     #: over 1 (the plan's)
     learn_after: float = 0.05
     #: m along the sortie where the baseline of the rate is taken: the start (turning on the
-    #: spot at home, speeding up) costs energy the plan does not count, once, not per metre
+    #: spot at home, speeding up) costs energy once, which the plan counts as a lump at home
+    #: (``SortiePlanner.dock_wh``), not per metre
     settle_m: float = 5.0
     pack: BatterySpec = DEFAULT_BATTERY  # the OCV curve and cells (the capacity: the budget's)
 
@@ -332,7 +356,8 @@ class EnergyWatch:
         # On the way out the question is whether it can clean lookahead_m and come back.
         ahead = min(max(s, self.sortie.out_length) + self.lookahead_m, self.sortie.length)
         go_on = self.sortie.planned_wh_at(ahead) - self.sortie.planned_wh_at(s)
-        home_wh = left - rate * (go_on + self.planner.home_energy(self.sortie.point(ahead)))
+        way_home = self.planner.home_energy(self.sortie.point(ahead)) + self.planner.dock_wh[1]
+        home_wh = left - rate * (go_on + way_home)
         if home_wh >= 0.0 and ahead > s:
             return Decision(False, rate, end_wh)
         return Decision(
