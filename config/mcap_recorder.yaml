@@ -15,6 +15,8 @@ mcap_recorder:
     flush_interval: 0.4         # s: an open chunk older than this is written; a crash (SIGKILL,
                                 #   power cut) loses at most this + the 0.1 s flush timer (0.5 s)
     fsync: true                 # fsync each written chunk (survives a power cut, not only a kill)
+    metadata_interval: 2.0      # s: metadata.yaml's message counts refreshed at most this often
+                                #   (a new topic or file at once; rosbag2 writes it only at the end)
     max_bag_size: 0             # bytes per file before splitting; 0 = no size split
     max_bag_duration: 0.0       # s of log time per file before splitting; 0 = no time split
     discovery_period: 0.5       # s between polls for new topics (steady clock)

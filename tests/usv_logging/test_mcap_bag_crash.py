@@ -120,3 +120,39 @@ def test_metadata_text_is_the_safe_dumpers_whatever_the_emitter(tmp_path, clock)
     pure = yaml.dump(data, Dumper=yaml.SafeDumper, sort_keys=False, width=10_000)
     assert dump_yaml(data) == pure
     assert yaml.safe_load(dump_yaml(data)) == data
+
+
+def test_metadata_counts_refresh_at_the_metadata_interval_and_new_topics_at_once(tmp_path, clock):
+    """metadata.yaml is not rewritten at every flush (it cost ~5 % of a simulated stack): its
+    counts lag by at most ``metadata_interval``; a new topic is listed with its first chunk."""
+    bag = tmp_path / "meta"
+    writer = BagWriter(
+        bag, WriterOptions(flush_interval=INTERVAL, fsync=False, metadata_interval=2.0)
+    )
+
+    def listed() -> dict[str, int]:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return {
+            t["topic_metadata"]["name"]: t["message_count"]
+            for t in info["topics_with_message_count"]
+        }
+
+    writer.add_topic(_topic("/thrusters/command", "usv_msgs/msg/ThrusterCommand"))
+    seen = []
+    for i in range(300):  # 100 Hz for 3 s
+        clock["t"] += 0.01
+        writer.write("/thrusters/command", _command(i), i * 10_000_000, i * 10_000_000)
+        if i == 150:
+            writer.add_topic(_topic("/other", "usv_msgs/msg/ThrusterCommand"))
+        if i >= 150:
+            writer.write("/other", _command(-i), i * 10_000_000, i * 10_000_000)
+        seen.append(listed())
+    counts = [s["/thrusters/command"] for s in seen if "/thrusters/command" in s]
+    assert len(set(counts)) <= 4  # a few refreshes in 3 s, not one per 0.4 s flush
+    assert all(i + 1 - c <= 2.0 / 0.01 + INTERVAL / 0.01 for i, c in enumerate(counts))
+    first_listed = next(i for i, s in enumerate(seen) if "/other" in s)
+    assert first_listed - 150 <= INTERVAL / 0.01 + 1  # with the chunk that brought it
+    # What a reader gets is every flushed message, whatever the counts say.
+    assert len(_read_rosbags(bag)["/thrusters/command"]) >= 300 - INTERVAL / 0.01 - 1
+    writer.close()
+    assert listed() == {"/thrusters/command": 300, "/other": 150}

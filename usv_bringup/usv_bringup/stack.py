@@ -173,6 +173,9 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                 # /clock is not recorded (as rosbag2): replay regenerates it from log time,
                 # and at a real-time factor of 10 it would be the busiest topic.
                 "topics": [t for t in topics.ALL if t != topics.CLOCK],
+                # A simulated run has no power to lose: its chunks need no fsync (a kill keeps
+                # them all the same), and an fsync blocks the host's one executor thread.
+                **({"fsync": False} if sim else {}),
             },
         ),
     ]

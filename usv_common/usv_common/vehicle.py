@@ -37,6 +37,7 @@ figure's source in ``HOTEL_LOAD_SOURCES``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -160,9 +161,10 @@ class VehicleModel:
         """Hotel load (W) by consumer (keys of HOTEL_LOAD_SOURCES)."""
         return {name: getattr(self, f"hotel_{name}") for name in HOTEL_LOAD_SOURCES}
 
-    @property
+    @functools.cached_property
     def hotel_power(self) -> float:
-        """Sum of the hotel load (W): computer, autopilot, GPS, Teensy, router."""
+        """Sum of the hotel load (W): computer, autopilot, GPS, Teensy, router (computed once:
+        the fields are frozen, and the simulator asks at every step)."""
         return float(sum(self.hotel_load.values()))
 
     def thruster_power(self, forces: np.ndarray | list[float]) -> np.ndarray:
@@ -176,7 +178,21 @@ class VehicleModel:
 
     def electrical_power(self, forces: np.ndarray | list[float]) -> float | np.ndarray:
         """Battery load (W): hotel + every thruster at ``forces`` (N, last axis = thrusters)."""
+        if isinstance(forces, (list, tuple)) or (
+            isinstance(forces, np.ndarray) and forces.ndim == 1
+        ):
+            return self._one_sample_power(forces)
         return self.hotel_power + self.thruster_power(forces).sum(axis=-1)
+
+    def _one_sample_power(self, forces) -> float:
+        """``electrical_power`` of one set of forces in plain floats: the simulator drains the
+        battery at every 10 ms step, where numpy's per-call cost was most of the work."""
+        fwd, rev = self.thruster_power_coefficient, self.thruster_reverse_power_coefficient
+        idle = self.thruster_idle_power
+        total = 0.0
+        for f in forces.tolist() if isinstance(forces, np.ndarray) else forces:
+            total += idle + (fwd if f >= 0.0 else rev) * abs(float(f)) ** 1.5
+        return self.hotel_power + total
 
     @property
     def thruster_count(self) -> int:

@@ -64,7 +64,8 @@ class SerialTransport:
         if port is None:
             raise LinkError(f"{self.device}: not open")
         try:
-            port.timeout = timeout
+            if port.timeout != timeout:  # pyserial's setter reconfigures the port (termios)
+                port.timeout = timeout
             data = port.read(1)
             if data:
                 waiting = port.in_waiting

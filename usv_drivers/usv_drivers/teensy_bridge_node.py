@@ -5,7 +5,9 @@ Subscribes ``thrusters/command`` and ``thrusters/stop`` (std_msgs/Bool); serves
 and ``/diagnostics``. The wire protocol is in usv_drivers/teensy_protocol.py and README.md.
 
 A frame goes out at once on each valid command (low latency) and at ``frame_rate_hz`` on a
-steady-clock timer (keep-alive, and neutral within one period of a command timeout). Timers and
+steady-clock timer (keep-alive, and neutral within one period of a command timeout); a tick
+within half a period of the last frame sends nothing (command frames at up to
+``max_command_rate_hz`` keep the wire busy: a sim at 10x real time). Timers and
 timeouts run on the steady clock even with ``use_sim_time``: the Teensy's fail-safe is real time
 and must not stall with /clock. Message stamps use the node clock (sim time in simulation).
 """
@@ -177,6 +179,7 @@ class TeensyBridge(Node):
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._last_diag = time.monotonic()
         self._last_command_frame = float("-inf")
+        self._last_frame_sent = float("-inf")  # monotonic s of the newest frame on the wire
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.pub_pwm = self.create_publisher(ThrusterPwm, topics.THRUSTER_PWM, COMMAND)
@@ -283,6 +286,7 @@ class TeensyBridge(Node):
                 self.feedback.sent(frame.pulse_us, now)
                 self._frames_sent += 1
                 self._frames_period += 1
+            self._last_frame_sent = now
             self._publish_pwm(frame, armed)
 
     def _publish_pwm(self, frame: PwmFrame, armed: bool) -> None:
@@ -319,7 +323,11 @@ class TeensyBridge(Node):
 
     def _on_frame_timer(self) -> None:
         now = time.monotonic()
-        self._send_frame(now)
+        # Keep-alive only where the wire idles: while command frames flow (one went out within
+        # half a period) this tick adds nothing, and the newest command still goes out within
+        # 1.5 periods (with the next command frame, or the next tick once they stop).
+        if now - self._last_frame_sent >= 0.5 / self.cfg.frame_rate_hz:
+            self._send_frame(now)
         status = self.link.status()
         self._log_device(status)
         with self._lock:

@@ -19,7 +19,8 @@ once closed. The open chunk is closed when it is ``chunk_size`` bytes large or
 are written in one ``pwrite`` over the previous Footer (`_CommitStream`), so the file always
 ends in a valid Footer and readers scan it. ``metadata.yaml`` is written when the bag opens and
 rewritten (temp file + ``os.replace``, so never half-written) after a chunk that brings a new
-topic or file, and otherwise at most every ``flush_interval``. A recorder killed by SIGKILL
+topic or file, and otherwise at most every ``metadata_interval`` (its message counts lag by that
+much; rosbag2 itself writes it only at the end). A recorder killed by SIGKILL
 therefore loses only the messages of its open chunk (at most ``flush_interval`` old); a clean
 ``close()`` adds the summary and the ``rosbag2`` Metadata record; the ``mcap_recover``
 executable (:mod:`usv_logging.mcap_recovery`) rebuilds a finished copy of an unfinished file.
@@ -197,6 +198,9 @@ class WriterOptions:
     # <= 0.1 s) a message is on disk, readable, at most 0.5 s after it arrived.
     flush_interval: float = 0.4
     fsync: bool = True  # fsync after each chunk, so a power cut keeps it too
+    # s (monotonic): metadata.yaml's counts are refreshed at most this often (a new topic or
+    # file at once). Rewriting it at every flush cost ~5 % of a simulated stack's CPU.
+    metadata_interval: float = 2.0
     max_bag_size: int = 0  # bytes per file, 0 = no size split
     max_bag_duration: float = 0.0  # s of log time per file, 0 = no duration split
 
@@ -207,6 +211,8 @@ class WriterOptions:
             raise ValueError("chunk_size must be >= 1024 bytes")
         if not self.flush_interval > 0:
             raise ValueError("flush_interval must be > 0 s")
+        if not self.metadata_interval >= 0:
+            raise ValueError("metadata_interval must be >= 0 s")
         if self.max_bag_size < 0 or self.max_bag_duration < 0:
             raise ValueError("max_bag_size and max_bag_duration must be >= 0")
 
@@ -456,7 +462,8 @@ class BagWriter:
         self._update_metadata()
 
     def _update_metadata(self) -> None:
-        """Rewrite ``metadata.yaml`` if a topic or file is new, else at most every interval.
+        """Rewrite ``metadata.yaml`` if a topic or file is new, else at most every
+        ``metadata_interval``.
 
         Readers take the topics and files from it (a topic missing there is not read); the
         message counts may lag by one interval.
@@ -468,7 +475,7 @@ class BagWriter:
         now = time.monotonic()
         if (
             shape != self._metadata_written_for
-            or now - self._metadata_written_at >= self.options.flush_interval
+            or now - self._metadata_written_at >= self.options.metadata_interval
         ):
             self._write_metadata()
             self._metadata_written_for, self._metadata_written_at = shape, now

@@ -69,6 +69,12 @@ class RecorderConfig:
         metadata={"doc": "max age of an open chunk before it is written, s"},
     )
     fsync: bool = field(default=True, metadata={"doc": "fsync each written chunk"})
+    metadata_interval: float = field(
+        default=WriterOptions.metadata_interval,
+        metadata={
+            "doc": "refresh metadata.yaml's counts at most this often (new topics at once), s"
+        },
+    )
     max_bag_size: int = field(
         default=0, metadata={"doc": "split files at this size, bytes; 0 = off"}
     )
@@ -95,6 +101,7 @@ class RecorderConfig:
             chunk_size=self.chunk_size,
             compression=self.compression,
             flush_interval=self.flush_interval,
+            metadata_interval=self.metadata_interval,
             max_bag_size=self.max_bag_size,
             max_bag_duration=self.max_bag_duration,
         )
@@ -111,6 +118,7 @@ class McapRecorder(Node):
             compression=self.cfg.compression,
             flush_interval=self.cfg.flush_interval,
             fsync=self.cfg.fsync,
+            metadata_interval=self.cfg.metadata_interval,
             max_bag_size=self.cfg.max_bag_size,
             max_bag_duration=self.cfg.max_bag_duration,
         )
