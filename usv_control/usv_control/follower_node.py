@@ -68,6 +68,15 @@ LOG_PERIOD = 2.0
 SCAN_POSE_TOLERANCE = 0.1
 
 
+def _stamp_msg(t: float) -> TimeMsg:
+    """A builtin_interfaces/Time of ``t`` s (>= 0), without an rclpy Time in between (this runs
+    on every odometry message)."""
+    if t < 0.0:
+        return Time(nanoseconds=round(t * 1e9)).to_msg()  # raises as rclpy does
+    sec, nanosec = divmod(round(t * 1e9), 1_000_000_000)
+    return TimeMsg(sec=sec, nanosec=nanosec)
+
+
 @dataclass
 class FollowerNodeConfig(FollowerGains):
     """The follower's gains (FollowerGains) plus the node's own parameters."""
@@ -194,6 +203,8 @@ class PathFollowerNode(Node):
             source = topics.COVERAGE_PATH
         self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, COMMAND)
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
+        self._wrench_msg = WrenchStamped()
+        self._wrench_msg.header.frame_id = frames.BASE_LINK
         self.status_pub = self.create_publisher(FollowerStatus, topics.FOLLOWER_STATUS, COMMAND)
         self.plan_points: np.ndarray | None = None
         self.create_service(FollowerCommand, topics.FOLLOWER_COMMAND_SERVICE, self.on_command)
@@ -396,10 +407,9 @@ class PathFollowerNode(Node):
         """One cycle at node-clock time ``now`` (s): wrench, status, logs."""
         t = self._control_time(now)
         out = self._cycle(now, t)
-        stamp = Time(nanoseconds=round(t * 1e9)).to_msg()
-        wrench = WrenchStamped()
+        stamp = _stamp_msg(t)
+        wrench = self._wrench_msg  # one message, refilled (publish serialises it at once)
         wrench.header.stamp = stamp
-        wrench.header.frame_id = frames.BASE_LINK
         wrench.wrench.force.x = float(out.wrench[0])
         wrench.wrench.force.y = float(out.wrench[1])
         wrench.wrench.torque.z = float(out.wrench[2])

@@ -162,12 +162,13 @@ def imu_input(
     With a ``smoother``, roll and pitch are its complementary-filtered values (and their
     variance shrinks accordingly); yaw is always the IMU's own.
     """
-    wx, wy, wz = (float(v) for v in sample.angular_velocity)
-    fx, fy, fz = (float(v) for v in sample.linear_acceleration)
+    # map(float, ...): a generator expression per vector cost more than the levelling below.
+    wx, wy, wz = map(float, sample.angular_velocity)
+    fx, fy, fz = map(float, sample.linear_acceleration)
     acov = sample.linear_acceleration_covariance
     gcov = sample.angular_velocity_covariance
     if sample.orientation is not None:
-        roll, pitch, yaw = quaternion_to_rpy(*(float(v) for v in sample.orientation))
+        roll, pitch, yaw = quaternion_to_rpy(*map(float, sample.orientation))
         ocov = sample.orientation_covariance
         roll_var, pitch_var = float(ocov[0]), float(ocov[4])
         if smoother is not None:
