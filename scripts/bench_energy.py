@@ -22,6 +22,8 @@ check every 2 s, the way home, a recharge at home, the next sortie from where cl
 calm and in the 5 m/s wind with the sorties planned for calm (so the boat must turn home on its
 measured state of charge). One JSON line per case: sorties, returned_for_energy, swept (the
 whole track's swept fraction, usv_planner.api.swept_fraction), min_soc, reserve, soc_ok.
+With ``--progress SIM_S``: every SIM_S sim s of a lake's run an ``energy_progress`` line, the
+planned Wh to the point reached against the battery's Wh so far (for the long lakes).
 Usage: scripts/run.sh nice python scripts/bench_energy.py [--lakes 01_convex_rect ...]
 """
 
@@ -39,7 +41,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from bench_control import SHIPPED, load_environment, load_gains, node_params  # noqa: E402
 from benchref import ref_loop_s  # noqa: E402
 
-from usv_common.energy import BatterySpec, Weather  # noqa: E402
+from usv_common.energy import BatterySpec, Weather, estimate_path_energy  # noqa: E402
 from usv_control.allocation import ThrustAllocator  # noqa: E402
 from usv_control.follower import PathFollower  # noqa: E402
 from usv_planner.api import plan_mission_file, swept_fraction  # noqa: E402
@@ -47,6 +49,7 @@ from usv_planner.sorties import (  # noqa: E402
     Budget,
     EnergyWatch,
     SortieMission,
+    arc_length,
     planner_for_plan,
 )
 from usv_sim.battery import Battery  # noqa: E402
@@ -56,14 +59,20 @@ DT = 0.01
 MISSIONS = ROOT / "config" / "missions"
 
 
-def simulate(path: np.ndarray, home, gains, env, seed: int = 0) -> dict:
-    """Closed loop from home to done; energy (Wh) and time (s) the battery saw."""
+def simulate(
+    path: np.ndarray, home, gains, env, seed: int = 0, progress_s: float = 0.0, on_progress=None
+) -> dict:
+    """Closed loop from home to done; energy (Wh) and time (s) the battery saw. With
+    ``progress_s`` > 0, ``on_progress(sim s, polyline arc length m reached, Wh so far)`` every
+    ``progress_s`` sim s (the follower's along-track scaled onto the polyline)."""
     sim = HullSimulator(environment=env, dt=DT, seed=seed, x=home[0], y=home[1], yaw=0.0)
     battery = Battery()
     follower = PathFollower(path, gains)
     allocator = ThrustAllocator()
     steps = int(round(1.0 / (float(node_params(SHIPPED, "path_follower")["rate_hz"]) * DT)))
     limit = 3.0 * follower.length / gains.eta + 300.0
+    scale = float(arc_length(np.asarray(path, dtype=float))[-1]) / follower.length
+    next_report = progress_s if progress_s > 0 and on_progress else np.inf
     state = sim.state
     while sim.time < limit:
         vel = state.velocity_map
@@ -74,6 +83,9 @@ def simulate(path: np.ndarray, home, gains, env, seed: int = 0) -> dict:
         for _ in range(steps):
             state = sim.step(forces)
         battery.drain(state.thrust, steps * DT)  # per control cycle: the thrust lag is 0.1 s
+        if sim.time >= next_report:
+            next_report += progress_s
+            on_progress(sim.time, out.along_track * scale, battery.reading.energy_used_wh)
     r = battery.reading
     return {"done": bool(out.done), "sim_wh": r.energy_used_wh, "sim_s": sim.time}
 
@@ -158,13 +170,42 @@ def bench_sorties(mission: pathlib.Path, gains, calm, windy, share: float = 0.4)
     return lines
 
 
-def bench_lake(mission: pathlib.Path, gains, calm, windy) -> dict:
+def progress_printer(mission: str, case: str, path: np.ndarray, weather: Weather, ref: float):
+    """on_progress for simulate: a JSON line of the planned vs simulated Wh so far."""
+    est = estimate_path_energy(path, weather=weather)
+    s_vertex = arc_length(np.asarray(path, dtype=float))
+
+    def report(sim_s: float, s: float, sim_wh: float) -> None:
+        planned = float(np.interp(s, s_vertex, est.energy_at_waypoint))
+        line = {
+            "bench": "energy_progress",
+            "mission": mission,
+            "case": case,
+            "sim_s": round(sim_s, 1),
+            "reached_m": round(s, 1),
+            "of_m": round(float(s_vertex[-1]), 1),
+            "planned_wh_so_far": round(planned, 3),
+            "sim_wh_so_far": round(sim_wh, 3),
+            "ratio_so_far": round(planned / sim_wh, 4) if sim_wh > 0 else None,
+            "ref_loop_s": ref,
+        }
+        print(json.dumps(line), flush=True)
+
+    return report
+
+
+def bench_lake(
+    mission: pathlib.Path, gains, calm, windy, progress_s: float = 0.0, ref: float = 0.0
+) -> dict:
     weather = Weather(windy.wind_speed, windy.wind_toward, tuple(windy.current_velocity))
     plan = plan_mission_file(mission)
     plan_w = plan_mission_file(mission, weather=weather)
     home = np.asarray(plan.mission.home, dtype=float)
-    a = simulate(plan.path, home, gains, calm)
-    b = simulate(plan_w.path, home, gains, windy)
+    runs = []
+    for case, p, env, w in (("calm", plan, calm, Weather()), ("wind", plan_w, windy, weather)):
+        report = progress_printer(mission.stem, case, p.path, w, ref) if progress_s else None
+        runs.append(simulate(p.path, home, gains, env, progress_s=progress_s, on_progress=report))
+    a, b = runs
     line = {
         "bench": "energy",
         "mission": mission.stem,
@@ -188,6 +229,14 @@ def main() -> None:
     ap.add_argument("--lakes", nargs="*", help="mission stems (default: every public lake)")
     ap.add_argument("--no-lakes", action="store_true", help="only the sortie case")
     ap.add_argument("--no-sorties", action="store_true", help="only the per-lake lines")
+    ap.add_argument(
+        "--progress",
+        type=float,
+        default=0.0,
+        metavar="SIM_S",
+        help="every SIM_S sim s of a lake's run, an energy_progress line (planned vs simulated "
+        "Wh so far): the long lakes (06, 08: 24,000-28,000 sim s) say something before the end",
+    )
     args = ap.parse_args()
     cfg = ROOT / "config"
     gains = load_gains(SHIPPED)
@@ -204,7 +253,7 @@ def main() -> None:
         return
     lines = []
     for mission in missions:
-        line = bench_lake(mission, gains, calm, windy) | {"ref_loop_s": ref}
+        line = bench_lake(mission, gains, calm, windy, args.progress, ref) | {"ref_loop_s": ref}
         lines.append(line)
         print(json.dumps(line), flush=True)
     ratios = [x for line in lines for x in (line["ratio"], line["ratio_wind"])]
