@@ -79,11 +79,16 @@ def test_the_mission_files_battery_is_read_and_bad_values_refused(tmp_path, caps
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.timeout(1500)  # ~500 sim s; 190-310 s wall on the loaded 2-core machine
+@pytest.mark.timeout(1500)  # ~270 sim s; ~150 s wall on the loaded 2-core machine
 def test_a_small_pond_with_a_small_battery_is_cleaned_in_sorties(tmp_path):
     out = tmp_path / "run"
     doc = json.loads(SMALL_POND.read_text())
-    doc["usv"]["battery_wh"] = 2.9  # the pond's plan needs ~3.4 Wh: two sorties or more
+    # The target strip's southern 5 m (three lanes; half the pond's sim time): its plan needs
+    # ~1.8 Wh, the battery's sorties ~1.2 Wh each at most: two sorties with a recharge between.
+    (target,) = [f for f in doc["features"] if f["properties"]["role"] == "target"]
+    for point in target["geometry"]["coordinates"][0]:
+        point[1] = min(point[1], 37.45899099)  # 1 m south of the datum's latitude
+    doc["usv"]["battery_wh"] = 2.0
     mission = tmp_path / "pond.geojson"
     mission.write_text(json.dumps(doc))
     proc = subprocess.run(
@@ -97,9 +102,10 @@ def test_a_small_pond_with_a_small_battery_is_cleaned_in_sorties(tmp_path):
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert summary["completed"] and summary["returned_home"]
     assert summary["sorties"] >= 2 and summary["sorties_planned"] >= 2
-    assert summary["battery_wh"] == 2.9 and summary["reserve"] == 0.2
-    assert summary["energy_used_wh"] > 2.9  # more than one charge: recharged at home
-    assert 0.2 <= summary["min_soc"] < 1.0  # the reserve was kept
+    assert summary["battery_wh"] == 2.0 and summary["reserve"] == 0.2
+    assert summary["energy_used_wh"] > 2.0  # more than one charge: recharged at home
+    assert 0.2 <= summary["min_soc"] < 1.0  # the reserve was kept, by every sortie
+    assert summary["min_soc_run"] <= summary["min_soc"]  # the whole bag's, holds at home too
     assert summary["swept_fraction"] >= 0.98
     assert "returned_for_energy" in summary
 

@@ -829,7 +829,12 @@ def main(argv: list[str] | None = None) -> int:
             rmse_m=monitor.cte_rms if monitor is not None else None,
             max_cte_m=monitor.cte_max if monitor is not None else None,
         )
-        if summary.get("min_soc") is None and record and math.isfinite(record.min_soc):
+        if record and math.isfinite(record.min_soc):
+            # The sorties' reserve (SortieDriver: at sea and at home until the recharge is
+            # asked for). The bag's minimum also counts the sim time the hull holds at home
+            # while a service call or the run's stop takes wall time (more at a higher rtf):
+            # kept as min_soc_run.
+            summary["min_soc_run"] = summary.get("min_soc")
             summary["min_soc"] = record.min_soc
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     keys = [
