@@ -31,6 +31,9 @@ p95 and max, min swept, all completed, and the acceptance verdict (p95 RMSE <= 5
 Usage: scripts/run.sh python scripts/bench_robustness.py [--seeds 20] [--first-seed 0]
        [--workers 2] [--feedback ekf|truth] [--gains config/follower.yaml]
        [--vehicle identified.yaml] [--lakes calm gusty]
+       scripts/run.sh python scripts/bench_robustness.py --summarise RUNS.jsonl [...]
+       (the summary lines again from the per-seed lines of earlier, possibly partial, runs;
+       the last line of a seed and lake wins)
 """
 
 from __future__ import annotations
@@ -152,6 +155,28 @@ def summarise(
     }
 
 
+def summarise_files(paths: list[pathlib.Path], feedback: str) -> None:
+    """The summary lines of the ``feedback`` runs recorded in ``paths`` (JSON lines)."""
+    runs: dict[tuple[str, int], dict] = {}
+    for path in paths:
+        for text in path.read_text().splitlines():
+            try:
+                line = json.loads(text)
+            except json.JSONDecodeError:
+                continue  # a line cut by a stopped run
+            if line.get("bench") == "robustness_run" and line.get("feedback") == feedback:
+                runs[(line["lake"], line["plant_seed"])] = line
+    if not runs:
+        raise SystemExit(f"no {feedback} robustness_run lines in {', '.join(map(str, paths))}")
+    ref = ref_loop_s()
+    for lake in sorted({lake for lake, _ in runs}):
+        lines = [runs[k] for k in sorted(runs) if k[0] == lake]
+        summary = summarise(lake, lines, ref, "config/follower.yaml", "model", feedback)
+        summary["plant_seeds"] = [r["plant_seed"] for r in lines]
+        summary["from"] = [str(p) for p in paths]
+        print(json.dumps(summary), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20, help="plant seeds 0..N-1 (default 20)")
@@ -171,7 +196,17 @@ def main() -> None:
         help="the follower's odometry: ekf = the EKF core on the simulated IMU and GPS, as "
         "the full stack (default); truth = the true state",
     )
+    ap.add_argument(
+        "--summarise",
+        type=pathlib.Path,
+        nargs="+",
+        metavar="JSONL",
+        help="no runs: summarise the robustness_run lines of these files",
+    )
     args = ap.parse_args()
+    if args.summarise:
+        summarise_files(args.summarise, args.feedback)
+        return
     if args.seeds < 1 or args.workers < 1 or args.first_seed < 0:
         raise SystemExit("--seeds and --workers must be >= 1, --first-seed >= 0")
     ref = ref_loop_s()

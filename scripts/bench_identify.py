@@ -1,0 +1,178 @@
+#!/usr/bin/env python3
+"""Identification benchmark: the fit on perturbed hulls, and the mission with what it found.
+
+In-process, no DDS. Per plant seed (usv_sim.plant.draw_plant):
+1. fly: the identification manoeuvre (usv_control.manoeuvre.ManoeuvrePlayer, open loop,
+   commands at the manoeuvre node's 25 Hz) on the perturbed hull in the calm lake
+   (config/sim.yaml: light chop); odometry as the stack records it: the simulator's IMU and
+   RTK GPS through the EKF core (bench_control.EkfFeedback), body velocity = the EKF's velocity
+   over ground rotated into base_link (``--odometry truth``: the true velocity plus noise);
+2. fit: usv_control.identification.identify with the weighed mass (the true rigid-body
+   mass, as on the boat), written as scripts/identify.sh writes it (usv_bringup.identify.
+   parameter_file) and read back as the bench's --vehicle reads a parameter file;
+3. compare each drag coefficient and thruster gain with the true value (ratio fit / true;
+   the issue's bound: within 15 %);
+4. track (``--no-track`` skips it): the bundled lake's mission on the same hull, calm, with
+   the controller on the default model and on the identified one (bench_robustness's
+   scoring: the true track against the plan; ``--feedback`` as bench_robustness).
+
+One JSON line per seed (bench "identify_run") and a summary (bench "identify"): worst ratio
+error per parameter over the seeds, seeds within 15 %, RMSE with the identified vs the default
+model, with ref_loop_s.
+Usage: scripts/run.sh python scripts/bench_identify.py [--seeds 0 1 2] [--workers 2]
+       [--odometry ekf|truth] [--feedback truth|ekf] [--no-track]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import pathlib
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import bench_control as bc  # noqa: E402
+import bench_robustness as br  # noqa: E402
+from benchref import ref_loop_s  # noqa: E402
+
+from usv_bringup.identify import parameter_file  # noqa: E402
+from usv_control.identification import IdentificationData, identify  # noqa: E402
+from usv_control.manoeuvre import ManoeuvrePlayer  # noqa: E402
+from usv_sim.dynamics import HullSimulator  # noqa: E402
+from usv_sim.plant import DRAG_FIELDS, draw_plant  # noqa: E402
+
+TOLERANCE = 0.15
+COMMAND_STEPS = 4  # 0.01 s sim steps per manoeuvre command (25 Hz)
+
+
+def fly(plan, plant, seed: int, odometry: str) -> IdentificationData:
+    """The manoeuvre on ``plant`` in the calm lake, recorded as commands and odometry."""
+    env = bc.load_environment(*br.LAKES["calm"])
+    home = np.asarray(plan.mission.home, dtype=float)
+    sim = HullSimulator(
+        environment=env, dt=bc.DT, seed=seed, x=home[0], y=home[1], yaw=0.0, plant=plant
+    )
+    ekf = bc.EkfFeedback(sim, plan.mission.frame, seed) if odometry == "ekf" else None
+    rng = np.random.default_rng(seed)
+    player = ManoeuvrePlayer()
+    ct, cf, vt, vel = [], [], [], []
+    while sim.time < player.duration:
+        forces = player.forces_at(sim.time)
+        ct.append(sim.time)
+        cf.append(forces)
+        if ekf is not None:
+            ekf.advance(forces, COMMAND_STEPS)
+            od = ekf.odometry()
+            if od is None:
+                continue
+            _, _, yaw, vx, vy, r = od
+            c, s = math.cos(yaw), math.sin(yaw)
+            body = (c * vx + s * vy, -s * vx + c * vy, r)
+        else:
+            for _ in range(COMMAND_STEPS):
+                st = sim.step(forces)
+            body = (st.u, st.v, st.r) + rng.normal(0.0, [0.01, 0.01, 0.005])
+        vt.append(sim.time)
+        vel.append(body)
+    return IdentificationData.from_series(np.array(ct), np.array(cf), np.array(vt), np.array(vel))
+
+
+def track(plan, plant, seed: int, vehicle, feedback: str) -> dict:
+    """The calm mission on ``plant`` with the controller on ``vehicle``: RMSE, p95, max (m)."""
+    gains = bc.load_gains(br.CONFIG / "follower.yaml")
+    env = bc.load_environment(*br.LAKES["calm"])
+    r = bc.run(plan, gains, env, seed=seed, plant=plant, vehicle=vehicle, feedback=feedback)
+    xte = np.abs(r["xte_plan"])
+    return {
+        "rmse_m": round(float(np.sqrt(np.mean(xte**2))), 4),
+        "p95_m": round(float(np.percentile(xte, 95)), 4),
+        "max_m": round(float(xte.max()), 4),
+        "completed": bool(r["done"] and r["end_error_m"] <= br.HOME_TOLERANCE_M),
+    }
+
+
+def _job(args: tuple) -> dict:
+    seed, odometry, feedback, do_track = args
+    t0 = time.process_time()
+    plan = br.plan_mission_file(bc.MISSION)
+    plant = draw_plant(seed)
+    true = plant.vehicle
+    fit = identify(fly(plan, plant, seed, odometry), mass=true.mass)  # the boat was weighed
+    with tempfile.TemporaryDirectory() as tmp:
+        path = pathlib.Path(tmp) / "identified.yaml"
+        path.write_text(parameter_file(fit, f"bench_identify plant seed {seed}"))
+        identified = br.load_vehicle(path)
+    ratios = {n: getattr(identified, n) / getattr(true, n) for n in DRAG_FIELDS}
+    for i, (g, t) in enumerate(zip(identified.thruster_gains, true.thruster_gains, strict=True)):
+        ratios[f"gain_{i + 1}"] = g / t
+    line = {
+        "bench": "identify_run",
+        "plant_seed": seed,
+        "odometry": odometry,
+        "ratio_fit_over_true": {k: round(v, 3) for k, v in ratios.items()},
+        "worst_error": round(max(abs(v - 1.0) for v in ratios.values()), 3),
+        "within_15pct": all(abs(v - 1.0) <= TOLERANCE for v in ratios.values()),
+        "delay_s": {"fit": round(fit.delay, 3), "true": round(plant.delay, 3)},
+        "prediction_nrmse": [round(v, 3) for v in fit.prediction_nrmse],
+    }
+    if do_track:
+        line["feedback"] = feedback
+        line["default_model"] = track(plan, plant, seed, br.DEFAULT_VEHICLE, feedback)
+        line["identified_model"] = track(plan, plant, seed, identified, feedback)
+    line["cpu_s"] = round(time.process_time() - t0, 1)
+    return line
+
+
+def summarise(runs: list[dict], ref: float) -> dict:
+    names = list(runs[0]["ratio_fit_over_true"])
+    worst = {n: round(max(abs(r["ratio_fit_over_true"][n] - 1.0) for r in runs), 3) for n in names}
+    out = {
+        "bench": "identify",
+        "seeds": [r["plant_seed"] for r in runs],
+        "odometry": runs[0]["odometry"],
+        "worst_error_per_parameter": worst,
+        "seeds_within_15pct": sum(r["within_15pct"] for r in runs),
+        "all_within_15pct": all(r["within_15pct"] for r in runs),
+    }
+    if "identified_model" in runs[0]:
+        ident = [r["identified_model"]["rmse_m"] for r in runs]
+        default = [r["default_model"]["rmse_m"] for r in runs]
+        out |= {
+            "feedback": runs[0]["feedback"],
+            "rmse_identified_m": ident,
+            "rmse_default_m": default,
+            "identified_at_least_as_good": all(i <= d for i, d in zip(ident, default, strict=True)),
+        }
+    return out | {"ref_loop_s": round(ref, 3)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="plant seeds")
+    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--odometry", choices=("ekf", "truth"), default="ekf")
+    ap.add_argument("--feedback", choices=sorted(br.FEEDBACK), default="truth")
+    ap.add_argument("--no-track", action="store_true", help="the fit only, no missions")
+    args = ap.parse_args()
+    if args.workers < 1 or min(args.seeds) < 0:
+        raise SystemExit("--workers must be >= 1, seeds >= 0")
+    ref = ref_loop_s()
+    jobs = [(s, args.odometry, args.feedback, not args.no_track) for s in args.seeds]
+    runs = []
+    with multiprocessing.Pool(args.workers) as pool:
+        for line in pool.imap(_job, jobs):
+            runs.append(line)
+            print(json.dumps(line), flush=True)
+    print(json.dumps(summarise(runs, ref)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
