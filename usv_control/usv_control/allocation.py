@@ -73,6 +73,8 @@ class ThrustAllocator:
             self._ua = np.where(nm > 0, hi / nm, lo / nm)
             self._inv_n = 1.0 / nm
             self._fixed = ~movable
+            self._any_fixed = bool(np.any(self._fixed))  # constants of the matrix and limits,
+            self._tol = _TOL * float(self.upper.max())  # not recomputed per call
 
     def allocate(self, wrench: np.ndarray) -> AllocationResult:
         """Forces (N) delivering ``wrench`` [Fx N, Fy N, Mz N m] (base_link), or as much of it
@@ -110,11 +112,11 @@ class ThrustAllocator:
         coef = lb[:, None] - lb[None, :]
         rhs = self._ua[None, :] - self._la[:, None]
         sigma = 1.0
-        tol = _TOL * float(self.upper.max())
+        tol = self._tol
         crossing = coef > 1e-15
         if np.any(crossing):
             sigma = min(sigma, float(np.min((rhs[crossing] + tol) / coef[crossing])))
-        if np.any(self._fixed):
+        if self._any_fixed:
             sigma = min(sigma, self._scale_without_null(np.where(self._fixed, f0, 0.0)))
         sigma = max(0.0, sigma)
         low = float(np.max(self._la + sigma * lb))
