@@ -41,6 +41,26 @@ def test_bad_battery_values_are_refused_with_one_line(tmp_path, capsys, argv, ma
     assert not (tmp_path / "run").exists()  # refused before anything is written
 
 
+def test_mission_sh_refuses_a_bad_reserve_with_one_line_and_exit_2(tmp_path):
+    """The script as an operator runs it: after the set-up's own log lines, one error line."""
+    proc = subprocess.run(
+        [str(ROOT / "scripts" / "mission.sh"), "--mission", str(SMALL_POND)]
+        + ["--out", str(tmp_path / "run"), "--battery-wh", "50", "--reserve", "95"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    lines = [x for x in proc.stderr.splitlines() if not x.startswith("[setup]")]
+    assert proc.returncode == 2 and len(lines) == 1 and "reserve" in lines[0], proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_help_is_printed(capsys):
+    with pytest.raises(SystemExit) as exc:
+        mission_runner.main(["--help"])
+    assert exc.value.code == 0 and "--reserve" in capsys.readouterr().out
+
+
 def test_a_lake_beyond_half_the_batterys_range_is_named_before_the_start(tmp_path, capsys):
     err = _refused(tmp_path, capsys, "--battery-wh", "0.3")
     assert "target" in err and "cannot be cleaned even in sorties" in err
@@ -59,11 +79,16 @@ def test_the_mission_files_battery_is_read_and_bad_values_refused(tmp_path, caps
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.timeout(1500)  # ~500 sim s; 190-310 s wall on the loaded 2-core machine
+@pytest.mark.timeout(1500)  # ~270 sim s; ~150 s wall on the loaded 2-core machine
 def test_a_small_pond_with_a_small_battery_is_cleaned_in_sorties(tmp_path):
     out = tmp_path / "run"
     doc = json.loads(SMALL_POND.read_text())
-    doc["usv"]["battery_wh"] = 2.9  # the pond's plan needs ~3.4 Wh: two sorties or more
+    # The target strip's southern 5 m (three lanes; half the pond's sim time): its plan needs
+    # ~1.8 Wh, the battery's sorties ~1.2 Wh each at most: two sorties with a recharge between.
+    (target,) = [f for f in doc["features"] if f["properties"]["role"] == "target"]
+    for point in target["geometry"]["coordinates"][0]:
+        point[1] = min(point[1], 37.45899099)  # 1 m south of the datum's latitude
+    doc["usv"]["battery_wh"] = 2.0
     mission = tmp_path / "pond.geojson"
     mission.write_text(json.dumps(doc))
     proc = subprocess.run(
@@ -77,9 +102,10 @@ def test_a_small_pond_with_a_small_battery_is_cleaned_in_sorties(tmp_path):
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert summary["completed"] and summary["returned_home"]
     assert summary["sorties"] >= 2 and summary["sorties_planned"] >= 2
-    assert summary["battery_wh"] == 2.9 and summary["reserve"] == 0.2
-    assert summary["energy_used_wh"] > 2.9  # more than one charge: recharged at home
-    assert 0.2 <= summary["min_soc"] < 1.0  # the reserve was kept
+    assert summary["battery_wh"] == 2.0 and summary["reserve"] == 0.2
+    assert summary["energy_used_wh"] > 2.0  # more than one charge: recharged at home
+    assert 0.2 <= summary["min_soc"] < 1.0  # the reserve was kept, by every sortie
+    assert summary["min_soc_run"] <= summary["min_soc"]  # the whole bag's, holds at home too
     assert summary["swept_fraction"] >= 0.98
     assert "returned_for_energy" in summary
 

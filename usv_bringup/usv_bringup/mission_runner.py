@@ -195,7 +195,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--reserve",
         default=None,
         metavar="PERCENT",
-        help=f"%% of the battery each sortie brings home (0-90, default {DEFAULT_RESERVE:.0%})",
+        help="%% of the battery each sortie brings home "
+        f"(0-90, default {DEFAULT_RESERVE * 100:g} %%)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
@@ -221,33 +222,43 @@ class Monitor:
     to carry between processes) only once the follower reports done, for the final pose.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, name: str = "mission_monitor") -> None:
         import rclpy
-        from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
-        from usv_msgs.msg import FollowerStatus
 
         self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(
             context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
         )
-        self.node = rclpy.create_node("mission_monitor", context=self.context)
-        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.status: FollowerStatus | None = None
-        self.pose: tuple[float, float] | None = None
+        self.node = rclpy.create_node(name, context=self.context)
+        self._qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.sim_time = 0.0
-        self.cte_sq_sum = 0.0
-        self.cte_count = 0
-        self.cte_max = 0.0
-        self.node.create_subscription(FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, qos)
-        self._truth = (Odometry, qos)  # subscribed by watch_pose()
+        self._subscribe()
         self._never = Future()
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
+
+    def _subscribe(self) -> None:
+        from nav_msgs.msg import Odometry
+
+        from usv_msgs.msg import FollowerStatus
+
+        self.status: FollowerStatus | None = None
+        self.pose: tuple[float, float] | None = None
+        self.cte_sq_sum = 0.0
+        self.cte_count = 0
+        self.cte_max = 0.0
+        self.node.create_subscription(
+            FollowerStatus, topics.FOLLOWER_STATUS, self._on_status, self._qos
+        )
+        self._truth = (Odometry, self._qos)  # subscribed by watch_pose()
+
+    def _stamped(self, msg) -> None:
+        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     def watch_pose(self) -> None:
         """Subscribe the ground truth (once): ``pose`` is set from the next message on."""
@@ -259,7 +270,7 @@ class Monitor:
 
     def _on_status(self, msg) -> None:
         self.status = msg
-        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self._stamped(msg)
         if msg.state == msg.STATE_FOLLOWING and math.isfinite(msg.cross_track_error):
             self.cte_sq_sum += msg.cross_track_error**2
             self.cte_count += 1
@@ -267,7 +278,7 @@ class Monitor:
 
     def _on_truth(self, msg) -> None:
         self.pose = (msg.pose.pose.position.x, msg.pose.pose.position.y)
-        self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self._stamped(msg)
 
     @property
     def cte_rms(self) -> float:
@@ -828,7 +839,12 @@ def main(argv: list[str] | None = None) -> int:
             rmse_m=monitor.cte_rms if monitor is not None else None,
             max_cte_m=monitor.cte_max if monitor is not None else None,
         )
-        if summary.get("min_soc") is None and record and math.isfinite(record.min_soc):
+        if record and math.isfinite(record.min_soc):
+            # The sorties' reserve (SortieDriver: at sea and at home until the recharge is
+            # asked for). The bag's minimum also counts the sim time the hull holds at home
+            # while a service call or the run's stop takes wall time (more at a higher rtf):
+            # kept as min_soc_run.
+            summary["min_soc_run"] = summary.get("min_soc")
             summary["min_soc"] = record.min_soc
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     keys = [
