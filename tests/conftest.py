@@ -1,9 +1,10 @@
 """Suite-wide fixtures.
 
-DDS isolation: every test session runs in a ROS domain of its own, 1..50 (the checkouts'
-domains of scripts/env.sh are 51..101), with discovery limited to localhost, so parallel runs
-and a stack running in a terminal never hear each other and nothing leaves loopback. A
-ROS_DOMAIN_ID set by the caller (not by env.sh for the checkout) is kept.
+DDS isolation: every test session runs in a ROS domain of its own, 1..42, and its pytest-xdist
+workers in the next ones, up to 50 (the checkouts' domains of scripts/env.sh are 51..101), with
+discovery limited to localhost, so parallel runs and a stack running in a terminal never hear
+each other and nothing leaves loopback. A ROS_DOMAIN_ID set by the caller (not by env.sh for the
+checkout) is kept as the session's, its workers take the domains after it.
 """
 
 from __future__ import annotations
@@ -15,8 +16,15 @@ import time
 import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-if os.environ.get("ROS_DOMAIN_ID", "") in ("", os.environ.get("USV_CHECKOUT_DOMAIN_ID")):
-    os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 50))
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+if _worker.startswith("gw") and "USV_TEST_BASE_DOMAIN" in os.environ:
+    # A pytest-xdist worker (scripts/test.sh runs the suite on every core): its session's
+    # domain plus its index, so no two workers of one session share a domain.
+    os.environ["ROS_DOMAIN_ID"] = str(int(os.environ["USV_TEST_BASE_DOMAIN"]) + int(_worker[2:]))
+else:
+    if os.environ.get("ROS_DOMAIN_ID", "") in ("", os.environ.get("USV_CHECKOUT_DOMAIN_ID")):
+        os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 42))
+    os.environ["USV_TEST_BASE_DOMAIN"] = os.environ["ROS_DOMAIN_ID"]
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 from hypothesis import settings  # noqa: E402
