@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing
 import pathlib
 import sys
@@ -44,6 +43,7 @@ import bench_robustness as br  # noqa: E402
 from benchref import ref_loop_s  # noqa: E402
 
 from usv_bringup.identify import parameter_file  # noqa: E402
+from usv_common.frames import map_to_body  # noqa: E402
 from usv_control.identification import IdentificationData, identify  # noqa: E402
 from usv_control.manoeuvre import ManoeuvrePlayer  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
@@ -74,8 +74,7 @@ def fly(plan, plant, seed: int, odometry: str) -> IdentificationData:
             if od is None:
                 continue
             _, _, yaw, vx, vy, r = od
-            c, s = math.cos(yaw), math.sin(yaw)
-            body = (c * vx + s * vy, -s * vx + c * vy, r)
+            body = (*map_to_body(yaw, vx, vy), r)
         else:
             for _ in range(COMMAND_STEPS):
                 st = sim.step(forces)

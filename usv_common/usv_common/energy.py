@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_common.frames import map_to_body
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
 #: Air density at 20 deg C (kg/m^3), as the simulator's wind force uses it.
@@ -329,15 +330,14 @@ def hold_power(
     """Battery load (W) holding position at ``heading`` (rad, map): hotel load plus the thrust
     against the current's drag and the wind's force on the hull at rest."""
     veh = vehicle
-    c, s = math.cos(heading), math.sin(heading)
     cur = np.asarray(weather.current, dtype=float)
-    u_r = -(cur[0] * c + cur[1] * s)  # water past the hull, body frame
-    v_r = -(-cur[0] * s + cur[1] * c)
+    u_c, v_c = map_to_body(heading, float(cur[0]), float(cur[1]))
+    u_r, v_r = -u_c, -v_c  # water past the hull, body frame
     fx = veh.drag_quad_surge * abs(u_r) * u_r + veh.drag_lin_surge * u_r
     fy = veh.drag_quad_sway * abs(v_r) * v_r + veh.drag_lin_sway * v_r
     wx = weather.wind_speed * math.cos(weather.wind_direction)
     wy = weather.wind_speed * math.sin(weather.wind_direction)
-    a_u, a_v = wx * c + wy * s, -wx * s + wy * c
+    a_u, a_v = map_to_body(heading, wx, wy)
     q = 0.5 * AIR_DENSITY * veh.wind_drag_coefficient
     fx -= q * veh.windage_area_front * abs(a_u) * a_u
     fy -= q * veh.windage_area_side * abs(a_v) * a_v
