@@ -45,7 +45,7 @@ def test_a_decision_stands_until_the_pair_is_clear():
 
 def test_a_boat_that_is_not_moving_or_done_never_gives_way():
     parked = BoatState(5.0, 0.5, 0.0, 0.0, 0.0, active=False)  # done, at its home
-    waits, _ = give_way({"boat1": parked, "boat2": east(0.0, 0.0)})
+    waits, _ = give_way({"boat1": parked, "boat2": east(1.0, 0.0)})
     assert set(waits) == {"boat2"}
 
 
@@ -55,3 +55,13 @@ def test_both_wait_when_the_one_giving_way_stands_on_the_others_way():
     waits, decided = give_way({"boat1": east(0.0, 0.0), "boat2": north(0.5, -3.5)})
     assert set(waits) == {"boat1", "boat2"}
     assert decided[("boat1", "boat2")] == "boat1"
+
+
+def test_a_parked_boat_stops_the_other_only_for_an_imminent_breach():
+    # Boat 1 held at its home; boat 2 leaves its own home 4.7 m away, heading past it: the
+    # straight-line prediction over 6 s would come to 2.7 m, but the path curves round it.
+    parked = BoatState(0.0, 0.0, 0.0, 0.0, 0.0, active=False)
+    leaving = BoatState(-2.5, -4.0, math.pi / 2, 0.0, 0.5)
+    assert give_way({"boat1": parked, "boat2": leaving})[0] == {}
+    close = BoatState(-2.5, -1.0, math.pi / 2, 0.0, 0.5)  # within 3 s of a 2.5 m pass
+    assert set(give_way({"boat1": parked, "boat2": close})[0]) == {"boat2"}

@@ -23,6 +23,7 @@ SEPARATION_M = 3.0
 MARGIN_M = 0.5  # run time: only a real threat (the schedule keeps 1.5 m more)
 HORIZON_S = 6.0
 STILL_M_S = 0.05  # slower than this: not moving
+PARKED_HORIZON_S = 3.0  # ahead of a parked boat only an imminent breach counts (paths curve)
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,11 @@ def give_way(
     for i, j in itertools.combinations(range(len(names)), 2):
         a, b = names[i], names[j]
         sa, sb = states[a], states[b]
-        gap, when = closest_approach(sa, sb, horizon)
+        # A parked boat (done, idle, held, failed) will not move: the other's straight-line
+        # prediction over the full horizon would stop it where its path curves round it.
+        both = sa.active and sb.active
+        ahead = horizon if both else min(horizon, PARKED_HORIZON_S)
+        gap, when = closest_approach(sa, sb, ahead)
         now = math.hypot(sb.x - sa.x, sb.y - sa.y)
         loser = decided.get((a, b))
         if loser is not None:
@@ -87,15 +92,14 @@ def give_way(
             ga, _ = closest_approach(
                 dataclasses.replace(sa, vx=va[0], vy=va[1]),
                 dataclasses.replace(sb, vx=vb[0], vy=vb[1]),
-                horizon,
+                ahead,
             )
             if min(now, ga) >= separation + 2.0 * margin:
                 for key in ((a, b), (a, b, "both"), (a, b, "v")):
                     decided.pop(key, None)
                 continue
         else:
-            # A parked boat (done, idle, failed) will not move: only a real breach counts.
-            need = separation + margin if sa.active and sb.active else separation
+            need = separation + margin if both else separation  # parked: a real breach only
             if min(gap, now) >= need or not (sa.active or sb.active):
                 continue
             ma, mb = moving(sa), moving(sb)
