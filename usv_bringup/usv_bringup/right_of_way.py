@@ -23,6 +23,7 @@ SEPARATION_M = 3.0
 MARGIN_M = 0.5  # run time: only a real threat (the schedule keeps 1.5 m more)
 HORIZON_S = 6.0
 STILL_M_S = 0.05  # slower than this: not moving
+PARKED_HORIZON_S = 3.0  # ahead of a parked boat only an imminent breach counts (paths curve)
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,11 @@ def give_way(
     for i, j in itertools.combinations(range(len(names)), 2):
         a, b = names[i], names[j]
         sa, sb = states[a], states[b]
-        gap, when = closest_approach(sa, sb, horizon)
+        # A parked boat (done, idle, held, failed) will not move: the other's straight-line
+        # prediction over the full horizon would stop it where its path curves round it.
+        both = sa.active and sb.active
+        ahead = horizon if both else min(horizon, PARKED_HORIZON_S)
+        gap, when = closest_approach(sa, sb, ahead)
         now = math.hypot(sb.x - sa.x, sb.y - sa.y)
         loser = decided.get((a, b))
         if loser is not None:
@@ -87,14 +92,15 @@ def give_way(
             ga, _ = closest_approach(
                 dataclasses.replace(sa, vx=va[0], vy=va[1]),
                 dataclasses.replace(sb, vx=vb[0], vy=vb[1]),
-                horizon,
+                ahead,
             )
             if min(now, ga) >= separation + 2.0 * margin:
                 for key in ((a, b), (a, b, "both"), (a, b, "v")):
                     decided.pop(key, None)
                 continue
         else:
-            if min(gap, now) >= separation + margin or not (sa.active or sb.active):
+            need = separation + margin if both else separation  # parked: a real breach only
+            if min(gap, now) >= need or not (sa.active or sb.active):
                 continue
             ma, mb = moving(sa), moving(sb)
             if not (ma or mb):
@@ -118,7 +124,11 @@ def give_way(
         # node's max_wait lets the first waiter go on (a hysteresis of one margin).
         blocked = (a, b, "both")
         still = dataclasses.replace(states[loser], vx=0.0, vy=0.0)
-        block, _ = closest_approach(still, states[other], horizon)
+        going = states[other]
+        if blocked in decided:  # judged on its velocity before it stopped (no pause chatter)
+            v = decided.get((a, b, "v"), {}).get(other, (going.vx, going.vy))
+            going = dataclasses.replace(going, vx=v[0], vy=v[1])
+        block, _ = closest_approach(still, going, horizon)
         if block < separation or (blocked in decided and block < separation + margin):
             decided[blocked] = loser
             if states[other].active:
@@ -126,3 +136,37 @@ def give_way(
         else:
             decided.pop(blocked, None)
     return waits, decided
+
+
+class GiveWayRule:
+    """``give_way`` over time, as the coordinator applies it at ``rule_hz``: which boats to
+    pause or resume now. A boat pauses when it must give way, resumes once its pair is clear,
+    or after ``max_wait`` s (sim) of waiting (a boat stopped on another's way must not freeze
+    it for ever); after that, that conflict never pauses it again."""
+
+    def __init__(self, max_wait: float = 60.0, **rule) -> None:
+        if not max_wait > 0.0:
+            raise ValueError(f"max_wait must be > 0 s, got {max_wait}")
+        self.max_wait = max_wait
+        self.rule = rule  # separation, margin, horizon of give_way
+        self.decided: dict = {}
+        self.waiting: dict[str, float] = {}  # boat -> s it started giving way (inf: let go)
+
+    def update(self, now: float, states: dict[str, BoatState]) -> list[tuple[str, str, str]]:
+        """Commands to send now: (boat, "pause" | "resume", why)."""
+        if len(states) < 2:
+            return []
+        waits, self.decided = give_way(states, self.decided, **self.rule)
+        commands = []
+        for boat, why in waits.items():
+            since = self.waiting.get(boat)
+            if since is None:
+                self.waiting[boat] = now
+                commands.append((boat, "pause", why))
+            elif now - since > self.max_wait:
+                self.waiting[boat] = math.inf
+                commands.append((boat, "resume", f"waited {now - since:.0f} s, goes on ({why})"))
+        for boat in [b for b in self.waiting if b not in waits]:
+            del self.waiting[boat]
+            commands.append((boat, "resume", "clear"))
+        return commands
