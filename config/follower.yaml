@@ -50,6 +50,7 @@
       head_on_speed: 0.5       # m/s
       blocked_time: 40.0       # s avoiding without progress -> skip ahead
       blocked_progress: 2.0    # m
+      event_gap: 5.0           # s clear before avoiding again is a new event
       scan_timeout: 1.0        # s
       laser_frame: ""          # a scan frame other than base_link ...
       laser_pose: [0.0, 0.0, 0.0]  # ... at [x, y, yaw] in base_link

@@ -396,12 +396,18 @@ def obstacle_figures(run: RunData) -> dict[str, Any]:
 
     events = skipped = 0.0
     previous = ""
+    numbered: set[str] = set()  # the layer numbers its (debounced) events: "avoiding (event 3)"
     for _, text in run.status_messages:
         avoiding = text.startswith(("avoiding", "head-on"))
         events += avoiding and not previous.startswith(("avoiding", "head-on"))
+        number = re.search(r"\(event ([0-9]+)\)", text) if avoiding else None
+        if number:
+            numbered.add(number.group(1))
         hit = re.search(r"skipped ([0-9.]+) m", text)
         skipped += float(hit.group(1)) if hit else 0.0
         previous = text
+    if numbered:
+        events = len(numbered)
     out: dict[str, Any] = {
         "min_obstacle_clearance_m": None,
         "collisions": 0,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 
 import numpy as np
 import shapely
@@ -28,7 +29,7 @@ from usv_planner.api import Plan, plan_mission, swept_fraction
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
 from usv_sim.lidar import LidarConfig, LidarModel
-from usv_sim.obstacles import Obstacle, ObstacleField
+from usv_sim.obstacles import START_CLEARANCE, Obstacle, ObstacleField
 
 DT = 0.01
 CONTROL_EVERY = 4  # steps: 25 Hz, config/follower.yaml rate_hz
@@ -93,6 +94,7 @@ def run_mission(
     gains: FollowerGains | None = None,
     reclean: bool = True,
     time_limit: float | None = None,
+    score_sweep: bool = True,
 ) -> dict:
     """One mission; returns the summary figures (see the module) and the tracks."""
     gains = gains or FollowerGains()
@@ -177,7 +179,7 @@ def run_mission(
     return {
         "completed": done_at is not None,
         "mission_s": done_at if done_at is not None else math.nan,
-        "swept_fraction": float(swept_fraction(plan.mission, track_xy)),
+        "swept_fraction": float(swept_fraction(plan.mission, track_xy)) if score_sweep else None,
         "min_obstacle_clearance_m": min_clear if len(field) else None,
         "collisions": collisions,
         "closest_approach": worst,
@@ -187,3 +189,88 @@ def run_mission(
         "track": track_xy,
         "obstacle_tracks": np.array(obstacle_tracks),
     }
+
+
+#: The kinds of :func:`encounter_scene`, one per seed in turn.
+ENCOUNTERS = ("buoy", "swimmer", "head_on", "crossing", "overtaking", "shore", "mixed")
+
+
+@dataclasses.dataclass(frozen=True)
+class Encounter:
+    """One cheap closed-loop scene: a straight lane ``path`` (map m) in ``water``."""
+
+    seed: int
+    kind: str
+    water: WaterMap
+    path: np.ndarray
+    obstacles: list[Obstacle]
+
+
+def encounter_scene(seed: int, cruise: float = 0.5) -> Encounter:
+    """A seeded encounter on a 90 m lane along +x from (0, 0) (the boat cruises at ``cruise``
+    m/s): a static buoy on or near the lane; a swimmer (0.3-1 m/s random walk) or a rowing
+    boat (1-2 m/s) timed to meet the boat head-on, crossing or overtaking it; a buoy with the
+    shore 3-5 m off the lane on either side; or a mix of 2-4 of those. The obstacles do not
+    see the boat. Kind = ``ENCOUNTERS[seed % 7]``; everything else is drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    kind = ENCOUNTERS[seed % len(ENCOUNTERS)]
+    south, north = -30.0, 30.0
+    if kind == "shore":
+        gap = rng.uniform(3.0, 5.0)
+        if rng.random() < 0.5:
+            north = gap
+        else:
+            south = -gap
+    water = WaterMap(np.array([[-30.0, south], [160.0, south], [160.0, north], [-30.0, north]]))
+    path = np.array([[0.0, 0.0], [90.0, 0.0]])
+    picks = {
+        "mixed": list(rng.choice(["buoy", "swimmer", "head_on", "crossing", "overtaking"],
+                                 int(rng.integers(2, 5)))),  # fmt: skip
+        "shore": ["buoy"],
+    }.get(kind, [kind])
+    obstacles: list[Obstacle] = []
+    for i, what in enumerate(picks):
+        meet = rng.uniform(20.0, 70.0)  # m along the lane
+        t_meet = meet / cruise
+        lateral = rng.uniform(-1.5, 1.5)
+        name = f"{what}_{i}"
+        if what == "buoy":
+            obstacles.append(Obstacle(name, "buoy", rng.uniform(0.3, 0.6), meet, lateral))
+            continue
+        if what == "swimmer":
+            speed, radius = rng.uniform(0.3, 1.0), 0.4
+            heading = rng.uniform(-math.pi, math.pi)
+            t_meet = min(t_meet, 15.0)  # a random walk strays: start it near the meeting
+        else:
+            speed, radius = rng.uniform(1.0, 2.0), rng.uniform(1.0, 1.5)
+            heading = {
+                "head_on": math.pi + rng.uniform(-0.15, 0.15),
+                "crossing": rng.choice([-1.0, 1.0]) * (0.5 * math.pi + rng.uniform(-0.5, 0.5)),
+                "overtaking": rng.uniform(-0.1, 0.1),
+            }[what]
+        v = speed * np.array([math.cos(heading), math.sin(heading)])
+        start = np.array([meet, lateral]) - v * t_meet
+        if what == "overtaking":
+            start = np.array([-rng.uniform(15.0, 25.0), lateral])
+        walk = 0.15 if what == "swimmer" else 0.0
+        start[1] = float(np.clip(start[1], south + radius + 1.5, north - radius - 1.5))
+        start[0] = float(np.clip(start[0], -30.0 + radius + 1.5, 160.0 - radius - 1.5))
+        if what != "overtaking" and math.hypot(*start) < START_CLEARANCE:
+            start = start + (START_CLEARANCE - math.hypot(*start)) * v / speed
+        obstacles.append(Obstacle(name, what if what == "swimmer" else "boat", radius,
+                                  *map(float, start), *map(float, v), walk,
+                                  speed if walk else 0.0))  # fmt: skip
+    return Encounter(seed, kind, water, path, obstacles)
+
+
+def run_encounter(seed: int, avoidance: AvoidanceConfig | None = None, **kw) -> dict:
+    """:func:`run_mission` on :func:`encounter_scene` ``seed`` (no planner, no sweep score)."""
+    scene = encounter_scene(seed)
+    mission = types.SimpleNamespace(home=scene.path[0].copy())
+    plan = types.SimpleNamespace(path=scene.path, mission=mission, lane_spacing=2.0)
+    kw.setdefault("time_limit", 400.0)
+    r = run_mission(plan, scene.water, scene.obstacles, seed=seed, avoidance=avoidance,
+                    reclean=False, score_sweep=False, **kw)  # fmt: skip
+    r["kind"] = scene.kind
+    r["in_water"] = bool(scene.water.free(r["track"], 0.5).all())
+    return r

@@ -85,6 +85,10 @@ class AvoidanceConfig:
     blocked_progress: float = field(
         default=2.0, metadata={"doc": "progress along the path that is not blocked, m"}
     )
+    event_gap: float = field(
+        default=5.0,
+        metadata={"doc": "avoiding again after less than this clear is the same event, s"},
+    )
     scan_timeout: float = field(
         default=1.0, metadata={"doc": "tracks older than this without any scan are dropped, s"}
     )
@@ -102,7 +106,8 @@ class AvoidanceConfig:
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"avoidance.{name} must be finite and >= 0, got {v}")
         for name in ("horizon", "heading_step_deg", "max_speed", "map_lookahead", "cluster_gap",
-                     "track_gate", "track_timeout", "blocked_time", "scan_timeout"):  # fmt: skip
+                     "track_gate", "track_timeout", "blocked_time", "event_gap",
+                     "scan_timeout"):  # fmt: skip
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"avoidance.{name} must be finite and > 0, got {v}")
@@ -271,6 +276,7 @@ class Avoidance:
         self._blocked_since: tuple[float, float] | None = None  # (t s, along-track s m)
         self._previous: np.ndarray | None = None  # the velocity chosen last cycle
         self._side = 0.0  # +1: the nearest object passed on our left... -1 on our right
+        self._last_active = -math.inf  # s: the last cycle that avoided (events debounced)
 
     # -- perception --------------------------------------------------------------------------
     def observe(self, t: float, points_body: np.ndarray, pose: tuple[float, float, float]):
@@ -343,14 +349,15 @@ class Avoidance:
             self._side = float(side[best_i])
         speed = float(np.hypot(*best))
         yaw = math.atan2(best[1], best[0]) if speed > 0.1 else desired_yaw
-        if not self.active:
+        if not self.active and t - self._last_active > cfg.event_gap:
             self.events += 1
+        self._last_active = t
         self.active = True
         self._previous = best
         skip = self._blocked(t, along_track)
         kind = "head-on vessel: giving way to starboard" if self.head_on else "avoiding"
         message = (
-            f"{kind}: {len(tracks)} object(s), nearest {nearest:.1f} m from the hull; "
+            f"{kind} (event {self.events}): {len(tracks)} object(s), nearest {nearest:.1f} m from the hull; "
             f"{speed:.2f} m/s at {math.degrees(yaw):.0f} deg"
         )
         return AvoidanceResult(best, yaw, True, message, nearest, skip)
