@@ -50,9 +50,26 @@ def hull_clearance(
     return np.hypot(ex, ey) - radii
 
 
-def stretch_points(follower: PathFollower, a: float, b: float) -> np.ndarray:
-    s = np.linspace(a, b, max(2, int(math.ceil((b - a) / 0.5)) + 1))
-    return np.array([follower.path.point_at(v) for v in s])
+def missed_stretches(path: np.ndarray, track: np.ndarray, lane_spacing: float) -> list[np.ndarray]:
+    """Polylines (map m) of the planned ``path`` that the driven ``track`` left unswept: path
+    points farther than a third of a lane from the track (detours round obstacles as well as
+    the skipped stretches), in runs of at least two samples 0.5 m apart."""
+    path = np.asarray(path, float)
+    track = np.asarray(track, float).reshape(-1, 2)
+    if len(path) < 2 or len(track) < 2:
+        return [path] if len(path) >= 2 else []
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    samples = np.arange(0.0, s[-1] + 0.25, 0.5)
+    pts = np.column_stack([np.interp(samples, s, path[:, 0]), np.interp(samples, s, path[:, 1])])
+    far = shapely.distance(shapely.points(pts), LineString(track)) > lane_spacing / 3.0
+    runs = np.split(np.arange(len(pts)), np.flatnonzero(np.diff(far.astype(int))) + 1)
+    out = []
+    for run in runs:
+        if far[run[0]]:
+            lo, hi = max(run[0] - 1, 0), min(run[-1] + 1, len(pts) - 1)
+            out.append(pts[lo : hi + 1])
+    return out
 
 
 def reclean_plan(plan: Plan, pieces: list[np.ndarray], start_xy: np.ndarray) -> Plan | None:
@@ -152,10 +169,11 @@ def run_mission(
             if out.done:
                 if phase == "clean":
                     skipped = list(follower.skipped)
-                    pieces = [stretch_points(follower, a, b) for a, b in skipped]
+                    # What the track missed: the skipped stretches and any detour's lane.
+                    pieces = missed_stretches(plan.path, np.array(track), plan.lane_spacing)
                     again = (
                         reclean_plan(plan, pieces, np.array([st.x, st.y]))
-                        if (reclean and pieces)
+                        if (reclean and av is not None and pieces)
                         else None
                     )
                     if again is not None and len(again.path) >= 2:
