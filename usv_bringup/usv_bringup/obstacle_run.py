@@ -242,8 +242,11 @@ def encounter_scene(seed: int, cruise: float = 0.5) -> Encounter:
     water = WaterMap(np.array([[-30.0, south], [160.0, south], [160.0, north], [-30.0, north]]))
     path = np.array([[0.0, 0.0], [90.0, 0.0]])
     picks = {
-        "mixed": list(rng.choice(["buoy", "swimmer", "head_on", "crossing", "overtaking"],
-                                 int(rng.integers(2, 5)))),  # fmt: skip
+        "mixed": list(
+            rng.choice(
+                ["buoy", "swimmer", "head_on", "crossing", "overtaking"], int(rng.integers(2, 5))
+            )
+        ),  # fmt: skip
         "shore": ["buoy"],
     }.get(kind, [kind])
     obstacles: list[Obstacle] = []

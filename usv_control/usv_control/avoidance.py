@@ -335,22 +335,33 @@ class Avoidance:
         danger = self._danger(candidates, centres, vels, keep_out)
         cost += 100.0 * (danger > 0.0) + 100.0 * danger  # a hard constraint, graded when all fail
         cost += 1000.0 * ~self._in_free_space(position, candidates)
-        self.head_on = self._head_on(centres, vels, desired)
-        # Starboard breaks ties; when a vessel comes head-on, port is all but ruled out.
-        cost += (20.0 if self.head_on else 0.1) * self._port_of(candidates, desired)
+        # One episode lasts until the way has been clear for event_gap s: its side and its
+        # head-on call hold through brief clear spells (no dithering, one event).
+        episode = t - self._last_active <= cfg.event_gap
+        if not episode:
+            self._side, self.head_on = 0.0, False
+        self.head_on = self.head_on or self._head_on(centres, vels, desired)
+        # Starboard breaks ties. With a vessel head-on, passing it port to port (it on our
+        # left: we turned to starboard) is all but required (COLREG rule 14).
+        cost += 0.1 * self._port_of(candidates, desired)
+        if self.head_on:
+            closing = -np.einsum("kj,kj->k", centres, vels) / np.maximum(np.hypot(*centres.T), 1e-6)
+            v = int(np.argmax(closing))
+            port_pass = candidates[:, 0] * centres[v, 1] - candidates[:, 1] * centres[v, 0] < 0.0
+            cost += 20.0 * port_pass
         # Keep to the side of the nearest object chosen when this episode began.
         k = int(np.argmin(np.hypot(*centres.T) - keep_out))
         side = np.sign(candidates[:, 0] * centres[k, 1] - candidates[:, 1] * centres[k, 0])
-        if self.active and self._side:
+        if self._side:
             cost += 5.0 * (side == -self._side)
         best_i = int(np.argmin(cost))
         best = candidates[best_i]
-        if not self.active:
-            self._side = float(side[best_i])
+        if not self._side:
+            self._side = float(side[best_i]) or 1.0
+        if not episode:
+            self.events += 1
         speed = float(np.hypot(*best))
         yaw = math.atan2(best[1], best[0]) if speed > 0.1 else desired_yaw
-        if not self.active and t - self._last_active > cfg.event_gap:
-            self.events += 1
         self._last_active = t
         self.active = True
         self._previous = best
@@ -364,7 +375,6 @@ class Avoidance:
 
     def _inactive(self, desired, desired_yaw, nearest=math.inf) -> AvoidanceResult:
         self.active = False
-        self.head_on = False
         self._blocked_since = None
         self._previous = None
         return AvoidanceResult(desired, desired_yaw, False, "", nearest)
