@@ -368,7 +368,8 @@ class Avoidance:
         skip = self._blocked(t, along_track)
         kind = "head-on vessel: giving way to starboard" if self.head_on else "avoiding"
         message = (
-            f"{kind} (event {self.events}): {len(tracks)} object(s), nearest {nearest:.1f} m from the hull; "
+            f"{kind} (event {self.events}): {len(tracks)} object(s), "
+            f"nearest {nearest:.1f} m from the hull; "
             f"{speed:.2f} m/s at {math.degrees(yaw):.0f} deg"
         )
         return AvoidanceResult(best, yaw, True, message, nearest, skip)
