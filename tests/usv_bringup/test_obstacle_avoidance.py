@@ -45,14 +45,7 @@ def test_nan_and_inf_ranges_are_no_return():
     "obstacle",
     [
         Obstacle("buoy", "buoy", 0.5, 30.0, 0.0),
-        pytest.param(
-            Obstacle("boat", "boat", 1.2, 70.0, 0.0, -1.5, 0.0),  # head-on
-            marks=pytest.mark.xfail(
-                strict=False,
-                reason="issue 18: the head-on boat was seen "
-                "passed to port in one run: the starboard rule is a cost",
-            ),
-        ),
+        Obstacle("boat", "boat", 1.2, 70.0, 0.0, -1.5, 0.0),  # head-on
         Obstacle("boat", "boat", 1.2, -15.0, 0.5, 2.0, 0.0),  # overtaking from behind
     ],
     ids=["static", "head_on", "from_behind"],
@@ -64,23 +57,47 @@ def test_keeps_clearance_and_rejoins_the_path(monkeypatch, obstacle):
     assert r["completed"] and r["collisions"] == 0, r["closest_approach"]
     assert r["min_obstacle_clearance_m"] >= 2.0, r["closest_approach"]
     assert r["avoidance_events"] >= 1
+    if obstacle.kind == "buoy":  # one encounter, one event (debounced)
+        assert r["avoidance_events"] == 1
     assert abs(r["track"][-1, 1]) < 0.3  # back on the path at its end
     if obstacle.vx < 0.0:  # head-on: both turn to starboard, i.e. to -y on a path to +x
         first_pass = r["track"][: int(40.0 / 0.05)]
         assert first_pass[:, 1].min() < -1.5 and first_pass[:, 1].max() < 0.5
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 18: seen within 0.5 m of the shore (hull corner "
-    "0.51 m): the 5 s free-space look-ahead is not enough while tracking back",
-)
 def test_never_leaves_the_water_while_avoiding(monkeypatch):
     # Shore 3 m left of the path: the way round the buoy is to starboard only.
     narrow = WaterMap(np.array([[-20.0, -30.0], [120.0, -30.0], [120.0, 3.0], [-20.0, 3.0]]))
     r = _run(monkeypatch, narrow, [Obstacle("buoy", "buoy", 0.5, 30.0, 0.0)])
     assert r["completed"] and r["min_obstacle_clearance_m"] >= 2.0
     assert narrow.free(r["track"], 0.5).all()
+
+
+@pytest.mark.parametrize("seed", range(900, 907))  # one of each kind (seed % 7)
+def test_seeded_encounters_keep_clearance(seed):
+    # The wider corpus (scripts/bench_obstacles.py --encounters N) runs many more seeds.
+    r = orun.run_encounter(seed)
+    assert r["completed"] and r["collisions"] == 0, (r["kind"], r["closest_approach"])
+    assert r["min_obstacle_clearance_m"] >= 2.0, (r["kind"], r["closest_approach"])
+    assert r["in_water"], r["kind"]
+    assert abs(r["track"][-1, 1]) < 0.3  # back on the lane at its end
+
+
+def test_encounter_scenes_are_seeded_and_varied():
+    a, b = orun.encounter_scene(5), orun.encounter_scene(5)
+    assert a.kind == b.kind and a.obstacles == b.obstacles
+    kinds = {orun.encounter_scene(s).kind for s in range(7)}
+    assert kinds == set(orun.ENCOUNTERS)
+    for s in range(30):
+        scene = orun.encounter_scene(s)
+        xy = np.array([[o.x, o.y] for o in scene.obstacles])
+        assert scene.water.in_water(xy).all() and np.hypot(*xy.T).min() >= 14.9
+        for o in scene.obstacles:
+            speed = math.hypot(o.vx, o.vy)
+            assert {"buoy": (0.0, 0.0), "swimmer": (0.3, 1.0), "boat": (1.0, 2.0)}[o.kind][
+                0
+            ] <= speed
+            assert speed <= {"buoy": 0.0, "swimmer": 1.0, "boat": 2.0}[o.kind]
 
 
 def test_blocked_path_is_skipped(monkeypatch):
@@ -135,3 +152,18 @@ def test_mission_refuses_bad_obstacles_with_one_line(tmp_path, capsys, content, 
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and match in err, err
     assert not (tmp_path / "run").exists() or not any((tmp_path / "run").iterdir())
+
+
+def test_summary_counts_numbered_avoidance_events_and_skips():
+    from usv_bringup.evaluate import obstacle_figures
+
+    said = ["following the path", "avoiding (event 1): 1 object(s)", "following the path",
+            "avoiding (event 1): 1 object(s)", "head-on vessel: giving way to starboard "
+            "(event 2): 1 object(s)", "path blocked for 40 s: skipped 12.5 m (re-cleaned at "
+            "the end)", "following the path"]  # fmt: skip
+    run = types.SimpleNamespace(
+        status_messages=list(enumerate(said)), track={"ground_truth": []}, obstacles=[],
+        truth_yaw=[],
+    )  # fmt: skip
+    out = obstacle_figures(run)
+    assert out["avoidance_events"] == 2 and out["skipped_m"] == 12.5
