@@ -13,7 +13,12 @@ collisions, avoidance_events, skipped_m, recleaned_m, swept_fraction, mission_s,
 against the obstacle-free run, cpu_s) and a summary line (all figures against the issue's
 bars: zero collisions, clearance >= 2 m, swept >= 0.98), each with ``ref_loop_s``.
 
+``--encounters N``: instead, N seeded one-lane encounter scenes (usv_bringup.obstacle_run.
+encounter_scene: a buoy, a swimmer, a boat head-on, crossing or overtaking, a buoy by the
+shore, or a mix), a cheap corpus of the cases that matter, one JSON line each and a summary.
+
 Usage: nice scripts/run.sh python scripts/bench_obstacles.py [--scenarios 20] [--mission F]
+       nice scripts/run.sh python scripts/bench_obstacles.py --encounters 70 [--first-seed 0]
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 from benchref import ref_loop_s  # noqa: E402
 
-from usv_bringup.obstacle_run import run_mission  # noqa: E402
+from usv_bringup.obstacle_run import run_encounter, run_mission  # noqa: E402
 from usv_common.water import read_water  # noqa: E402
 from usv_planner.api import plan_mission_file  # noqa: E402
 from usv_sim.obstacles import random_obstacles  # noqa: E402
@@ -44,10 +49,14 @@ MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", type=int, default=20)
-    ap.add_argument("--first-seed", type=int, default=1800)
+    ap.add_argument("--first-seed", type=int, default=None, help="1800 (scenes), 0 (encounters)")
     ap.add_argument("--mission", type=pathlib.Path, default=MISSION)
+    ap.add_argument("--encounters", type=int, default=0, help="run N encounter scenes instead")
     args = ap.parse_args()
     ref = ref_loop_s()
+    if args.encounters:
+        encounters(args.encounters, args.first_seed or 0, ref)
+        return
     header, water = read_water(args.mission)
     plan = plan_mission_file(args.mission)
     c0 = time.process_time()
@@ -67,7 +76,7 @@ def main() -> None:
     )
     lines = []
     for k in range(args.scenarios):
-        seed = args.first_seed + k
+        seed = (1800 if args.first_seed is None else args.first_seed) + k
         count = int(np.random.default_rng(seed).integers(2, 11))
         obstacles = random_obstacles(count, water, header.home, seed)
         c0 = time.process_time()
@@ -109,6 +118,49 @@ def main() -> None:
             "ref_loop_s": ref_loop_s(),
         }
         print(json.dumps(summary), flush=True)
+
+
+def encounters(count: int, first_seed: int, ref: float) -> None:
+    """``count`` encounter scenes from ``first_seed``: a line each and a summary."""
+    lines = []
+    for seed in range(first_seed, first_seed + count):
+        c0 = time.process_time()
+        r = run_encounter(seed)
+        line = {
+            "bench": "obstacle_encounter",
+            "seed": seed,
+            "kind": r["kind"],
+            "completed": bool(r["completed"]),
+            "min_obstacle_clearance_m": round(r["min_obstacle_clearance_m"], 3),
+            "collisions": int(r["collisions"]),
+            "in_water": r["in_water"],
+            "rejoined": bool(abs(r["track"][-1, 1]) < 0.3),
+            "avoidance_events": r["avoidance_events"],
+            "closest_approach": r["closest_approach"],
+            "mission_s": round(r["mission_s"], 1),
+            "cpu_s": round(time.process_time() - c0, 1),
+            "ref_loop_s": ref,
+        }
+        lines.append(line)
+        print(json.dumps(line), flush=True)
+    ok = [
+        x["completed"] and x["collisions"] == 0 and x["min_obstacle_clearance_m"] >= 2.0
+        and x["in_water"] and x["rejoined"]
+        for x in lines
+    ]  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "bench": "obstacle_encounters_summary",
+                "scenes": len(lines),
+                "failed_seeds": [x["seed"] for x, good in zip(lines, ok, strict=True) if not good],
+                "collisions": sum(x["collisions"] for x in lines),
+                "min_clearance_m": min(x["min_obstacle_clearance_m"] for x in lines),
+                "ref_loop_s": ref_loop_s(),
+            }
+        ),
+        flush=True,
+    )
 
 
 if __name__ == "__main__":
