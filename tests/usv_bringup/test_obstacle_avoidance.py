@@ -73,9 +73,10 @@ def test_never_leaves_the_water_while_avoiding(monkeypatch):
     assert narrow.free(r["track"], 0.5).all()
 
 
-@pytest.mark.parametrize("seed", range(900, 907))  # one of each kind (seed % 7)
+@pytest.mark.parametrize("seed", [901, 902, 903, 906])  # swimmer, head-on, crossing, mix
 def test_seeded_encounters_keep_clearance(seed):
-    # The wider corpus (scripts/bench_obstacles.py --encounters N) runs many more seeds.
+    # Seeded kinds the hand-made cases above do not cover; the wider corpus (all kinds, many
+    # seeds) is scripts/bench_obstacles.py --encounters N.
     r = orun.run_encounter(seed)
     assert r["completed"] and r["collisions"] == 0, (r["kind"], r["closest_approach"])
     assert r["min_obstacle_clearance_m"] >= 2.0, (r["kind"], r["closest_approach"])

@@ -352,6 +352,13 @@ class Avoidance:
         # Keep to the side of the nearest object chosen when this episode began.
         k = int(np.argmin(np.hypot(*centres.T) - keep_out))
         side = np.sign(candidates[:, 0] * centres[k, 1] - candidates[:, 1] * centres[k, 0])
+        # A side with no water to pass on (the shore or a dead zone within the keep-out) is
+        # ruled out, even when the episode chose it: it would be a dead end.
+        closed = self._closed_sides(position + centres[k], desired, float(keep_out[k]))
+        for s_closed in closed:
+            cost += 50.0 * (side == s_closed)
+        if self._side in closed and len(closed) < 2:
+            self._side = -self._side
         if self._side:
             cost += 5.0 * (side == -self._side)
         best_i = int(np.argmin(cost))
@@ -422,6 +429,22 @@ class Avoidance:
         )
         urgency = 1.0 + (T - np.clip(t_in, 0.0, T)) / T
         return np.sum(np.where(depth > 0.0, depth * urgency, 0.0), axis=1)
+
+    def _closed_sides(self, obj: np.ndarray, desired: np.ndarray, keep_out: float) -> list:
+        """The sides (+1: object on our left, -1: on our right) on which the boat, heading
+        along ``desired``, cannot pass the object at ``obj`` (map m) ``keep_out`` m off, for
+        want of free water abeam of it and a keep-out before and after."""
+        if self.water is None:
+            return []
+        u = desired / max(float(np.hypot(*desired)), 1e-6)
+        left = np.array([-u[1], u[0]])
+        out = []
+        for s, normal in ((1.0, -left), (-1.0, left)):
+            abeam = obj + normal * keep_out
+            pts = np.array([abeam, abeam - u * keep_out, abeam + u * keep_out])
+            if not self.water.free(pts, self.config.map_margin).all():
+                out.append(s)
+        return out
 
     def _in_free_space(self, position: np.ndarray, cand: np.ndarray) -> np.ndarray:
         """(N,) bool: the candidate's straight run for map_lookahead s stays in free space."""
