@@ -85,6 +85,10 @@ class AvoidanceConfig:
     blocked_progress: float = field(
         default=2.0, metadata={"doc": "progress along the path that is not blocked, m"}
     )
+    event_gap: float = field(
+        default=5.0,
+        metadata={"doc": "avoiding again after less than this clear is the same event, s"},
+    )
     scan_timeout: float = field(
         default=1.0, metadata={"doc": "tracks older than this without any scan are dropped, s"}
     )
@@ -102,7 +106,8 @@ class AvoidanceConfig:
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"avoidance.{name} must be finite and >= 0, got {v}")
         for name in ("horizon", "heading_step_deg", "max_speed", "map_lookahead", "cluster_gap",
-                     "track_gate", "track_timeout", "blocked_time", "scan_timeout"):  # fmt: skip
+                     "track_gate", "track_timeout", "blocked_time", "event_gap",
+                     "scan_timeout"):  # fmt: skip
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"avoidance.{name} must be finite and > 0, got {v}")
@@ -271,6 +276,7 @@ class Avoidance:
         self._blocked_since: tuple[float, float] | None = None  # (t s, along-track s m)
         self._previous: np.ndarray | None = None  # the velocity chosen last cycle
         self._side = 0.0  # +1: the nearest object passed on our left... -1 on our right
+        self._last_active = -math.inf  # s: the last cycle that avoided (events debounced)
 
     # -- perception --------------------------------------------------------------------------
     def observe(self, t: float, points_body: np.ndarray, pose: tuple[float, float, float]):
@@ -329,35 +335,54 @@ class Avoidance:
         danger = self._danger(candidates, centres, vels, keep_out)
         cost += 100.0 * (danger > 0.0) + 100.0 * danger  # a hard constraint, graded when all fail
         cost += 1000.0 * ~self._in_free_space(position, candidates)
-        self.head_on = self._head_on(centres, vels, desired)
-        # Starboard breaks ties; when a vessel comes head-on, port is all but ruled out.
-        cost += (20.0 if self.head_on else 0.1) * self._port_of(candidates, desired)
+        # One episode lasts until the way has been clear for event_gap s: its side and its
+        # head-on call hold through brief clear spells (no dithering, one event).
+        episode = t - self._last_active <= cfg.event_gap
+        if not episode:
+            self._side, self.head_on = 0.0, False
+        self.head_on = self.head_on or self._head_on(centres, vels, desired)
+        # Starboard breaks ties. With a vessel head-on, passing it port to port (it on our
+        # left: we turned to starboard) is all but required (COLREG rule 14).
+        cost += 0.1 * self._port_of(candidates, desired)
+        if self.head_on:
+            closing = -np.einsum("kj,kj->k", centres, vels) / np.maximum(np.hypot(*centres.T), 1e-6)
+            v = int(np.argmax(closing))
+            port_pass = candidates[:, 0] * centres[v, 1] - candidates[:, 1] * centres[v, 0] < 0.0
+            cost += 20.0 * port_pass
         # Keep to the side of the nearest object chosen when this episode began.
         k = int(np.argmin(np.hypot(*centres.T) - keep_out))
         side = np.sign(candidates[:, 0] * centres[k, 1] - candidates[:, 1] * centres[k, 0])
-        if self.active and self._side:
+        # A side with no water to pass on (the shore or a dead zone within the keep-out) is
+        # ruled out, even when the episode chose it: it would be a dead end.
+        closed = self._closed_sides(position + centres[k], desired, float(keep_out[k]))
+        for s_closed in closed:
+            cost += 50.0 * (side == s_closed)
+        if self._side in closed and len(closed) < 2:
+            self._side = -self._side
+        if self._side:
             cost += 5.0 * (side == -self._side)
         best_i = int(np.argmin(cost))
         best = candidates[best_i]
-        if not self.active:
-            self._side = float(side[best_i])
+        if not self._side:
+            self._side = float(side[best_i]) or 1.0
+        if not episode:
+            self.events += 1
         speed = float(np.hypot(*best))
         yaw = math.atan2(best[1], best[0]) if speed > 0.1 else desired_yaw
-        if not self.active:
-            self.events += 1
+        self._last_active = t
         self.active = True
         self._previous = best
         skip = self._blocked(t, along_track)
         kind = "head-on vessel: giving way to starboard" if self.head_on else "avoiding"
         message = (
-            f"{kind}: {len(tracks)} object(s), nearest {nearest:.1f} m from the hull; "
+            f"{kind} (event {self.events}): {len(tracks)} object(s), "
+            f"nearest {nearest:.1f} m from the hull; "
             f"{speed:.2f} m/s at {math.degrees(yaw):.0f} deg"
         )
         return AvoidanceResult(best, yaw, True, message, nearest, skip)
 
     def _inactive(self, desired, desired_yaw, nearest=math.inf) -> AvoidanceResult:
         self.active = False
-        self.head_on = False
         self._blocked_since = None
         self._previous = None
         return AvoidanceResult(desired, desired_yaw, False, "", nearest)
@@ -404,6 +429,22 @@ class Avoidance:
         )
         urgency = 1.0 + (T - np.clip(t_in, 0.0, T)) / T
         return np.sum(np.where(depth > 0.0, depth * urgency, 0.0), axis=1)
+
+    def _closed_sides(self, obj: np.ndarray, desired: np.ndarray, keep_out: float) -> list:
+        """The sides (+1: object on our left, -1: on our right) on which the boat, heading
+        along ``desired``, cannot pass the object at ``obj`` (map m) ``keep_out`` m off, for
+        want of free water abeam of it and a keep-out before and after."""
+        if self.water is None:
+            return []
+        u = desired / max(float(np.hypot(*desired)), 1e-6)
+        left = np.array([-u[1], u[0]])
+        out = []
+        for s, normal in ((1.0, -left), (-1.0, left)):
+            abeam = obj + normal * keep_out
+            pts = np.array([abeam, abeam - u * keep_out, abeam + u * keep_out])
+            if not self.water.free(pts, self.config.map_margin).all():
+                out.append(s)
+        return out
 
     def _in_free_space(self, position: np.ndarray, cand: np.ndarray) -> np.ndarray:
         """(N,) bool: the candidate's straight run for map_lookahead s stays in free space."""
