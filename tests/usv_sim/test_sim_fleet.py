@@ -68,11 +68,13 @@ def test_two_hulls_in_one_world(node_process, ros_node):
     last = {b: truth[b][-1].pose.pose.position for b in truth}
     moved = {b: abs(last[b].x - first[b].x) + abs(last[b].y - first[b].y) for b in truth}
     assert moved["boat2"] > 0.5 and moved["boat1"] < 0.05, moved
-    # One world on one clock: both hulls stamp on the same sim time grid.
-    assert (
-        abs(seconds(truth["boat1"][-1].header.stamp) - seconds(truth["boat2"][-1].header.stamp))
-        < 0.2
-    )
+    # One world on one clock: both hulls stamp on the same sim time grid (compared as sets:
+    # a loaded machine may deliver one topic's latest messages later than the other's).
+    stamps = {b: {(m.header.stamp.sec, m.header.stamp.nanosec) for m in truth[b]} for b in truth}
+    common = stamps["boat1"] & stamps["boat2"]
+    assert len(common) >= 0.9 * min(map(len, stamps.values())), {
+        b: len(v) for b, v in stamps.items()
+    }
     assert sim.alive()
 
 

@@ -212,12 +212,18 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
     moving = rec.truth[-1].twist.twist.linear.x
     assert moving > 0.3
     assert sim.wait_for_output("thrust zero from sim time", timeout=5.0)
-    t_zero = float(re.search(r"thrust zero from sim time ([0-9.]+) s", sim.output()).group(1))
-    assert ros_node.spin_until(lambda: rec.sim_time > t_zero + 2.0)
+
+    def last_zero() -> float:  # a command a loaded machine delivers late drives again
+        return float(re.findall(r"thrust zero from sim time ([0-9.]+) s", sim.output())[-1])
+
+    t_zero = -1.0
+    while t_zero != last_zero():  # two seconds of sim time with no late command
+        t_zero = last_zero()
+        assert ros_node.spin_until(lambda t=t_zero: rec.sim_time > t + 2.0)
     # Coasting: the deceleration is the drag law's alone (thrust zero; its lag has decayed).
     p = HullParameters()
     coast = [(seconds(m.header.stamp), m.twist.twist.linear.x) for m in rec.truth
-             if seconds(m.header.stamp) > t_zero + 0.8]  # fmt: skip
+             if t_zero + 0.8 < seconds(m.header.stamp) <= t_zero + 2.0]  # fmt: skip
     pairs = [(a, b) for a, b in zip(coast, coast[1:], strict=False) if b[0] - a[0] < 0.021]
     assert len(pairs) > 20
     for (ta, ua), (tb, ub) in pairs:
