@@ -3,7 +3,8 @@
 
     nice scripts/run.sh python scripts/bench_fleet.py [--lakes A.geojson ...] [--boats 1 2 3]
                                                       [--plan-only] [--out DIR]
-                                                      [--loop-ponds K]
+                                                      [--loop-ponds K] [--loop]
+                                                      [--fail-boat K@T[:follower|thrusters]]
 
 Per lake and N, one JSON line: the share's planned figures (``usv_planner.fleet``: makespan
 of the share, with the schedule's start delays, its ratio to one boat, the planned tracks'
@@ -16,6 +17,10 @@ for one boat: use ``--plan-only`` there on a shared machine).
 ``--loop-ponds K``: instead, the in-process closed loop (``usv_bringup.fleet_loop``: the same
 share, schedule and give-way rule over simulated hulls, true state, no DDS) on K seeded ponds
 (tests/support/fleet_lakes.py) for each N: least hull distance, violations, swept, makespan.
+``--loop``: that in-process loop on ``--lakes`` (the big lake's 28,000 sim s in minutes).
+``--fail-boat K@T``: in the in-process runs, boat K's follower dies at sim T s (``:thrusters``:
+its thrusters instead); the lines add ``failures``, ``reassigned_cells`` and
+``swept_fraction_clear`` (the swept share less the water round the dead hull no boat may enter).
 """
 
 from __future__ import annotations
@@ -88,23 +93,58 @@ def run_stack(lake: pathlib.Path, n: int, out: pathlib.Path, rtf: float | None) 
     }
 
 
-def loop_ponds(count: int, boats: list[int], ref: float) -> None:
+def parse_failure(text: str) -> dict[int, tuple[float, str]]:
+    """``K@T[:kind]`` -> {K: (T, kind)}; ValueError (one line) if it is bad."""
+    from usv_bringup.fleet_loop import FAILURES
+
+    head, _, kind = text.partition(":")
+    boat, at, when = head.partition("@")
+    kind = kind or FAILURES[0]
+    try:
+        k, t = int(boat), float(when)
+    except ValueError:
+        k, t = 0, float("nan")
+    if not at or not 1 <= k <= 4 or not (t >= 0.0 and t < float("inf")) or kind not in FAILURES:
+        raise ValueError(
+            f"--fail-boat: expected K@T[:{'|'.join(FAILURES)}] with boat K 1-4 and sim T >= 0 "
+            f"s, got {text!r}"
+        )
+    return {k: (t, kind)}
+
+
+def loop_run(plan, n: int, seed: int, fail: dict, ref: float, **labels) -> None:
+    from usv_bringup.fleet_loop import run_fleet_loop
+
+    fail = {k: v for k, v in fail.items() if k <= n and n >= 2}
+    t0, w0 = time.process_time(), time.monotonic()
+    r = run_fleet_loop(plan, n, seed=seed, fail=fail)
+    r.pop("tracks")
+    line = {"bench": "fleet_loop", **labels, **r}
+    line["cpu_s"] = round(time.process_time() - t0, 1)
+    line["rtf"] = round(r["sim_time_s"] / max(time.monotonic() - w0, 1e-9), 1)
+    line["ref_loop_s"] = ref
+    print(json.dumps(line, default=float), flush=True)
+
+
+def loop_lakes(lakes: list[pathlib.Path], boats: list[int], fail: dict, ref: float) -> None:
+    from usv_planner.api import plan_mission_file
+
+    for lake in lakes:
+        plan = plan_mission_file(lake)
+        for n in boats:
+            loop_run(plan, n, 0, fail, ref, lake=lake.stem, boats=n)
+
+
+def loop_ponds(count: int, boats: list[int], ref: float, fail: dict | None = None) -> None:
     sys.path.insert(0, str(ROOT / "tests"))
     from support.fleet_lakes import pond
-    from usv_bringup.fleet_loop import run_fleet_loop
     from usv_planner.api import plan_mission_file
 
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-ponds-"))
     for seed in range(count):
         plan = plan_mission_file(pond(tmp / f"pond{seed}.geojson", seed))
         for n in [b for b in boats if b >= 2]:
-            t0 = time.process_time()
-            r = run_fleet_loop(plan, n, seed=seed)
-            r.pop("tracks")
-            line = {"bench": "fleet_loop", "pond_seed": seed, **r}
-            line["cpu_s"] = round(time.process_time() - t0, 1)
-            line["ref_loop_s"] = ref
-            print(json.dumps(line, default=float), flush=True)
+            loop_run(plan, n, seed, fail or {}, ref, pond_seed=seed)
 
 
 def main() -> int:
@@ -115,10 +155,26 @@ def main() -> int:
     parser.add_argument("--rtf", type=float, help="pacing factor (default: mission.sh's)")
     parser.add_argument("--out", type=pathlib.Path, help="keep the runs here")
     parser.add_argument("--loop-ponds", type=int, help="in-process closed loop on K ponds")
+    parser.add_argument("--loop", action="store_true", help="in-process closed loop on --lakes")
+    parser.add_argument("--fail-boat", help="K@T[:follower|thrusters]: boat K fails at sim T s")
     args = parser.parse_args()
+    fail = {}
+    try:
+        if args.fail_boat is not None:
+            fail = parse_failure(args.fail_boat)
+            if not (args.loop or args.loop_ponds):
+                raise ValueError("--fail-boat: in-process runs only (--loop, --loop-ponds) yet")
+        if any(not 1 <= n <= 4 for n in args.boats):
+            raise ValueError(f"--boats: each N must be 1-4, got {args.boats}")
+    except ValueError as exc:
+        print(f"bench_fleet: {exc}", file=sys.stderr)
+        return 2
     ref = ref_loop_s()
     if args.loop_ponds:
-        loop_ponds(args.loop_ponds, args.boats, ref)
+        loop_ponds(args.loop_ponds, args.boats, ref, fail)
+        return 0
+    if args.loop:
+        loop_lakes(args.lakes, args.boats, fail, ref)
         return 0
     out_root = args.out or pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-"))
     for lake in args.lakes:

@@ -4,11 +4,13 @@ measured from the true tracks; and the rule's pause / resume / max_wait over tim
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from support.fleet_lakes import pond
 from usv_bringup.fleet_loop import run_fleet_loop
 from usv_bringup.right_of_way import BoatState, GiveWayRule
+from usv_planner import fleet
 from usv_planner.api import plan_mission_file
 
 
@@ -42,3 +44,36 @@ def test_the_rule_pauses_resumes_and_lets_a_long_waiter_go():
     assert [c[:2] for c in rule.update(13.0, {"boat1": a, "boat2": far})] == [("boat1", "resume")]
     with pytest.raises(ValueError):
         GiveWayRule(max_wait=0.0)
+
+
+@pytest.mark.parametrize(("seed", "boats", "lost"), [(0, 3, 1), (1, 2, 2)])
+def test_a_boat_whose_follower_dies_is_noticed_and_the_others_sweep_its_lanes(
+    tmp_path, seed, boats, lost
+):
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", seed))
+    share = fleet.share_plan(plan, fleet.home_points(plan, boats))
+    delays = fleet.start_delays(share)[0]
+    at = delays[lost - 1] + 0.5 * share.boats[lost - 1].duration_s  # halfway through its share
+    run = run_fleet_loop(plan, boats, seed=seed, fail={lost: (at, "follower")})
+    failure = run["failures"][f"boat{lost}"]
+    assert failure["kind"] == "follower" and failure["noticed_s"] - failure["at_s"] <= 5.0
+    assert run["reassigned_cells"] >= 1 and run["reassigned_lanes"] >= 1
+    assert run["completed"], run["sim_time_s"]  # every other boat home
+    assert run["separation_violations"] == 0 and run["min_separation_m"] >= 3.0, (
+        run["min_separation_m"],
+        run["min_separation_at_s"],
+        run["min_separation_pair"],
+    )
+    # Of the cleanable area less the water round its hull no other boat may come to (3 m):
+    # on a pond's small targets that disc alone is up to 10 % of the whole, and where the hull
+    # lies at the lanes' ends the water behind it is cut off too (seed 1: 0.96; the bundled
+    # lake's figure, >= 0.98, is the bench's: scripts/bench_fleet.py --loop --fail-boat).
+    assert run["swept_fraction_clear"] >= 0.95, run["swept_fraction"]
+    # Its thrust neutral: it coasts to rest, its lanes are re-shared then (the others keep
+    # clear of the stretch it may still drift along), and it creeps no farther.
+    dead = run["tracks"][f"boat{lost}"]
+    after = dead[dead[:, 0] >= failure["reshared_s"]]
+    creep = float(np.hypot(*(after[-1, 1:] - after[0, 1:])))
+    assert creep < fleet.AT_REST_M_S * fleet.DRIFT_AHEAD_S
+    with pytest.raises(ValueError):
+        run_fleet_loop(plan, boats, fail={boats + 1: (10.0, "follower")})

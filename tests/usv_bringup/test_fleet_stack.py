@@ -51,3 +51,39 @@ def test_separation_is_measured_at_common_instants():
     assert min_separation({"boat1": a, "boat3": c})[0] == np.inf
     assert separation_violations({"boat1": a, "boat2": b}, 3.0) > 0
     assert separation_violations({"boat1": a, "boat2": b}, 1.9) == 0
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--battery-wh", "20"],
+        ["--reserve", "30"],
+        ["--obstacles", "random:3"],
+        ["--operator", "8080"],
+    ],
+)
+def test_a_fleet_refuses_what_it_does_not_run_with_one_line(extra, capsys):
+    from usv_bringup.mission_runner import parse_args
+
+    with pytest.raises(SystemExit) as exc:
+        parse_args(["--boats", "2", *extra])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert extra[0] in err and "--boats N > 1 runs without" in err
+    assert parse_args(["--boats", "1", *extra[:1], *extra[1:]]).boats == 1  # one boat: as today
+
+
+def test_bench_fleet_reads_a_failure_or_refuses_it(monkeypatch):
+    import importlib.util
+
+    from support.nodes import ROOT
+
+    spec = importlib.util.spec_from_file_location("bench_fleet", ROOT / "scripts/bench_fleet.py")
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))  # its benchref
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.parse_failure("2@120") == {2: (120.0, "follower")}
+    assert bench.parse_failure("1@0:thrusters") == {1: (0.0, "thrusters")}
+    for bad in ("2", "x@1", "2@-1", "5@10", "2@inf", "2@10:sunk", "@"):
+        with pytest.raises(ValueError, match="--fail-boat"):
+            bench.parse_failure(bad)

@@ -172,3 +172,51 @@ def test_transits_keep_clear_of_the_other_boats_homes(tmp_path, seed):
                     if other.index != boat.index:
                         # (the discs are polygons: their chords lie 0.5 % inside)
                         assert line.distance(Point(other.home)) >= 0.99 * keep
+
+
+@pytest.mark.parametrize(("seed", "boats"), [(0, 3), (1, 2), (4, 2)])
+def test_a_failed_boats_unswept_lanes_go_to_the_others_clear_of_its_hull(tmp_path, seed, boats):
+    from support.fleet_lakes import pond
+
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", seed))
+    share = fleet.share_plan(plan, fleet.home_points(plan, boats))
+    lost = max(range(boats), key=lambda k: share.boats[k].lanes[1] - share.boats[k].lanes[0])
+    boat = share.boats[lost]
+    lane_segs = [s for s in boat.segments if s.kind == "lane"]
+    half = lane_segs[len(lane_segs) // 2]
+    waypoint = half.start  # on its middle lane: that one and the later ones are unswept
+    hull = boat.path[half.start] + 0.3 * (boat.path[half.start + 1] - boat.path[half.start])
+    progress = {k: (share.boats[k].home, 0) for k in range(boats)}  # the others not started
+    progress[lost] = (hull, waypoint)
+    r = fleet.reshare_failed(plan, share, lost, hull, progress)
+    u, b = r.lanes
+    assert (u, b) == (boat.lanes[0] + len(lane_segs) // 2, boat.lanes[1])
+    lanes = fleet.lane_items(plan)
+    assert r.cells == tuple(sorted({lanes[i].cell_id for i in range(u, b)}))
+    assert lost not in r.boats and r.boats
+    taken = sorted(s.lanes for s in r.boats.values() if s.lanes[1] > s.lanes[0])  # u..b once
+    assert taken[0][0] == u and taken[-1][1] == b
+    assert all(taken[i][1] == taken[i + 1][0] for i in range(len(taken) - 1))
+    water = plan.mission.free_water
+    for k, new in r.boats.items():
+        own = share.boats[k]
+        assert np.allclose(new.path[0], own.home) and np.allclose(new.path[-1], own.home)
+        # Its own lanes first, then the ones it took over, every new path clear of the hull.
+        assert LineString(new.path).distance(Point(hull)) >= 0.97 * fleet.FAILED_KEEP_M
+        assert water.covers(LineString(new.path))
+        assert new.segments[0].start == 0 and new.segments[-1].end == len(new.path) - 1
+        assert all(
+            a.end == c.start for a, c in zip(new.segments[:-1], new.segments[1:], strict=True)
+        )
+        lane_len = sum(s.length for s in new.segments if s.kind == "lane")
+        own_len = sum(s.length for s in own.segments if s.kind == "lane")
+        taken_len = sum(lanes[i].length for i in range(*new.lanes)) if new.lanes[1] else 0.0
+        # Lanes through the hull's disc are cut round it: at most its diameter each is lost.
+        assert lane_len >= own_len + taken_len - 2 * fleet.FAILED_KEEP_M * (b - u)
+    # The rest of a boat's own path starts where it is; a finished boat's rest is that point.
+    other = next(iter(r.boats))
+    pts, segs = fleet.rest_of_sweep(share.boats[other], 10**6, np.array([1.0, 2.0]))
+    assert pts.tolist() == [[1.0, 2.0]] and segs == []
+    # Nothing left to sweep (it failed on its way home): nothing to give.
+    done = fleet.reshare_failed(plan, share, lost, boat.home, {**progress, lost: (hull, 10**6)})
+    assert done.boats == {} and done.lanes[0] == done.lanes[1]

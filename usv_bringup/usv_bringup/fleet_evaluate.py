@@ -60,8 +60,10 @@ def separation_violations(tracks: dict[str, np.ndarray], limit: float = SEPARATI
     return count
 
 
-def fleet_swept_fraction(mission, tracks: list[np.ndarray]) -> float:
-    """Share of the reachable cleanable area that the union of the boats' tracks sweeps."""
+def fleet_swept_fraction(mission, tracks: list[np.ndarray], blocked=None) -> float:
+    """Share of the reachable cleanable area that the union of the boats' tracks sweeps;
+    ``blocked`` (a shapely geometry, or None): water left out of that area (what the others
+    cannot sweep round a failed hull without coming within 3 m of it)."""
     import shapely
     from shapely.geometry import LineString, Point
 
@@ -69,6 +71,8 @@ def fleet_swept_fraction(mission, tracks: list[np.ndarray]) -> float:
 
     w = mission.lane_spacing
     region = reachable_area(mission, w)
+    if blocked is not None and not blocked.is_empty:
+        region = region.difference(blocked)
     if region.is_empty or region.area <= 0.0:
         return 1.0
     parts = []

@@ -29,6 +29,7 @@ from usv_bringup.fleet_evaluate import (
     min_separation,
     separation_violations,
 )
+from usv_bringup.fleet_health import FailureWatch
 from usv_bringup.right_of_way import BoatState, GiveWayRule
 from usv_bringup.stack import config_dir
 from usv_common.vehicle import DEFAULT_VEHICLE
@@ -70,12 +71,26 @@ class _Boat:
     held: bool = True  # paused at home until start_s (the schedule)
     done_at: float | None = None
     track: list = dataclasses.field(default_factory=list)  # [t, x, y]
+    fails: str = ""  # "follower" (its follower killed) or "thrusters" once it has failed
+    failed_at: float | None = None  # sim s it was noticed failed by the watch
 
     def state(self) -> BoatState:
         s = self.sim.state
         v = s.velocity_map
-        working = self.follower is not None and self.done_at is None and not self.held
+        working = (
+            self.follower is not None and self.done_at is None and not self.held and not self.fails
+        )
         return BoatState(s.x, s.y, s.yaw, float(v[0]), float(v[1]), working)
+
+    def waypoint(self) -> int:
+        """The follower's waypoint on its share's path (past every vertex once done/idle)."""
+        f = self.follower
+        if f is None or f.path is None or self.done_at is not None:
+            return len(self.share.path)
+        return f.path.waypoint_index(f.s)
+
+
+FAILURES = ("follower", "thrusters")
 
 
 def run_fleet_loop(
@@ -88,9 +103,19 @@ def run_fleet_loop(
     max_wait: float = 60.0,
     homes: np.ndarray | None = None,
     record_hz: float = 10.0,
+    fail: dict[int, tuple[float, str]] | None = None,
 ) -> dict:
     """One fleet mission in process; returns the fleet's figures (see module doc) with the
-    boats' true tracks (``tracks``: boat -> (n, 3) [t s, x m, y m] at ``record_hz``)."""
+    boats' true tracks (``tracks``: boat -> (n, 3) [t s, x m, y m] at ``record_hz``).
+
+    ``fail``: boat number (1-based) -> (sim s, "follower" | "thrusters"): at that time the boat's
+    follower dies (no more status, zero thrust: the bridge's failsafe) or its thrusters give
+    nothing while the follower runs on. The coordinator's watch (``fleet_health``) notices it
+    and gives its unswept lanes to the others (``usv_planner.fleet.reshare_failed``)."""
+    fail = dict(fail or {})
+    for number, (_, kind) in fail.items():
+        if not 1 <= number <= boats or kind not in FAILURES:
+            raise ValueError(f"fail: boat 1..{boats} and one of {FAILURES}, got {number}, {kind}")
     gains, rate_hz = shipped_gains()
     homes = fleet.home_points(plan, boats) if homes is None else np.asarray(homes, float)
     share = fleet.share_plan(plan, homes)
@@ -114,7 +139,16 @@ def run_fleet_loop(
     pauses = 0
     cycle = 0
     t = 0.0
+    watch = FailureWatch()
+    reshares: list[fleet.Reshare] = []
+    failures: dict[str, dict] = {}
+    adrift: dict[str, float] = {}  # failed boats whose hull still coasts: sim s noticed
     while t < limit:
+        for number, (at, kind) in fail.items():
+            b = fleet_boats[number - 1]
+            if t >= at and not b.fails:
+                b.fails = kind
+                failures[b.name] = {"kind": kind, "at_s": t}
         for b in fleet_boats:  # as the coordinator: shares at once, late ones held at home
             s = b.sim.state
             if b.follower is None and math.isfinite(b.start_s):
@@ -125,6 +159,38 @@ def run_fleet_loop(
                 b.held = False
                 command_follower(b.follower, "resume", (s.x, s.y, s.yaw))
         if rule_every and cycle % rule_every == 0:
+            for b in fleet_boats:  # what the coordinator hears: status, odometry
+                if b.follower is not None and b.fails != "follower":
+                    following = b.follower.state.name == "FOLLOWING"
+                    watch.heard(b.name, t, following and not b.held and b.done_at is None)
+                    s = b.sim.state
+                    watch.pose(b.name, t, s.x, s.y, s.yaw)
+            for name, why in watch.update(t):
+                b = next(x for x in fleet_boats if x.name == name)
+                failures.setdefault(name, {"kind": "", "at_s": None})
+                failures[name].update(noticed_s=t, why=why)
+                b.fails = b.fails or "unknown"
+                adrift[name] = t
+            for name, noticed in list(adrift.items()):
+                b = next(x for x in fleet_boats if x.name == name)
+                v = b.sim.state.velocity_map
+                if math.hypot(v[0], v[1]) > fleet.AT_REST_M_S and t - noticed < fleet.DRIFT_WAIT_S:
+                    continue  # the others sweep their own lanes while its hull coasts to rest
+                del adrift[name]
+                failures[name]["reshared_s"] = t
+                reshare = _reshare(plan, share, fleet_boats, b)
+                reshares.append(reshare)
+                for k, new in reshare.boats.items():
+                    other = fleet_boats[k]
+                    s = other.sim.state
+                    other.share = new
+                    other.follower = PathFollower(new.path, gains, DEFAULT_VEHICLE)
+                    other.done_at = None
+                    if other.held:
+                        command_follower(other.follower, "pause", (s.x, s.y, s.yaw))
+                    if not math.isfinite(other.start_s):
+                        other.start_s = t
+                limit = max(limit, t + 3.0 * reshare.makespan_s + 300.0)
             states = {b.name: b.state() for b in fleet_boats}
             for name, command, _why in rule.update(t, states):
                 b = next(x for x in fleet_boats if x.name == name)
@@ -136,7 +202,7 @@ def run_fleet_loop(
             s = b.sim.state
             if cycle % record_every == 0:
                 b.track.append((t, s.x, s.y))
-            if b.follower is None:
+            if b.follower is None or b.fails == "follower":
                 forces = np.zeros(DEFAULT_VEHICLE.thruster_count)
             else:
                 v = s.velocity_map
@@ -144,16 +210,20 @@ def run_fleet_loop(
                 if out.done and b.done_at is None:
                     b.done_at = t
                 forces = allocator.allocate(out.wrench).forces
+                if b.fails:  # thrusters dead: the follower commands, nothing pushes
+                    forces = np.zeros(DEFAULT_VEHICLE.thruster_count)
             for _ in range(steps):
                 b.sim.step(forces)
         cycle += 1
         t = cycle * steps * DT
-        working = [b for b in fleet_boats if math.isfinite(b.start_s)]
+        working = [b for b in fleet_boats if math.isfinite(b.start_s) and not b.fails]
         if all(b.done_at is not None and t >= b.done_at + HOLD_S for b in working):
             break
     tracks = {b.name: np.asarray(b.track, float).reshape(-1, 3) for b in fleet_boats}
+    swept = [a[:, 1:3] for a in tracks.values()]
+    dead = [tracks[b.name][-1, 1:3] for b in fleet_boats if b.fails and len(tracks[b.name])]
     sep, sep_t, pair = min_separation(tracks)
-    done = [b.done_at for b in fleet_boats if math.isfinite(b.start_s)]
+    done = [b.done_at for b in fleet_boats if math.isfinite(b.start_s) and not b.fails]
     return {
         "boats": boats,
         "completed": all(d is not None for d in done),
@@ -164,8 +234,45 @@ def run_fleet_loop(
         "min_separation_at_s": sep_t,
         "min_separation_pair": pair,
         "separation_violations": separation_violations(tracks, SEPARATION_M),
-        "swept_fraction": fleet_swept_fraction(plan.mission, [a[:, 1:3] for a in tracks.values()]),
+        "swept_fraction": fleet_swept_fraction(plan.mission, swept),
+        # without the water round the failed hulls no other boat may sweep (within 3 m)
+        "swept_fraction_clear": fleet_swept_fraction(plan.mission, swept, _blocked(plan, dead)),
         "pauses": pauses,
+        "failures": failures,
+        "reassigned_cells": sum(len(r.cells) for r in reshares),
+        "reassigned_lanes": sum(r.lanes[1] - r.lanes[0] for r in reshares),
         "sim_time_s": t,
         "tracks": tracks,
     }
+
+
+def _reshare(plan: Plan, share: fleet.FleetShare, boats: list[_Boat], lost: _Boat) -> fleet.Reshare:
+    """The lost boat's unswept lanes to the boats still sailing, from where they are."""
+    progress = {}
+    for k, b in enumerate(boats):
+        if b.fails and b is not lost:
+            continue
+        s = b.sim.state
+        progress[k] = (np.array([s.x, s.y]), b.waypoint())
+    ls = lost.sim.state
+    at, v = np.array([ls.x, ls.y]), np.asarray(ls.velocity_map[:2], float)
+    return fleet.reshare_failed(
+        plan, _current(share, boats), boats.index(lost), at, progress, v * fleet.DRIFT_AHEAD_S
+    )
+
+
+def _blocked(plan: Plan, hulls: list[np.ndarray]):
+    """The water the others cannot sweep round failed hulls at rest: a boat keeping
+    ``FAILED_KEEP_M`` from one sweeps to within that less half a lane of it."""
+    if not hulls:
+        return None
+    import shapely
+    from shapely.geometry import Point
+
+    r = fleet.FAILED_KEEP_M - 0.5 * plan.lane_spacing
+    return shapely.union_all([Point(h).buffer(r) for h in hulls])
+
+
+def _current(share: fleet.FleetShare, boats: list[_Boat]) -> fleet.FleetShare:
+    """The share as the boats sail it now (a boat that took lanes over has a new path)."""
+    return dataclasses.replace(share, boats=[b.share for b in boats])

@@ -204,8 +204,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--stall-timeout must be > 0 s and --timeout >= 0 s")
     if not 1 <= args.boats <= 4:
         parser.error(f"--boats must be 1-4, got {args.boats}")
-    if args.boats > 1 and (args.operator is not None or args.identify):
-        parser.error("--boats N > 1 runs neither --operator nor --identify")
+    if args.boats > 1:
+        given = {
+            "--operator": args.operator is not None,
+            "--identify": args.identify,
+            "--obstacles": bool(args.obstacles),
+            "--battery-wh": args.battery_wh is not None,
+            "--reserve": args.reserve is not None,
+        }
+        if any(given.values()):  # the fleet has no sorties, operator link or avoidance yet
+            parser.error(
+                f"--boats N > 1 runs without {', '.join(k for k, v in given.items() if v)} "
+                "(a fleet has no sorties, operator link, identification or obstacles yet)"
+            )
     if args.operator is not None and not 0 < args.operator < 65536:
         parser.error(f"--operator: port must be in [1, 65535], got {args.operator}")
     args.out = pathlib.Path(

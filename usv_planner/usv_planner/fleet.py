@@ -195,8 +195,14 @@ class _Transits:
     transits keep ``keep`` m from every other boat's home (a boat waiting there, before its
     start or after its return, is an obstacle the schedule cannot time away)."""
 
-    def __init__(self, plan: Plan, homes: np.ndarray, keep: float) -> None:
+    def __init__(self, plan: Plan, homes: np.ndarray, keep: float, avoid=()) -> None:
         self.space = free_space(plan.mission, plan.mission.safety_distance)
+        if avoid:  # (geometry, radius m) no boat comes nearer: a failed hull
+            free = self.space.geometry.difference(
+                shapely.union_all([g.buffer(r) for g, r in avoid])
+            )
+            if not free.is_empty:
+                self.space = FreeSpace(free)
         self.homes = np.asarray(homes, float).reshape(-1, 2)
         self.keep = keep
         self._spaces: dict[int, FreeSpace] = {}
@@ -406,3 +412,318 @@ def start_delays(
         placed.append(timed_positions(boats[k], times, best[1]))
     makespan = max(b.duration_s + d for b, d in zip(boats, delays, strict=True))
     return delays, worst, makespan
+
+
+# --------------------------------------------------------------------------- a boat that fails
+
+FAILED_KEEP_M = SEPARATION_M + 1.0  # the others' paths keep this from a failed hull (at rest)
+DETOUR_STEP_M = 0.5  # resolution of a path's detour round a failed hull
+AT_REST_M_S = 0.05  # a failed hull slower than this has come to rest: its lanes are re-shared
+DRIFT_WAIT_S = 30.0  # or after this long adrift (wind), with its drift ahead kept clear
+DRIFT_AHEAD_S = 20.0  # the stretch it may still drift along: its velocity times this
+
+
+def _lane_segments(boat: BoatShare) -> list[Segment]:
+    return [s for s in boat.segments if s.kind == "lane"]
+
+
+def unfinished_lanes(boat: BoatShare, waypoint: int) -> tuple[int, int]:
+    """The plan's lanes [first, last) of ``boat``'s share not yet swept when it is on the leg
+    from its path's vertex ``waypoint`` (the follower's ``waypoint``): the lane it is on counts
+    as unswept (it is swept again whole)."""
+    a, b = boat.lanes
+    for k, seg in enumerate(_lane_segments(boat)):
+        if waypoint < seg.end:
+            return a + k, b
+    return b, b
+
+
+def rest_of_sweep(
+    boat: BoatShare, waypoint: int, position: np.ndarray
+) -> tuple[np.ndarray, list[Segment]]:
+    """The boat's own path from ``position`` (on the leg from vertex ``waypoint``) to the end
+    of its last lane, with its segments re-indexed; just ``position`` once its lanes are done."""
+    position = np.asarray(position, float).reshape(2)
+    lanes = _lane_segments(boat)
+    if not lanes or waypoint >= lanes[-1].end:
+        return position[None], []
+    w, e = max(int(waypoint), 0), lanes[-1].end
+    pts = np.vstack([position[None], boat.path[w + 1 : e + 1]])
+    segments = []
+    for s in boat.segments:
+        if s.end > w and s.start < e:
+            start, end = max(s.start - w, 0), s.end - w
+            segments.append(Segment(s.kind, s.cell_id, start, end, _length(pts[start : end + 1])))
+    return pts, segments
+
+
+def _assemble(pieces: list[tuple[str, int, np.ndarray]]) -> tuple[np.ndarray, list[Segment]]:
+    """One path and its segments from consecutive pieces (kind, cell id, points), each piece
+    starting where the last ended."""
+    path, segments = [pieces[0][2][:1]], []
+    n = 0
+    for kind, cell, pts in pieces:
+        if len(pts) < 2:
+            continue
+        path.append(pts[1:])
+        segments.append(Segment(kind, cell, n, n + len(pts) - 1, _length(pts)))
+        n += len(pts) - 1
+    return np.vstack(path), segments
+
+
+def detour(
+    path: np.ndarray, segments: list[Segment], hull, radius: float, space: FreeSpace
+) -> tuple[np.ndarray, list[Segment]]:
+    """``path`` with every stretch that comes within ``radius`` m of ``hull`` (a shapely
+    geometry: a point, or the stretch it may still drift along) replaced by the shortest way
+    round it through ``space`` (free water, the hull's surroundings cut out here), each detour
+    keeping the segment of the point where it leaves the path."""
+    if len(path) < 2 or LineString(path).distance(hull) >= radius:
+        return path, segments
+    pts, owner = [], []
+    for k, s in enumerate(segments):  # densified where it matters, each point with its segment
+        piece = path[s.start : s.end + 1]
+        if LineString(piece).distance(hull) < radius + DETOUR_STEP_M:
+            piece = np.asarray(shapely.segmentize(LineString(piece), DETOUR_STEP_M).coords, float)
+        first = 0 if not pts else 1
+        pts.extend(piece[first:])
+        owner.extend([k] * (len(piece) - first))
+    pts = np.asarray(pts)
+    inside = shapely.distance(shapely.points(pts), hull) < radius
+    free = space.geometry.difference(hull.buffer(radius * 0.98, quad_segs=16))
+    around = FreeSpace(free) if not free.is_empty else space
+    # Round the hull along the edge of what it keeps clear (sweeping as near it as allowed),
+    # the shorter way that stays in free water.
+    ring = np.asarray(hull.buffer(radius * 1.01, quad_segs=16).exterior.coords, float)[:-1]
+    water = space.geometry.buffer(1e-3)
+    out_pts, out_owner, i = [], [], 0
+    while i < len(pts):
+        if not inside[i] or i == 0:
+            out_pts.append(pts[i])
+            out_owner.append(owner[i])
+            i += 1
+            continue
+        j = i
+        while j < len(pts) and inside[j]:
+            j += 1
+        if j == len(pts):  # the path ends in the disc (its home): leave it
+            out_pts.extend(pts[i:])
+            out_owner.extend(owner[i:])
+            break
+        way = _round_the_hull(ring, out_pts[-1], pts[j], water)
+        if way is None:  # the ring runs aground: the shortest way round through free water
+            try:
+                a, _ = anchor_point(around, out_pts[-1])
+                b, _ = anchor_point(around, pts[j])
+                way = around.path_between(a, b)[1:-1]
+            except ValueError:  # no way round at all: straight on
+                way = np.zeros((0, 2))
+        out_pts.extend(way)
+        out_owner.extend([owner[i - 1]] * len(way))
+        i = j
+    out = np.asarray(out_pts)
+    keep = np.concatenate(([True], np.hypot(*np.diff(out, axis=0).T) > JOIN_TOLERANCE))
+    out, kept_owner = out[keep], np.asarray(out_owner)[keep]
+    new_segments = []
+    for k, s in enumerate(segments):
+        idx = np.flatnonzero(kept_owner == k)
+        if len(idx) == 0:
+            continue
+        start = int(idx[0]) - (1 if idx[0] > 0 else 0)  # joined to the last piece's end
+        end = int(idx[-1])
+        if end > start:
+            piece = out[start : end + 1]
+            new_segments.append(Segment(s.kind, s.cell_id, start, end, _length(piece)))
+    return out, new_segments
+
+
+def _round_the_hull(ring: np.ndarray, a: np.ndarray, b: np.ndarray, water) -> np.ndarray | None:
+    """The ring's vertices from the one nearest ``a`` to the one nearest ``b``, the shorter
+    way of the two that stays in ``water``; None if neither does."""
+    i = int(np.argmin(np.hypot(*(ring - a).T)))
+    j = int(np.argmin(np.hypot(*(ring - b).T)))
+    n = len(ring)
+    forward = ring[[(i + k) % n for k in range((j - i) % n + 1)]]
+    backward = ring[[(i - k) % n for k in range((i - j) % n + 1)]]
+    for way in sorted((forward, backward), key=len):
+        if water.covers(LineString(np.vstack([a, way, b]))):
+            return way
+    return None
+
+
+@dataclass(frozen=True)
+class Reshare:
+    """The unfinished lanes of a failed boat given to the others (``usv_planner.fleet``)."""
+
+    failed: int  # 0-based boat number
+    lanes: tuple[int, int]  # the plan's lanes [first, last) it had not swept
+    cells: tuple[int, ...]  # their cells
+    boats: dict[int, BoatShare]  # boat -> its new path from where it is now (its own rest,
+    # then the lanes it takes over: ``lanes``, then home; (0, 0) for a boat only routed round
+    # the failed hull); boats whose way is unchanged are left out
+    makespan_s: float  # from now, the last of the boats taking work over home
+
+
+def reshare_failed(
+    plan: Plan,
+    share: FleetShare,
+    failed: int,
+    failed_xy: np.ndarray,
+    progress: dict[int, tuple[np.ndarray, int]],
+    drift: np.ndarray | None = None,
+    keep: float = FAILED_KEEP_M,
+    limits: SpeedLimits = FOLLOWER_LIMITS,
+) -> Reshare:
+    """Give boat ``failed``'s unswept lanes to the others by the share's own rule (the least
+    makespan: contiguous runs, ``split_tour``), each taking its run after the rest of its own.
+
+    ``failed_xy``: where the failed hull lies (m, map), ``drift`` (m) how far it may still
+    drift (default none); every new path keeps ``keep`` m from that stretch (transits through
+    free water without it, lanes detoured round it: the water there stays unswept), and a boat
+    taking nothing over whose way passes it is routed round it too. ``progress``: boat ->
+    (position (2,) m, the follower's waypoint on its own share's path) for every boat still
+    able to sail (idle and finished boats too: waypoint past their lanes) and the failed one.
+    Of the split over all the others and each single one, the fastest whose planned tracks
+    from now keep ``SEPARATION_M + SCHEDULE_MARGIN_M`` apart is taken."""
+    failed_xy = np.asarray(failed_xy, float).reshape(2)
+    drift = np.zeros(2) if drift is None else np.asarray(drift, float).reshape(2)
+    hull = (
+        LineString([failed_xy, failed_xy + drift]) if np.hypot(*drift) > 1e-6 else Point(failed_xy)
+    )
+    lost = share.boats[failed]
+    u, b = unfinished_lanes(lost, progress[failed][1])
+    lanes = lane_items(plan)
+    cells = tuple(sorted({lanes[i].cell_id for i in range(u, b)}))
+    survivors = sorted(k for k in progress if k != failed)
+    if u >= b or not survivors:
+        return Reshare(failed, (u, b), cells, {}, 0.0)
+    homes = np.array([bs.home for bs in share.boats])
+    transits = _Transits(plan, homes, SEPARATION_M + SCHEDULE_MARGIN_M, [(hull, keep)])
+    rests = {k: rest_of_sweep(share.boats[k], progress[k][1], progress[k][0]) for k in survivors}
+    # The DP's boats are the survivors: each starts from the end of its own rest, that late.
+    sub = lanes[u:b]
+    groups = _groups(sub)
+    tau = estimate_path_energy(plan.path, limits=limits).time_at_waypoint
+    first = np.array([sub[a].start for a, _ in groups])
+    last = np.array([sub[e].end for _, e in groups])
+    p_first, p_last = plan.path[first], plan.path[last]
+    speed = limits.cruise_speed
+    start = np.array([rests[k][0][-1] for k in survivors])
+    late = np.array(
+        [estimate_path_energy(rests[k][0], limits=limits).duration_s for k in survivors]
+    )
+    sh = homes[survivors]
+    go = late[:, None] + np.hypot(*(p_first[None] - start[:, None]).transpose(2, 0, 1)) / speed
+    back = np.hypot(*(p_last[None] - sh[:, None]).transpose(2, 0, 1)) / speed
+    true_go = np.zeros(go.shape, bool)
+    true_back = np.zeros(back.shape, bool)
+
+    def split(boats: list[int]) -> list[tuple[int, int, int]]:
+        for _ in range(MAX_LAZY_ROUNDS):
+            _, runs = split_tour(block_costs(go[boats], back[boats], tau[first], tau[last]))
+            runs = [(boats[j], a, e) for j, a, e in runs]
+            stale = False
+            for j, a, e in runs:
+                k = survivors[j]
+                if not true_go[j, a]:
+                    go[j, a] = late[j] + transits.length(k, start[j], p_first[a]) / speed
+                    true_go[j, a] = stale = True
+                if not true_back[j, e - 1]:
+                    back[j, e - 1] = transits.length(k, p_last[e - 1], homes[k]) / speed
+                    true_back[j, e - 1] = stale = True
+            if not stale:
+                return runs
+        return runs
+
+    def build(runs) -> dict[int, BoatShare]:
+        new: dict[int, BoatShare] = {}
+        for j, a, e in runs:
+            k = survivors[j]
+            la, lb = u + groups[a][0], u + groups[e - 1][1] + 1
+            taken = _taken_over(plan, share.boats[k], rests[k], lanes, (la, lb), transits, limits)
+            path, segments = detour(taken.path, taken.segments, hull, keep, transits.space)
+            est = estimate_path_energy(path, limits=limits)
+            new[k] = BoatShare(
+                k, taken.home, path, segments, (la, lb), taken.cells, est.duration_s, _length(path)
+            )
+        return new
+
+    # The least makespan over all the survivors, unless their planned tracks from now would
+    # meet (two boats on neighbouring lanes at once): then the fastest single boat whose
+    # track keeps clear of the others', then the fastest single boat (the rule's to resolve).
+    ahead = {k: _rest_of_path(share.boats[k], *progress[k][::-1]) for k in survivors}
+    rerouted = {}  # boats taking nothing over whose way still passes the failed hull
+    for k in survivors:
+        if len(ahead[k]) > 1 and LineString(ahead[k]).distance(hull) < keep:
+            home = _taken_over(plan, share.boats[k], rests[k], lanes, None, transits, limits)
+            path, segments = detour(home.path, home.segments, hull, keep, transits.space)
+            est = estimate_path_energy(path, limits=limits)
+            rerouted[k] = BoatShare(
+                k, home.home, path, segments, (0, 0), home.cells, est.duration_s, _length(path)
+            )
+            ahead[k] = path
+    options = [build(split(list(range(len(survivors)))))]
+    options += sorted(
+        (build(split([j])) for j in range(len(survivors))),
+        key=lambda o: max(s.duration_s for s in o.values()),
+    )
+    chosen = None
+    for option in options:
+        paths = [option[k].path if k in option else ahead[k] for k in survivors]
+        if _planned_gap(paths, limits) >= SEPARATION_M + SCHEDULE_MARGIN_M:  # the schedule's
+            chosen = option
+            break
+    new = chosen if chosen is not None else options[1]
+    new = {**{k: v for k, v in rerouted.items() if k not in new}, **new}
+    makespan = max((s.duration_s for s in new.values()), default=0.0)
+    return Reshare(failed, (u, b), cells, new, makespan)
+
+
+def _rest_of_path(boat: BoatShare, waypoint: int, position: np.ndarray) -> np.ndarray:
+    """What is left of ``boat``'s whole path (home included) from ``position``."""
+    rest = boat.path[min(max(int(waypoint), 0) + 1, len(boat.path)) :]
+    return np.vstack([np.asarray(position, float).reshape(1, 2), rest])
+
+
+def _planned_gap(paths: list[np.ndarray], limits: SpeedLimits, dt: float = 1.0) -> float:
+    """Least distance (m) between any two boats sailing ``paths`` from now at the follower's
+    speed schedule (each holding its end once there)."""
+    if len(paths) < 2:
+        return math.inf
+    taus = [
+        estimate_path_energy(p, limits=limits).time_at_waypoint if len(p) > 1 else np.zeros(1)
+        for p in paths
+    ]
+    times = np.arange(0.0, max(t[-1] for t in taus) + dt, dt)
+    xy = [
+        np.column_stack([np.interp(times, t, p[:, 0]), np.interp(times, t, p[:, 1])])
+        if len(p) > 1
+        else np.broadcast_to(p[0], (len(times), 2))
+        for p, t in zip(paths, taus, strict=True)
+    ]
+    return min(float(np.min(np.hypot(*(a - b).T))) for a, b in itertools.combinations(xy, 2))
+
+
+def _taken_over(plan, boat, rest, lanes, run, transits, limits) -> BoatShare:
+    """Boat ``boat``'s new path: its rest, a transit to the ``run``'s first lane, the plan's
+    path through the run, and home (``run`` None: its rest and home)."""
+    (rest_pts, rest_segs), (la, lb) = rest, run or (0, 0)
+    k = boat.index
+    pieces = [(s.kind, s.cell_id, rest_pts[s.start : s.end + 1]) for s in rest_segs]
+    if not pieces:
+        pieces = [("transit", -1, rest_pts[:1])]
+    end = rest_pts[-1]
+    if lb > la:
+        s0, s1 = lanes[la].start, lanes[lb - 1].end
+        pieces.append(("transit", -1, transits.path(k, end, plan.path[s0])))
+        pieces += [
+            (s.kind, s.cell_id, plan.path[s.start : s.end + 1])
+            for s in plan.segments
+            if s.start >= s0 and s.end <= s1
+        ]
+        end = plan.path[s1]
+    pieces.append(("transit", -1, transits.path(k, end, boat.home)))
+    path, segments = _assemble(pieces)
+    cells = tuple(sorted(set(boat.cells) | {lanes[i].cell_id for i in range(la, lb)}))
+    est = estimate_path_energy(path, limits=limits)
+    return BoatShare(k, boat.home, path, segments, run, cells, est.duration_s, _length(path))
