@@ -4,7 +4,18 @@ from __future__ import annotations
 
 import math
 
-from usv_bringup.right_of_way import BoatState, closest_approach, give_way, on_starboard
+import numpy as np
+import pytest
+
+from usv_bringup.right_of_way import (
+    ASIDE_M,
+    BoatState,
+    GiveWayRule,
+    closest_approach,
+    give_way,
+    head_on,
+    on_starboard,
+)
 
 
 def east(x, y, speed=0.5):
@@ -65,3 +76,67 @@ def test_a_parked_boat_stops_the_other_only_for_an_imminent_breach():
     assert give_way({"boat1": parked, "boat2": leaving})[0] == {}
     close = BoatState(-2.5, -1.0, math.pi / 2, 0.0, 0.5)  # within 3 s of a 2.5 m pass
     assert set(give_way({"boat1": parked, "boat2": close})[0]) == {"boat2"}
+
+
+def _head_on_in_a_corridor(max_wait: float):
+    """Two hulls sailing at each other along one 12 m wide corridor (y in [-6, 6] m), each with
+    its follower, the rule at 5 Hz as the coordinator applies it (pure: no ROS)."""
+    from usv_bringup.fleet_loop import DT, shipped_gains
+    from usv_common.vehicle import DEFAULT_VEHICLE
+    from usv_control.allocation import ThrustAllocator
+    from usv_control.follower import PathFollower, command_follower
+    from usv_sim.dynamics import HullSimulator
+
+    gains, rate_hz = shipped_gains()
+    ends = {"boat1": ((-20.0, 0.0), (20.0, 0.0)), "boat2": ((20.0, 0.0), (-20.0, 0.0))}
+    sims, followers = {}, {}
+    for name, (a, b) in ends.items():
+        yaw = 0.0 if b[0] > a[0] else math.pi
+        sims[name] = HullSimulator(dt=DT, seed=len(sims), x=a[0], y=a[1], yaw=yaw)
+        followers[name] = PathFollower(np.array([a, b]), gains, DEFAULT_VEHICLE)
+    rule = GiveWayRule(max_wait, water=lambda x, y: abs(y) <= 6.0 and abs(x) <= 30.0)
+    allocator = ThrustAllocator(DEFAULT_VEHICLE)
+    steps = int(round(1.0 / (rate_hz * DT)))
+    least, pauses, commands, t = math.inf, [], [], 0.0
+    for cycle in range(int(200.0 * rate_hz)):
+        t = cycle / rate_hz
+        states = {}
+        for name, sim in sims.items():
+            s, f = sim.state, followers[name]
+            v = s.velocity_map
+            states[name] = BoatState(s.x, s.y, s.yaw, v[0], v[1], not f.done)
+        if cycle % int(rate_hz / 5.0) == 0:
+            for name, command, why in rule.update(t, states):
+                s = sims[name].state
+                pose = rule.aside.get(name, (s.x, s.y, s.yaw))
+                command_follower(followers[name], command, pose if command == "pause" else None)
+                commands.append((t, name, command, why))
+                if command == "pause":
+                    pauses.append((name, pose, (s.x, s.y)))
+        a, b = (states[n] for n in ("boat1", "boat2"))
+        least = min(least, math.hypot(a.x - b.x, a.y - b.y))
+        if all(f.done for f in followers.values()):
+            break
+        for name, sim in sims.items():
+            s = sim.state
+            v = s.velocity_map
+            out = followers[name].update(t, s.x, s.y, s.yaw, v[0], v[1], s.r)
+            forces = allocator.allocate(out.wrench).forces
+            for _ in range(steps):
+                sim.step(forces)
+    return followers, least, pauses, commands, t
+
+
+def test_a_head_on_meeting_in_a_corridor_is_resolved_by_the_rule_not_by_max_wait():
+    a, b = BoatState(-5.0, 0.0, 0.0, 0.5, 0.0), BoatState(5.0, 0.2, math.pi, -0.5, 0.0)
+    assert head_on(a, b) and not head_on(a, BoatState(5.0, 0.0, 0.0, 0.5, 0.0))
+    followers, least, pauses, commands, t = _head_on_in_a_corridor(max_wait=1000.0)
+    assert all(f.done for f in followers.values()), t  # both at the far end
+    assert least >= 3.0, least
+    # One yields, once: it steps ASIDE_M to its starboard (right of its heading) ...
+    ((name, (hx, hy, yaw), (x, y)),) = pauses
+    assert name in ("boat1", "boat2")
+    assert (hx - x, hy - y) == pytest.approx((ASIDE_M * math.sin(yaw), -ASIDE_M * math.cos(yaw)))
+    # ... and went on once they had passed, long before max_wait could release anyone.
+    assert not any(why.startswith("waited") for *_, why in commands)
+    assert [c[1:] for c in commands if c[2] == "resume"] == [(name, "resume", "clear")]

@@ -22,6 +22,7 @@ import pathlib
 
 import numpy as np
 import yaml
+from shapely.geometry import Point
 
 from usv_bringup.fleet_evaluate import (
     SEPARATION_M,
@@ -132,7 +133,8 @@ def run_fleet_loop(
     ]
     allocator = ThrustAllocator(DEFAULT_VEHICLE)
     steps = int(round(1.0 / (rate_hz * DT)))
-    rule = GiveWayRule(max_wait)
+    water = plan.mission.free_water.buffer(-plan.mission.safety_distance)
+    rule = GiveWayRule(max_wait, water=lambda x, y: water.covers(Point(x, y)))
     rule_every = max(1, int(round(rate_hz / rule_hz))) if rule_hz > 0 else 0
     record_every = max(1, int(round(rate_hz / record_hz)))
     limit = share.makespan_s * 3.0 + max(delays) + 300.0
@@ -195,7 +197,8 @@ def run_fleet_loop(
             for name, command, _why in rule.update(t, states):
                 b = next(x for x in fleet_boats if x.name == name)
                 s = b.sim.state
-                r = command_follower(b.follower, command, (s.x, s.y, s.yaw))
+                pose = rule.aside.get(name, (s.x, s.y, s.yaw)) if command == "pause" else None
+                r = command_follower(b.follower, command, pose or (s.x, s.y, s.yaw))
                 b.follower = r.follower
                 pauses += command == "pause" and r.accepted
         for b in fleet_boats:
@@ -267,7 +270,6 @@ def _blocked(plan: Plan, hulls: list[np.ndarray]):
     if not hulls:
         return None
     import shapely
-    from shapely.geometry import Point
 
     r = fleet.FAILED_KEEP_M - 0.5 * plan.lane_spacing
     return shapely.union_all([Point(h).buffer(r) for h in hulls])

@@ -8,6 +8,11 @@ whose closest approach within ``horizon`` s, at their present velocities, is und
 that has the other on its starboard side gives way; when each has the other on its starboard
 side, or neither has, the higher-numbered boat does. A boat that is not moving never gives
 way (it cannot clear the other's path by waiting), so the moving one waits for it.
+Head on (each dead ahead of the other, within ``HEAD_ON_DEG``: two boats meeting in one
+corridor) waiting alone cannot clear the way: the boat giving way steps ``ASIDE_M`` to its
+starboard (``GiveWayRule.aside``: where to hold, if that water is free), the other waits
+until it is off its way, passes, and the first goes on once they have passed and are
+``SEPARATION_M + ASIDE_M`` apart (COLREG rule 14).
 
 Frames: map (ENU), m, m/s, yaw rad CCW from +x; starboard = the right side of the heading.
 """
@@ -24,6 +29,8 @@ MARGIN_M = 0.5  # run time: only a real threat (the schedule keeps 1.5 m more)
 HORIZON_S = 6.0
 STILL_M_S = 0.05  # slower than this: not moving
 PARKED_HORIZON_S = 3.0  # ahead of a parked boat only an imminent breach counts (paths curve)
+HEAD_ON_DEG = 30.0
+ASIDE_M = SEPARATION_M + 3.0 * MARGIN_M  # off the other's way, clear of its hysteresis
 
 
 @dataclass(frozen=True)
@@ -50,6 +57,16 @@ def on_starboard(a: BoatState, b: BoatState) -> bool:
     bearing = math.atan2(b.y - a.y, b.x - a.x) - a.yaw
     bearing = math.atan2(math.sin(bearing), math.cos(bearing))  # relative, CCW +
     return -math.radians(112.5) <= bearing < 0.0
+
+
+def head_on(a: BoatState, b: BoatState) -> bool:
+    """Each is within ``HEAD_ON_DEG`` of dead ahead of the other."""
+
+    def ahead(p: BoatState, q: BoatState) -> bool:
+        bearing = math.atan2(q.y - p.y, q.x - p.x) - p.yaw
+        return abs(math.atan2(math.sin(bearing), math.cos(bearing))) <= math.radians(HEAD_ON_DEG)
+
+    return ahead(a, b) and ahead(b, a)
 
 
 def moving(s: BoatState) -> bool:
@@ -89,13 +106,15 @@ def give_way(
             # giving way has slowed down since, which alone must not clear the pair.
             va = decided.get((a, b, "v"), {}).get(a, (sa.vx, sa.vy))
             vb = decided.get((a, b, "v"), {}).get(b, (sb.vx, sb.vy))
-            ga, _ = closest_approach(
+            ga, ta = closest_approach(
                 dataclasses.replace(sa, vx=va[0], vy=va[1]),
                 dataclasses.replace(sb, vx=vb[0], vy=vb[1]),
                 ahead,
             )
-            if min(now, ga) >= separation + 2.0 * margin:
-                for key in ((a, b), (a, b, "both"), (a, b, "v")):
+            # Head on: once past, and far enough that the one aside can rejoin its way.
+            passed = (a, b, "head-on") not in decided or (ta == 0.0 and now >= separation + ASIDE_M)
+            if min(now, ga) >= separation + 2.0 * margin and passed:
+                for key in ((a, b), (a, b, "both"), (a, b, "v"), (a, b, "head-on")):
                     decided.pop(key, None)
                 continue
         else:
@@ -112,6 +131,8 @@ def give_way(
             else:
                 a_gives, b_gives = on_starboard(sa, sb), on_starboard(sb, sa)
                 loser = a if a_gives and not b_gives else b
+                if head_on(sa, sb):
+                    decided[(a, b, "head-on")] = loser
             decided[(a, b)] = loser
             decided[(a, b, "v")] = {a: (sa.vx, sa.vy), b: (sb.vx, sb.vy)}
         other = b if loser == a else a
@@ -144,13 +165,15 @@ class GiveWayRule:
     or after ``max_wait`` s (sim) of waiting (a boat stopped on another's way must not freeze
     it for ever); after that, that conflict never pauses it again."""
 
-    def __init__(self, max_wait: float = 60.0, **rule) -> None:
+    def __init__(self, max_wait: float = 60.0, water=None, **rule) -> None:
         if not max_wait > 0.0:
             raise ValueError(f"max_wait must be > 0 s, got {max_wait}")
         self.max_wait = max_wait
+        self.water = water  # (x, y) -> True where a boat may hold (None: step aside anywhere)
         self.rule = rule  # separation, margin, horizon of give_way
         self.decided: dict = {}
         self.waiting: dict[str, float] = {}  # boat -> s it started giving way (inf: let go)
+        self.aside: dict[str, tuple[float, float, float]] = {}  # boat -> pose to hold (pause)
 
     def update(self, now: float, states: dict[str, BoatState]) -> list[tuple[str, str, str]]:
         """Commands to send now: (boat, "pause" | "resume", why)."""
@@ -162,11 +185,22 @@ class GiveWayRule:
             since = self.waiting.get(boat)
             if since is None:
                 self.waiting[boat] = now
+                self._step_aside(boat, states[boat])
                 commands.append((boat, "pause", why))
             elif now - since > self.max_wait:
                 self.waiting[boat] = math.inf
                 commands.append((boat, "resume", f"waited {now - since:.0f} s, goes on ({why})"))
         for boat in [b for b in self.waiting if b not in waits]:
             del self.waiting[boat]
+            self.aside.pop(boat, None)
             commands.append((boat, "resume", "clear"))
         return commands
+
+    def _step_aside(self, boat: str, s: BoatState) -> None:
+        """Head on and giving way: hold ``ASIDE_M`` to starboard (if that water is free)."""
+        if not any(k[2] == "head-on" and v == boat for k, v in self.decided.items() if len(k) == 3):
+            return
+        x = s.x + ASIDE_M * math.sin(s.yaw)  # starboard of the heading: (sin, -cos)
+        y = s.y - ASIDE_M * math.cos(s.yaw)
+        if self.water is None or self.water(x, y):
+            self.aside[boat] = (x, y, s.yaw)
