@@ -53,6 +53,14 @@ def test_no_progress_while_commanded_is_a_failure_paused_or_turning_is_not():
     assert 14.0 <= noticed[0][0] <= 15.3  # within its stall time of the stop
 
 
+def test_a_follower_that_died_while_held_is_noticed_at_its_start():
+    watch = FailureWatch(HealthConfig(stale_s=2.0))
+    watch.heard("boat2", 0.0, working=False)  # held at home by the schedule, then silent
+    assert watch.update(30.0) == []  # not due yet: no verdict
+    watch.due("boat2")  # its scheduled start
+    assert [b for b, _ in watch.update(30.2)] == ["boat2"]
+
+
 def test_bad_thresholds_are_refused():
     with pytest.raises(ValueError):
         HealthConfig(stale_s=0.0)

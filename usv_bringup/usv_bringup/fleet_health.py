@@ -53,6 +53,12 @@ class FailureWatch:
             self.poses.pop(boat, None)
         self.working[boat] = working
 
+    def due(self, boat: str) -> None:
+        """``boat`` should be working from now (its scheduled start): a follower that died
+        while it was held is noticed as soon as its status is overdue."""
+        if boat in self.last_heard:
+            self.working[boat] = True
+
     def pose(self, boat: str, now: float, x: float, y: float, yaw: float) -> None:
         """Where ``boat`` is (its odometry) at ``now``."""
         if self.working.get(boat):

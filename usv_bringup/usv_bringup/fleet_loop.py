@@ -8,6 +8,8 @@ cores at the follower's ``rate_hz`` on ``usv_sim.dynamics.HullSimulator`` hulls 
 and the coordinator's run-time rule (``right_of_way.GiveWayRule``, pausing and resuming the
 followers with ``command_follower``) at ``rule_hz``. What it leaves out: DDS and the nodes'
 latencies, the EKF (the followers and the rule see the true state), the bridges' PWM.
+A boat may be made to fail (``fail``): the coordinator's watch (``fleet_health``) notices it
+and its unswept lanes go to the others (``usv_planner.fleet.reshare_failed``).
 
 Cheap enough for tests and for many seeds in a bench: it measures what the full stack's log
 measures (least hull distance from the true tracks, separation violations, the fleet's swept
@@ -160,6 +162,7 @@ def run_fleet_loop(
             elif b.held and t >= b.start_s:
                 b.held = False
                 command_follower(b.follower, "resume", (s.x, s.y, s.yaw))
+                watch.due(b.name)
         if rule_every and cycle % rule_every == 0:
             for b in fleet_boats:  # what the coordinator hears: status, odometry
                 if b.follower is not None and b.fails != "follower":
@@ -188,10 +191,21 @@ def run_fleet_loop(
                     other.share = new
                     other.follower = PathFollower(new.path, gains, DEFAULT_VEHICLE)
                     other.done_at = None
-                    if other.held:
-                        command_follower(other.follower, "pause", (s.x, s.y, s.yaw))
                     if not math.isfinite(other.start_s):
                         other.start_s = t
+                # The re-share's schedule from now: each boat held where it is for its delay.
+                for k, delay in reshare.delays.items():
+                    other = fleet_boats[k]
+                    if other.follower is None or not math.isfinite(other.start_s):
+                        continue
+                    s = other.sim.state
+                    if delay > 0.0:
+                        if command_follower(other.follower, "pause", (s.x, s.y, s.yaw)).accepted:
+                            other.held, other.start_s = True, t + delay
+                    elif other.held:
+                        other.held, other.start_s = False, t
+                        command_follower(other.follower, "resume", (s.x, s.y, s.yaw))
+                        watch.due(other.name)
                 limit = max(limit, t + 3.0 * reshare.makespan_s + 300.0)
             states = {b.name: b.state() for b in fleet_boats}
             for name, command, _why in rule.update(t, states):

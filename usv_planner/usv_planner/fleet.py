@@ -562,6 +562,8 @@ class Reshare:
     # then the lanes it takes over: ``lanes``, then home; (0, 0) for a boat only routed round
     # the failed hull); boats whose way is unchanged are left out
     makespan_s: float  # from now, the last of the boats taking work over home
+    delays: dict[int, float] = field(default_factory=dict)  # boat -> s to hold where it is
+    # first (``start_delays`` over every boat's way from now: what the split could not avoid)
 
 
 def reshare_failed(
@@ -675,8 +677,20 @@ def reshare_failed(
             break
     new = chosen if chosen is not None else options[1]
     new = {**{k: v for k, v in rerouted.items() if k not in new}, **new}
-    makespan = max((s.duration_s for s in new.values()), default=0.0)
-    return Reshare(failed, (u, b), cells, new, makespan)
+    ways = [
+        new[k]
+        if k in new
+        else BoatShare(k, homes[k], ahead[k], [], (0, 0), (), _duration(ahead[k], limits), 0.0)
+        for k in survivors
+    ]
+    delays, _, _ = start_delays(FleetShare(ways, 0.0, 0, True))
+    held = {k: d for k, d in zip(survivors, delays, strict=True)}
+    makespan = max((s.duration_s + held[k] for k, s in new.items()), default=0.0)
+    return Reshare(failed, (u, b), cells, new, makespan, held)
+
+
+def _duration(path: np.ndarray, limits: SpeedLimits) -> float:
+    return estimate_path_energy(path, limits=limits).duration_s if len(path) > 1 else 0.0
 
 
 def _rest_of_path(boat: BoatShare, waypoint: int, position: np.ndarray) -> np.ndarray:
