@@ -107,10 +107,11 @@ def ours_line(mission_path: pathlib.Path, out: pathlib.Path) -> dict:
     return score
 
 
-def corpus(tmp: pathlib.Path, generated: int, shard: tuple[int, int] = (0, 1)):
+def corpus(tmp: pathlib.Path, generated: int, shard: tuple[int, int] = (0, 1), only=None):
     """(source, path) of every lake: the public files (each content once), then generated
     (one at a time, so that lines come as lakes are planned); lake number i only if
-    i % shard[1] == shard[0]."""
+    i % shard[1] == shard[0]; a generated lake not named in ``only`` (if given) is not even
+    drawn."""
     seen = set()
     number = -1
     for d in PUBLIC_DIRS:
@@ -128,6 +129,8 @@ def corpus(tmp: pathlib.Path, generated: int, shard: tuple[int, int] = (0, 1)):
         for index in range(min(count, left)):
             number += 1
             if number % shard[1] != shard[0]:
+                continue
+            if only and f"lake_{seed}_{index:03d}" not in only:
                 continue
             doc, _ = make_lake(seed, index)
             p = gen / f"{doc['usv']['name']}.geojson"
@@ -204,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = pathlib.Path(tmp_s)
         keep = pathlib.Path(a.keep) if a.keep else tmp / "plans"
-        for source, path in corpus(tmp, a.generated, (k, n)):
+        for source, path in corpus(tmp, a.generated, (k, n), a.only):
             if a.only and path.stem not in a.only:
                 continue
             line: dict = {"lake": path.stem, "source": source}

@@ -31,7 +31,7 @@ import shapely.affinity
 import shapely.errors
 from shapely.geometry import LineString, Polygon
 
-from usv_planner.grid import best_grids, grid_route
+from usv_planner.grid import best_grids, grid_routes
 from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_lanes, sweep_lanes
 from usv_planner.near import near_parts, swept_share
 from usv_planner.spurs import add_spurs, spur_turns
@@ -48,6 +48,10 @@ from usv_planner.turns import count_reversals
 #: for the rounding of the buffers.
 COVERAGE_TARGET = 0.991
 DECOMPOSE_MAX_VERTICES = 150
+#: The grids are built with a line's runs shorter than each of these many lane spacings left
+#: out (``grid.grid_routes``): a scrap a line cuts beyond a spike of a jagged shore is a chain
+#: of its own, with turns to reach it; the headland laps sweep most of what it would.
+FRAGMENT_DROPS = (0.0, 1.0, 2.0, 4.0)
 GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidates
 MAX_SPURS_ANY = 6  # spurs on a candidate when no candidate reaches the target (measured:
 #: more bought lake_1301_018 15 turns for 0.0003 of the yardstick's swept fraction)
@@ -92,17 +96,29 @@ def _reversed(route: CellRoute) -> CellRoute:
     )
 
 
+#: Polylines are buffered in pieces of this many points (round caps, which is the round join
+#: of the whole line where two pieces meet): GEOS buffers a long self-overlapping route (a
+#: boustrophedon over a zigzag edge) in seconds, its pieces in milliseconds.
+BUFFER_CHUNK = 32
+
+
+def _chunks(points: np.ndarray) -> list[np.ndarray]:
+    step = BUFFER_CHUNK - 1
+    return [points[i : i + BUFFER_CHUNK] for i in range(0, max(len(points) - 1, 1), step)]
+
+
 def coverage_of(lines: list[np.ndarray], near, width: float) -> float:
     """The yardstick's swept fraction (``usv_planner.near``) of the polylines buffered by w/2
-    with flat caps, on ``near`` (a ``NearArea`` or a plain geometry)."""
+    (``BUFFER_CHUNK``; round ends: at most a half disc of w/2 more at each end of a route),
+    on ``near`` (a ``NearArea`` or a plain geometry)."""
     reach, _ = near_parts(near)
     if reach.is_empty or reach.area <= 0:
         return 1.0
-    geoms = [LineString(p) for p in lines if len(p) >= 2]
+    geoms = [LineString(c) for p in lines if len(p) >= 2 for c in _chunks(np.asarray(p))]
     if not geoms:
         return 0.0
     try:
-        swept = shapely.union_all(shapely.buffer(geoms, 0.5 * width, cap_style="flat", quad_segs=4))
+        swept = shapely.union_all(shapely.buffer(geoms, 0.5 * width, quad_segs=4))
         return swept_share(swept, near)
     except shapely.errors.GEOSException:
         return 0.0
@@ -119,15 +135,14 @@ def smoothed_outline(outline: Polygon, width: float) -> list[Polygon]:
 
 
 def _with_headlands(
-    route: CellRoute, outline: Polygon, rings: str, space: FreeSpace, smooth: float = 0.0
+    route: CellRoute, shapes: list[Polygon], rings: str, space: FreeSpace
 ) -> CellRoute:
     """``route`` preceded by headland laps: once round the outline's exterior (``rings`` =
     "exterior") or round every ring ("all"), each lap starting and ending at its vertex
     nearest to where the boat is, joined by free-space transits. A lap sweeps the band beyond
     the lane region next to land and the crescents between lane ends on oblique sides, with
-    no reversal where the outline turns gently. ``smooth`` (the lane spacing w, or 0): laps
-    on ``smoothed_outline`` instead, that pay no reversal at the spikes of a jagged shore."""
-    shapes = smoothed_outline(outline, smooth) if smooth > 0 else [outline]
+    no reversal where the outline turns gently. ``shapes``: the outline, or its
+    ``smoothed_outline`` (laps that pay no reversal at the spikes of a jagged shore)."""
     if not shapes:
         raise ValueError("nothing left of the outline to lap")
     loops = [sh.exterior for sh in shapes]
@@ -181,30 +196,36 @@ def grid_candidates(
     decomposition outline, ``near``: the reachable area its coverage is measured on."""
     out = []
     minx, miny, maxx, maxy = outline.bounds
+    smooth = smoothed_outline(outline, width)
+    starts = [np.array([minx, miny]), np.array([maxx, maxy])]
     for grid in best_grids(outline, width, GRID_ANGLES):
-        routes = []
-        for start in ((minx, miny), (maxx, maxy)):
-            r = grid_route(outline, grid, space.visible, space.path_between, np.array(start))
-            if r is not None:
-                routes.append(r)
-        if not routes:
-            continue
-        plain = [
-            CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
-            for r in routes
-        ]
-        variants = [("grid", plain)]
-        for rings in ("exterior", "all") if outline.interiors else ("exterior",):
-            for smooth in (0.0, width):
-                try:
-                    laps = [_with_headlands(r, outline, rings, space, smooth) for r in plain]
-                except ValueError:  # a lap's transit found no way through free space
-                    continue
-                variants.append(("grid", laps))
-        out.extend(
-            _grid_candidate(region_id, outline, grid, width, near, name, cell_routes)
-            for name, cell_routes in variants
+        levels = grid_routes(
+            outline,
+            grid,
+            space.visible,
+            space.path_between,
+            starts,
+            space.shortest_paths,
+            drops=FRAGMENT_DROPS,
         )
+        for drop, routes in zip(FRAGMENT_DROPS, levels, strict=True):
+            if not routes:
+                continue
+            plain = [
+                CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
+                for r in routes
+            ]
+            variants = [plain] if drop == 0 else []  # scraps left out: the laps sweep them
+            for rings in ("exterior", "all") if outline.interiors else ("exterior",):
+                for shapes in ([outline], smooth):
+                    try:
+                        variants.append([_with_headlands(r, shapes, rings, space) for r in plain])
+                    except ValueError:  # a lap's transit found no way through free space
+                        continue
+            out.extend(
+                _grid_candidate(region_id, outline, grid, width, near, "grid", cell_routes)
+                for cell_routes in variants
+            )
     return out
 
 

@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
 import shapely.affinity
 from shapely.geometry import Polygon
+
+from usv_planner.turns import count_reversals
 
 EXTREME_INSET = 1e-3  # m: the "edges" placement keeps its outer lines this far inside
 LONG_EDGES = 24  # directions of the longest edges scanned besides the 1-degree steps
@@ -32,6 +34,12 @@ MIN_SEGMENT = 1e-6  # m: shorter cuts are touching points, not lanes
 #: The next chain is the entry nearest by distance + this many lane spacings per heading
 #: reversal the connection makes (``_reverses``): a reversal is worth a short detour.
 REVERSAL_COST = 8.0
+#: Two segments of one line are joined into one run (``join_runs``) when the way across the gap
+#: between them, straight or round the jag, island or pier in between, is at most this many
+#: times the gap plus ``JOIN_DETOUR_W`` lane spacings and makes no heading reversal: the run is
+#: swept as one lane, as a survey grid sweeps a line, instead of ending a chain at every jag.
+JOIN_DETOUR_RATIO = 3.0
+JOIN_DETOUR_W = 4.0
 
 
 @dataclass(frozen=True)
@@ -179,6 +187,62 @@ class _Chain:
     rows: list[int]  # line indices, bottom to top
     spans: list[tuple[float, float]]  # sweep-frame x range per row
     links: list[tuple[np.ndarray, np.ndarray]]  # (left, right) link polylines, row k -> k+1
+    gaps: list[list[np.ndarray]] = field(default_factory=list)  # per row, join_runs' crossings
+
+
+def join_runs(
+    rows: list[np.ndarray],
+    heights: np.ndarray,
+    rot: np.ndarray,
+    visible: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    paths: Callable[[np.ndarray], object] | None,
+    spacing: float,
+) -> tuple[list[np.ndarray], list[list[list[np.ndarray]]]]:
+    """Consecutive segments of each line joined into runs where the crossing of the gap
+    between them is cheap (``JOIN_DETOUR_RATIO``, ``JOIN_DETOUR_W``) and makes no reversal:
+    the straight gap where free space holds it, else the shortest free-space path
+    (``paths(points)``: a ``transit.Transits`` of all the gaps' ends, one graph search per
+    grid). ``rot``: sweep frame -> map (map = sweep @ rot.T). Returns per line the runs' x
+    ranges (k, 2) and per run its crossings, each a sweep-frame polyline from one segment's
+    end to the next one's start."""
+    gaps = [(k, j) for k, segs in enumerate(rows) for j in range(len(segs) - 1)]
+    joined: dict[tuple[int, int], np.ndarray] = {}
+    if gaps:
+        a = np.array([[rows[k][j, 1], heights[k]] for k, j in gaps])
+        b = np.array([[rows[k][j + 1, 0], heights[k]] for k, j in gaps])
+        am, bm = a @ rot.T, b @ rot.T
+        straight = visible(am, bm)
+        for t in np.flatnonzero(straight):
+            joined[gaps[t]] = np.array([a[t], b[t]])
+        bent = np.flatnonzero(~straight)
+        if len(bent) and paths is not None:
+            tr = paths(np.vstack([am[bent], bm[bent]]))
+            n = len(bent)
+            step = np.array([spacing, 0.0])
+            for u, t in enumerate(bent):
+                limit = JOIN_DETOUR_RATIO * float(b[t, 0] - a[t, 0]) + JOIN_DETOUR_W * spacing
+                if not tr.distance[u, n + u] <= limit:
+                    continue
+                way = tr.path(u, n + u) @ rot  # sweep frame
+                ends = np.vstack([(a[t] - step)[None], way, (b[t] + step)[None]])
+                if count_reversals(ends, spacing):
+                    continue
+                joined[gaps[t]] = way
+    runs: list[np.ndarray] = []
+    crossings: list[list[list[np.ndarray]]] = []
+    for k, segs in enumerate(rows):
+        spans: list[list[float]] = []
+        row_gaps: list[list[np.ndarray]] = []
+        for j in range(len(segs)):
+            if j and (k, j - 1) in joined:
+                spans[-1][1] = float(segs[j, 1])
+                row_gaps[-1].append(joined[k, j - 1])
+            else:
+                spans.append([float(segs[j, 0]), float(segs[j, 1])])
+                row_gaps.append([])
+        runs.append(np.asarray(spans, dtype=float).reshape(-1, 2))
+        crossings.append(row_gaps)
+    return runs, crossings
 
 
 def _link_options(p: np.ndarray, q: np.ndarray, left: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -193,9 +257,11 @@ def chains_of(
     heights: np.ndarray,
     to_map: Callable[[np.ndarray], np.ndarray],
     visible: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    crossings: list[list[list[np.ndarray]]] | None = None,
 ) -> list[_Chain]:
     """Chains of consecutive lines' segments (module doc); ``visible(a, b)`` (map frame,
-    vectorised) says whether segments lie in free space."""
+    vectorised) says whether segments lie in free space; ``crossings`` (``join_runs``): per
+    line and segment, the gap crossings inside it."""
     chains: list[_Chain] = []
     open_: dict[int, int] = {}  # segment index on the previous row -> chain
     for k, segs in enumerate(rows):
@@ -238,15 +304,17 @@ def chains_of(
                     links[j] = (i, chosen)
         for j in range(len(segs)):
             span = (float(segs[j, 0]), float(segs[j, 1]))
+            inside = crossings[k][j] if crossings is not None else []
             if j in links:
                 i, (left, right) = links[j]
                 c = chains[open_[i]]
                 c.rows.append(k)
                 c.spans.append(span)
                 c.links.append((left, right))
+                c.gaps.append(inside)
                 new_open[j] = open_[i]
             else:
-                chains.append(_Chain([k], [span], []))
+                chains.append(_Chain([k], [span], [], [inside]))
                 new_open[j] = len(chains) - 1
         open_ = new_open
     return chains
@@ -263,8 +331,10 @@ def _chain_points(chain: _Chain, heights: np.ndarray, from_top: bool, rightward:
         x0, x1 = chain.spans[r]
         y = heights[chain.rows[r]]
         run = [np.array([x0, y]), np.array([x1, y])]
+        crossings = list(chain.gaps[r]) if chain.gaps else []
         if not right:
             run = run[::-1]
+            crossings = [g[::-1] for g in reversed(crossings)]
         if step:
             prev = order[step - 1]
             side = 1 if not right else 0  # the previous run ended on this side
@@ -277,6 +347,13 @@ def _chain_points(chain: _Chain, heights: np.ndarray, from_top: bool, rightward:
             pieces.append(("turn", start, len(pts) - 1))
         else:
             pts.append(run[0])
+        for gap in crossings:  # a lane up to the gap, the way across it
+            start = len(pts) - 1
+            pts.append(gap[0])
+            pieces.append(("lane", start, len(pts) - 1))
+            start = len(pts) - 1
+            pts.extend(gap[1:])
+            pieces.append(("transit", start, len(pts) - 1))
         start = len(pts) - 1
         pts.append(run[1])
         pieces.append(("lane", start, len(pts) - 1))
@@ -290,10 +367,31 @@ def grid_route(
     visible: Callable[[np.ndarray, np.ndarray], np.ndarray],
     transit: Callable[[np.ndarray, np.ndarray], np.ndarray],
     start: np.ndarray,
+    paths: Callable[[np.ndarray], object] | None = None,
+    join: bool = True,
 ) -> GridRoute | None:
     """The grid's route over ``poly`` from the chain entry nearest to ``start`` (map frame):
-    chains nearest entry first, joined by ``transit(a, b)`` (a polyline a -> b in free space).
-    None when the grid cuts no lane."""
+    chains nearest entry first, joined by ``transit(a, b)`` (a polyline a -> b in free space);
+    ``join``: a line's segments joined into runs first (``join_runs``, crossings by
+    ``paths``). None when the grid cuts no lane."""
+    routes = grid_routes(poly, grid, visible, transit, [start], paths, join)[0]
+    return routes[0] if routes else None
+
+
+def grid_routes(
+    poly: Polygon,
+    grid: Grid,
+    visible: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    transit: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    starts: list[np.ndarray],
+    paths: Callable[[np.ndarray], object] | None = None,
+    join: bool = True,
+    drops: tuple[float, ...] = (0.0,),
+) -> list[list[GridRoute]]:
+    """``grid_route`` from each of ``starts``, per level of ``drops`` (lane spacings: runs
+    shorter are left out, ``_without_fragments``), the lines cut and joined once. A level that
+    leaves out nothing more than the one before gives []; every level gives [] when the grid
+    cuts no lane."""
     rows = lines_at(poly, grid)
     c, s = math.cos(grid.angle), math.sin(grid.angle)
     rot = np.array([[c, -s], [s, c]])
@@ -301,9 +399,44 @@ def grid_route(
     def to_map(p: np.ndarray) -> np.ndarray:
         return np.asarray(p) @ rot.T
 
-    chains = chains_of(rows, grid.heights, to_map, visible)
-    if not chains:
-        return None
+    crossings = None
+    spacing = float(np.min(np.diff(grid.heights))) if len(grid.heights) > 1 else 1.0
+    if join:
+        rows, crossings = join_runs(rows, grid.heights, rot, visible, paths, spacing)
+    out: list[list[GridRoute]] = []
+    last = -1
+    for drop in drops:
+        kept_rows, kept_cross = _without_fragments(rows, crossings, drop * spacing)
+        count = sum(len(r) for r in kept_rows)
+        chains = chains_of(kept_rows, grid.heights, to_map, visible, kept_cross)
+        if not chains or count == last:
+            out.append([])
+            continue
+        last = count
+        out.append([_route_chains(chains, grid, to_map, transit, np.asarray(st)) for st in starts])
+    return out
+
+
+def _without_fragments(rows, crossings, shortest: float):
+    """Runs shorter than ``shortest`` (m) left out: the scraps a line cuts beyond a spike of
+    a jagged shore, each otherwise a chain of its own (a headland lap sweeps them)."""
+    out_rows, out_cross = [], []
+    for k, runs in enumerate(rows):
+        keep = (runs[:, 1] - runs[:, 0]) >= shortest
+        if shortest <= 0:
+            keep[:] = True
+        if len(runs) and not keep.any():
+            keep[np.argmax(runs[:, 1] - runs[:, 0])] = True  # a line keeps its longest run
+        out_rows.append(runs[keep])
+        if crossings is not None:
+            out_cross.append([g for g, kp in zip(crossings[k], keep, strict=True) if kp])
+        else:
+            out_cross.append([[] for kp in keep if kp])
+    return out_rows, out_cross
+
+
+def _route_chains(chains, grid, to_map, transit, start) -> GridRoute:
+    """Chains nearest entry first from ``start`` (``grid_route``)."""
     # the four entries of every chain, in the map frame
     routes = {}
     entries = np.zeros((len(chains), 4, 2))
