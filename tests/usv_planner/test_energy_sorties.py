@@ -187,10 +187,11 @@ def test_a_mission_resumes_where_cleaning_stopped_and_finishes():
 def test_sorties_on_a_planned_pond_use_the_planners_transits():
     plan = plan_mission_file(SMALL_POND)
     whole = plan.stats["energy_wh"]
-    # 60 % of the plan per sortie: the pond's far end is ~23 m from home, and its round trip
-    # with the holds and the turn at home (SortiePlanner.dock_wh) takes ~1 Wh of the 2.5 Wh
-    # plan, so half the plan cannot clean a metre there.
-    budget = Budget(whole / 0.8 * 0.6, 0.2)
+    # 60 % of the plan and of 1 Wh more per sortie: the pond's far end is ~23 m from home,
+    # and its round trip with the holds and the turn at home (SortiePlanner.dock_wh) takes
+    # ~1 Wh (the plan itself is 1.9-2.5 Wh), so a share of the plan alone might not clean a
+    # metre there; one sortie still cannot take the whole plan.
+    budget = Budget((whole + 1.0) / 0.8 * 0.6, 0.2)
     planner = planner_for_plan(plan, budget)
     sorties = planner.split(plan.path)
     assert len(sorties) >= 2

@@ -283,19 +283,21 @@ def chains_of(
                     p = np.array([prev[i, side], y0])
                     q = np.array([segs[j, side], y1])
                     opts.append(_link_options(p, q, left))
-            # straight links, then the cross pieces of the L links, all in one test
+            # straight links, then the three legs of the L links, all in one test (a leg
+            # along a run joined across a gap can pass over the land in the gap)
             straight = [o[0] for o in opts]
-            cross = [o[1][1:3] for o in opts]
-            segs_map = np.array([to_map(s) for s in straight + cross])
+            legs = [o[1][k : k + 2] for o in opts for k in range(3)]
+            segs_map = np.array([to_map(s) for s in straight + legs])
             ok = visible(segs_map[:, 0], segs_map[:, 1])
             m = len(opts)
+            l_ok = ok[m:].reshape(m, 3).all(axis=1)
             for t, (i, j) in enumerate(pairs):
                 chosen = []
                 for side in (0, 1):
                     u = 2 * t + side
                     if ok[u]:
                         chosen.append(opts[u][0])
-                    elif ok[m + u]:
+                    elif l_ok[u]:
                         chosen.append(opts[u][1])
                     else:
                         chosen = []
