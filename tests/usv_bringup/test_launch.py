@@ -169,6 +169,20 @@ def test_stack_passes_the_plant_seed_and_the_gusty_preset_to_the_simulator():
     assert not any(f.endswith(("sim_wind.yaml", "sim_gusty.yaml")) for f in plain.params_files)
 
 
+@pytest.mark.parametrize("value", ["-1", "-7", "abc", "nan", "1.5", ""])
+def test_mission_sh_refuses_a_bad_plant_seed_with_one_line_and_exit_2(tmp_path, capsys, value):
+    from usv_bringup import mission_runner
+
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as exc:
+        mission_runner.main(["--plant-seed", value, "--out", str(out)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--plant-seed" in err and "usage" not in err, err
+    assert not out.exists()
+    assert mission_runner.plant_seed(None) == -1 and mission_runner.plant_seed("3") == 3
+
+
 def test_one_set_of_defaults_for_mission_sh_and_both_launch_files(fake_launch):
     from usv_bringup.mission_runner import parse_args
     from usv_bringup.stack import SIM_TEENSY_LINK

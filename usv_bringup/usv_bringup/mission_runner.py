@@ -124,8 +124,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--plant-seed",
-        type=int,
-        default=-1,
+        default=None,
         metavar="N",
         help="simulate a hull that differs from the controller's model, drawn from seed N "
         "(usv_sim.plant; the true values go to RUN/plant.json); default: the model's hull",
@@ -200,6 +199,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
+    try:
+        args.plant_seed = plant_seed(args.plant_seed)
+    except ValueError as exc:
+        parser.exit(2, f"mission: {exc}\n")  # one line, no usage block
     if not args.stall_timeout > 0 or args.timeout < 0:
         parser.error("--stall-timeout must be > 0 s and --timeout >= 0 s")
     if not 1 <= args.boats <= 4:
@@ -690,14 +693,24 @@ def check_obstacles(args) -> None:
     obstacle_source(args.obstacles, header, water, args.seed)
 
 
+def plant_seed(text: str | None) -> int:
+    """--plant-seed's value: an integer >= 0, or -1 (the model's hull) when not given."""
+    if text is None:
+        return -1
+    try:
+        seed = int(text)
+    except ValueError:
+        raise ValueError(f"--plant-seed must be an integer >= 0, got {text!r}") from None
+    if seed < 0:
+        raise ValueError(f"--plant-seed must be an integer >= 0, got {seed}")
+    return seed
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     missing = [f for f in args.params_file if not os.path.isfile(f)]
     if missing:
         print(f"mission: --params-file not found: {', '.join(missing)}", file=sys.stderr)
-        return 2
-    if args.plant_seed < -1:
-        print(f"mission: --plant-seed must be >= 0, got {args.plant_seed}", file=sys.stderr)
         return 2
     try:
         battery_wh, reserve = energy_request(args)
