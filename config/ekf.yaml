@@ -53,6 +53,7 @@ ekf:
 
     # --- timing -----------------------------------------------------------------------------------
     max_predict_step_s: 0.05    # s, longest single prediction step
+    predict_period_s: 0.0       # s, IMU samples integrated per prediction (0: one each; the sim: 0.04)
     max_gap_s: 5.0              # s with no sample at all: restart from the next fix
     imu_timeout_s: 0.5          # s without IMU -> constant-velocity prediction
     max_gps_lag_s: 1.0          # fix up to 1 s behind the filter: lag-compensated update (at a

@@ -27,6 +27,8 @@ Figures (errors of base_link against the ground truth at every IMU epoch):
                             ``s = 0; for i in range(10_000_000): s += i`` in this run
 
   scripts/run.sh python scripts/bench_ekf.py [--duration 300]   (default: the whole mission)
+                                             [--imu-rate 100] [--predict-period 0.04]
+                                             [--odometry-hz 25]  (read as the node publishes)
 """
 
 from __future__ import annotations
@@ -121,6 +123,24 @@ def main() -> int:
         default=0.0,
         help="fraction of IMU samples lost before the filter (DDS under load), 0..1",
     )
+    ap.add_argument(
+        "--imu-rate",
+        type=float,
+        default=100.0,
+        help="IMU sample rate, Hz (a divisor of the sim's 100 Hz; the Pixhawk's is 100)",
+    )
+    ap.add_argument(
+        "--predict-period",
+        type=float,
+        default=0.0,
+        help="EkfConfig.predict_period_s: IMU samples per prediction, s (0: one each)",
+    )
+    ap.add_argument(
+        "--odometry-hz",
+        type=float,
+        default=0.0,
+        help="read the estimate at this rate, as the node publishes it (0: every IMU epoch)",
+    )
     args = ap.parse_args()
     outage = (args.outage_at, args.outage_at + 10.0)
     jump = (args.jump_at, args.jump_at + args.jump_duration)
@@ -137,16 +157,23 @@ def main() -> int:
     )
     sim = Simulation(
         hull,
-        ImuModel(ImuConfig(heading_bias_std=args.heading_bias), seed=args.seed),
+        ImuModel(
+            ImuConfig(rate_hz=args.imu_rate, heading_bias_std=args.heading_bias), seed=args.seed
+        ),
         GpsModel(gps_cfg, frame, seed=args.seed),
     )
-    est = Estimator(EkfConfig(gps_lever_arm=[LEVER_ARM[0], LEVER_ARM[1], 0.0]), frame)
+    est = Estimator(
+        EkfConfig(
+            gps_lever_arm=[LEVER_ARM[0], LEVER_ARM[1], 0.0], predict_period_s=args.predict_period
+        ),
+        frame,
+    )
     follower = PathFollower(path)
     allocator = ThrustAllocator()
 
     rows = []  # t, err, e_yaw, nsigma
     jump_outcomes = []
-    imu_wall = gps_wall = 0.0
+    imu_wall = gps_wall = read_wall = 0.0
     n_imu = n_gps = 0
     command = np.zeros(4)
     drop_rng = np.random.default_rng(args.seed + 1000)
@@ -172,8 +199,18 @@ def main() -> int:
                 n_gps += 1
                 if in_jump:
                     jump_outcomes.append(res.status)
-            if step.imu is not None and est.initialized and est.time == step.time:
+            on_grid = args.odometry_hz <= 0.0 or (
+                abs(step.time * args.odometry_hz - round(step.time * args.odometry_hz)) < 1e-6
+            )
+            if (
+                step.imu is not None
+                and est.initialized
+                and est.sample_time == step.time
+                and on_grid
+            ):
+                t0 = time.perf_counter()
                 od = est.odometry()  # at every epoch the filter has reached (not dropped ones)
+                read_wall += time.perf_counter() - t0
                 e = np.array([od.x - step.state.x, od.y - step.state.y])
                 P = od.pose_covariance.reshape(6, 6)[:2, :2]
                 nsig = math.sqrt(float(e @ np.linalg.solve(P, e)))
@@ -204,6 +241,7 @@ def main() -> int:
         "outage_end_err_m": round(float(err[before_return[-1]]), 3) if len(before_return) else None,
         "reconverge_s": round(reconverge, 2),
         "heading_bias_deg": round(math.degrees(sim.imu.heading_bias), 2),
+        "imu_rate_hz": args.imu_rate,
         "imu_drop": args.imu_drop,
         "jump_m": 5.0,
         "jump_s": args.jump_duration,
@@ -213,6 +251,11 @@ def main() -> int:
         "jump_max_err_m": round(float(err[in_jump].max()), 3) if in_jump.any() else None,
         "predict_us": round(1e6 * imu_wall / max(n_imu, 1), 1),
         "update_us": round(1e6 * gps_wall / max(n_gps, 1), 1),
+        # The filter's whole wall time (samples, fixes, the estimate's reads: a deferred
+        # prediction runs in the read) per simulated second, ms.
+        "filter_ms_per_sim_s": round(1e3 * (imu_wall + gps_wall + read_wall) / float(t[-1]), 2),
+        "predict_period_s": args.predict_period,
+        "odometry_hz": args.odometry_hz,
         "imu_msgs": n_imu,
         "gps_msgs": n_gps,
         "wall_s": round(wall, 1),

@@ -215,7 +215,15 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
         ]
     extra = tuple(f for f in options.params_files.split(os.pathsep) if f)
     nodes += [
-        NodeSpec("usv_estimation", "ekf", "ekf", files("ekf"), {**clock, **mission}),
+        NodeSpec(
+            "usv_estimation",
+            "ekf",
+            "ekf",
+            files("ekf"),
+            # Simulation: the 100 Hz IMU integrated per odometry period (25 Hz, one prediction
+            # where there were four; bench_ekf: the same errors at a third of the filter's CPU).
+            {**clock, **mission, **({"predict_period_s": 0.04} if sim else {})},
+        ),
         NodeSpec(
             "usv_control",
             "thrust_allocator",

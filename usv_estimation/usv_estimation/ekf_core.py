@@ -112,6 +112,11 @@ class EkfConfig:
         "minimum interval between attitude yaw updates, s (0: every IMU sample)", 0.1
     )
     max_predict_step_s: float = _doc("longest single prediction step, s", 0.05)
+    predict_period_s: float = _doc(
+        "IMU samples integrated into one prediction over up to this long, s (0: one per sample); "
+        "a fix, an attitude update or a read of the estimate predicts at once",
+        0.0,
+    )
     max_gap_s: float = _doc(
         "no sample for longer than this: the filter restarts from the next fix, s", 5.0
     )
@@ -172,6 +177,7 @@ class EkfConfig:
             "gyro_bias_walk",
             "attitude_bias_walk",
             "attitude_period_s",
+            "predict_period_s",
             "max_gps_lag_s",
             "tilt_smoothing_s",
         )

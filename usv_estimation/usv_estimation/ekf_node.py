@@ -253,7 +253,10 @@ class EkfNode(Node):
         """Publish if the filter time has reached the next output period (stamp time)."""
         est = self.estimator
         last = self._last_published
-        if not est.initialized or (last is not None and est.time < last + 0.999 * self._period):
+        # sample_time: the filter's time with the IMU samples it defers (predict_period_s).
+        if not est.initialized or (
+            last is not None and est.sample_time < last + 0.999 * self._period
+        ):
             return
         od = est.odometry()
         # Keep the schedule on the period grid so the rate does not drift with the IMU phase.

@@ -249,6 +249,34 @@ class OdometryEstimate:
     velocity_map: tuple[float, float]
 
 
+class _Deferred:
+    """IMU samples not yet predicted over (``predict_period_s``): the time integrals of their
+    trapezoid-averaged yaw rate and force since the filter time, and the newest sample."""
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self.until: float | None = None
+        self.newest: ImuInput | None = None
+        self._dt = self._rate = self._fx = self._fy = 0.0
+
+    def add(self, since: float, prev: ImuInput, new: ImuInput) -> None:
+        """Integrate [since, new.stamp] with the mean of ``prev`` and ``new`` (as one predict)."""
+        dt = new.stamp - since
+        self._dt += dt
+        self._rate += dt * 0.5 * (prev.yaw_rate + new.yaw_rate)
+        self._fx += dt * 0.5 * (prev.force_xy[0] + new.force_xy[0])
+        self._fy += dt * 0.5 * (prev.force_xy[1] + new.force_xy[1])
+        self.until, self.newest = new.stamp, new
+
+    def mean_rate(self) -> float:
+        return self._rate / self._dt
+
+    def mean_force(self) -> tuple[float, float]:
+        return self._fx / self._dt, self._fy / self._dt
+
+
 class Estimator:
     """The EKF with its intake rules (module docstring). Feed samples; read ``odometry()``."""
 
@@ -277,6 +305,7 @@ class Estimator:
             c.attitude_gate_d2, c.gate_reset_s, c.attitude_consistency_rad
         )
         self._imu: ImuInput | None = None
+        self._deferred = _Deferred()
         self._tilt = TiltSmoother(c.tilt_smoothing_s)
         self._imu_period = 0.01  # s, running estimate of the IMU sample interval
         self._last_attitude_update = -math.inf
@@ -288,12 +317,20 @@ class Estimator:
     def initialized(self) -> bool:
         return self.ekf.initialized
 
+    @property
+    def sample_time(self) -> float | None:
+        """Stamp the filter has taken samples up to, s: its time once the IMU samples still
+        waiting for a prediction (``predict_period_s``) are integrated; ``odometry()``, a fix
+        and an attitude update integrate them first."""
+        pending = self._deferred.until
+        return pending if pending is not None else self.time
+
     def _count(self, outcome: Outcome) -> Outcome:
         self.counts[outcome.status] = self.counts.get(outcome.status, 0) + 1
         return outcome
 
     def _check_gap(self, stamp: float) -> None:
-        if self.initialized and stamp - self.time > self.config.max_gap_s:
+        if self.initialized and stamp - self.sample_time > self.config.max_gap_s:
             self._restart()
             self.resets += 1
 
@@ -321,23 +358,38 @@ class Estimator:
                 self._imu_period += 0.05 * (gap - self._imu_period)
         if not self.initialized:
             return self._count(Outcome("waiting", "imu: waiting for the first GPS fix"))
-        if new.stamp > self.time:
-            if new.stamp - self.time > self.config.imu_timeout_s or prev is None:
+        head = self.sample_time
+        if new.stamp > head:
+            if new.stamp - head > self.config.imu_timeout_s or prev is None:
+                self._integrate_deferred()
                 self._predict(new.stamp, new, imu_ok=False)
+            elif self.config.predict_period_s > 0.0:
+                self._deferred.add(head, prev, new)
+                if new.stamp - self.time >= self.config.predict_period_s - 1e-9:
+                    self._integrate_deferred()
             else:
                 self._predict(new.stamp, new, prev=prev)
         if new.yaw is not None and new.stamp - self._last_attitude_update >= (
             self.config.attitude_period_s
         ):
             self._last_attitude_update = new.stamp
+            self._integrate_deferred()
             return self._count(self._attitude_update(new))
         return self._count(USED)
+
+    def _integrate_deferred(self) -> None:
+        """Predict over the deferred IMU samples at once, with their mean yaw rate and force."""
+        d = self._deferred
+        if d.until is None:
+            return
+        until, inp, rate, force = d.until, d.newest, d.mean_rate(), d.mean_force()
+        d.clear()
+        self._advance(until, rate, force, inp, True)
 
     def _predict(
         self, until: float, inp: ImuInput, prev: ImuInput | None = None, imu_ok: bool = True
     ) -> None:
         """Advance the filter to time ``until`` (s) with ``inp`` (averaged with ``prev``)."""
-        dt = until - self.time
         if prev is not None:
             rate = 0.5 * (inp.yaw_rate + prev.yaw_rate)
             force = (
@@ -346,6 +398,13 @@ class Estimator:
             )
         else:
             rate, force = inp.yaw_rate, inp.force_xy
+        self._advance(until, rate, force, inp, imu_ok)
+
+    def _advance(
+        self, until: float, rate: float, force: tuple[float, float], inp: ImuInput, imu_ok: bool
+    ) -> None:
+        """Predict to ``until`` (s) with yaw rate ``rate`` and force ``force``; noise of ``inp``."""
+        dt = until - self.time
         steps = max(1, math.ceil(dt / self.config.max_predict_step_s - 1e-9))
         h = dt / steps
         accel_psd = inp.accel_var * self._imu_period
@@ -392,6 +451,7 @@ class Estimator:
             self._initialize(sample.stamp, z, R, imu)
             self.last_gps_time = sample.stamp
             return self._count(USED)
+        self._integrate_deferred()
         lag = 0.0
         if sample.stamp > self.time:
             if imu_fresh:
@@ -459,6 +519,7 @@ class Estimator:
         """The current estimate at the filter time, or None before initialisation."""
         if not self.initialized:
             return None
+        self._integrate_deferred()
         x, P = self.ekf.x, self.ekf.P
         yaw = float(x[YAW])
         c, s = math.cos(yaw), math.sin(yaw)  # rotation inline: R(yaw) and its Jacobian below
