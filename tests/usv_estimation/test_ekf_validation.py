@@ -19,6 +19,7 @@ from usv_estimation.validation import (
     check_imu,
     covariance_fault,
     horizontal_covariance,
+    stream_covariance_fault,
 )
 
 NAN, INF = math.nan, math.inf
@@ -129,6 +130,18 @@ def test_covariance_fault_accepts_positive_definite_only():
     assert covariance_fault(a.ravel(), "c") is None
     singular = np.ones((3, 3))
     assert "positive definite" in covariance_fault(singular.ravel(), "c")
+
+
+def test_a_stream_check_judges_each_changed_covariance_anew(good):
+    imu = good[0]
+    assert check_imu(imu) is None and check_imu(imu) is None  # the same covariances, remembered
+    broken = np.array(imu.linear_acceleration_covariance, dtype=float)
+    broken[4] = -1.0  # the same stream, one covariance changed: checked again, rejected
+    bad = dataclasses.replace(imu, linear_acceleration_covariance=broken)
+    assert "positive definite" in check_imu(bad)
+    assert check_imu(imu) is None
+    for cov in (np.eye(3).ravel(), np.ones(9), [1.0, 0, 0, 0, 1.0, 0, 0, 0, NAN], np.eye(3)):
+        assert stream_covariance_fault(cov, "c") == covariance_fault(cov, "c")
 
 
 def test_stamp_guard():

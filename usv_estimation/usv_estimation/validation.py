@@ -14,6 +14,7 @@ because the planar filter does not use it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -107,6 +108,19 @@ def covariance_fault(cov, name: str) -> str | None:
     return None
 
 
+@functools.lru_cache(maxsize=64)
+def _covariance_verdict(raw: bytes, name: str) -> str | None:
+    return covariance_fault(np.frombuffer(raw), name)
+
+
+def stream_covariance_fault(cov, name: str) -> str | None:
+    """``covariance_fault``, remembered per distinct float64 array: a driver sends the same
+    covariances with every sample (100 Hz), so each distinct one is checked once."""
+    if isinstance(cov, np.ndarray) and cov.dtype == np.float64 and cov.shape == (9,):
+        return _covariance_verdict(cov.tobytes(), name)
+    return covariance_fault(cov, name)
+
+
 def horizontal_covariance_fault(cov) -> str | None:
     """None if the east/north 2x2 block of a (9,) ENU covariance is finite and positive definite."""
     c = _floats(cov)
@@ -145,7 +159,7 @@ def check_imu(sample: ImuSample) -> str | None:
         (sample.angular_velocity_covariance, "angular_velocity_covariance"),
         (sample.linear_acceleration_covariance, "linear_acceleration_covariance"),
     ):
-        fault = covariance_fault(cov, name)
+        fault = stream_covariance_fault(cov, name)
         if fault:
             return fault
     if sample.orientation is not None:
@@ -155,7 +169,7 @@ def check_imu(sample: ImuSample) -> str | None:
         norm = math.sqrt(sum(v * v for v in q))
         if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
             return f"orientation quaternion has norm {norm:.3f}, not 1"
-        fault = covariance_fault(sample.orientation_covariance, "orientation_covariance")
+        fault = stream_covariance_fault(sample.orientation_covariance, "orientation_covariance")
         if fault:
             return fault
     return None
