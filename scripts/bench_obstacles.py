@@ -52,6 +52,11 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=None, help="1800 (scenes), 0 (encounters)")
     ap.add_argument("--mission", type=pathlib.Path, default=MISSION)
     ap.add_argument("--encounters", type=int, default=0, help="run N encounter scenes instead")
+    ap.add_argument(
+        "--check-reference",
+        action="store_true",
+        help="also run the obstacle-free mission with the lidar and avoidance on (must equal)",
+    )
     args = ap.parse_args()
     ref = ref_loop_s()
     if args.encounters:
@@ -59,28 +64,21 @@ def main() -> None:
         return
     header, water = read_water(args.mission)
     plan = plan_mission_file(args.mission)
-    c0 = time.process_time()
-    base = run_mission(plan, water, [], seed=0)
-    print(
-        json.dumps(
-            {
-                "bench": "obstacles_reference",
-                "mission": args.mission.name,
-                "mission_s": round(base["mission_s"], 1),
-                "swept_fraction": round(base["swept_fraction"], 4),
-                "cpu_s": round(time.process_time() - c0, 1),
-                "ref_loop_s": ref,
-            }
-        ),  # fmt: skip
-        flush=True,
-    )
+    base = reference(plan, water, args.mission.name, False, ref)
+    if args.check_reference:
+        # The same obstacle-free mission with the lidar and the avoidance layer running (the
+        # scan sees the shore only): the machinery must change nothing.
+        with_lidar = reference(plan, water, args.mission.name, True, ref)
+        same = all(base[k] == with_lidar[k] for k in ("mission_s", "swept_fraction", "rmse_m"))
+        print(json.dumps({"bench": "obstacles_reference_equal", "equal": same}), flush=True)
     lines = []
     for k in range(args.scenarios):
         seed = (1800 if args.first_seed is None else args.first_seed) + k
         count = int(np.random.default_rng(seed).integers(2, 11))
         obstacles = random_obstacles(count, water, header.home, seed)
-        c0 = time.process_time()
+        c0, w0 = time.process_time(), time.monotonic()
         r = run_mission(plan, water, obstacles, seed=seed)
+        wall = time.monotonic() - w0
         kinds = {}
         for o in obstacles:
             kinds[o.kind] = kinds.get(o.kind, 0) + 1
@@ -99,6 +97,7 @@ def main() -> None:
             "mission_s": round(r["mission_s"], 1),
             "extra_time_s": round(r["mission_s"] - base["mission_s"], 1),
             "cpu_s": round(time.process_time() - c0, 1),
+            "rtf": round(r["mission_s"] / wall, 1),
             "ref_loop_s": ref,
         }
         lines.append(line)
@@ -118,6 +117,30 @@ def main() -> None:
             "ref_loop_s": ref_loop_s(),
         }
         print(json.dumps(summary), flush=True)
+
+
+def reference(plan, water, name: str, lidar_always: bool, ref: float) -> dict:
+    """The obstacle-free mission (``lidar_always``: with the lidar and avoidance running);
+    prints its line, returns its figures."""
+    c0, w0 = time.process_time(), time.monotonic()
+    r = run_mission(plan, water, [], seed=0, lidar_always=lidar_always)
+    wall = time.monotonic() - w0
+    line = {
+        "bench": "obstacles_reference",
+        "mission": name,
+        "lidar_and_avoidance": lidar_always,
+        "completed": r["completed"],
+        "mission_s": round(r["mission_s"], 2),
+        "swept_fraction": round(r["swept_fraction"], 5),
+        "rmse_m": round(r["rmse_m"], 5),
+        "avoidance_events": r["avoidance_events"],
+        "recleaned_m": r["recleaned_m"],
+        "cpu_s": round(time.process_time() - c0, 1),
+        "rtf": round(r["mission_s"] / wall, 1),
+        "ref_loop_s": ref,
+    }
+    print(json.dumps(line), flush=True)
+    return line
 
 
 def encounters(count: int, first_seed: int, ref: float) -> None:

@@ -87,18 +87,16 @@ def test_seeded_encounters_keep_clearance(seed):
 def test_encounter_scenes_are_seeded_and_varied():
     a, b = orun.encounter_scene(5), orun.encounter_scene(5)
     assert a.kind == b.kind and a.obstacles == b.obstacles
-    kinds = {orun.encounter_scene(s).kind for s in range(7)}
+    kinds = {orun.encounter_scene(s).kind for s in range(len(orun.ENCOUNTERS))}
     assert kinds == set(orun.ENCOUNTERS)
-    for s in range(30):
+    speeds = {"buoy": (0.0, 0.0), "swimmer": (0.3, 1.0), "boat": (1.0, 2.0), "log": (0.02, 0.15)}
+    for s in range(40):
         scene = orun.encounter_scene(s)
         xy = np.array([[o.x, o.y] for o in scene.obstacles])
         assert scene.water.in_water(xy).all() and np.hypot(*xy.T).min() >= 14.9
         for o in scene.obstacles:
             speed = math.hypot(o.vx, o.vy)
-            assert {"buoy": (0.0, 0.0), "swimmer": (0.3, 1.0), "boat": (1.0, 2.0)}[o.kind][
-                0
-            ] <= speed
-            assert speed <= {"buoy": 0.0, "swimmer": 1.0, "boat": 2.0}[o.kind]
+            assert speeds[o.kind][0] - 1e-9 <= speed <= speeds[o.kind][1] + 1e-9, o
 
 
 def test_blocked_path_is_skipped(monkeypatch):
@@ -168,3 +166,82 @@ def test_summary_counts_numbered_avoidance_events_and_skips():
     )  # fmt: skip
     out = obstacle_figures(run)
     assert out["avoidance_events"] == 2 and out["skipped_m"] == 12.5
+
+
+def _crosses_land(water: WaterMap, a: np.ndarray, b: np.ndarray) -> bool:
+    t = np.linspace(0.0, 1.0, 400)[:, None]
+    return not water.in_water(a + t * (b - a)).all()
+
+
+def test_a_skip_behind_an_island_is_replanned_round_it_never_across():
+    from support.nodes import MISSIONS
+    from usv_common.water import read_water
+    from usv_planner.api import plan_mission_file
+
+    lake = MISSIONS / "04_island_hole.geojson"
+    _, water = read_water(lake)
+    plan = plan_mission_file(lake)
+    path = plan.path
+    # The boat at one lane point, the stretch it skipped at a lane point across the island.
+    i, j = next(
+        (i, j)
+        for i in range(0, len(path), 7)
+        for j in range(len(path) - 3, 0, -11)
+        if _crosses_land(water, path[i], path[j])
+    )
+    again = orun.reclean_plan(plan, [path[j : j + 3]], path[i])
+    assert again is not None and np.hypot(*(again.path[0] - path[i])) < 1.0
+    seg = np.diff(again.path, axis=0)
+    steps = np.maximum(np.ceil(np.hypot(*seg.T) / 0.2), 1).astype(int)
+    legs = zip(again.path[:-1], seg, steps, strict=True)
+    dense = np.vstack([a + np.linspace(0.0, 1.0, n + 1)[:, None] * d for a, d, n in legs])
+    assert water.in_water(dense).all()  # the transit goes round the island, never across
+
+
+class _Status:
+    STATE_FOLLOWING, STATE_HOLDING = 1, 2
+
+    def __init__(self, done: bool, message: str = "") -> None:
+        self.done = done
+        self.state = self.STATE_HOLDING if done else self.STATE_FOLLOWING
+        self.message = message or ("end of path: holding" if done else "following")
+
+
+def test_the_runner_hands_the_missed_stretches_to_the_follower_once():
+    from support.nodes import PAPER_LAKE
+    from usv_bringup.reclean_runner import RecleanDriver
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(PAPER_LAKE)
+    sent, said = [], []
+    driver = RecleanDriver(plan, lambda p, t: sent.append((p, t)), said.append)
+    # The track: the whole path but a stretch of a third of it, driven 3 m off (a detour).
+    n = len(plan.path)
+    for k, (x, y) in enumerate(plan.path):
+        driver.track.add(x, y + (3.0 if n // 3 <= k < n // 3 + 4 else 0.0))
+    driver.step(_Status(False), 10.0)
+    assert driver.phase == "cleaning" and not sent
+    driver.step(_Status(True), 20.0)
+    assert driver.phase == "sent" and len(sent) == 1 and driver.recleaned_m > 0.0
+    driver.step(_Status(True), 25.0)  # the follower has not taken it yet: no end, no resend
+    assert driver.phase == "sent" and len(sent) == 1 and not driver.finished
+    driver.step(_Status(True), 60.0)  # not taken within SEND_TIMEOUT_S: sent again
+    assert len(sent) == 2
+    driver.step(_Status(False), 61.0)
+    driver.step(_Status(True), 200.0)
+    assert driver.finished and len(sent) == 2
+
+
+def test_the_runner_ends_at_once_when_nothing_was_missed():
+    from support.nodes import PAPER_LAKE
+    from usv_bringup.reclean_runner import RecleanDriver
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(PAPER_LAKE)
+    sent = []
+    driver = RecleanDriver(plan, lambda p, t: sent.append(p), lambda text: None)
+    for x, y in plan.path:
+        driver.track.add(x, y)
+    driver.track.add(math.nan, 0.0)  # a bad reading is not a point of the track
+    driver.step(_Status(True), 20.0)
+    assert driver.finished and not sent and driver.recleaned_m == 0.0

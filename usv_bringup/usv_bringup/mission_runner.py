@@ -437,8 +437,11 @@ class MissionRun:
         return codes
 
     # -- the run ------------------------------------------------------------------------------
-    def watch(self, monitor: Monitor, plan_length: float) -> MissionResult:
+    def watch(self, monitor: Monitor, plan_length: float, reclean=None) -> MissionResult:
         """Follow the run until it completes, fails, or hits a limit.
+
+        ``reclean`` (usv_bringup.reclean_runner.RecleanDriver, with obstacles): the end of the
+        path is the end of the run only once the missed stretches are re-cleaned.
 
         Limits: sim time (from the plan's length), a stall (sim time not advancing for
         ``--stall-timeout`` wall s) and, only if given, ``--timeout`` wall s. Never a wall
@@ -453,6 +456,7 @@ class MissionRun:
         last_print = 0.0
         done_since: float | None = None
         last_sim, last_advance = monitor.sim_time, start
+        extra_s = 0.0
         while True:
             monitor.spin_for(0.25)
             now = time.monotonic()
@@ -460,6 +464,9 @@ class MissionRun:
             if monitor.sim_time > last_sim:
                 last_sim, last_advance = monitor.sim_time, now
             status = monitor.status
+            if reclean is not None:
+                reclean.step(status, monitor.sim_time)
+                extra_s = reclean.extra_length_m / 0.25  # the re-clean plan's time, as the path's
             if not self.args.quiet and wall - last_print >= 2.0 and status is not None:
                 last_print = wall
                 rtf = monitor.sim_time / wall if wall > 0 else 0.0
@@ -472,7 +479,7 @@ class MissionRun:
                 result.completed = True
                 result.reason = "identification manoeuvre flown"
                 break
-            if status is not None and status.done:
+            if status is not None and status.done and (reclean is None or reclean.finished):
                 done_since = monitor.sim_time if done_since is None else done_since
                 monitor.watch_pose()
                 held = monitor.sim_time - done_since
@@ -503,8 +510,10 @@ class MissionRun:
             if self.stopping:
                 result.reason = "end of path reached" if result.completed else "interrupted"
                 break
-            if monitor.sim_time > sim_limit:
-                result.reason = f"sim-time limit {sim_limit:.0f} s reached (wall {wall:.0f} s)"
+            if monitor.sim_time > sim_limit + extra_s:
+                result.reason = (
+                    f"sim-time limit {sim_limit + extra_s:.0f} s reached (wall {wall:.0f} s)"
+                )
                 break
             if now - last_advance > self.args.stall_timeout:
                 result.reason = (
@@ -761,6 +770,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, interrupt)
     monitor = None
     driver = None
+    reclean = None
     try:
         run.start()
         monitor = Monitor()
@@ -772,7 +782,14 @@ def main(argv: list[str] | None = None) -> int:
             sim_limit = 2.0 * lengths / 0.25 + 300.0 * (len(planned_sorties) + 1)
             result = run.watch_sorties(monitor, driver, sim_limit)
         else:
-            result = run.watch(monitor, stats["length_m"])
+            reclean = None
+            if args.obstacles and not args.identify and args.operator is None:
+                from usv_bringup.reclean_runner import attach
+                from usv_planner.api import plan_mission_file
+
+                # The planner node's plan (the same call, its defaults): what the track misses.
+                reclean = attach(monitor, plan_mission_file(args.mission), run.log)
+            result = run.watch(monitor, stats["length_m"], reclean)
     except (RuntimeError, ValueError) as exc:  # ValueError: e.g. a bad USV_EXECUTOR
         result = MissionResult(reason=str(exc))
     finally:
@@ -826,6 +843,12 @@ def main(argv: list[str] | None = None) -> int:
         requested_rtf=args.rtf,
         **cpu_figures(cpu, result.sim_time_s),
     )
+    if reclean is not None:
+        summary["recleaned_m"] = round(reclean.recleaned_m, 2)
+        if reclean.again is not None and monitor is not None:
+            # Cross-track from the follower's status, against each plan's own path (the
+            # evaluation's are against the last plan on record: the re-clean's).
+            summary.update(rmse_m=monitor.cte_rms, max_cte_m=monitor.cte_max)
     if sorties is not None:
         record = driver.record if driver is not None else None
         summary.update(

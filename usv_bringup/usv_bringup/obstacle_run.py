@@ -99,6 +99,20 @@ def reclean_plan(plan: Plan, pieces: list[np.ndarray], start_xy: np.ndarray) -> 
     )
 
 
+def reclean_after(
+    plan: Plan, track: np.ndarray, position: np.ndarray, lane_spacing: float | None = None
+) -> Plan | None:
+    """The re-cleaning plan once the mission's path is done: what the driven ``track`` (map m)
+    left of ``plan.path`` (:func:`missed_stretches`), re-planned from ``position`` with the
+    coverage planner (:func:`reclean_plan`); None when nothing is left. What both the in-process
+    run and the mission runner (usv_bringup.reclean_runner) hand the follower."""
+    pieces = missed_stretches(plan.path, track, lane_spacing or plan.lane_spacing)
+    if not pieces:
+        return None
+    again = reclean_plan(plan, pieces, np.asarray(position, float))
+    return again if again is not None and len(again.path) >= 2 else None
+
+
 def run_mission(
     plan: Plan,
     water: WaterMap,
@@ -112,14 +126,19 @@ def run_mission(
     reclean: bool = True,
     time_limit: float | None = None,
     score_sweep: bool = True,
+    lidar_always: bool = False,
 ) -> dict:
-    """One mission; returns the summary figures (see the module) and the tracks."""
+    """One mission; returns the summary figures (see the module) and the tracks.
+
+    Without obstacles the lidar and the avoidance layer are left out unless ``lidar_always``
+    (then the scan sees the shore only: the mission must be the same as without them)."""
     gains = gains or FollowerGains()
     home = np.asarray(plan.mission.home, float)
     hull = HullSimulator(environment=environment or EnvironmentConfig(), dt=DT, seed=seed,
                          x=home[0], y=home[1], yaw=0.0)  # fmt: skip
     field = ObstacleField(obstacles, water, seed)
-    scanner = LidarModel(lidar or LidarConfig(), water, seed + 7) if len(field) else None
+    with_lidar = len(field) > 0 or lidar_always
+    scanner = LidarModel(lidar or LidarConfig(), water, seed + 7) if with_lidar else None
     av = Avoidance(avoidance or AvoidanceConfig(), water) if scanner else None
     allocator = ThrustAllocator(DEFAULT_VEHICLE)
     follower = PathFollower(plan.path, gains)
@@ -130,6 +149,7 @@ def run_mission(
     worst: dict = {}
     contact = np.zeros(len(field), bool)
     collisions = 0
+    cte_sq, cte_n = 0.0, 0  # cross-track error of the mission's path (not the re-clean's)
     skipped: list[tuple[float, float]] = []
     recleaned_m = 0.0
     phase = "clean"
@@ -166,17 +186,19 @@ def run_mission(
             vel = st.velocity_map
             out = follower.update(hull.time, st.x, st.y, st.yaw, vel[0], vel[1], st.r)
             forces = allocator.allocate(out.wrench).forces
+            if phase == "clean" and not out.done:
+                cte_sq += out.cross_track_error**2
+                cte_n += 1
             if out.done:
                 if phase == "clean":
                     skipped = list(follower.skipped)
                     # What the track missed: the skipped stretches and any detour's lane.
-                    pieces = missed_stretches(plan.path, np.array(track), plan.lane_spacing)
                     again = (
-                        reclean_plan(plan, pieces, np.array([st.x, st.y]))
-                        if (reclean and av is not None and pieces)
+                        reclean_after(plan, np.array(track), np.array([st.x, st.y]))
+                        if (reclean and av is not None)
                         else None
                     )
-                    if again is not None and len(again.path) >= 2:
+                    if again is not None:
                         phase = "reclean"
                         recleaned_m = float(again.stats["length_m"])
                         follower = PathFollower(again.path, gains)
@@ -198,6 +220,7 @@ def run_mission(
         "completed": done_at is not None,
         "mission_s": done_at if done_at is not None else math.nan,
         "swept_fraction": float(swept_fraction(plan.mission, track_xy)) if score_sweep else None,
+        "rmse_m": math.sqrt(cte_sq / cte_n) if cte_n else math.nan,
         "min_obstacle_clearance_m": min_clear if len(field) else None,
         "collisions": collisions,
         "closest_approach": worst,
@@ -210,7 +233,9 @@ def run_mission(
 
 
 #: The kinds of :func:`encounter_scene`, one per seed in turn.
-ENCOUNTERS = ("buoy", "swimmer", "head_on", "crossing", "overtaking", "shore", "mixed")
+ENCOUNTERS = (
+    "buoy", "swimmer", "head_on", "crossing", "overtaking", "shore", "mixed", "log", "channel",
+)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -228,8 +253,10 @@ def encounter_scene(seed: int, cruise: float = 0.5) -> Encounter:
     """A seeded encounter on a 90 m lane along +x from (0, 0) (the boat cruises at ``cruise``
     m/s): a static buoy on or near the lane; a swimmer (0.3-1 m/s random walk) or a rowing
     boat (1-2 m/s) timed to meet the boat head-on, crossing or overtaking it; a buoy with the
-    shore 3-5 m off the lane on either side; or a mix of 2-4 of those. The obstacles do not
-    see the boat. Kind = ``ENCOUNTERS[seed % 7]``; everything else is drawn from ``seed``."""
+    shore 3-5 m off the lane on either side; a mix of 2-4 of those; a drifting log (0.3-1.5 m,
+    0.02-0.15 m/s) on the lane; or, in a narrow channel (shore 5-7 m either side of the lane),
+    a buoy, a swimmer or a boat head-on. The obstacles do not see the boat. Kind =
+    ``ENCOUNTERS[seed % 9]``; everything else is drawn from ``seed``."""
     rng = np.random.default_rng(seed)
     kind = ENCOUNTERS[seed % len(ENCOUNTERS)]
     south, north = -30.0, 30.0
@@ -239,6 +266,8 @@ def encounter_scene(seed: int, cruise: float = 0.5) -> Encounter:
             north = gap
         else:
             south = -gap
+    if kind == "channel":
+        south, north = -rng.uniform(5.0, 7.0), rng.uniform(5.0, 7.0)
     water = WaterMap(np.array([[-30.0, south], [160.0, south], [160.0, north], [-30.0, north]]))
     path = np.array([[0.0, 0.0], [90.0, 0.0]])
     picks = {
@@ -248,6 +277,7 @@ def encounter_scene(seed: int, cruise: float = 0.5) -> Encounter:
             )
         ),  # fmt: skip
         "shore": ["buoy"],
+        "channel": [str(rng.choice(["buoy", "swimmer", "head_on"]))],
     }.get(kind, [kind])
     obstacles: list[Obstacle] = []
     for i, what in enumerate(picks):
@@ -258,7 +288,10 @@ def encounter_scene(seed: int, cruise: float = 0.5) -> Encounter:
         if what == "buoy":
             obstacles.append(Obstacle(name, "buoy", rng.uniform(0.3, 0.6), meet, lateral))
             continue
-        if what == "swimmer":
+        if what == "log":  # drifting: slow, a small random walk
+            speed, radius = rng.uniform(0.02, 0.15), rng.uniform(0.3, 1.5)
+            heading = rng.uniform(-math.pi, math.pi)
+        elif what == "swimmer":
             speed, radius = rng.uniform(0.3, 1.0), 0.4
             heading = rng.uniform(-math.pi, math.pi)
             t_meet = min(t_meet, 15.0)  # a random walk strays: start it near the meeting
@@ -273,12 +306,14 @@ def encounter_scene(seed: int, cruise: float = 0.5) -> Encounter:
         start = np.array([meet, lateral]) - v * t_meet
         if what == "overtaking":
             start = np.array([-rng.uniform(15.0, 25.0), lateral])
-        walk = 0.15 if what == "swimmer" else 0.0
+        walk = {"swimmer": 0.15, "log": 0.02}.get(what, 0.0)
         start[1] = float(np.clip(start[1], south + radius + 1.5, north - radius - 1.5))
         start[0] = float(np.clip(start[0], -30.0 + radius + 1.5, 160.0 - radius - 1.5))
-        if what != "overtaking" and math.hypot(*start) < START_CLEARANCE:
+        if what == "log" and math.hypot(*start) < START_CLEARANCE:  # drifted near the start
+            start = start * START_CLEARANCE / max(math.hypot(*start), 1e-6)
+        elif what != "overtaking" and math.hypot(*start) < START_CLEARANCE:
             start = start + (START_CLEARANCE - math.hypot(*start)) * v / speed
-        obstacles.append(Obstacle(name, what if what == "swimmer" else "boat", radius,
+        obstacles.append(Obstacle(name, what if what in ("swimmer", "log") else "boat", radius,
                                   *map(float, start), *map(float, v), walk,
                                   speed if walk else 0.0))  # fmt: skip
     return Encounter(seed, kind, water, path, obstacles)

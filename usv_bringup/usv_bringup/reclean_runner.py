@@ -1,0 +1,145 @@
+"""The mission runner's re-cleaning at the end of a mission among obstacles (issue 18).
+
+With ``mission.sh --obstacles`` the runner keeps the boat's own track (``odometry/filtered``,
+the EKF: what the boat knows, not the simulator's truth). When the follower reports the end of
+the mission's path, ``RecleanDriver`` hands it what the track left unswept, the skipped and
+the detoured stretches (usv_bringup.obstacle_run.reclean_after: re-planned from where the boat
+is with the same coverage planner), as a usv_msgs/CoveragePlan on ``coverage/plan``; the
+follower takes it like any plan and follows it (avoiding again if need be). The run ends when
+that plan is done too, or at once when nothing was missed. The in-process bench runs the same
+handover (usv_bringup.obstacle_run.run_mission).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from usv_bringup.obstacle_run import reclean_after
+
+SEND_TIMEOUT_S = 30.0  # sim s for the follower to take the re-clean plan before it is sent again
+TRACK_STEP_M = 0.25  # the track keeps a point every this far (the odometry comes at 25 Hz)
+
+
+class Track:
+    """The boat's driven track (map m), thinned to a point every ``TRACK_STEP_M``."""
+
+    def __init__(self) -> None:
+        self.points: list[tuple[float, float]] = []
+
+    def add(self, x: float, y: float) -> None:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return
+        if self.points:
+            px, py = self.points[-1]
+            if math.hypot(x - px, y - py) < TRACK_STEP_M:
+                return
+        self.points.append((x, y))
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array(self.points, float).reshape(-1, 2)
+
+
+class RecleanDriver:
+    """The re-clean phases, one ``step()`` per monitor tick.
+
+    Phases: ``cleaning`` (the mission's path) -> [``sent`` (until the follower follows the
+    re-clean plan) -> ``recleaning``] -> ``done``. ``send(plan, sim_time)`` publishes a
+    usv_planner Plan (the ROS end is the runner's); ``plan`` is the mission's plan, the same
+    as the planner node's (usv_planner.api.plan_mission_file with its defaults).
+    """
+
+    def __init__(self, plan, send: Callable, log: Callable[[str], None]) -> None:
+        self.plan = plan
+        self.send = send
+        self.log = log
+        self.track = Track()
+        self.phase = "cleaning"
+        self.again = None  # the re-clean plan
+        self.recleaned_m = 0.0
+        self.since = 0.0
+
+    @property
+    def finished(self) -> bool:
+        return self.phase == "done"
+
+    @property
+    def extra_length_m(self) -> float:
+        """The re-clean plan's length (m): the runner's sim-time limit grows by it."""
+        return self.recleaned_m
+
+    def step(self, status, sim_time: float) -> None:
+        if status is None:
+            return
+        getattr(self, "_" + self.phase)(status, sim_time)
+
+    def _cleaning(self, status, sim_time: float) -> None:
+        if not (status.done and status.message.startswith("end of path")):
+            return
+        track = self.track.xy
+        if len(track) < 2:
+            self.phase = "done"
+            return
+        self.again = reclean_after(self.plan, track, track[-1])
+        if self.again is None:
+            self.log("re-clean: the track left nothing of the path unswept")
+            self.phase = "done"
+            return
+        self.recleaned_m = float(self.again.stats["length_m"])
+        self.log(
+            f"re-clean: {len(self.again.cells)} stretch(es) missed (skipped or detoured), "
+            f"re-planned: {self.recleaned_m:.0f} m from where the boat is"
+        )
+        self.send(self.again, sim_time)
+        self.phase, self.since = "sent", sim_time
+
+    def _sent(self, status, sim_time: float) -> None:
+        if status.state == status.STATE_FOLLOWING and not status.done:
+            self.phase = "recleaning"
+        elif sim_time - self.since > SEND_TIMEOUT_S:
+            self.log("the follower has not taken the re-clean plan: sending it again")
+            self.send(self.again, sim_time)
+            self.since = sim_time
+
+    def _recleaning(self, status, sim_time: float) -> None:
+        if status.done:
+            self.log("re-clean done")
+            self.phase = "done"
+
+    def _done(self, status, sim_time: float) -> None:
+        pass
+
+
+def attach(monitor, plan, log: Callable[[str], None]) -> RecleanDriver:
+    """A RecleanDriver on the monitor's node: the odometry feeds its track, its plans go out
+    on ``coverage/plan`` (latched, as the planner node's)."""
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from usv_common import frames, topics
+    from usv_common.ros.qos import LATCHED
+    from usv_msgs.msg import CoveragePlan
+    from usv_planner.planner_node import plan_to_msg
+
+    node = monitor.node
+    pub = node.create_publisher(CoveragePlan, topics.COVERAGE_PLAN, LATCHED)
+
+    def send(again, sim_time: float) -> None:
+        header = CoveragePlan().header
+        header.frame_id = frames.MAP
+        header.stamp.sec = int(sim_time)
+        header.stamp.nanosec = int((sim_time % 1.0) * 1e9)
+        pub.publish(plan_to_msg(again, header))
+
+    driver = RecleanDriver(plan, send, log)
+
+    def on_odometry(msg) -> None:
+        p = msg.pose.pose.position
+        driver.track.add(p.x, p.y)
+
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    node.create_subscription(Odometry, topics.ODOMETRY, on_odometry, qos)
+    return driver
