@@ -21,8 +21,10 @@ Pipeline, every scan (``observe``) and every control cycle (``step``):
    starboard). The cheapest wins; with the way clear again Psi stands, and the vector field
    leads the boat back onto the path.
 5. **Blocked**: avoiding for ``blocked_time`` s without ``blocked_progress`` m of progress along
-   the path, the layer asks the follower to skip ahead to the first path point past the
-   obstacles (``skip_target``); the follower records the skipped stretch for re-cleaning.
+   the path (brief clear spells within one episode do not restart the clock: a boat dithering
+   before a passage too narrow for it is blocked too), the layer asks the follower to skip
+   ahead to the first path point past the obstacles (``skip_target``); the follower records
+   the skipped stretch for re-cleaning.
 
 Frames: ``map`` ENU (m, m/s), ``base_link`` FLU; angles rad counter-clockwise.
 """
@@ -324,7 +326,7 @@ class Avoidance:
         wider = keep_out + (0.5 if self.active else 0.0)
         danger_now = self._danger(desired[None, :], centres, vels, wider)[0]
         if danger_now <= 0.0:
-            return self._inactive(desired, desired_yaw, nearest)
+            return self._inactive(desired, desired_yaw, nearest, t)
         candidates = self._candidates(desired)
         cost = np.sum((candidates - desired) ** 2, axis=1) / max(float(desired @ desired), 0.04)
         cost[-1] += 2.0  # stopping is the last resort: going round is cheaper than waiting
@@ -381,9 +383,12 @@ class Avoidance:
         )
         return AvoidanceResult(best, yaw, True, message, nearest, skip)
 
-    def _inactive(self, desired, desired_yaw, nearest=math.inf) -> AvoidanceResult:
+    def _inactive(self, desired, desired_yaw, nearest=math.inf, t=math.inf) -> AvoidanceResult:
         self.active = False
-        self._blocked_since = None
+        if t - self._last_active > self.config.event_gap:
+            # The episode is over. Within one, brief clear spells (a boat dithering before a
+            # passage it cannot take) do not restart the blocked clock.
+            self._blocked_since = None
         self._previous = None
         return AvoidanceResult(desired, desired_yaw, False, "", nearest)
 
