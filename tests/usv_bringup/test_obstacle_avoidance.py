@@ -181,16 +181,16 @@ def test_a_skip_behind_an_island_is_replanned_round_it_never_across():
     lake = MISSIONS / "04_island_hole.geojson"
     _, water = read_water(lake)
     plan = plan_mission_file(lake)
-    path = plan.path
-    # The boat at one lane point, the stretch it skipped at a lane point across the island.
-    i, j = next(
-        (i, j)
-        for i in range(0, len(path), 7)
-        for j in range(len(path) - 3, 0, -11)
-        if _crosses_land(water, path[i], path[j])
+    lanes = [plan.segment_points(g) for g in plan.segments if g.kind == "lane"]
+    # The boat at a lane's end, the lane it skipped across the island from there.
+    start, lane = next(
+        (a[0], b)
+        for a in lanes
+        for b in reversed(lanes)
+        if _crosses_land(water, a[0], 0.5 * (b[0] + b[-1]))
     )
-    again = orun.reclean_plan(plan, [path[j : j + 3]], path[i])
-    assert again is not None and np.hypot(*(again.path[0] - path[i])) < 1.0
+    again = orun.reclean_plan(plan, [lane], start)
+    assert again is not None and np.hypot(*(again.path[0] - start)) < 1.0
     seg = np.diff(again.path, axis=0)
     steps = np.maximum(np.ceil(np.hypot(*seg.T) / 0.2), 1).astype(int)
     legs = zip(again.path[:-1], seg, steps, strict=True)
@@ -215,10 +215,15 @@ def test_the_runner_hands_the_missed_stretches_to_the_follower_once():
     plan = plan_mission_file(PAPER_LAKE)
     sent, said = [], []
     driver = RecleanDriver(plan, lambda p, t: sent.append((p, t)), said.append)
-    # The track: the whole path but a stretch of a third of it, driven 3 m off (a detour).
-    n = len(plan.path)
-    for k, (x, y) in enumerate(plan.path):
-        driver.track.add(x, y + (3.0 if n // 3 <= k < n // 3 + 4 else 0.0))
+    # The track: the whole path, but one lane driven 3 m off to its side (a detour).
+    lanes = [g for g in plan.segments if g.kind == "lane"]
+    lane = lanes[len(lanes) // 3]
+    a, b = plan.path[lane.start], plan.path[lane.end]
+    side = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
+    for k, point in enumerate(plan.path):
+        if lane.start <= k <= lane.end:
+            point = point + 3.0 * side
+        driver.track.add(*point)
     driver.step(_Status(False), 10.0)
     assert driver.phase == "cleaning" and not sent
     driver.step(_Status(True), 20.0)
