@@ -51,7 +51,7 @@ DECOMPOSE_MAX_VERTICES = 150
 #: The grids are built with a line's runs shorter than each of these many lane spacings left
 #: out (``grid.grid_routes``): a scrap a line cuts beyond a spike of a jagged shore is a chain
 #: of its own, with turns to reach it; the headland laps sweep most of what it would.
-FRAGMENT_DROPS = (0.0, 1.0, 2.0, 4.0)
+FRAGMENT_DROPS = (0.0, 1.0, 2.0, 4.0, 8.0)
 GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidates
 MAX_SPURS_ANY = 6  # spurs on a candidate when no candidate reaches the target (measured:
 #: more bought lake_1301_018 15 turns for 0.0003 of the yardstick's swept fraction)

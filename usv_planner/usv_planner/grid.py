@@ -2,7 +2,12 @@
 
 Map frame, metres, angles in rad. One sweep angle for the whole piece; parallel lines at
 spacing <= w cut where they leave the piece (``lines_at``), so a lane is split exactly where an
-island, a dead zone or the shore interrupts it. Consecutive lines' segments that overlap one
+island, a dead zone or the shore interrupts it. Segments of one line whose gap can be crossed
+by a short detour that makes no heading reversal are then joined into one *run*
+(``join_runs``: a line over a small island or a jag is swept as one lane, as a survey grid
+sweeps it, instead of ending a chain there), and runs shorter than a stated number of lane
+spacings can be left out (``grid_routes``' ``drops``: the scraps beyond the spikes of a jagged
+shore, which headland laps sweep). Consecutive lines' runs that overlap one
 to one form a *chain* (a boustrophedon cell on the discrete lines), swept back and forth; two
 lanes of a chain are joined by a straight link, or by an L along the shorter lane and across,
 whichever lies in free space (else the chain ends there). Chains are visited nearest entry
