@@ -93,6 +93,7 @@ def main() -> None:
             "avoidance_events": r["avoidance_events"],
             "skipped_m": round(r["skipped_m"], 1),
             "recleaned_m": round(r["recleaned_m"], 1),
+            "reclean_error": r["reclean_error"] or None,
             "swept_fraction": round(r["swept_fraction"], 4),
             "mission_s": round(r["mission_s"], 1),
             "extra_time_s": round(r["mission_s"] - base["mission_s"], 1),

@@ -250,3 +250,18 @@ def test_the_runner_ends_at_once_when_nothing_was_missed():
     driver.track.add(math.nan, 0.0)  # a bad reading is not a point of the track
     driver.step(_Status(True), 20.0)
     assert driver.finished and not sent and driver.recleaned_m == 0.0
+
+
+def test_a_planner_fault_in_the_reclean_ends_the_run_with_the_reason(monkeypatch):
+    import usv_bringup.reclean_runner as rr
+
+    def broken(*args, **kwargs):
+        raise KeyError((23, 31))  # a planner fault seen on a re-clean region (pond seed 1801)
+
+    monkeypatch.setattr(rr, "reclean_after", broken)
+    said = []
+    driver = rr.RecleanDriver(None, lambda p, t: None, said.append)
+    driver.track.add(0.0, 0.0)
+    driver.track.add(1.0, 0.0)
+    driver.step(_Status(True), 20.0)
+    assert driver.finished and "KeyError" in driver.error and "not planned" in said[-1]

@@ -869,6 +869,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     if reclean is not None:
         summary["recleaned_m"] = round(reclean.recleaned_m, 2)
+        if reclean.error:
+            summary["reclean_error"] = reclean.error
         if reclean.again is not None and monitor is not None:
             # Cross-track from the follower's status, against each plan's own path (the
             # evaluation's are against the last plan on record: the re-clean's).

@@ -152,6 +152,7 @@ def run_mission(
     cte_sq, cte_n = 0.0, 0  # cross-track error of the mission's path (not the re-clean's)
     skipped: list[tuple[float, float]] = []
     recleaned_m = 0.0
+    reclean_error = ""  # the re-clean plan's failure, if it failed
     phase = "clean"
     done_at = None
     forces = np.zeros(DEFAULT_VEHICLE.thruster_count)
@@ -193,11 +194,12 @@ def run_mission(
                 if phase == "clean":
                     skipped = list(follower.skipped)
                     # What the track missed: the skipped stretches and any detour's lane.
-                    again = (
-                        reclean_after(plan, np.array(track), np.array([st.x, st.y]))
-                        if (reclean and av is not None)
-                        else None
-                    )
+                    again = None
+                    if reclean and av is not None:
+                        try:
+                            again = reclean_after(plan, np.array(track), np.array([st.x, st.y]))
+                        except Exception as exc:  # noqa: BLE001 - reported, the run goes on
+                            reclean_error = f"{type(exc).__name__}: {exc}"
                     if again is not None:
                         phase = "reclean"
                         recleaned_m = float(again.stats["length_m"])
@@ -227,6 +229,7 @@ def run_mission(
         "avoidance_events": av.events if av else 0,
         "skipped_m": float(sum(b - a for a, b in skipped)),
         "recleaned_m": recleaned_m,
+        "reclean_error": reclean_error,
         "track": track_xy,
         "obstacle_tracks": np.array(obstacle_tracks),
     }

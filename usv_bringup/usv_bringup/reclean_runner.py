@@ -61,6 +61,7 @@ class RecleanDriver:
         self.again = None  # the re-clean plan
         self.recleaned_m = 0.0
         self.since = 0.0
+        self.error = ""  # why the re-clean could not be planned, if it could not
 
     @property
     def finished(self) -> bool:
@@ -83,7 +84,13 @@ class RecleanDriver:
         if len(track) < 2:
             self.phase = "done"
             return
-        self.again = reclean_after(self.plan, track, track[-1])
+        try:
+            self.again = reclean_after(self.plan, track, track[-1])
+        except Exception as exc:  # noqa: BLE001 - a planner fault must not end the run unsaved
+            self.log(f"re-clean not planned ({type(exc).__name__}: {exc}); the boat is home")
+            self.error = f"{type(exc).__name__}: {exc}"
+            self.phase = "done"
+            return
         if self.again is None:
             self.log("re-clean: the track left nothing of the path unswept")
             self.phase = "done"
