@@ -21,7 +21,7 @@ from shapely.geometry import LineString
 
 from support.nodes import ROOT
 from usv_planner.api import PlanningError, plan_mission
-from usv_planner.candidates import COVERAGE_TARGET, Candidate, choose
+from usv_planner.candidates import COVERAGE_SLACK, COVERAGE_TARGET, Candidate, choose
 from usv_planner.mission import load_mission, parse_mission
 from usv_planner.turns import count_reversals
 
@@ -163,6 +163,11 @@ def test_choice_is_turns_then_length_at_the_coverage_target():
     assert choose([low, grid]) is grid  # fewer turns but under the target: never chosen
     assert choose([low, grid, short]) is short  # same turns, shorter
     assert choose([low]) is low  # none reaches the target: the best coverage
+    # none reaches it: the fewest turns within COVERAGE_SLACK of the best coverage
+    best = _cand("grid", 150, 100.0, COVERAGE_TARGET - 0.002)
+    close = _cand("grid", 89, 100.0, COVERAGE_TARGET - 0.002 - 0.5 * COVERAGE_SLACK)
+    far = _cand("grid", 20, 100.0, COVERAGE_TARGET - 0.002 - 2.0 * COVERAGE_SLACK)
+    assert choose([best, close, far]) is close
 
 
 # --------------------------------------------------------------------------- bad input

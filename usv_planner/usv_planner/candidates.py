@@ -12,11 +12,12 @@ Map frame, metres. For every connected piece of the lane region (``api``):
 
 Every candidate is judged by one objective (``choose``): among those that sweep at least
 ``COVERAGE_TARGET`` of the reachable area near the piece, the fewest turns, then the shortest
-route; if none does, the best coverage. Turns are counted as the yardstick counts them
-(``turns.count_reversals``: a U-turn, an out-and-back excursion and a spike of a turn along a
-jagged edge are each one) over the candidate's own routes, plus one per connection between
-two of its cells (a transit between cells is a reversal more often than not). So a
-decomposition is kept only where it beats the grid it could have been.
+route; if none does, the same among those within ``COVERAGE_SLACK`` of the best coverage.
+Turns are counted as the yardstick counts them (``turns.count_reversals``: a U-turn, an
+out-and-back excursion and a spike of a turn along a jagged edge are each one) over the
+candidate's own routes, plus one per connection between two of its cells (a transit between
+cells is a reversal more often than not). So a decomposition is kept only where it beats the
+grid it could have been.
 """
 
 from __future__ import annotations
@@ -423,12 +424,21 @@ def with_spurs(
     return out
 
 
+#: Where no candidate reaches the target, the fewest turns among those within this much of the
+#: best coverage (measured: lake_2718_008's shore piece, best 0.9892 with 150 turns, 0.9887
+#: with 89).
+COVERAGE_SLACK = 0.001
+
+
 def choose(candidates: list[Candidate]) -> Candidate:
     """The objective (module doc): fewest turns, then shortest, among the candidates that
-    reach ``COVERAGE_TARGET``; else the best coverage."""
+    reach ``COVERAGE_TARGET``; else among those within ``COVERAGE_SLACK`` of the best
+    coverage."""
     if not candidates:
         raise ValueError("no candidate covering")
     good = [c for c in candidates if c.coverage >= COVERAGE_TARGET]
     if good:
         return min(good, key=Candidate.key)
-    return max(candidates, key=lambda c: (c.coverage, -c.turns, -c.length))
+    top = max(c.coverage for c in candidates)
+    close = [c for c in candidates if c.coverage >= top - COVERAGE_SLACK]
+    return min(close, key=Candidate.key)
