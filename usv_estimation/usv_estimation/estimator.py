@@ -16,7 +16,10 @@ Rules (all times are the samples' stamps, s):
   ``waiting``.
 * Predict to every IMU stamp (inputs averaged over the interval: trapezoidal), and to a fix's
   stamp with the last IMU input held; without IMU for ``imu_timeout_s``, predict at constant
-  velocity with ``stale_imu_accel_psd``.
+  velocity with ``stale_imu_accel_psd``. With ``predict_period_s`` > 0 the IMU samples of up
+  to that long are one prediction with their time-averaged yaw rate and force (the simulated
+  stack: one per 25 Hz odometry period, not four); a fix, an attitude update or a read of the
+  estimate predicts over the samples taken so far first (``sample_time``: where that takes it).
 * Attitude yaw update at most every ``attitude_period_s``. GPS update on every fix with a fix.
   Both pass an :class:`~usv_estimation.ekf_core.InnovationGate` (``gated``; ``reanchored``
   after a consistent run of ``gate_reset_s``). NO_FIX fixes are ``no_fix``: prediction only.
