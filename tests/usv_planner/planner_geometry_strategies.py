@@ -107,9 +107,15 @@ def lane_components(polygon: Polygon, sweep_angle: float) -> int:
 
 
 def union_matches(pieces: list[Polygon], region: Polygon, rtol: float = 1e-6) -> bool:
-    """Pieces tile the region: same union (relative area) and pairwise disjoint interiors."""
-    union = shapely.union_all(pieces)
-    if union.symmetric_difference(region).area > rtol * region.area:
+    """Pieces tile the region: same union (relative area) and pairwise disjoint interiors.
+
+    The overlay snaps to a 1e-12-of-the-extent grid: GEOS 3.14's floating overlay can see two
+    copies of one polygon as disjoint when a vertex differs by 1e-17 from 0 (a rotated cell's
+    rounding against a drawn 1e-50 coordinate), which is a test-oracle artefact, not a gap."""
+    xmin, ymin, xmax, ymax = region.bounds
+    grid = 1e-12 * max(xmax - xmin, ymax - ymin, 1.0)
+    union = shapely.union_all(pieces, grid_size=grid)
+    if shapely.symmetric_difference(union, region, grid_size=grid).area > rtol * region.area:
         return False
     return abs(sum(p.area for p in pieces) - region.area) <= rtol * region.area
 
