@@ -446,13 +446,20 @@ def keil_decomposition(xy: np.ndarray, tol: float, start: int = 0) -> list[list[
                 continue
             if peel_j and not member[k, j] or not peel_j and not member[i, k]:
                 continue
-            side = sum(f[(chain[t], chain[t + 1])] for t in range(len(chain) - 1))
+            links = [(chain[t], chain[t + 1]) for t in range(len(chain) - 1)]
+            if any(link not in f for link in links):
+                continue  # a link of the side holds no convex piece (see below)
+            side = sum(f[link] for link in links)
             if peel_j:
                 offer(1 + side + f[(k, j)], (chain[1], k, ("ctri", k, chain)))
             else:
                 offer(1 + side + f[(i, k)], (k, chain[-2], ("ctri", k, chain)))
         if best is None:
-            continue  # no convex piece can hold ij (cannot happen for a real diagonal)
+            # No convex piece can hold ij: a near-degenerate chord the tolerance let through
+            # (it cannot happen for a proper diagonal). Out of the table, so no longer pair
+            # splits at it; if the root is lost this way the caller falls back (RuntimeError).
+            member[i, j] = False
+            continue
         f[(i, j)] = best
         xi, yi = pts[i]
         xj, yj = pts[j]
