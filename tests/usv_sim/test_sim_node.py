@@ -288,7 +288,9 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
     sim.stop()
     ros_node.executor_.remove_node(node)
     node.destroy_node()
-    gaps = list(zip(seen, seen[1:], strict=False))
+    # Before the first /clock this node hears (discovery can lag the simulator's start by a
+    # few periods at factor 10 on a loaded machine) its clock stands at 0: unseen too.
+    gaps = [(0.0, seen[0]), *zip(seen, seen[1:], strict=False)] if seen else []
     stalled = {
         k for k in range(1, 21) for a, b in gaps if a < k / 10 - 1e-9 and b >= (k + 1) / 10 - 1e-9
     }
