@@ -46,6 +46,22 @@ from usv_sim.obstacles import random_obstacles  # noqa: E402
 MISSION = ROOT / "config" / "missions" / "paper_lake.geojson"
 
 
+def _finite(value):
+    """``value`` with every NaN/inf float (a run that never finished) as None: JSON has no NaN."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def emit(line: dict) -> None:
+    """Print one JSON line (valid JSON: an unfinished run's figures are null)."""
+    print(json.dumps(_finite(line), allow_nan=False), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", type=int, default=20)
@@ -70,7 +86,7 @@ def main() -> None:
         # scan sees the shore only): the machinery must change nothing.
         with_lidar = reference(plan, water, args.mission.name, True, ref)
         same = all(base[k] == with_lidar[k] for k in ("mission_s", "swept_fraction", "rmse_m"))
-        print(json.dumps({"bench": "obstacles_reference_equal", "equal": same}), flush=True)
+        emit({"bench": "obstacles_reference_equal", "equal": same})
     lines = []
     for k in range(args.scenarios):
         seed = (1800 if args.first_seed is None else args.first_seed) + k
@@ -102,7 +118,7 @@ def main() -> None:
             "ref_loop_s": ref,
         }
         lines.append(line)
-        print(json.dumps(line), flush=True)
+        emit(line)
     if lines:
         clear = [x["min_obstacle_clearance_m"] for x in lines]
         summary = {
@@ -117,7 +133,7 @@ def main() -> None:
             "extra_time_s_median": float(np.median([x["extra_time_s"] for x in lines])),
             "ref_loop_s": ref_loop_s(),
         }
-        print(json.dumps(summary), flush=True)
+        emit(summary)
 
 
 def reference(plan, water, name: str, lidar_always: bool, ref: float) -> dict:
@@ -140,7 +156,7 @@ def reference(plan, water, name: str, lidar_always: bool, ref: float) -> dict:
         "rtf": round(r["mission_s"] / wall, 1),
         "ref_loop_s": ref,
     }
-    print(json.dumps(line), flush=True)
+    emit(line)
     return line
 
 
@@ -166,24 +182,21 @@ def encounters(count: int, first_seed: int, ref: float) -> None:
             "ref_loop_s": ref,
         }
         lines.append(line)
-        print(json.dumps(line), flush=True)
+        emit(line)
     ok = [
         x["completed"] and x["collisions"] == 0 and x["min_obstacle_clearance_m"] >= 2.0
         and x["in_water"] and x["rejoined"]
         for x in lines
     ]  # fmt: skip
-    print(
-        json.dumps(
-            {
-                "bench": "obstacle_encounters_summary",
-                "scenes": len(lines),
-                "failed_seeds": [x["seed"] for x, good in zip(lines, ok, strict=True) if not good],
-                "collisions": sum(x["collisions"] for x in lines),
-                "min_clearance_m": min(x["min_obstacle_clearance_m"] for x in lines),
-                "ref_loop_s": ref_loop_s(),
-            }
-        ),
-        flush=True,
+    emit(
+        {
+            "bench": "obstacle_encounters_summary",
+            "scenes": len(lines),
+            "failed_seeds": [x["seed"] for x, good in zip(lines, ok, strict=True) if not good],
+            "collisions": sum(x["collisions"] for x in lines),
+            "min_clearance_m": min(x["min_obstacle_clearance_m"] for x in lines),
+            "ref_loop_s": ref_loop_s(),
+        }
     )
 
 
