@@ -38,6 +38,7 @@
       margin: 0.6              # m, planning margin on the clearance
       hull_radius: 0.5122499389946279  # m, the hull's far corner (usv_common.vehicle)
       horizon: 12.0            # s, velocity-obstacle look-ahead
+      still_horizon: 3.0       # s, a still object: straight run checked (the path: horizon)
       heading_step_deg: 7.5
       max_speed: 0.8           # m/s
       map_tolerance: 0.75      # m: returns this close to the mapped shore are the map

@@ -9,22 +9,28 @@ re-planned with the coverage planner at the end. Scenes: ``--scenarios`` seeds f
 buoys, swimmers 0.3-1 m/s, rowing boats 1-2 m/s, drifting logs).
 
 One JSON line per scene (seed, obstacles by kind, completed, min_obstacle_clearance_m,
-collisions, avoidance_events, skipped_m, recleaned_m, swept_fraction, mission_s, extra_time_s
-against the obstacle-free run, cpu_s) and a summary line (all figures against the issue's
-bars: zero collisions, clearance >= 2 m, swept >= 0.98), each with ``ref_loop_s``.
+collisions, avoidance_events, skipped_m, recleaned_m, swept_fraction, swept_reachable_fraction
+(against the area the 2 m clearance leaves reachable round the static buoys), mission_s,
+extra_time_s against the obstacle-free run, sim_s, cpu_s, rtf = sim_s / wall s) and a summary
+line (all figures against the issue's bars: zero collisions, clearance >= 2 m, swept >= 0.98),
+each with ``ref_loop_s``. ``--workers N`` runs the scenes (and references) in N processes;
+the lines come out in seed order. A scan is not cast while no obstacle is within the lidar's
+range (usv_bringup.obstacle_run): the scan would hold the mapped shore only.
 
 ``--encounters N``: instead, N seeded one-lane encounter scenes (usv_bringup.obstacle_run.
 encounter_scene: a buoy, a swimmer, a boat head-on, crossing or overtaking, a buoy by the
 shore, or a mix), a cheap corpus of the cases that matter, one JSON line each and a summary.
 
 Usage: nice scripts/run.sh python scripts/bench_obstacles.py [--scenarios 20] [--mission F]
-       nice scripts/run.sh python scripts/bench_obstacles.py --encounters 70 [--first-seed 0]
+           [--check-reference] [--workers 2]
+       nice scripts/run.sh python scripts/bench_obstacles.py --encounters 72 [--first-seed 0]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import pathlib
 import sys
 import time
@@ -68,55 +74,36 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=None, help="1800 (scenes), 0 (encounters)")
     ap.add_argument("--mission", type=pathlib.Path, default=MISSION)
     ap.add_argument("--encounters", type=int, default=0, help="run N encounter scenes instead")
+    ap.add_argument("--workers", type=int, default=1, help="scenes run in parallel processes")
     ap.add_argument(
         "--check-reference",
         action="store_true",
         help="also run the obstacle-free mission with the lidar and avoidance on (must equal)",
     )
     args = ap.parse_args()
+    if args.workers < 1:
+        ap.error("--workers must be >= 1")
     ref = ref_loop_s()
     if args.encounters:
-        encounters(args.encounters, args.first_seed or 0, ref)
+        encounters(args.encounters, args.first_seed or 0, ref, args.workers)
         return
-    header, water = read_water(args.mission)
-    plan = plan_mission_file(args.mission)
-    base = reference(plan, water, args.mission.name, False, ref)
-    if args.check_reference:
-        # The same obstacle-free mission with the lidar and the avoidance layer running (the
-        # scan sees the shore only): the machinery must change nothing.
-        with_lidar = reference(plan, water, args.mission.name, True, ref)
-        same = all(base[k] == with_lidar[k] for k in ("mission_s", "swept_fraction", "rmse_m"))
-        emit({"bench": "obstacles_reference_equal", "equal": same})
-    lines = []
-    for k in range(args.scenarios):
-        seed = (1800 if args.first_seed is None else args.first_seed) + k
-        count = int(np.random.default_rng(seed).integers(2, 11))
-        obstacles = random_obstacles(count, water, header.home, seed)
-        c0, w0 = time.process_time(), time.monotonic()
-        r = run_mission(plan, water, obstacles, seed=seed)
-        wall = time.monotonic() - w0
-        kinds = {}
-        for o in obstacles:
-            kinds[o.kind] = kinds.get(o.kind, 0) + 1
-        line = {
-            "bench": "obstacles",
-            "seed": seed,
-            "obstacles": kinds,
-            "completed": r["completed"],
-            "min_obstacle_clearance_m": round(r["min_obstacle_clearance_m"], 3),
-            "collisions": r["collisions"],
-            "closest_approach": r["closest_approach"],
-            "avoidance_events": r["avoidance_events"],
-            "skipped_m": round(r["skipped_m"], 1),
-            "recleaned_m": round(r["recleaned_m"], 1),
-            "reclean_error": r["reclean_error"] or None,
-            "swept_fraction": round(r["swept_fraction"], 4),
-            "mission_s": round(r["mission_s"], 1),
-            "extra_time_s": round(r["mission_s"] - base["mission_s"], 1),
-            "cpu_s": round(time.process_time() - c0, 1),
-            "rtf": round(r["mission_s"] / wall, 1),
-            "ref_loop_s": ref,
-        }
+    first = 1800 if args.first_seed is None else args.first_seed
+    jobs = [("reference", False)] + ([("reference", True)] if args.check_reference else [])
+    jobs += [("scene", first + k) for k in range(args.scenarios)]
+    lines, base = [], None
+    for kind, line in _results(jobs, args.mission, args.workers):
+        if kind == "reference":
+            emit(line)
+            if not line["lidar_and_avoidance"]:
+                base = line
+            else:
+                # The same obstacle-free mission with the lidar and the avoidance layer running
+                # (every scan cast: it sees the shore only): the machinery must change nothing.
+                same = all(base[k] == line[k] for k in ("mission_s", "swept_fraction", "rmse_m"))
+                emit({"bench": "obstacles_reference_equal", "equal": same})
+            continue
+        line["extra_time_s"] = _minus(line["mission_s"], base["mission_s"])
+        line["ref_loop_s"] = ref
         lines.append(line)
         emit(line)
     if lines:
@@ -130,19 +117,83 @@ def main() -> None:
             "scenes_below_2m": sum(c < 2.0 for c in clear),
             "min_swept_fraction": min(x["swept_fraction"] for x in lines),
             "scenes_swept_below_098": sum(x["swept_fraction"] < 0.98 for x in lines),
-            "extra_time_s_median": float(np.median([x["extra_time_s"] for x in lines])),
+            "min_swept_reachable_fraction": min(x["swept_reachable_fraction"] for x in lines),
+            "scenes_swept_reachable_below_098": sum(
+                x["swept_reachable_fraction"] < 0.98 for x in lines
+            ),
+            "extra_time_s_median": _median([x["extra_time_s"] for x in lines]),
             "ref_loop_s": ref_loop_s(),
         }
         emit(summary)
 
 
-def reference(plan, water, name: str, lidar_always: bool, ref: float) -> dict:
-    """The obstacle-free mission (``lidar_always``: with the lidar and avoidance running);
-    prints its line, returns its figures."""
+def _minus(a, b):
+    return None if a is None or b is None else round(a - b, 1)
+
+
+def _median(values):
+    values = [v for v in values if v is not None]
+    return float(np.median(values)) if values else None
+
+
+def _results(jobs: list, mission: pathlib.Path, workers: int):
+    """(kind, line) per job, in the jobs' order; with ``workers`` > 1 in that many processes."""
+    work = [(kind, arg, str(mission)) for kind, arg in jobs]
+    if workers == 1:
+        yield from map(_job, work)
+        return
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        yield from pool.imap(_job, work)
+
+
+def _job(job: tuple) -> tuple:
+    kind, arg, mission = job
+    mission = pathlib.Path(mission)
+    header, water = read_water(mission)
+    plan = plan_mission_file(mission)
+    if kind == "reference":
+        return kind, reference(plan, water, mission.name, arg)
+    return kind, scene(plan, water, header, arg)
+
+
+def scene(plan, water, header, seed: int) -> dict:
+    """One seeded scene's line (without extra_time_s and ref_loop_s)."""
+    count = int(np.random.default_rng(seed).integers(2, 11))
+    obstacles = random_obstacles(count, water, header.home, seed)
+    c0, w0 = time.process_time(), time.monotonic()
+    r = run_mission(plan, water, obstacles, seed=seed)
+    wall = time.monotonic() - w0
+    kinds = {}
+    for o in obstacles:
+        kinds[o.kind] = kinds.get(o.kind, 0) + 1
+    return {
+        "bench": "obstacles",
+        "seed": seed,
+        "obstacles": kinds,
+        "completed": r["completed"],
+        "min_obstacle_clearance_m": round(r["min_obstacle_clearance_m"], 3),
+        "collisions": r["collisions"],
+        "closest_approach": r["closest_approach"],
+        "avoidance_events": r["avoidance_events"],
+        "skipped_m": round(r["skipped_m"], 1),
+        "recleaned_m": round(r["recleaned_m"], 1),
+        "reclean_error": r["reclean_error"] or None,
+        "swept_fraction": round(r["swept_fraction"], 4),
+        "swept_reachable_fraction": round(r["swept_reachable_fraction"], 4),
+        "mission_s": _finite(round(r["mission_s"], 1)),
+        "sim_s": round(r["sim_s"], 1),
+        "cpu_s": round(time.process_time() - c0, 1),
+        "rtf": round(r["sim_s"] / wall, 2),
+    }
+
+
+def reference(plan, water, name: str, lidar_always: bool) -> dict:
+    """The obstacle-free mission's line (``lidar_always``: with the lidar and avoidance
+    running, every scan cast)."""
     c0, w0 = time.process_time(), time.monotonic()
     r = run_mission(plan, water, [], seed=0, lidar_always=lidar_always)
     wall = time.monotonic() - w0
-    line = {
+    return {
         "bench": "obstacles_reference",
         "mission": name,
         "lidar_and_avoidance": lidar_always,
@@ -153,34 +204,22 @@ def reference(plan, water, name: str, lidar_always: bool, ref: float) -> dict:
         "avoidance_events": r["avoidance_events"],
         "recleaned_m": r["recleaned_m"],
         "cpu_s": round(time.process_time() - c0, 1),
-        "rtf": round(r["mission_s"] / wall, 1),
-        "ref_loop_s": ref,
+        "rtf": round(r["sim_s"] / wall, 2),
+        "ref_loop_s": ref_loop_s(),
     }
-    emit(line)
-    return line
 
 
-def encounters(count: int, first_seed: int, ref: float) -> None:
+def encounters(count: int, first_seed: int, ref: float, workers: int = 1) -> None:
     """``count`` encounter scenes from ``first_seed``: a line each and a summary."""
     lines = []
-    for seed in range(first_seed, first_seed + count):
-        c0 = time.process_time()
-        r = run_encounter(seed)
-        line = {
-            "bench": "obstacle_encounter",
-            "seed": seed,
-            "kind": r["kind"],
-            "completed": bool(r["completed"]),
-            "min_obstacle_clearance_m": round(r["min_obstacle_clearance_m"], 3),
-            "collisions": int(r["collisions"]),
-            "in_water": r["in_water"],
-            "rejoined": bool(abs(r["track"][-1, 1]) < 0.3),
-            "avoidance_events": r["avoidance_events"],
-            "closest_approach": r["closest_approach"],
-            "mission_s": round(r["mission_s"], 1),
-            "cpu_s": round(time.process_time() - c0, 1),
-            "ref_loop_s": ref,
-        }
+    seeds = range(first_seed, first_seed + count)
+    if workers == 1:
+        results = map(encounter, seeds)
+    else:
+        pool = multiprocessing.get_context("spawn").Pool(workers)
+        results = pool.imap(encounter, seeds)
+    for line in results:
+        line["ref_loop_s"] = ref
         lines.append(line)
         emit(line)
     ok = [
@@ -198,6 +237,26 @@ def encounters(count: int, first_seed: int, ref: float) -> None:
             "ref_loop_s": ref_loop_s(),
         }
     )
+
+
+def encounter(seed: int) -> dict:
+    """One encounter scene's line (without ref_loop_s)."""
+    c0 = time.process_time()
+    r = run_encounter(seed)
+    return {
+        "bench": "obstacle_encounter",
+        "seed": seed,
+        "kind": r["kind"],
+        "completed": bool(r["completed"]),
+        "min_obstacle_clearance_m": round(r["min_obstacle_clearance_m"], 3),
+        "collisions": int(r["collisions"]),
+        "in_water": r["in_water"],
+        "rejoined": bool(abs(r["track"][-1, 1]) < 0.3),
+        "avoidance_events": r["avoidance_events"],
+        "closest_approach": r["closest_approach"],
+        "mission_s": round(r["mission_s"], 1),
+        "cpu_s": round(time.process_time() - c0, 1),
+    }
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ def _plan(path):
 
 def _run(monkeypatch, water, obstacles, path=((0.0, 0.0), (80.0, 0.0)), **kw):
     monkeypatch.setattr(orun, "swept_fraction", lambda mission, track: 0.0)  # no planner here
+    monkeypatch.setattr(orun, "reachable_swept", lambda *args: 0.0)
     return orun.run_mission(_plan(path), water, obstacles, reclean=False, time_limit=300, **kw)
 
 
@@ -265,3 +266,117 @@ def test_a_planner_fault_in_the_reclean_ends_the_run_with_the_reason(monkeypatch
     driver.track.add(1.0, 0.0)
     driver.step(_Status(True), 20.0)
     assert driver.finished and "KeyError" in driver.error and "not planned" in said[-1]
+
+
+def _buoy_scans(av, centre, radius, times, pose=(0.0, 0.0, 0.0), velocity=(0.0, 0.0)):
+    from usv_sim.lidar import LidarConfig, LidarModel
+
+    cfg = LidarConfig(range_noise_std=0.0, dropout_probability=0.0)
+    lidar = LidarModel(cfg, None)
+    for t in times:
+        c = np.asarray(centre, float) + np.asarray(velocity, float) * t
+        ranges = lidar.scan(*pose, c[None, :], np.array([radius]))
+        pts = scan_points(ranges, cfg.angle_min, cfg.angle_increment, cfg.range_min,
+                          cfg.range_max)  # fmt: skip
+        av.observe(t, pts, pose)
+
+
+def test_still_objects_are_remembered_moving_ones_are_not():
+    av = Avoidance(AvoidanceConfig())
+    _buoy_scans(av, (8.0, 2.0), 0.5, np.arange(0.0, 5.0, 0.1))
+    still = av.still_objects()
+    assert len(still) == 1 and np.hypot(*(still[0, :2] - [8.0, 2.0])) < 0.3
+    assert 0.3 <= still[0, 2] <= 0.8
+    swimmer = Avoidance(AvoidanceConfig())
+    _buoy_scans(swimmer, (8.0, -6.0), 0.4, np.arange(0.0, 5.0, 0.1), velocity=(0.0, 0.8))
+    assert len(swimmer.still_objects()) == 0
+
+
+def test_the_blocked_clock_counts_along_one_path():
+    # Blocked by a buoy dead ahead for longer than blocked_time: a skip, unless the path
+    # changed in between (a new path's progress starts again at 0 m: not "no progress").
+    def blocked_after(new_path: bool) -> bool:
+        av = Avoidance(AvoidanceConfig(blocked_time=1.0))
+        path_a, path_b = object(), object()
+        av.follow_path(path_a)
+        skip = False
+        for k, t in enumerate(np.arange(0.0, 2.0, 0.1)):
+            _buoy_scans(av, (4.5, 0.0), 0.5, [t])
+            if new_path and k == 8:
+                av.follow_path(path_b)
+            out = av.step(t, np.zeros(2), np.zeros(2), np.array([0.5, 0.0]), 0.0, 10.0)
+            assert out.active
+            skip = skip or (out.skip and k < 15)
+        return skip
+
+    assert blocked_after(new_path=False)
+    assert not blocked_after(new_path=True)
+
+
+def test_a_reclean_plan_keeps_clear_of_still_objects():
+    from support.nodes import PAPER_LAKE
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(PAPER_LAKE)
+    lanes = [plan.segment_points(g) for g in plan.segments if g.kind == "lane"]
+    lane = max(lanes, key=lambda p: np.hypot(*(p[-1] - p[0])))  # a buoy on the longest lane
+    buoy = 0.5 * (lane[0] + lane[-1])
+    keep = 4.0
+    circles = np.array([[buoy[0], buoy[1], keep]])
+    again = orun.reclean_plan(plan, [lane], plan.mission.home, circles)
+    assert again is not None and len(again.path) >= 2
+    seg = np.diff(again.path, axis=0)
+    steps = np.maximum(np.ceil(np.hypot(*seg.T) / 0.1), 1).astype(int)
+    legs = zip(again.path[:-1], seg, steps, strict=True)
+    dense = np.vstack([a + np.linspace(0.0, 1.0, n + 1)[:, None] * d for a, d, n in legs])
+    assert np.hypot(*(dense - buoy).T).min() >= keep - 0.05  # lanes and transits keep clear
+    # ... and the lane's two ends, either side of the buoy, are both re-cleaned.
+    for end in (lane[0], lane[-1]):
+        if np.hypot(*(end - buoy)) > keep + 2.0:
+            assert np.hypot(*(dense - end).T).min() < 2.0
+
+
+def test_scans_of_the_mapped_shore_alone_make_no_track():
+    # Why a run may skip casting scans while no obstacle is within the lidar's range: the
+    # shore's and islands' returns are the map, dropped by the layer.
+    from support.nodes import PAPER_LAKE
+    from usv_common.water import read_water
+    from usv_planner.api import plan_mission_file
+    from usv_sim.lidar import LidarConfig, LidarModel
+
+    _, water = read_water(PAPER_LAKE)
+    plan = plan_mission_file(PAPER_LAKE)
+    cfg = LidarConfig()
+    lidar = LidarModel(cfg, water, seed=3)
+    av = Avoidance(AvoidanceConfig(), water)
+    none = np.zeros((0, 2))
+    for k, (x, y) in enumerate(plan.path[:: max(len(plan.path) // 60, 1)]):
+        yaw = 0.3 * k
+        pts = scan_points(lidar.scan(x, y, yaw, none, np.zeros(0)), cfg.angle_min,
+                          cfg.angle_increment, cfg.range_min, cfg.range_max)  # fmt: skip
+        av.observe(0.1 * k, pts, (x, y, yaw))
+        assert not av.tracker.tracks, (x, y)
+
+
+def test_a_path_that_keeps_clear_of_a_still_buoy_is_followed_round_it():
+    # A lane ends 4.5 m short of a buoy's centre and turns back (a re-clean lane planned round
+    # it): Psi's straight run over the whole horizon enters the keep-out (3.6 m round the
+    # centre), the path does not. Given the path, Psi stands; without it, the layer steps in.
+    buoy = np.array([9.5, 1.0])
+    turn = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 15)
+    path = np.vstack([
+        np.column_stack([np.linspace(0.0, 4.0, 9), np.zeros(9)]),
+        np.column_stack([4.0 + np.cos(turn), 1.0 + np.sin(turn)]),
+        np.column_stack([np.linspace(4.0, 0.0, 9), np.full(9, 2.0)]),
+    ])  # fmt: skip
+    assert np.hypot(*(path - buoy).T).min() > 3.9
+    position, desired = np.zeros(2), np.array([0.6, 0.0])
+
+    def active(ahead) -> bool:
+        av = Avoidance(AvoidanceConfig())
+        _buoy_scans(av, buoy, 0.5, np.arange(0.0, 1.0, 0.1))
+        return av.step(1.0, position, desired, desired, 0.0, 0.0, path_ahead=ahead).active
+
+    assert not active(path) and active(None)
+    # A path into the keep-out is avoided, given or not.
+    assert active(np.column_stack([np.linspace(0.0, 9.0, 19), np.linspace(0.0, 1.0, 19)]))

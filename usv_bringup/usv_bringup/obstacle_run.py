@@ -3,7 +3,11 @@
 re-cleaning of skipped stretches re-planned with the coverage planner.
 
 What scripts/bench_obstacles.py and the tests run: the same cores as the nodes, fed with the
-TRUE state (no EKF) on one schedule: physics every 0.01 s, control at 25 Hz, a scan at 10 Hz.
+TRUE state (no EKF) on one schedule: physics every 0.01 s, control at 25 Hz, a scan at 10 Hz
+(not cast while no obstacle is within the lidar's range: it would hold the mapped shore only,
+which the avoidance layer drops; the layer is fed an empty scan then). The re-clean plan keeps
+clear of the still objects the layer has seen (:func:`still_keep_clear`), and its time limit
+is the one a path of its length gets.
 Scoring (:func:`hull_clearance`): the hull is its 0.80 m x 0.64 m rectangle, an obstacle its
 circle; clearance = the distance between them (negative = overlap = a collision).
 """
@@ -16,7 +20,7 @@ import types
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiPolygon, Polygon
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from usv_common.frames import map_to_body
 from usv_common.vehicle import DEFAULT_VEHICLE
@@ -34,6 +38,10 @@ from usv_sim.obstacles import START_CLEARANCE, Obstacle, ObstacleField
 DT = 0.01
 CONTROL_EVERY = 4  # steps: 25 Hz, config/follower.yaml rate_hz
 SCORE_EVERY = 5  # steps: 20 Hz, the ground truth's rate
+SCAN_EVERY = 10  # steps: 10 Hz, config/sim.yaml lidar.rate_hz
+NO_RETURNS = np.zeros((0, 2))
+#: m a re-clean plan keeps beyond the avoidance's keep-out from a still object (no brushing).
+REPLAN_MARGIN = 0.4
 
 
 def hull_clearance(
@@ -72,11 +80,46 @@ def missed_stretches(path: np.ndarray, track: np.ndarray, lane_spacing: float) -
     return out
 
 
-def reclean_plan(plan: Plan, pieces: list[np.ndarray], start_xy: np.ndarray) -> Plan | None:
+def keep_clear(mission, circles: np.ndarray, start_xy: np.ndarray | None = None):
+    """``mission`` with each of ``circles`` (K, 3) [x m, y m, R m] kept clear: a disc the
+    boat's centre stays R m from the centre of, as a dead zone R - safety_distance in radius
+    (the planner keeps the safety distance from dead zones), out of the cleanable area too.
+    A disc over ``start_xy`` or home is left out (the boat is there: nothing to keep it from).
+    """
+    circles = np.asarray(circles, float).reshape(-1, 3)
+    if len(circles) == 0:
+        return mission
+    s = mission.safety_distance
+    where = [np.asarray(mission.home, float)] + ([] if start_xy is None else [start_xy])
+    discs = [
+        Point(x, y).buffer(max(r - s, 0.05), quad_segs=16)
+        for x, y, r in circles
+        if all(math.hypot(x - p[0], y - p[1]) > r + 0.5 for p in where)
+    ]
+    if not discs:
+        return mission
+    cleanable = mission.cleanable.difference(shapely.union_all(discs))
+    return dataclasses.replace(
+        mission,
+        dead_zones=tuple(mission.dead_zones) + tuple(discs),
+        dead_zone_names=tuple(mission.dead_zone_names)
+        + tuple(f"keep_clear_{i}" for i in range(len(discs))),
+        cleanable=cleanable,
+        extra={},
+    )
+
+
+def reclean_plan(
+    plan: Plan, pieces: list[np.ndarray], start_xy: np.ndarray, circles: np.ndarray | None = None
+) -> Plan | None:
     """The coverage planner's plan for the cleanable area the skipped ``pieces`` (polylines,
-    map m) would have swept, from ``start_xy``; None when nothing is left to clean there."""
-    mission = plan.mission
+    map m) would have swept, from ``start_xy``; None when nothing is left to clean there.
+    ``circles`` (K, 3) [x m, y m, R m]: still objects the plan keeps its lanes and transits R m
+    from (:func:`keep_clear`), so that the boat does not meet them again."""
     w = plan.lane_spacing
+    mission = plan.mission
+    if circles is not None and len(circles):
+        mission = keep_clear(mission, circles, np.asarray(start_xy, float))
     swept = shapely.union_all([LineString(p).buffer(0.5 * w) for p in pieces if len(p) >= 2])
     region = swept.intersection(mission.cleanable)
     polys = [
@@ -100,17 +143,45 @@ def reclean_plan(plan: Plan, pieces: list[np.ndarray], start_xy: np.ndarray) -> 
 
 
 def reclean_after(
-    plan: Plan, track: np.ndarray, position: np.ndarray, lane_spacing: float | None = None
+    plan: Plan,
+    track: np.ndarray,
+    position: np.ndarray,
+    lane_spacing: float | None = None,
+    circles: np.ndarray | None = None,
 ) -> Plan | None:
     """The re-cleaning plan once the mission's path is done: what the driven ``track`` (map m)
     left of ``plan.path`` (:func:`missed_stretches`), re-planned from ``position`` with the
-    coverage planner (:func:`reclean_plan`); None when nothing is left. What both the in-process
-    run and the mission runner (usv_bringup.reclean_runner) hand the follower."""
+    coverage planner round the still objects ``circles`` (:func:`reclean_plan`); None when
+    nothing is left. What both the in-process run and the mission runner
+    (usv_bringup.reclean_runner) hand the follower."""
     pieces = missed_stretches(plan.path, track, lane_spacing or plan.lane_spacing)
     if not pieces:
         return None
-    again = reclean_plan(plan, pieces, np.asarray(position, float))
+    again = reclean_plan(plan, pieces, np.asarray(position, float), circles)
     return again if again is not None and len(again.path) >= 2 else None
+
+
+def still_keep_clear(still: np.ndarray, config: AvoidanceConfig | None = None) -> np.ndarray:
+    """(K, 3) [x m, y m, R m]: the still objects ``still`` (K, 3) [x, y, radius] an avoidance
+    layer has seen (Avoidance.still_objects), each with the distance a re-plan keeps the boat's
+    centre from it: its radius + the layer's planning keep-out + ``REPLAN_MARGIN`` (the lanes
+    stay outside the layer's check)."""
+    out = np.array(still, float).reshape(-1, 3)
+    out[:, 2] += (config or AvoidanceConfig()).keep_out + REPLAN_MARGIN
+    return out
+
+
+def reachable_swept(mission, track: np.ndarray, field: ObstacleField, keep_out: float) -> float:
+    """The swept fraction against what the avoidance leaves reachable: the mission's reachable
+    area less a disc round each static obstacle (never moving: a buoy) that the boat's centre
+    keeps out of by design (its radius + ``keep_out``: the layer's hull corner + clearance +
+    margin). Ground truth, for scoring."""
+    static = [
+        (o.x, o.y, o.radius + keep_out)
+        for o in field.obstacles
+        if o.vx == 0.0 and o.vy == 0.0 and o.walk == 0.0
+    ]
+    return float(swept_fraction(keep_clear(mission, np.array(static).reshape(-1, 3)), track))
 
 
 def run_mission(
@@ -131,7 +202,10 @@ def run_mission(
     """One mission; returns the summary figures (see the module) and the tracks.
 
     Without obstacles the lidar and the avoidance layer are left out unless ``lidar_always``
-    (then the scan sees the shore only: the mission must be the same as without them)."""
+    (then the scan sees the shore only: the mission must be the same as without them); with
+    ``lidar_always`` every scan is cast, even with no obstacle in range.
+    ``swept_reachable_fraction``: the swept fraction against the area the clearance leaves
+    reachable round the static obstacles (:func:`reachable_swept`)."""
     gains = gains or FollowerGains()
     home = np.asarray(plan.mission.home, float)
     hull = HullSimulator(environment=environment or EnvironmentConfig(), dt=DT, seed=seed,
@@ -143,7 +217,7 @@ def run_mission(
     allocator = ThrustAllocator(DEFAULT_VEHICLE)
     follower = PathFollower(plan.path, gains)
     follower.avoidance = av
-    limit = time_limit or 3.0 * follower.length / gains.eta + 600.0
+    limit = time_limit or _time_allowed(follower.length, gains)
     track, obstacle_tracks = [], []
     min_clear = math.inf
     worst: dict = {}
@@ -153,6 +227,7 @@ def run_mission(
     skipped: list[tuple[float, float]] = []
     recleaned_m = 0.0
     reclean_error = ""  # the re-clean plan's failure, if it failed
+    kept_clear = np.zeros((0, 3))  # the still objects the re-clean plan kept clear of
     phase = "clean"
     done_at = None
     forces = np.zeros(DEFAULT_VEHICLE.thruster_count)
@@ -160,11 +235,13 @@ def run_mission(
     cfg_scan = scanner.config if scanner else None
     while hull.time < limit:
         st = hull.state
-        if scanner is not None and steps % 10 == 0:
+        if scanner is not None and steps % SCAN_EVERY == 0:
             field.advance(hull.time - field.time)
-            ranges = scanner.scan(st.x, st.y, st.yaw, field.position, field.radius)
-            pts = scan_points(ranges, cfg_scan.angle_min, cfg_scan.angle_increment,
-                              cfg_scan.range_min, cfg_scan.range_max)  # fmt: skip
+            pts = NO_RETURNS
+            if lidar_always or _any_in_range(st.x, st.y, field, cfg_scan.range_max):
+                ranges = scanner.scan(st.x, st.y, st.yaw, field.position, field.radius)
+                pts = scan_points(ranges, cfg_scan.angle_min, cfg_scan.angle_increment,
+                                  cfg_scan.range_min, cfg_scan.range_max)  # fmt: skip
             av.observe(hull.time, pts, (st.x, st.y, st.yaw))
         if steps % SCORE_EVERY == 0:
             track.append((st.x, st.y))
@@ -196,8 +273,10 @@ def run_mission(
                     # What the track missed: the skipped stretches and any detour's lane.
                     again = None
                     if reclean and av is not None:
+                        kept_clear = still_keep_clear(av.still_objects(), av.config)
                         try:
-                            again = reclean_after(plan, np.array(track), np.array([st.x, st.y]))
+                            again = reclean_after(plan, np.array(track), np.array([st.x, st.y]),
+                                                  circles=kept_clear)  # fmt: skip
                         except Exception as exc:  # noqa: BLE001 - reported, the run goes on
                             reclean_error = f"{type(exc).__name__}: {exc}"
                     if again is not None:
@@ -205,6 +284,8 @@ def run_mission(
                         recleaned_m = float(again.stats["length_m"])
                         follower = PathFollower(again.path, gains)
                         follower.avoidance = av
+                        # The re-clean gets the time a path of its length is given.
+                        limit = max(limit, hull.time + _time_allowed(follower.length, gains))
                     else:
                         phase = "done"
                 elif phase == "reclean":
@@ -218,10 +299,15 @@ def run_mission(
     if phase == "clean":  # out of time: what was skipped so far
         skipped = list(follower.skipped)
     track_xy = np.array(track)
+    keep_out = (avoidance or AvoidanceConfig()).keep_out
     return {
         "completed": done_at is not None,
         "mission_s": done_at if done_at is not None else math.nan,
+        "sim_s": hull.time,  # simulated, finished or not
         "swept_fraction": float(swept_fraction(plan.mission, track_xy)) if score_sweep else None,
+        "swept_reachable_fraction": (
+            reachable_swept(plan.mission, track_xy, field, keep_out) if score_sweep else None
+        ),
         "rmse_m": math.sqrt(cte_sq / cte_n) if cte_n else math.nan,
         "min_obstacle_clearance_m": min_clear if len(field) else None,
         "collisions": collisions,
@@ -230,9 +316,25 @@ def run_mission(
         "skipped_m": float(sum(b - a for a, b in skipped)),
         "recleaned_m": recleaned_m,
         "reclean_error": reclean_error,
+        "kept_clear": [[round(float(v), 2) for v in row] for row in kept_clear],
         "track": track_xy,
         "obstacle_tracks": np.array(obstacle_tracks),
     }
+
+
+def _time_allowed(length: float, gains: FollowerGains) -> float:
+    """Sim s a run gives a path of ``length`` m: three times its cruise time + 10 min."""
+    return 3.0 * length / gains.eta + 600.0
+
+
+def _any_in_range(x: float, y: float, field: ObstacleField, range_max: float) -> bool:
+    """Whether any obstacle's circle comes within the lidar's range of (x, y) (map m). When
+    none does the scan holds the mapped shore only, whose returns the avoidance layer drops
+    (map_tolerance): casting it would change nothing but the noise draws, so it is skipped."""
+    if len(field) == 0:
+        return False
+    d = np.hypot(field.position[:, 0] - x, field.position[:, 1] - y) - field.radius
+    return bool(np.min(d) <= range_max)
 
 
 #: The kinds of :func:`encounter_scene`, one per seed in turn.

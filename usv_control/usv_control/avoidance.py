@@ -42,6 +42,8 @@ from usv_common.water import WaterMap, distance_to_segments, segments_near
 
 #: Hull's far corner from base_link (m): the clearance is counted from the hull, not the centre.
 HULL_RADIUS = math.hypot(DEFAULT_VEHICLE.length / 2.0, DEFAULT_VEHICLE.beam / 2.0)
+#: Scans (10 Hz) a track must have been seen in, still, to count as a still object (a buoy).
+STILL_SCANS = 30
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,13 @@ class AvoidanceConfig:
         default=HULL_RADIUS, metadata={"doc": "hull's far corner from base_link, m"}
     )
     horizon: float = field(default=12.0, metadata={"doc": "look-ahead of the velocity check, s"})
+    still_horizon: float = field(
+        default=3.0,
+        metadata={
+            "doc": "a still object: Psi's straight run checked this long, the path itself "
+            "over the horizon, s"
+        },
+    )
     heading_step_deg: float = field(default=7.5, metadata={"doc": "candidate headings, deg"})
     max_speed: float = field(default=0.8, metadata={"doc": "fastest avoidance speed, m/s"})
     map_tolerance: float = field(
@@ -107,7 +116,8 @@ class AvoidanceConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"avoidance.{name} must be finite and >= 0, got {v}")
-        for name in ("horizon", "heading_step_deg", "max_speed", "map_lookahead", "cluster_gap",
+        for name in ("horizon", "still_horizon", "heading_step_deg", "max_speed",
+                     "map_lookahead", "cluster_gap",
                      "track_gate", "track_timeout", "blocked_time", "event_gap",
                      "scan_timeout"):  # fmt: skip
             v = getattr(self, name)
@@ -200,6 +210,7 @@ class Track:
     radius: float
     time: float
     seen: int = 1
+    still_scans: int = 0  # consecutive updates with a speed under ObstacleTracker.STILL
 
     def at(self, t: float) -> np.ndarray:
         return self.position + self.moving_velocity * (t - self.time)
@@ -219,8 +230,10 @@ class ObstacleTracker:
     def __init__(self, gate: float, timeout: float) -> None:
         self.gate, self.timeout = gate, timeout
         self.tracks: list[Track] = []
+        self.last_update = -math.inf  # s, the latest update's time
 
     def update(self, t: float, objects: list[tuple[np.ndarray, float]]) -> list[Track]:
+        self.last_update = t
         free = list(range(len(self.tracks)))
         fresh: list[Track] = []
         for centre, radius in objects:
@@ -279,6 +292,10 @@ class Avoidance:
         self._previous: np.ndarray | None = None  # the velocity chosen last cycle
         self._side = 0.0  # +1: the nearest object passed on our left... -1 on our right
         self._last_active = -math.inf  # s: the last cycle that avoided (events debounced)
+        self._path_key: object = None  # the path the blocked clock counts progress along
+        #: Still objects seen (buoys, moored boats): [x m, y m, radius m] in map, one row each,
+        #: the latest sighting. What a re-plan keeps clear of (``still_objects``).
+        self._still = np.zeros((0, 3))
 
     # -- perception --------------------------------------------------------------------------
     def observe(self, t: float, points_body: np.ndarray, pose: tuple[float, float, float]):
@@ -293,8 +310,39 @@ class Avoidance:
             segs = segs[segments_near(np.array([x, y]), segs, reach)]
             if len(segs):
                 world = world[distance_to_segments(world, segs) > self.config.map_tolerance]
-        self.tracker.update(t, clusters(world, self.config.cluster_gap, np.array([x, y])))
+        objects = clusters(world, self.config.cluster_gap, np.array([x, y]))
+        self._remember_still(self.tracker.update(t, objects))
         self.last_scan = t
+
+    def _remember_still(self, tracks: list[Track]) -> None:
+        """Keep every track seen still in ``STILL_SCANS`` scans in a row (a buoy; not a
+        swimmer pausing, nor a boat turning back off the shore), the latest sighting replacing
+        an older one within the gate."""
+        for tr in tracks:
+            if tr.time != self.tracker.last_update:
+                continue  # coasting: not seen in this scan
+            still = float(np.hypot(*tr.velocity)) < ObstacleTracker.STILL
+            tr.still_scans = tr.still_scans + 1 if still else 0
+            if tr.still_scans < STILL_SCANS:
+                continue
+            row = np.array([tr.position[0], tr.position[1], tr.radius])
+            if len(self._still):
+                d = np.hypot(*(self._still[:, :2] - tr.position).T)
+                self._still = self._still[d > self.config.track_gate]
+            self._still = np.vstack([self._still, row])
+
+    def still_objects(self) -> np.ndarray:
+        """(K, 3) [x m, y m, radius m] in map: the still objects seen so far (latest sighting
+        each). A re-plan round them (usv_bringup.obstacle_run.reclean_after) keeps its lanes
+        out of their keep-out instead of meeting them again."""
+        return self._still.copy()
+
+    def follow_path(self, key: object) -> None:
+        """The follower's path is ``key`` (any identity): a new path restarts the blocked
+        clock, whose progress is measured along one path (a new path starts at 0 m)."""
+        if key is not self._path_key:
+            self._path_key = key
+            self._blocked_since = None
 
     def tracks(self, t: float) -> list[Track]:
         if t - self.last_scan > self.config.scan_timeout:
@@ -310,8 +358,15 @@ class Avoidance:
         desired: np.ndarray,
         desired_yaw: float,
         along_track: float,
+        path_ahead: np.ndarray | None = None,
     ) -> AvoidanceResult:
-        """Filter the follower's desired velocity (map m/s) at time ``t`` s; see the module."""
+        """Filter the follower's desired velocity (map m/s) at time ``t`` s; see the module.
+
+        ``path_ahead`` (P, 2) map m: the path the follower will follow over the horizon (from
+        its progress on). With it, Psi stands for a still object while the path keeps out of
+        its keep-out and Psi's straight run does for ``still_horizon`` s: the field follows
+        the path round a buoy the plan already keeps clear of (its straight run over the whole
+        horizon would cut the curve)."""
         cfg = self.config
         tracks = self.tracks(t) if cfg.enabled else []
         desired = np.asarray(desired, float)
@@ -324,7 +379,7 @@ class Avoidance:
         nearest = float(np.min(np.hypot(*centres.T) - keep_out + cfg.clearance + cfg.margin))
         # Hysteresis: while avoiding, Psi must clear a wider circle before it stands again.
         wider = keep_out + (0.5 if self.active else 0.0)
-        danger_now = self._danger(desired[None, :], centres, vels, wider)[0]
+        danger_now = self._psi_danger(desired, centres, vels, wider, position, path_ahead)
         if danger_now <= 0.0:
             return self._inactive(desired, desired_yaw, nearest, t)
         candidates = self._candidates(desired)
@@ -415,10 +470,32 @@ class Avoidance:
         v = speeds[:, None, None] * np.stack([np.cos(headings), np.sin(headings)], axis=1)[None]
         return np.vstack([desired[None, :], v.reshape(-1, 2), np.zeros((1, 2))])
 
-    def _danger(self, cand: np.ndarray, centres, vels, keep_out) -> np.ndarray:
+    def _psi_danger(self, desired, centres, vels, keep_out, position, path_ahead) -> float:
+        """How deep and soon the follower's velocity Psi enters a keep-out (0 = never): a
+        moving object by the velocity check over the horizon; a still one, given the path
+        ahead, by the path itself and Psi's straight run for ``still_horizon`` s."""
+        still = ~np.any(vels != 0.0, axis=1)
+        if path_ahead is None or len(path_ahead) == 0 or not still.any():
+            return float(self._danger(desired[None, :], centres, vels, keep_out)[0])
+        move = ~still
+        danger = 0.0
+        if move.any():
+            danger += float(self._danger(desired[None, :], centres[move], vels[move],
+                                         keep_out[move])[0])  # fmt: skip
+        danger += float(self._danger(desired[None, :], centres[still], vels[still],
+                                     keep_out[still], self.config.still_horizon)[0])  # fmt: skip
+        rel = np.asarray(path_ahead, float) - position
+        gap = np.hypot(rel[:, None, 0] - centres[None, still, 0],
+                       rel[:, None, 1] - centres[None, still, 1]).min(axis=0)  # fmt: skip
+        depth = np.maximum(keep_out[still] - gap, 0.0) / keep_out[still]
+        return danger + float(np.sum(depth))
+
+    def _danger(
+        self, cand: np.ndarray, centres, vels, keep_out, horizon: float | None = None
+    ) -> np.ndarray:
         """(N,) how deep and how soon each candidate velocity enters any keep-out circle within
-        the horizon at constant velocities (0 = never)."""
-        T = self.config.horizon
+        ``horizon`` s (default the config's) at constant velocities (0 = never)."""
+        T = self.config.horizon if horizon is None else horizon
         w = vels[None, :, :] - cand[:, None, :]  # object velocity relative to the boat (N, K, 2)
         p = centres[None, :, :]
         ww = np.maximum(np.einsum("nkj,nkj->nk", w, w), 1e-9)

@@ -282,12 +282,24 @@ class PathFollower:
 
     def _avoid(self, t, position, velocity, sample, message):
         """The avoidance layer's say on this cycle's field sample (see the module docstring)."""
-        res = self.avoidance.step(t, position, velocity, sample.velocity, sample.yaw, self.s)
+        self.avoidance.follow_path(self)  # the blocked clock counts along this path
+        ahead = None
+        if self.avoidance.tracks(t):  # only then is there anything to check the path against
+            ahead = self._path_ahead(self.avoidance.config.horizon * self.gains.eta)
+        res = self.avoidance.step(
+            t, position, velocity, sample.velocity, sample.yaw, self.s, path_ahead=ahead
+        )
         note = self._skip_ahead(t) if res.skip else ""
         if not res.active:
             return sample, note or message
         avoided = FieldSample(res.velocity, np.zeros(2), res.yaw, 0.0, sample.convergence)
         return avoided, note or res.message
+
+    def _path_ahead(self, distance: float) -> np.ndarray:
+        """(P, 2) map m: the path from the progress on, ``distance`` m of it, every 0.5 m."""
+        s = np.append(np.arange(self.s, min(self.s + distance, self.path.length), 0.5),
+                      min(self.s + distance, self.path.length))  # fmt: skip
+        return np.array([self.path.point_at(v) for v in s])
 
     def _skip_ahead(self, t: float) -> str:
         """Blocked: move the progress past the obstacles near the path ahead (recorded)."""

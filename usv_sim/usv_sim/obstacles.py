@@ -97,9 +97,10 @@ class ObstacleField:
         if self.water is not None:
             idx = np.flatnonzero(moving)
             p = proposed[idx]
-            clear = self.water.in_water(p) & (
-                distance_to_segments(p, self.water.land_segments) > self.radius[idx]
-            )
+            segs = self.water.land_segments
+            # Only the shore within reach of one of them can make it bounce (cheap to sort out).
+            near = segs[_boxes_near(p, segs, float(np.max(self.radius[idx])))]
+            clear = self.water.in_water(p) & (distance_to_segments(p, near) > self.radius[idx])
             ok[idx] = clear
         self.position[ok] = proposed[ok]
         self.velocity[~ok] *= -1.0  # bounce: back the way it came
@@ -118,6 +119,15 @@ class ObstacleField:
             }
             for i in range(len(self))
         ]
+
+
+def _boxes_near(points: np.ndarray, segments: np.ndarray, reach: float) -> np.ndarray:
+    """(M,) bool: segments whose bounding box comes within ``reach`` (m) of one of ``points``
+    (P, 2): the only ones that can lie within ``reach`` of it."""
+    seg_lo = np.minimum(segments[:, :2], segments[:, 2:])[None, :, :]
+    seg_hi = np.maximum(segments[:, :2], segments[:, 2:])[None, :, :]
+    p = points[:, None, :]
+    return np.any(np.all((seg_hi >= p - reach) & (seg_lo <= p + reach), axis=2), axis=0)
 
 
 def _number(label: str, where: str, props: dict, key: str, default=None) -> float:
