@@ -76,7 +76,8 @@ simulator:
 
     # --- IMU: Pixhawk 6X (imu_link = base_link axes, at the centre of mass) -----------------
     imu:
-      rate_hz: 100.0
+      rate_hz: 100.0                  # output rate (the simulated stack: 25 Hz, oversample 4)
+      oversample: 1                   # internal samples averaged per output (gyro, accel means)
       gyro_noise_std: 0.002           # rad/s per sample
       gyro_bias_std: 0.001            # rad/s, start-up bias per axis
       gyro_bias_walk: 0.0001          # rad/s/sqrt(s)

@@ -27,7 +27,8 @@ Figures (errors of base_link against the ground truth at every IMU epoch):
                             ``s = 0; for i in range(10_000_000): s += i`` in this run
 
   scripts/run.sh python scripts/bench_ekf.py [--duration 300]   (default: the whole mission)
-                                             [--imu-rate 100] [--predict-period 0.04]
+                                             [--imu-rate 100] [--imu-oversample 1]
+                                             [--predict-period 0.04]
                                              [--odometry-hz 25]  (read as the node publishes)
 """
 
@@ -130,6 +131,12 @@ def main() -> int:
         help="IMU sample rate, Hz (a divisor of the sim's 100 Hz; the Pixhawk's is 100)",
     )
     ap.add_argument(
+        "--imu-oversample",
+        type=int,
+        default=1,
+        help="internal IMU samples averaged per output (the simulated stack: 4 at 25 Hz)",
+    )
+    ap.add_argument(
         "--predict-period",
         type=float,
         default=0.0,
@@ -158,7 +165,12 @@ def main() -> int:
     sim = Simulation(
         hull,
         ImuModel(
-            ImuConfig(rate_hz=args.imu_rate, heading_bias_std=args.heading_bias), seed=args.seed
+            ImuConfig(
+                rate_hz=args.imu_rate,
+                oversample=args.imu_oversample,
+                heading_bias_std=args.heading_bias,
+            ),
+            seed=args.seed,
         ),
         GpsModel(gps_cfg, frame, seed=args.seed),
     )
@@ -242,6 +254,7 @@ def main() -> int:
         "reconverge_s": round(reconverge, 2),
         "heading_bias_deg": round(math.degrees(sim.imu.heading_bias), 2),
         "imu_rate_hz": args.imu_rate,
+        "imu_oversample": args.imu_oversample,
         "imu_drop": args.imu_drop,
         "jump_m": 5.0,
         "jump_s": args.jump_duration,

@@ -9,7 +9,7 @@ import pytest
 
 from usv_common.geodesy import LocalFrame
 from usv_sim.dynamics import HullSimulator
-from usv_sim.sensors import GpsConfig, GpsModel, ImuModel
+from usv_sim.sensors import GpsConfig, GpsModel, ImuConfig, ImuModel
 from usv_sim.simulation import (
     CommandGate,
     CommandLimits,
@@ -38,6 +38,13 @@ def test_outputs_come_at_their_rates_with_exact_stamps():
     assert gps_ns[:2] == [100_000_000, 200_000_000]
     assert all(o.imu.stamp == pytest.approx(o.time) for o in outs)
     assert sim.time_ns == 2_000_000_000
+
+
+def test_an_oversampling_imu_outputs_at_its_output_rate():
+    imu = ImuModel(ImuConfig(rate_hz=25.0, oversample=4))
+    sim = Simulation(HullSimulator(), imu, None, clock_hz=20.0, ground_truth_hz=20.0)
+    imu_ns = [o.time_ns for o in sim.advance([1.0] * 4, 100) if o.imu is not None]
+    assert imu_ns == [40_000_000 * k for k in range(1, 26)]
 
 
 def test_sensors_can_be_switched_off():

@@ -53,6 +53,38 @@ def test_imu_noise_statistics_match_the_parameters():
     assert s.linear_acceleration_covariance.reshape(3, 3)[0, 1] == 0.0
 
 
+def test_an_oversampling_imu_outputs_the_means_of_its_internal_samples():
+    """oversample n: every n-th internal sample completes an output; its gyro and accel are the
+    means (white-noise std / sqrt(n), as the reported covariance says), attitude the newest."""
+    cfg = ImuConfig(
+        rate_hz=25.0, oversample=4, gyro_noise_std=0.004, gyro_bias_std=0.0, gyro_bias_walk=0.0,
+        accel_noise_std=0.06, accel_bias_std=0.0, accel_bias_walk=0.0,
+    )  # fmt: skip
+    assert cfg.internal_rate_hz == 100.0
+    averaged, single = ImuModel(cfg, seed=3), ImuModel(cfg, seed=3)
+    outputs = []
+    for k in range(1, 40001):
+        out = averaged.sample(k * 0.01, AT_REST, (0.0, 0.0, 0.0))
+        inner = single.measure(k * 0.01, AT_REST, (0.0, 0.0, 0.0))  # the same draws
+        if k % 4:
+            assert out is None
+            continue
+        assert out is not None and out.stamp == k * 0.01
+        assert out.orientation == inner.orientation
+        outputs.append(out)
+    gyro = np.array([s.angular_velocity for s in outputs])
+    accel = np.array([s.linear_acceleration for s in outputs])
+    np.testing.assert_allclose(gyro.std(axis=0), 0.004 / 2, rtol=0.04)
+    np.testing.assert_allclose(accel.std(axis=0), 0.06 / 2, rtol=0.04)
+    assert gyro[:, 2].mean() == pytest.approx(AT_REST.r, abs=1e-4)
+    assert outputs[0].angular_velocity_covariance[8] == pytest.approx(0.004**2 / 4)
+    assert outputs[0].linear_acceleration_covariance[0] == pytest.approx(0.06**2 / 4)
+    with pytest.raises(ValueError, match="oversample"):
+        ImuConfig(oversample=0)
+    with pytest.raises(ValueError, match="oversample"):
+        ImuConfig(oversample=2.5)
+
+
 def test_imu_bias_random_walk_grows_as_sqrt_time():
     cfg = ImuConfig(gyro_bias_std=0.0, gyro_bias_walk=0.01, gyro_noise_std=0.0)
     finals = []

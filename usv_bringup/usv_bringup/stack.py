@@ -51,6 +51,9 @@ def config_dir() -> pathlib.Path:
 #: The Teensy stand-in's pty link in simulation (on the boat the bridge's own ``device``
 #: parameter, config/teensy_bridge.yaml, names the serial port).
 SIM_TEENSY_LINK = "/tmp/usv_teensy_standin"
+#: The simulated IMU in the stack: output rate (Hz) and internal 100 Hz samples averaged per
+#: output (usv_sim.sensors.ImuConfig). The boat's Pixhawk stream stays at 100 Hz.
+SIM_IMU_RATE_HZ, SIM_IMU_OVERSAMPLE = 25.0, 4
 
 
 @dataclass(frozen=True)
@@ -202,6 +205,11 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "plant_seed": int(options.plant_seed),
                     "obstacles": options.obstacles,
                     "lidar.enabled": bool(options.obstacles),
+                    # The IMU as an integrating one: 25 Hz, each sample the mean of four at
+                    # 100 Hz (bench_ekf: the same errors, 10 s outage 0.16 m against 0.19 m,
+                    # a quarter of the IMU messages: a fifth of the stack's CPU).
+                    "imu.rate_hz": SIM_IMU_RATE_HZ,
+                    "imu.oversample": SIM_IMU_OVERSAMPLE,
                     "environment.wind_speed": float(options.wind_speed),
                     "environment.wind_from_deg": float(options.wind_from_deg) % 360.0,
                     **({"battery_wh": float(options.battery_wh)} if options.battery_wh > 0 else {}),

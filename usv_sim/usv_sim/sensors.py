@@ -68,7 +68,14 @@ def _check_nonnegative(obj, names: tuple[str, ...]) -> None:
 class ImuConfig:
     """Pixhawk 6X IMU as the stack sees it (rates after the autopilot's filtering)."""
 
-    rate_hz: float = field(default=100.0, metadata={"doc": "sample rate, Hz (dt multiple)"})
+    rate_hz: float = field(default=100.0, metadata={"doc": "output rate, Hz (dt multiple)"})
+    oversample: int = field(
+        default=1,
+        metadata={
+            "doc": "internal samples per output, averaged: gyro and accel are the means over "
+            "the output period (an integrating IMU), the attitude the newest; 1 = instantaneous"
+        },
+    )
     gyro_noise_std: float = field(default=0.002, metadata={"doc": "gyro white noise, rad/s"})
     gyro_bias_std: float = field(
         default=0.001, metadata={"doc": "std of the start-up gyro bias per axis, rad/s"}
@@ -103,6 +110,16 @@ class ImuConfig:
         )  # fmt: skip
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0.0):
             raise ValueError(f"imu rate_hz must be > 0, got {self.rate_hz}")
+        if isinstance(self.oversample, bool) or int(self.oversample) != self.oversample:
+            raise ValueError(f"imu oversample must be an integer >= 1, got {self.oversample}")
+        if self.oversample < 1:
+            raise ValueError(f"imu oversample must be >= 1, got {self.oversample}")
+        object.__setattr__(self, "oversample", int(self.oversample))
+
+    @property
+    def internal_rate_hz(self) -> float:
+        """Rate of the internal samples, Hz (rate_hz x oversample)."""
+        return self.rate_hz * self.oversample
 
 
 @dataclass(frozen=True)
@@ -133,21 +150,25 @@ class ImuModel:
         self._gyro_b = (self._rng.normal(0.0, 1.0, 3) * c.gyro_bias_std).tolist()
         self._accel_b = (self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std).tolist()
         self.heading_bias = float(self._rng.normal(0.0, 1.0) * c.heading_bias_std)
-        walk = math.sqrt(1.0 / c.rate_hz)  # random walk per sample: sigma sqrt(dt)
+        walk = math.sqrt(1.0 / c.internal_rate_hz)  # random walk per sample: sigma sqrt(dt)
         self._gyro_walk = c.gyro_bias_walk * walk
         self._accel_walk = c.accel_bias_walk * walk
         self._block: list[list[float]] = []
         self._block_row = 0
-        # Reported covariances: the total error a consumer should expect (noise and bias).
+        self._sum: list[float] = [0.0] * 6  # gyro, accel of the internal samples so far
+        self._summed = 0
+        # Reported covariances: the total error a consumer should expect (noise and bias); the
+        # mean of n samples has 1/n of one sample's white-noise variance.
+        n = c.oversample
         self.orientation_covariance = np.diag(
             [c.roll_pitch_noise_std**2, c.roll_pitch_noise_std**2,
              c.yaw_noise_std**2 + c.heading_bias_std**2]
         ).reshape(-1)  # fmt: skip
         self.angular_velocity_covariance = np.diag(
-            [c.gyro_noise_std**2 + c.gyro_bias_std**2] * 3
+            [c.gyro_noise_std**2 / n + c.gyro_bias_std**2] * 3
         ).reshape(-1)
         self.linear_acceleration_covariance = np.diag(
-            [c.accel_noise_std**2 + c.accel_bias_std**2] * 3
+            [c.accel_noise_std**2 / n + c.accel_bias_std**2] * 3
         ).reshape(-1)
 
     def _normals(self) -> list[float]:
@@ -197,6 +218,38 @@ class ImuModel:
             self.orientation_covariance,
             self.angular_velocity_covariance,
             self.linear_acceleration_covariance,
+        )
+
+    def sample(
+        self, stamp: float, state: HullState, acceleration: tuple[float, float, float]
+    ) -> ImuSample | None:
+        """One internal sample (``measure``, at ``config.internal_rate_hz``); returns the
+        output sample when this one completes an output period (every ``oversample``-th call:
+        the means of gyro and accel, the newest attitude, stamped ``stamp``), else None."""
+        s = self.measure(stamp, state, acceleration)
+        n = self.config.oversample
+        if n == 1:
+            return s
+        acc = self._sum
+        w, a = s.angular_velocity, s.linear_acceleration
+        acc[0] += w[0]
+        acc[1] += w[1]
+        acc[2] += w[2]
+        acc[3] += a[0]
+        acc[4] += a[1]
+        acc[5] += a[2]
+        self._summed += 1
+        if self._summed < n:
+            return None
+        self._sum, self._summed = [0.0] * 6, 0
+        return ImuSample(
+            stamp,
+            (acc[0] / n, acc[1] / n, acc[2] / n),
+            (acc[3] / n, acc[4] / n, acc[5] / n),
+            s.orientation,
+            s.orientation_covariance,
+            s.angular_velocity_covariance,
+            s.linear_acceleration_covariance,
         )
 
     @property

@@ -75,7 +75,9 @@ class Simulation:
         self.dt_ns = int(round(hull.dt * 1e9))
         self._clock_every = steps_per_period(hull.dt, clock_hz, "clock")
         self._truth_every = steps_per_period(hull.dt, ground_truth_hz, "ground truth")
-        self._imu_every = steps_per_period(hull.dt, imu.config.rate_hz, "IMU") if imu else 0
+        self._imu_every = (
+            steps_per_period(hull.dt, imu.config.internal_rate_hz, "IMU") if imu else 0
+        )
         self._gps_every = steps_per_period(hull.dt, gps.config.rate_hz, "GPS") if gps else 0
 
     @property
@@ -100,7 +102,7 @@ class Simulation:
                 if k % self._battery_every:
                     reading = None
             if self._imu_every and k % self._imu_every == 0:
-                imu = self.imu.measure(hull.time, state, hull.body_acceleration())
+                imu = self.imu.sample(hull.time, state, hull.body_acceleration())
             if self._gps_every and k % self._gps_every == 0:
                 gps = self.gps.measure(hull.time, state)
             clock = k % self._clock_every == 0
