@@ -237,3 +237,21 @@ def test_identify_mode_flies_the_manoeuvre_instead_of_the_controller(tmp_path):
         n for n in stack_nodes(StackOptions(params_files=str(extra))) if n.name == "path_follower"
     )
     assert follower.params_files[-1] == str(extra)
+
+
+def test_the_launch_files_take_namespace_boat_home_and_fleet(fake_launch):
+    """One boat of a fleet per machine: boat:=2 starts boat 2's nodes under /boat2 (no planner:
+    the coordinator sends its share), its stand-in on its own link (fleet_stack.one_boat_nodes)."""
+    pond = str(ROOT / "tests" / "data" / "small_pond.geojson")
+    for path in (ROOT / "usv_bringup" / "launch").glob("*.launch.py"):
+        declared, actions = run_launch_file(
+            path, {"mission_file": pond, "boat": "2", "home": "1,2", "operator": "false"}
+        )
+        assert {"namespace", "boat", "home", "fleet"} <= set(declared)
+        nodes = [a.kwargs for a in actions if type(a).__name__ == "Node"]
+        assert nodes and all(n["namespace"] == "/boat2" for n in nodes)
+        assert "coverage_planner" not in {n["name"] for n in nodes}
+        assert all(src != "__ns" for n in nodes for src, _ in n["remappings"])
+        if "sim" in path.name:
+            (standin,) = [a for a in actions if type(a).__name__ == "ExecuteProcess"]
+            assert standin.kwargs["cmd"][-1].endswith("_boat2")

@@ -6,6 +6,9 @@ Same source as the simulation (usv_bringup.stack), profile "boat": pixhawk_imu a
 place of the simulator, the Teensy on teensy_device (default: the bridge's device parameter,
 config/teensy_bridge.yaml), wall-clock time.
 Device paths and all other parameters come from the config/*.yaml files installed with usv_bringup.
+A fleet on one DDS domain, one boat per NUC: boat:=K (its nodes under /boatK, following the share
+the fleet_coordinator sends it) and, on one of them, fleet:=N (the coordinator for boat1..boatN);
+namespace and home as for sim.launch.py (usv_bringup.fleet_stack.one_boat_nodes).
 
 The operator station (operator_station: the web page to edit, plan, start, pause, resume, call
 home and stop) starts too, on operator_host:operator_port (default 127.0.0.1:8080; its token is

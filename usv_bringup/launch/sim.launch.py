@@ -8,6 +8,9 @@ mission_file (required: its datum is the map origin), gains (default | sim | exp
 real_time_factor, wind_speed (m/s), wind_from_deg (compass direction the wind blows FROM, deg
 clockwise from north, as mission.sh --wind), seed, teensy_device (the stand-in's pty link),
 bag_output; defaults are StackOptions' (usv_bringup.stack).
+One boat of a fleet per machine: boat (K = 1..4), namespace (default boatK), home ("x,y" m in
+map), fleet (N > 0: the fleet_coordinator for boat1..boatN runs here too); a namespaced stack
+is its own world on /<ns>/clock (usv_bringup.fleet_stack.one_boat_nodes; README "Several boats").
 
 The operator station (operator_station: the web page to edit, plan, start, pause, resume, call
 home and stop) starts too, on operator_host:operator_port (default 127.0.0.1:8080; its token is

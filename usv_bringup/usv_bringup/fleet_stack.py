@@ -9,7 +9,11 @@ stand-in's pty) and ``/boatK/path_follower``; instead of one planner per boat, o
 A parameter file keys its values by node name (``ekf:``), which rcl matches against the fully
 qualified name (``/ekf``): a namespaced node (``/boat1/ekf``) would not get them. Each boat's
 node therefore gets one generated file with the same values under ``/**``
-(``namespaced_params_file``). Pure Python: no rclpy.
+(``namespaced_params_file``).
+
+``one_boat_nodes`` is the other layout: one boat's stack per machine (its namespace, boat
+number and home from the launch arguments, ``StackOptions``), N machines on one DDS domain, the
+coordinator on one of them (``fleet``). Pure Python: no rclpy.
 """
 
 from __future__ import annotations
@@ -19,7 +23,15 @@ import pathlib
 
 import yaml
 
-from usv_bringup.stack import NodeSpec, ProgramSpec, StackOptions, stack_nodes, teensy_standin
+from usv_bringup.stack import (
+    SIM,
+    NodeSpec,
+    ProgramSpec,
+    StackOptions,
+    parse_home,
+    stack_nodes,
+    teensy_standin,
+)
 from usv_common import topics
 
 #: The nodes each boat runs for itself (the rest of ``stack_nodes`` is the world's).
@@ -115,19 +127,80 @@ def fleet_nodes(
                     {**spec.remaps, "__ns": f"/{b}"},
                 )
             )
-    planner = base["coverage_planner"]
-    nodes.append(
-        NodeSpec(
-            "usv_bringup",
-            COORDINATOR,
-            COORDINATOR,
-            (),
-            {
-                **{k: v for k, v in planner.params.items() if k == "use_sim_time"},
-                "mission_file": options.mission_file,
-                "boats": boats,
-                "boat_homes": flat,
-            },
-        )
+    nodes.append(coordinator(base["coverage_planner"], options, boats, flat))
+    return nodes
+
+
+def coordinator(planner: NodeSpec, options: StackOptions, boats: list[str], homes=()) -> NodeSpec:
+    """The fleet_coordinator for ``boats`` (``homes`` flat [x1, y1, ...] m; () = its rule)."""
+    return NodeSpec(
+        "usv_bringup",
+        COORDINATOR,
+        COORDINATOR,
+        (),
+        {
+            **{k: v for k, v in planner.params.items() if k == "use_sim_time"},
+            "mission_file": options.mission_file,
+            "boats": boats,
+            "boat_homes": [float(v) for v in homes],
+        },
     )
+
+
+def boat_home(options: StackOptions) -> tuple[float, float]:
+    """Where boat ``options.boat`` starts (m, map): ``home``, else the mission file's
+    ``usv.home`` entry for it, else the coordinator's rule (``usv_planner.fleet.home_points``:
+    boat K's home depends only on the K - 1 before it, so it is the same for any fleet size)."""
+    if options.home:
+        return parse_home(options.home)
+    from usv_common.mission_header import read_header
+
+    k = max(options.boat, 1)
+    homes = read_header(options.mission_file).homes
+    if k <= len(homes):
+        return float(homes[k - 1][0]), float(homes[k - 1][1])
+    from usv_planner import fleet
+    from usv_planner.api import plan_mission_file
+
+    x, y = fleet.home_points(plan_mission_file(options.mission_file), k)[k - 1]
+    return float(x), float(y)
+
+
+def one_boat_nodes(options: StackOptions, out: pathlib.Path) -> list[NodeSpec]:
+    """One boat's stack on its own machine: ``stack_nodes`` under ``options.boat_namespace``.
+
+    Every node (and its parameter files, rewritten under ``/**`` into ``out``) in the namespace,
+    so two boats' nodes, topics and services never meet on one DDS domain. Boat K >= 1 has no
+    planner: the fleet_coordinator sends it its share on ``/<ns>/coverage/plan``; ``fleet`` N
+    adds that coordinator for boat1..boatN here. In simulation the stack is its own world: the
+    simulator holds this one hull at ``boat_home`` (topics under the namespace) and publishes
+    its clock on ``/<ns>/clock``, which every node of the stack takes as ``/clock`` (a second
+    simulator on the domain must not move this stack's time). Without a namespace or a fleet,
+    ``stack_nodes`` itself."""
+    ns = options.boat_namespace
+    base = stack_nodes(options)
+    if not ns and not options.fleet:
+        return base
+    sim = options.profile == SIM
+    clock = {topics.CLOCK: f"/{ns}{topics.CLOCK}"} if ns and sim else {}
+    out.mkdir(parents=True, exist_ok=True)
+    planner = next(n for n in base if n.name == "coverage_planner")
+    nodes = []
+    for spec in base:
+        if options.boat and spec is planner:
+            continue  # the coordinator gives this boat its share
+        params, files, remaps = dict(spec.params), spec.params_files, dict(spec.remaps)
+        if ns:
+            remaps.update({"__ns": f"/{ns}", **clock})
+            if files:
+                files = (namespaced_params_file(files, out / f"{ns}.{spec.name}.params.yaml"),)
+            if spec.name == "simulator":
+                params.update(boats=[ns], boat_homes=list(boat_home(options)))
+        nodes.append(NodeSpec(spec.package, spec.executable, spec.name, files, params, remaps))
+    if options.fleet:
+        nodes.append(
+            dataclasses.replace(
+                coordinator(planner, options, boat_names(options.fleet)), remaps=dict(clock)
+            )
+        )
     return nodes

@@ -7,14 +7,18 @@ is on PyPI).
 from __future__ import annotations
 
 import dataclasses
+import os
+import pathlib
+import tempfile
 import typing
 
 from launch.actions import ExecuteProcess
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from usv_bringup.fleet_stack import one_boat_nodes
 from usv_bringup.launcher import executable_path
-from usv_bringup.stack import SIM, StackOptions, stack_nodes, teensy_standin
+from usv_bringup.stack import SIM, StackOptions, teensy_standin
 
 #: Launch arguments: the fields of StackOptions but the profile, with its defaults (strings, as
 #: launch passes them), so that launch files and scripts/mission.sh share one set of defaults.
@@ -45,7 +49,11 @@ def options_from(context, profile: str) -> StackOptions:
 
 
 def stack_actions(options: StackOptions) -> list:
-    """One launch_ros Node per stack node, plus the Teensy stand-in in simulation."""
+    """One launch_ros Node per stack node, plus the Teensy stand-in in simulation.
+
+    With a namespace or a boat number (one boat of a fleet per machine) the nodes are
+    ``fleet_stack.one_boat_nodes``': each in the namespace, its parameter files rewritten under
+    ``/**`` into a temporary directory (a file keyed ``ekf:`` does not reach ``/boat1/ekf``)."""
     actions = []
     if options.profile == SIM:
         program = teensy_standin(options)
@@ -56,15 +64,19 @@ def stack_actions(options: StackOptions) -> list:
                 output="screen",
             )
         )
-    actions += [
-        Node(
-            package=spec.package,
-            executable=spec.executable,
-            name=spec.name,
-            parameters=[*spec.params_files, spec.params],
-            remappings=list(spec.remaps.items()),
-            output="screen",
+    generated = pathlib.Path(tempfile.gettempdir(), f"usv-launch-{os.getpid()}")
+    for spec in one_boat_nodes(options, generated):
+        remaps = dict(spec.remaps)
+        namespace = remaps.pop("__ns", "")
+        actions.append(
+            Node(
+                package=spec.package,
+                executable=spec.executable,
+                name=spec.name,
+                **({"namespace": namespace} if namespace else {}),
+                parameters=[*spec.params_files, spec.params],
+                remappings=list(remaps.items()),
+                output="screen",
+            )
         )
-        for spec in stack_nodes(options)
-    ]
     return actions

@@ -92,6 +92,16 @@ class StackOptions:
     # the mission runner sends the sorties itself.
     battery_wh: float = 0.0
     plan_at_start: bool = True
+    # One boat of a fleet per machine, all on one DDS domain (usv_bringup.fleet_stack
+    # .one_boat_nodes): namespace "" = the root (a lone boat); boat K (1-4) = boat K of a fleet,
+    # under namespace boatK unless given, following the share the fleet_coordinator sends it
+    # (no planner of its own); home "x,y" m in map: its start in simulation ("" = usv.home's K-th
+    # entry, else the coordinator's rule, usv_planner.fleet.home_points); fleet N > 0: this
+    # machine also runs the fleet_coordinator for boat1..boatN.
+    namespace: str = ""
+    boat: int = 0
+    home: str = ""
+    fleet: int = 0
     config: str = field(default_factory=lambda: str(config_dir()))
 
     def __post_init__(self) -> None:
@@ -111,11 +121,36 @@ class StackOptions:
             raise ValueError(f"wind direction must be finite (deg), got {self.wind_from_deg}")
         if not (math.isfinite(self.battery_wh) and self.battery_wh >= 0.0):
             raise ValueError(f"battery_wh must be a finite number >= 0 Wh, got {self.battery_wh}")
+        if not (0 <= self.boat <= 4 and 0 <= self.fleet <= 4):
+            raise ValueError(f"boat and fleet must be 0-4, got {self.boat}, {self.fleet}")
+        ns = self.namespace.strip("/")
+        if ns and not (ns.replace("_", "a").isalnum() and not ns[0].isdigit()):
+            raise ValueError(f"namespace must be a name (letters, digits, _), got '{ns}'")
+        if self.home:
+            parse_home(self.home)  # ValueError naming the text
+
+    @property
+    def boat_namespace(self) -> str:
+        """The stack's namespace without slashes: ``namespace``, else boatK for boat K, else ""."""
+        return self.namespace.strip("/") or (f"boat{self.boat}" if self.boat else "")
 
     @property
     def teensy_link(self) -> str:
-        """The stand-in's pty link in simulation (teensy_device or SIM_TEENSY_LINK)."""
-        return self.teensy_device or SIM_TEENSY_LINK
+        """The stand-in's pty link in simulation (teensy_device, else SIM_TEENSY_LINK, one per
+        namespace)."""
+        ns = self.boat_namespace
+        return self.teensy_device or SIM_TEENSY_LINK + (f"_{ns}" if ns else "")
+
+
+def parse_home(text: str) -> tuple[float, ...]:
+    """'x,y' (m) as floats; ValueError naming the text if it is not two finite numbers."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"home must be 'x,y' (m, map), got '{text}'")
+    return values
 
 
 @dataclass(frozen=True)

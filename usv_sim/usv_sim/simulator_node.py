@@ -491,6 +491,8 @@ class SimulatorNode(Node):
         except ValueError as exc:
             raise ConfigError(f"simulator: invalid parameters: {exc}") from None
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
+        # /clock as remapped (a namespaced world's /boat1/clock): the hold counts its readers.
+        self._clock_topic = self.resolve_topic_name(topics.CLOCK)
         self._clock_msg = ClockMsg()
         self._holding = cfg.wait_for_command_publisher
         # With use_sim_time set on the simulator, its own time source subscribes /clock too.
@@ -639,7 +641,7 @@ class SimulatorNode(Node):
         if self._holding:
             if not (
                 all(self.count_publishers(h.topic(topics.THRUSTER_COMMAND)) for h in self.hulls)
-                and self.count_subscribers(topics.CLOCK) > self._own_clock_subscriptions
+                and self.count_subscribers(self._clock_topic) > self._own_clock_subscriptions
             ):
                 if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
                     self._publish_clock(0)
