@@ -46,7 +46,9 @@ simulator:
     max_command_force: 100.0    # N; above = absurd, rejected (10x the 10 N thruster limit);
                                 # below it, forces beyond the thruster limits saturate (physics)
     wait_for_command_publisher: false  # hold sim time at 0 until thrusters/command has a
-                                       # publisher (the allocator) and /clock a subscriber
+                                       # publisher (the allocator) and /clock a subscriber,
+                                       # both matched by DDS (at most 5 s after the graph
+                                       # shows them)
     status_period: 10.0         # wall s between "achieved real-time factor" logs
 
     # --- the lake (thesis eq. 5.1-5.2 structure) ---------------------------------------------

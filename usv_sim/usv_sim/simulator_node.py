@@ -82,6 +82,9 @@ REJECTION_LOG_PERIOD = 2.0
 #: batches grow instead of the tick rate.
 MIN_TICK = 0.001
 
+#: Wall seconds the start-up hold waits for DDS to match endpoints the graph already shows.
+MATCH_GRACE = 5.0
+
 
 @dataclass(frozen=True)
 class SimulatorConfig:
@@ -186,7 +189,7 @@ class SimulatorConfig:
         default=False,
         metadata={
             "doc": "hold sim time at 0 until thrusters/command has a publisher and /clock "
-            "a subscriber"
+            "a subscriber, both matched by DDS"
         },
     )
     status_period: float = field(
@@ -285,7 +288,7 @@ class _Hull:
         self._battery_pub = node.create_publisher(BatteryState, self.topic(topics.BATTERY), COMMAND)
         self._battery_msg = self._battery_template()
         node.create_service(Trigger, self.topic(topics.BATTERY_RECHARGE_SERVICE), self._on_recharge)
-        node.create_subscription(
+        self._command_sub = node.create_subscription(
             ThrusterCommand, self.topic(topics.THRUSTER_COMMAND), self._on_command, COMMAND
         )
         self.newest_estimate: float | None = None
@@ -307,6 +310,13 @@ class _Hull:
 
     def topic(self, name: str) -> str:
         return name if name.startswith("/") else self.prefix + name
+
+    def command_publishers(self) -> tuple[bool, bool]:
+        """(a thrusters/command publisher is in the graph, every one the graph knows of is
+        matched to this hull's subscription). The graph hears of an endpoint before DDS has
+        matched it: counting the graph alone lets the first messages be lost."""
+        graph = self.node.count_publishers(self.topic(topics.THRUSTER_COMMAND))
+        return graph > 0, graph > 0 and self._command_sub.get_publisher_count() >= graph
 
     def said(self, text: str) -> str:
         """A log line about this hull (named in a fleet)."""
@@ -493,6 +503,7 @@ class SimulatorNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
         self._clock_msg = ClockMsg()
         self._holding = cfg.wait_for_command_publisher
+        self._seen_since: float | None = None  # wall s the hold's endpoints were all in the graph
         # With use_sim_time set on the simulator, its own time source subscribes /clock too.
         self._own_clock_subscriptions = int(bool(self.get_parameter("use_sim_time").value))
         self._fast = cfg.real_time_factor <= 0.0
@@ -632,23 +643,47 @@ class SimulatorNode(Node):
     def gate(self) -> CommandGate:
         return self.hulls[0].gate
 
+    def _clock_subscribers(self) -> tuple[bool, bool]:
+        """(/clock has a subscriber besides this node's own, every /clock subscription the
+        graph knows of is matched to the publisher)."""
+        graph = self.count_subscribers(topics.CLOCK)
+        seen = graph > self._own_clock_subscriptions
+        return seen, seen and self._clock_pub.get_subscription_count() >= graph
+
+    def _still_holding(self, now: float) -> bool:
+        """wait_for_command_publisher: hold sim time at 0 until every hull's command publisher
+        and a /clock subscriber are in the graph and matched. An endpoint that never matches
+        (an incompatible QoS, a stale graph entry) releases the hold MATCH_GRACE wall seconds
+        after the graph showed it, with a warning, rather than holding for ever."""
+        states = [h.command_publishers() for h in self.hulls] + [self._clock_subscribers()]
+        if all(seen for seen, _ in states):
+            self._seen_since = self._seen_since or now
+            if all(matched for _, matched in states):
+                self.get_logger().info(
+                    "thrusters/command publisher and /clock subscriber matched: running"
+                )
+                return False
+            if now - self._seen_since > MATCH_GRACE:
+                self.get_logger().warning(
+                    f"an endpoint in the graph is still unmatched after {MATCH_GRACE:.0f} s "
+                    "(incompatible QoS?): running anyway"
+                )
+                return False
+        else:
+            self._seen_since = None
+        if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
+            self._publish_clock(0)
+            self._last_hold_clock = now
+        return True
+
     # -- pacing --------------------------------------------------------------------------------
     def _tick(self) -> None:
         now = time.monotonic()
         self._silence.tick(now)
         if self._holding:
-            if not (
-                all(self.count_publishers(h.topic(topics.THRUSTER_COMMAND)) for h in self.hulls)
-                and self.count_subscribers(topics.CLOCK) > self._own_clock_subscriptions
-            ):
-                if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
-                    self._publish_clock(0)
-                    self._last_hold_clock = now
+            self._holding = self._still_holding(now)
+            if self._holding:
                 return
-            self._holding = False
-            self.get_logger().info(
-                "thrusters/command publisher and /clock subscriber seen: running"
-            )
         sim = self.sim
         if self._fast:
             steps = self._fast_steps
