@@ -33,7 +33,7 @@
   <exec_depend>launch_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-selenium</test_depend>  <!-- the operator page's browser test -->
-  <test_depend>chromium-driver</test_depend>
+  <test_depend>chromedriver</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

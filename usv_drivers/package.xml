@@ -18,7 +18,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-serial</exec_depend>
-  <exec_depend>python3-pymavlink</exec_depend>
+  <exec_depend>python3-pymavlink-pip</exec_depend>
   <exec_depend>python3-pynmea2</exec_depend>  <!-- rosdep python.yaml; apt python3-nmea2 -->
 
   <test_depend>python3-pytest</test_depend>

@@ -17,7 +17,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-filterpy</exec_depend>
+  <exec_depend>python3-filterpy-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -32,8 +32,8 @@ ROSDEP_KEY = {
     "shapely": "python3-shapely",
     "networkx": "python3-networkx",
     "pymap3d": "python3-pymap3d",
-    "filterpy": "python3-filterpy",
-    "pymavlink": "python3-pymavlink",
+    "filterpy": "python3-filterpy-pip",  # rosdep key (installed with pip)
+    "pymavlink": "python3-pymavlink-pip",  # rosdep key (installed with pip)
     "serial": "python3-serial",
     "pynmea2": "python3-pynmea2",  # rosdep key (its apt package is python3-nmea2)
     "mcap": "python3-mcap",
@@ -44,6 +44,27 @@ ROSDEP_KEY = {
     "matplotlib": "python3-matplotlib",
     "scipy": "python3-scipy",
     "launch": "ros2launch",
+}
+
+#: Third-party rosdep keys the packages declare that ros/rosdistro's rosdep/base.yaml and
+#: python.yaml define (checked against rosdistro 8468e88, 2026-08-22); the rest must be in the
+#: project's own rosdep source, rosdep/usv.yaml.
+UPSTREAM_KEYS = {
+    "python3-numpy",
+    "python3-shapely",
+    "python3-networkx",
+    "python3-pymap3d",
+    "python3-filterpy-pip",
+    "python3-pymavlink-pip",
+    "python3-serial",
+    "python3-pynmea2",
+    "mcap-ros2-support",
+    "python3-yaml",
+    "python3-matplotlib",
+    "python3-scipy",
+    "python3-pytest",
+    "python3-selenium",
+    "chromedriver",
 }
 
 
@@ -92,3 +113,16 @@ def test_bringup_declares_every_package_it_starts():
     for profile in (SIM, BOAT):
         started |= {spec.package for spec in stack_nodes(StackOptions(profile=profile))}
     assert started <= declared("usv_bringup")
+
+
+def test_every_third_party_key_resolves_upstream_or_in_the_projects_rosdep_source():
+    import yaml
+
+    ours = set(yaml.safe_load((ROOT / "rosdep" / "usv.yaml").read_text()))
+    assert not ours & UPSTREAM_KEYS, "a key defined twice"
+    keys = {d for p in PACKAGES for d in declared(p)}
+    # ROS packages are keys of rosdistro's distribution.yaml, named with underscores
+    third_party = {k for k in keys if "_" not in k} - {"rclpy", "ros2launch"}
+    assert third_party, "no third-party keys found: the test reads the wrong files"
+    unknown = sorted(third_party - UPSTREAM_KEYS - ours)
+    assert not unknown, f"rosdep keys neither upstream nor in rosdep/usv.yaml: {unknown}"
