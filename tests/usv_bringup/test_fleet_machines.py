@@ -158,30 +158,35 @@ def test_two_boats_stacks_in_separate_processes_never_hear_each_other(ros_node, 
     started: list[NodeProcess] = []
     truth: dict[str, list] = {"boat1": [], "boat2": []}
     for ns, seen in truth.items():
-        ros_node.create_subscription(
-            Odometry,
-            f"/{ns}/{topics.GROUND_TRUTH}",
-            lambda m, seen=seen: seen.append((m.pose.pose.position.x, m.pose.pose.position.y)),
-            SENSOR,
-        )
+
+        def on_truth(m, seen=seen):
+            p, v = m.pose.pose.position, m.twist.twist.linear
+            seen.append((p.x, p.y, math.hypot(v.x, v.y)))
+
+        ros_node.create_subscription(Odometry, f"/{ns}/{topics.GROUND_TRUTH}", on_truth, SENSOR)
     try:
         received = [_start_boat(o, tmp_path, started) for o in (boat1, boat2)]
 
         def moved(track):
-            return len(track) > 1 and math.dist(track[0], track[-1]) > 0.5
+            return len(track) > 1 and math.dist(track[0][:2], track[-1][:2]) > 0.5
 
         # Discovery first (both worlds publish their truth), then boat 1 under way.
         assert ros_node.spin_until(lambda: all(truth.values()), 60.0), [
             p.output()[-1500:] for p in started
         ]
         assert ros_node.spin_until(lambda: moved(truth["boat1"]), 60.0), started[1].output()[-2000:]
-        graph = {
-            name: (
-                [i.node_namespace for i in ros_node.get_publishers_info_by_topic(name)],
-                [i.node_namespace for i in ros_node.get_subscriptions_info_by_topic(name)],
-            )
-            for name, _ in ros_node.get_topic_names_and_types()
-        }
+        graph: dict = {}
+
+        def known() -> bool:  # every endpoint's node discovered (its namespace known)
+            graph.clear()
+            for name, _ in ros_node.get_topic_names_and_types():
+                graph[name] = (
+                    [i.node_namespace for i in ros_node.get_publishers_info_by_topic(name)],
+                    [i.node_namespace for i in ros_node.get_subscriptions_info_by_topic(name)],
+                )
+            return not any("UNKNOWN" in n for ends in graph.values() for n in ends[0] + ends[1])
+
+        assert ros_node.spin_until(known, 20.0), graph
     finally:
         codes = {p.name: p.stop() for p in reversed(started)}
     assert all(c == 0 for c in codes.values()), codes
@@ -195,9 +200,10 @@ def test_two_boats_stacks_in_separate_processes_never_hear_each_other(ros_node, 
     assert graph["/boat1/thrusters/command"][0] == ["/boat1"]  # the allocator's
     assert graph["/boat2/thrusters/command"][1] and "/boat2/clock" in graph
     assert not graph.get(topics.CLOCK, ([], []))[0]
-    # Boat 1's commands moved boat 1's hull and reached boat 1's Teensy only.
-    assert math.dist(truth["boat2"][0], truth["boat2"][-1]) < 0.2
-    assert truth["boat2"][0] == pytest.approx((6.0, 0.0), abs=0.05)
+    # Boat 1's commands moved boat 1's hull and reached boat 1's Teensy only; boat 2's hull
+    # only drifts (the world's small random disturbance, thesis eq. 5.1), from its own home.
+    assert truth["boat2"][0][:2] == pytest.approx((6.0, 0.0), abs=0.5)  # seen after discovery
+    assert max(v for *_, v in truth["boat2"]) < 0.1 < max(v for *_, v in truth["boat1"])
 
     def pulses(path):
         lines = [json.loads(line) for line in path.read_text().splitlines()]
