@@ -20,6 +20,17 @@ def test_map_geodetic_round_trip_is_millimetre_exact(x, y):
     assert abs(float(x2) - x) < 1e-4 and abs(float(y2) - y) < 1e-4
 
 
+@given(st.floats(-89.9, 89.9), st.floats(-180, 180), st.floats(-5000, 5000), st.floats(-5000, 5000))
+def test_one_point_to_geodetic_equals_pymap3d(lat0, lon0, x, y):
+    """The scalar path (plain floats) gives pymap3d's answer for the array path."""
+    frame = LocalFrame(lat0, lon0)
+    lat, lon = frame.to_geodetic(x, y)
+    lats, lons = frame.to_geodetic(np.array([x]), np.array([y]))  # pymap3d
+    assert isinstance(lat, float) and isinstance(lon, float)
+    assert abs(lat - lats[0]) < 1e-10
+    assert abs((lon - lons[0] + 180.0) % 360.0 - 180.0) < 1e-10
+
+
 def test_map_axes_are_east_and_north():
     frame = LocalFrame(37.459, 126.952)
     x, y = frame.to_map(37.459 + 1e-4, 126.952)  # north of the datum

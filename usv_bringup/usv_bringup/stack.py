@@ -51,6 +51,8 @@ def config_dir() -> pathlib.Path:
 #: The Teensy stand-in's pty link in simulation (on the boat the bridge's own ``device``
 #: parameter, config/teensy_bridge.yaml, names the serial port).
 SIM_TEENSY_LINK = "/tmp/usv_teensy_standin"
+#: Shortest wall period of the simulator's pacing timer in the stack, s.
+PACING_TICK_S = 0.005
 #: The simulated IMU in the stack: output rate (Hz) and internal 100 Hz samples averaged per
 #: output (usv_sim.sensors.ImuConfig). The boat's Pixhawk stream stays at 100 Hz.
 SIM_IMU_RATE_HZ, SIM_IMU_OVERSAMPLE = 25.0, 4
@@ -60,8 +62,9 @@ SIM_IMU_RATE_HZ, SIM_IMU_OVERSAMPLE = 25.0, 4
 class StackOptions:
     """What a run varies: the one set of defaults of scripts/mission.sh and both launch files.
 
-    real_time_factor: the simulator's pacing factor (the control loop's lockstep,
-    max_command_lead, sets the factor achieved; a simulator started alone runs at its own
+    real_time_factor: the simulator's pacing factor, a cap (the control loop's lockstep,
+    max_command_lead, sets the factor achieved: 50 is above what the stack sustains here, so
+    the loop runs as fast as its CPU allows; a simulator started alone runs at its own
     default, real time). wind_speed m/s; wind_from_deg: the compass direction the wind blows
     FROM (deg clockwise from north, as a weather report; the simulator's
     ``environment.wind_from_deg``). teensy_device "": the profile's own (the stand-in's pty link
@@ -71,7 +74,7 @@ class StackOptions:
     profile: str = SIM
     mission_file: str = ""
     gains: str = "default"
-    real_time_factor: float = 20.0
+    real_time_factor: float = 50.0
     wind_speed: float = 0.0
     wind_from_deg: float = 270.0  # a west wind (toward +x), when wind_speed > 0
     seed: int = 0
@@ -233,8 +236,8 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                     "max_command_lead": 0.1,
                     # In lockstep each command steps the world (simulator_node._on_command):
                     # the pacing timer only caps the factor, at batch_time / factor wall s
-                    # (5 ms at 20, not 1 ms: a timer callback costs ~0.1 ms of CPU here).
-                    "batch_time": 0.1,
+                    # (at most every 5 ms, not 1 ms: a timer callback costs ~0.1 ms of CPU here).
+                    "batch_time": max(0.1, PACING_TICK_S * options.real_time_factor),
                     "lead_estimate_topic": topics.ODOMETRY,
                     "seed": int(options.seed),
                     "plant_seed": int(options.plant_seed),

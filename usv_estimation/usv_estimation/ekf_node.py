@@ -163,6 +163,7 @@ class EkfNode(Node):
         self._was_initialized = False
 
         self._odom_pub = self.create_publisher(Odometry, topics.ODOMETRY, COMMAND)
+        self._odom_msg = Odometry()  # one message, refilled (publish serialises it at once)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._tf = (
             TransformBroadcaster(self)
@@ -265,12 +266,13 @@ class EkfNode(Node):
             if last is None or od.stamp > last + 2 * self._period
             else (last + self._period)
         )
-        self._odom_pub.publish(self.odometry_msg(od))
+        self._odom_pub.publish(self.odometry_msg(od, self._odom_msg))
         if self._tf is not None:
             self._tf.sendTransform(self.transform_msg(od))
 
-    def odometry_msg(self, od: OdometryEstimate) -> Odometry:
-        msg = Odometry()
+    def odometry_msg(self, od: OdometryEstimate, msg: Odometry | None = None) -> Odometry:
+        """``od`` as a message: ``msg`` refilled (every field is set) or a new one."""
+        msg = Odometry() if msg is None else msg
         _to_time(msg.header.stamp, od.stamp)
         msg.header.frame_id = self.cfg.map_frame
         msg.child_frame_id = self.cfg.base_frame

@@ -50,6 +50,7 @@ from std_srvs.srv import Trigger
 from usv_common import frames, topics
 from usv_common.energy import BatterySpec
 from usv_common.mission_header import map_origin
+from usv_common.ros.cdr import header_stamp
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
@@ -293,8 +294,10 @@ class _Hull:
         )
         self.newest_estimate: float | None = None
         if cfg.lead_estimate_topic and cfg.max_command_lead > 0.0:
+            # Only the stamp is read: raw, no Odometry object (two 36-element covariances) per
+            # estimate.
             node.create_subscription(
-                Odometry, self.topic(cfg.lead_estimate_topic), self._on_estimate, SENSOR
+                Odometry, self.topic(cfg.lead_estimate_topic), self._on_estimate, SENSOR, raw=True
             )
         self._imu_msg = Imu()
         self._imu_msg.header.frame_id = frames.IMU_LINK
@@ -335,8 +338,11 @@ class _Hull:
                 # pacing tick: no polling for the command, and the tick may be coarse.
                 self.node._tick()
 
-    def _on_estimate(self, msg: Odometry) -> None:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    def _on_estimate(self, data: bytes) -> None:
+        try:
+            stamp = header_stamp(data)
+        except ValueError:
+            return
         if math.isfinite(stamp) and stamp <= self.sim.time + 1.0:  # ignore other clocks
             self.newest_estimate = max(stamp, self.newest_estimate or 0.0)
             self.node._silence.heard(self.prefix + "estimate", time.monotonic())
