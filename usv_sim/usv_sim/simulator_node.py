@@ -50,6 +50,7 @@ from std_srvs.srv import Trigger
 from usv_common import frames, topics
 from usv_common.energy import BatterySpec
 from usv_common.mission_header import map_origin
+from usv_common.ros.cdr import header_stamp
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
@@ -81,6 +82,9 @@ REJECTION_LOG_PERIOD = 2.0
 #: Shortest wall period of the pacing timer (s): above a factor of batch_time / MIN_TICK the
 #: batches grow instead of the tick rate.
 MIN_TICK = 0.001
+
+#: Wall seconds the start-up hold waits for DDS to match endpoints the graph already shows.
+MATCH_GRACE = 5.0
 
 
 @dataclass(frozen=True)
@@ -186,7 +190,7 @@ class SimulatorConfig:
         default=False,
         metadata={
             "doc": "hold sim time at 0 until thrusters/command has a publisher and /clock "
-            "a subscriber"
+            "a subscriber, both matched by DDS"
         },
     )
     status_period: float = field(
@@ -285,13 +289,15 @@ class _Hull:
         self._battery_pub = node.create_publisher(BatteryState, self.topic(topics.BATTERY), COMMAND)
         self._battery_msg = self._battery_template()
         node.create_service(Trigger, self.topic(topics.BATTERY_RECHARGE_SERVICE), self._on_recharge)
-        node.create_subscription(
+        self._command_sub = node.create_subscription(
             ThrusterCommand, self.topic(topics.THRUSTER_COMMAND), self._on_command, COMMAND
         )
         self.newest_estimate: float | None = None
         if cfg.lead_estimate_topic and cfg.max_command_lead > 0.0:
+            # Only the stamp is read: raw, no Odometry object (two 36-element covariances) per
+            # estimate.
             node.create_subscription(
-                Odometry, self.topic(cfg.lead_estimate_topic), self._on_estimate, SENSOR
+                Odometry, self.topic(cfg.lead_estimate_topic), self._on_estimate, SENSOR, raw=True
             )
         self._imu_msg = Imu()
         self._imu_msg.header.frame_id = frames.IMU_LINK
@@ -307,6 +313,13 @@ class _Hull:
 
     def topic(self, name: str) -> str:
         return name if name.startswith("/") else self.prefix + name
+
+    def command_publishers(self) -> tuple[bool, bool]:
+        """(a thrusters/command publisher is in the graph, every one the graph knows of is
+        matched to this hull's subscription). The graph hears of an endpoint before DDS has
+        matched it: counting the graph alone lets the first messages be lost."""
+        graph = self.node.count_publishers(self.topic(topics.THRUSTER_COMMAND))
+        return graph > 0, graph > 0 and self._command_sub.get_publisher_count() >= graph
 
     def said(self, text: str) -> str:
         """A log line about this hull (named in a fleet)."""
@@ -325,8 +338,11 @@ class _Hull:
                 # pacing tick: no polling for the command, and the tick may be coarse.
                 self.node._tick()
 
-    def _on_estimate(self, msg: Odometry) -> None:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    def _on_estimate(self, data: bytes) -> None:
+        try:
+            stamp = header_stamp(data)
+        except ValueError:
+            return
         if math.isfinite(stamp) and stamp <= self.sim.time + 1.0:  # ignore other clocks
             self.newest_estimate = max(stamp, self.newest_estimate or 0.0)
             self.node._silence.heard(self.prefix + "estimate", time.monotonic())
@@ -491,8 +507,11 @@ class SimulatorNode(Node):
         except ValueError as exc:
             raise ConfigError(f"simulator: invalid parameters: {exc}") from None
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
+        # /clock as remapped (a namespaced world's /boat1/clock): the hold counts its readers.
+        self._clock_topic = self.resolve_topic_name(topics.CLOCK)
         self._clock_msg = ClockMsg()
         self._holding = cfg.wait_for_command_publisher
+        self._seen_since: float | None = None  # wall s the hold's endpoints were all in the graph
         # With use_sim_time set on the simulator, its own time source subscribes /clock too.
         self._own_clock_subscriptions = int(bool(self.get_parameter("use_sim_time").value))
         self._fast = cfg.real_time_factor <= 0.0
@@ -632,23 +651,47 @@ class SimulatorNode(Node):
     def gate(self) -> CommandGate:
         return self.hulls[0].gate
 
+    def _clock_subscribers(self) -> tuple[bool, bool]:
+        """(/clock has a subscriber besides this node's own, every /clock subscription the
+        graph knows of is matched to the publisher)."""
+        graph = self.count_subscribers(self._clock_topic)
+        seen = graph > self._own_clock_subscriptions
+        return seen, seen and self._clock_pub.get_subscription_count() >= graph
+
+    def _still_holding(self, now: float) -> bool:
+        """wait_for_command_publisher: hold sim time at 0 until every hull's command publisher
+        and a /clock subscriber are in the graph and matched. An endpoint that never matches
+        (an incompatible QoS, a stale graph entry) releases the hold MATCH_GRACE wall seconds
+        after the graph showed it, with a warning, rather than holding for ever."""
+        states = [h.command_publishers() for h in self.hulls] + [self._clock_subscribers()]
+        if all(seen for seen, _ in states):
+            self._seen_since = self._seen_since or now
+            if all(matched for _, matched in states):
+                self.get_logger().info(
+                    "thrusters/command publisher and /clock subscriber matched: running"
+                )
+                return False
+            if now - self._seen_since > MATCH_GRACE:
+                self.get_logger().warning(
+                    f"an endpoint in the graph is still unmatched after {MATCH_GRACE:.0f} s "
+                    "(incompatible QoS?): running anyway"
+                )
+                return False
+        else:
+            self._seen_since = None
+        if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
+            self._publish_clock(0)
+            self._last_hold_clock = now
+        return True
+
     # -- pacing --------------------------------------------------------------------------------
     def _tick(self) -> None:
         now = time.monotonic()
         self._silence.tick(now)
         if self._holding:
-            if not (
-                all(self.count_publishers(h.topic(topics.THRUSTER_COMMAND)) for h in self.hulls)
-                and self.count_subscribers(topics.CLOCK) > self._own_clock_subscriptions
-            ):
-                if now - self._last_hold_clock > 0.1:  # keep late joiners' clocks at 0
-                    self._publish_clock(0)
-                    self._last_hold_clock = now
+            self._holding = self._still_holding(now)
+            if self._holding:
                 return
-            self._holding = False
-            self.get_logger().info(
-                "thrusters/command publisher and /clock subscriber seen: running"
-            )
         sim = self.sim
         if self._fast:
             steps = self._fast_steps
