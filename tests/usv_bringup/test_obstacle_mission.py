@@ -5,6 +5,7 @@ at the end (usv_bringup.reclean_runner), before the boat comes home."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 
 import pytest
@@ -48,3 +49,7 @@ def test_a_buoy_on_a_lane_is_avoided_and_its_stretch_recleaned(tmp_path):
     assert summary["avoidance_events"] >= 1
     assert summary["recleaned_m"] > 0.0  # the detour's stretch, re-planned and followed
     assert "re-clean:" in proc.stdout and "re-clean done" in proc.stdout
+    # The follower's layer reported the buoy (avoidance/still_objects): the re-plan keeps
+    # clear of it rather than meeting it again.
+    assert re.search(r"clear of [1-9]\d* still object", proc.stdout), proc.stdout[-3000:]
+    print("swept", summary["swept_fraction"], "events", summary["avoidance_events"])

@@ -480,7 +480,7 @@ class MissionRun:
             status = monitor.status
             if reclean is not None:
                 reclean.step(status, monitor.sim_time)
-                extra_s = reclean.extra_length_m / 0.25  # the re-clean plan's time, as the path's
+                extra_s = reclean.extra_time_s  # the re-clean plan's time, as the path's
             if not self.args.quiet and wall - last_print >= 2.0 and status is not None:
                 last_print = wall
                 rtf = monitor.sim_time / wall if wall > 0 else 0.0

@@ -4,7 +4,8 @@ With ``mission.sh --obstacles`` the runner keeps the boat's own track (``odometr
 the EKF: what the boat knows, not the simulator's truth). When the follower reports the end of
 the mission's path, ``RecleanDriver`` hands it what the track left unswept, the skipped and
 the detoured stretches (usv_bringup.obstacle_run.reclean_after: re-planned from where the boat
-is with the same coverage planner), as a usv_msgs/CoveragePlan on ``coverage/plan``; the
+is with the same coverage planner, clear of the still objects the follower's avoidance layer
+reported on ``avoidance/still_objects``), as a usv_msgs/CoveragePlan on ``coverage/plan``; the
 follower takes it like any plan and follows it (avoiding again if need be). The run ends when
 that plan is done too, or at once when nothing was missed. The in-process bench runs the same
 handover (usv_bringup.obstacle_run.run_mission).
@@ -17,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from usv_bringup.obstacle_run import reclean_after
+from usv_bringup.obstacle_run import reclean_after, still_keep_clear
 
 SEND_TIMEOUT_S = 30.0  # sim s for the follower to take the re-clean plan before it is sent again
 TRACK_STEP_M = 0.25  # the track keeps a point every this far (the odometry comes at 25 Hz)
@@ -62,6 +63,9 @@ class RecleanDriver:
         self.recleaned_m = 0.0
         self.since = 0.0
         self.error = ""  # why the re-clean could not be planned, if it could not
+        #: (K, 3) [x m, y m, radius m]: the still objects the follower's avoidance layer has
+        #: seen (avoidance/still_objects); the re-clean plan keeps clear of them.
+        self.still = np.zeros((0, 3))
 
     @property
     def finished(self) -> bool:
@@ -69,8 +73,14 @@ class RecleanDriver:
 
     @property
     def extra_length_m(self) -> float:
-        """The re-clean plan's length (m): the runner's sim-time limit grows by it."""
+        """The re-clean plan's length (m)."""
         return self.recleaned_m
+
+    @property
+    def extra_time_s(self) -> float:
+        """Sim s the runner's limit grows by: the re-clean plan is given the time the mission's
+        path is (its length at a quarter of a m/s, + 5 min), once it is planned."""
+        return self.recleaned_m / 0.25 + 300.0 if self.recleaned_m > 0.0 else 0.0
 
     def step(self, status, sim_time: float) -> None:
         if status is None:
@@ -85,7 +95,9 @@ class RecleanDriver:
             self.phase = "done"
             return
         try:
-            self.again = reclean_after(self.plan, track, track[-1])
+            self.again = reclean_after(
+                self.plan, track, track[-1], circles=still_keep_clear(self.still)
+            )
         except Exception as exc:  # noqa: BLE001 - a planner fault must not end the run unsaved
             self.log(f"re-clean not planned ({type(exc).__name__}: {exc}); the boat is home")
             self.error = f"{type(exc).__name__}: {exc}"
@@ -98,7 +110,8 @@ class RecleanDriver:
         self.recleaned_m = float(self.again.stats["length_m"])
         self.log(
             f"re-clean: {len(self.again.cells)} stretch(es) missed (skipped or detoured), "
-            f"re-planned: {self.recleaned_m:.0f} m from where the boat is"
+            f"re-planned: {self.recleaned_m:.0f} m from where the boat is, clear of "
+            f"{len(self.still)} still object(s)"
         )
         self.send(self.again, sim_time)
         self.phase, self.since = "sent", sim_time
@@ -128,7 +141,7 @@ def attach(monitor, plan, log: Callable[[str], None]) -> RecleanDriver:
 
     from usv_common import frames, topics
     from usv_common.ros.qos import LATCHED
-    from usv_msgs.msg import CoveragePlan
+    from usv_msgs.msg import CoveragePlan, ObstacleArray
     from usv_planner.planner_node import plan_to_msg
 
     node = monitor.node
@@ -149,4 +162,11 @@ def attach(monitor, plan, log: Callable[[str], None]) -> RecleanDriver:
 
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     node.create_subscription(Odometry, topics.ODOMETRY, on_odometry, qos)
+
+    def on_still(msg) -> None:
+        rows = [(o.position.x, o.position.y, o.radius) for o in msg.obstacles]
+        rows = [r for r in rows if all(math.isfinite(v) for v in r) and r[2] >= 0.0]
+        driver.still = np.array(rows, float).reshape(-1, 3)
+
+    node.create_subscription(ObstacleArray, topics.AVOIDANCE_STILL_OBJECTS, on_still, LATCHED)
     return driver

@@ -18,6 +18,9 @@ SCAN = "scan"  # sensor_msgs/LaserScan in base_link (or a frame given by the mes
 OBSTACLES_TRUTH = (
     "sim/obstacles"  # usv_msgs/ObstacleArray: the simulator's true obstacles (scoring)
 )
+#: usv_msgs/ObstacleArray (map, latched): the still objects the follower's avoidance layer has
+#: seen (its estimate, not the truth; kind "still"), what a re-clean plan keeps clear of.
+AVOIDANCE_STILL_OBJECTS = "avoidance/still_objects"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 STOP = "thrusters/stop"  # std_msgs/Bool: true = neutral thrust until false (teensy_bridge)

@@ -9,6 +9,9 @@ no timer phase between the estimate and the command, and no dependence on how fi
 ticks. ``follower/status`` (usv_msgs/FollowerStatus) follows at ``status_rate_hz`` and at once
 on every change of state or message. A ``watchdog_hz`` timer on the node clock runs the cycle
 when no odometry has come since its last tick, so the zero wrench and the status still flow.
+With the avoidance layer on, ``scan`` feeds it, and the still objects it has seen go out on
+``avoidance/still_objects`` (usv_msgs/ObstacleArray, map, latched) when they change: what the
+mission runner's re-clean plan keeps clear of.
 
 Zero wrench, with the reason in the status, when: no path yet (IDLE), the path is unusable
 (FAULT), no odometry yet, odometry older than ``odom_timeout`` (node clock), its position
@@ -57,7 +60,8 @@ from usv_control.follower import (
     predict_pose,
 )
 from usv_control.gains import FollowerGains
-from usv_msgs.msg import CoveragePlan, FollowerStatus
+from usv_msgs.msg import CoveragePlan, FollowerStatus, ObstacleArray
+from usv_msgs.msg import Obstacle as ObstacleMsg
 from usv_msgs.srv import FollowerCommand
 
 #: Seconds (wall) between two logs of the same kind of rejected message.
@@ -226,7 +230,27 @@ class PathFollowerNode(Node):
             except ValueError as exc:
                 raise ConfigError(f"path_follower: parameter 'mission_file': {exc}") from None
         self.create_subscription(LaserScan, topics.SCAN, self.on_scan, SENSOR)
+        self._still_pub = self.create_publisher(
+            ObstacleArray, topics.AVOIDANCE_STILL_OBJECTS, LATCHED
+        )
+        self._still_sent = np.zeros((0, 3))
         return Avoidance(cfg, water)
+
+    def _publish_still(self, stamp: TimeMsg) -> None:
+        """The layer's still objects on avoidance/still_objects when they change (> 0.2 m)."""
+        still = self.avoidance.still_objects()
+        sent = self._still_sent
+        if still.shape == sent.shape and (len(still) == 0 or np.abs(still - sent).max() < 0.2):
+            return
+        self._still_sent = still
+        msg = ObstacleArray()
+        msg.header.stamp = stamp
+        msg.header.frame_id = frames.MAP
+        for i, (x, y, r) in enumerate(still):
+            o = ObstacleMsg(id=f"still_{i}", kind="still", radius=float(r))
+            o.position.x, o.position.y = float(x), float(y)
+            msg.obstacles.append(o)
+        self._still_pub.publish(msg)
 
     def on_scan(self, msg: LaserScan) -> None:
         """A scan in base_link (or avoidance.laser_frame at avoidance.laser_pose)."""
@@ -258,6 +282,7 @@ class PathFollowerNode(Node):
             msg.range_min, msg.range_max, pose,
         )  # fmt: skip
         self.avoidance.observe(stamp, points, (x, y, yaw))
+        self._publish_still(msg.header.stamp)
 
     def _retune(self, cfg: FollowerNodeConfig) -> None:
         """A live parameter change (``ros2 param set``): the next cycle uses it."""
