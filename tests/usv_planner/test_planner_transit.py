@@ -27,3 +27,30 @@ def test_a_point_in_a_pocket_the_coarse_graph_drops_is_still_reached():
     assert abs(transits.distance[0, 1] - length) < 1e-6
     # no longer than needed: the straight legs via the slot's mouth and its corner
     assert length < 1.05 * (np.hypot(70, 90) + np.hypot(2, 18) + 12.1)
+
+
+def test_graph_vertices_cut_off_by_the_tangent_test_are_joined_again():
+    # a room with a pillar: drop every graph edge at one vertex, as a degenerate tangent test
+    # on a shrunk jagged copy can; _rejoin links it back by its visible edges
+    free = shapely.box(0, 0, 60, 40).difference(shapely.box(25, 15, 35, 25))
+    space = FreeSpace(free)
+    i, j, _ = space._vv_edges
+    assert len(space.vertices) == 4 and len(i)
+    cut = (i != 0) & (j != 0)
+    ii, jj = space._rejoin(i[cut], j[cut])
+    touching = (ii == 0) | (jj == 0)
+    assert touching.any()
+    a, b = space.vertices[ii[touching]], space.vertices[jj[touching]]
+    assert np.all(space.visible(a, b))
+
+
+def test_transits_are_kept_by_their_ends_and_handed_out_as_copies():
+    free = shapely.box(0, 0, 60, 40).difference(shapely.box(25, 5, 35, 40))
+    space = FreeSpace(free)
+    a, b = np.array([5.0, 30.0]), np.array([55.0, 30.0])
+    first = space.path_between(a, b)
+    assert len(first) > 2 and free.buffer(1e-6).covers(LineString(first))
+    first[:] = 0.0  # a caller that edits its answer does not edit the kept one
+    again = space.path_between(a, b)
+    np.testing.assert_allclose(again[0], a)
+    np.testing.assert_allclose(again[-1], b)

@@ -14,7 +14,7 @@ import numpy as np
 import shapely
 import shapely.ops
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 
@@ -27,6 +27,9 @@ _CHUNK = 20_000  # segments per vectorised visibility test
 #: they are at most about 2 g longer than the exact shortest paths per bend.
 MAX_GRAPH_VERTICES = 300
 GRAPH_SHRINK_M = 0.25
+#: Graph components of at most this many vertices get their non-tangent visible edges too
+#: (``FreeSpace._rejoin``).
+REJOIN_MAX = 8
 
 
 def _polygons(geom) -> list[Polygon]:
@@ -86,6 +89,8 @@ class FreeSpace:
 
     def __init__(self, free, slack: float = 0.0, max_vertices: int = MAX_GRAPH_VERTICES) -> None:
         self._max_vertices = max_vertices
+        self._paths: dict[bytes, np.ndarray] = {}  # path_between's answers, by their ends
+        self._bridge_paths: dict[bytes, np.ndarray | None] = {}  # _bridges' local paths
         self._local = False  # True for _local_path's spaces (no bridges: no recursion)
         self._slack = slack
         self.polygons = _polygons(free)
@@ -132,8 +137,17 @@ class FreeSpace:
         return -1
 
     def path_between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """A shortest free-space polyline a -> b (m): the straight segment where visible."""
-        a, b = np.asarray(a, float), np.asarray(b, float)
+        """A shortest free-space polyline a -> b (m): the straight segment where visible.
+        Answers are kept by their ends: the planner asks for the same transits between chain
+        ends for every grid variant and start (measured: most of a jagged lake's CPU)."""
+        a, b = np.asarray(a, float).reshape(2), np.asarray(b, float).reshape(2)
+        key = a.tobytes() + b.tobytes()
+        hit = self._paths.get(key)
+        if hit is None:
+            hit = self._paths[key] = self._path_between(a, b)
+        return hit.copy()
+
+    def _path_between(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         if bool(self.visible(a[None], b[None])[0]):
             return np.array([a, b])
         paths = self.shortest_paths(np.array([a, b]))
@@ -203,7 +217,33 @@ class FreeSpace:
         i, j = i[keep], j[keep]
         vis = self.visible(self.vertices[i], self.vertices[j])  # strict: before the slack
         i, j = i[vis], j[vis]
+        i, j = self._rejoin(i, j)
         return i, j, np.hypot(*(self.vertices[i] - self.vertices[j]).T)
+
+    def _rejoin(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tangent edges (i, j) plus, for every graph component of at most ``REJOIN_MAX``
+        vertices, its visible edges to all other vertices, tangent or not: on a shrunk and
+        simplified copy of a jagged shore a few vertices (nearly collinear neighbours) pass
+        no tangent test to the rest, and a query point that sees only them was cut off from
+        the graph (measured: a 258-vertex graph in 3 pieces; every such transit fell back to
+        an exact local graph, ~1 s each). Any visible segment is a valid edge."""
+        n = len(self.vertices)
+        if n < 2:
+            return i, j
+        graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+        count, label = connected_components(graph, directed=False)
+        if count == 1:
+            return i, j
+        size = np.bincount(label)
+        lonely = np.flatnonzero(size[label] <= REJOIN_MAX)
+        if not len(lonely):
+            return i, j
+        u = np.repeat(lonely, n)
+        v = np.tile(np.arange(n), len(lonely))
+        other = label[u] != label[v]
+        u, v = u[other], v[other]
+        vis = self.visible(self.vertices[u], self.vertices[v])
+        return np.concatenate([i, u[vis]]), np.concatenate([j, v[vis]])
 
     def shortest_paths(self, points: np.ndarray) -> Transits:
         """All-pairs shortest paths between query points (K, 2); see :class:`Transits`."""
@@ -271,9 +311,14 @@ class FreeSpace:
                     continue
                 end_id = int(np.argmin(d))
                 end = points[end_id]
-            try:
-                poly = self._local_path(points[q], end)
-            except ValueError:
+            key = points[q].tobytes() + end.tobytes()
+            if key not in self._bridge_paths:  # the same pocket point, asked with others
+                try:
+                    self._bridge_paths[key] = self._local_path(points[q], end)
+                except ValueError:
+                    self._bridge_paths[key] = None
+            poly = self._bridge_paths[key]
+            if poly is None:
                 continue
             ids = [int(q)]
             for pt in poly[1:-1]:
