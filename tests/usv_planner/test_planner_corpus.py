@@ -113,18 +113,18 @@ def _plan_checked(doc, tmp_path, k):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known shortfall: lakes 1 (a narrow arm between jagged shores at w/2 < s) and 2 sweep "
-    "0.986-0.987 (the outline's tolerance and erosion slack keep the headland ~0.2 m off the "
-    "margin; at most 6 spurs when no candidate covers, usv_planner.spurs, leave lake 2 there)",
+    reason="known shortfall: lake 1 (a narrow arm between jagged shores at w/2 < s) sweeps 0.986",
 )
-@pytest.mark.parametrize("k", [1, 2])
-def test_generated_lakes_that_fall_short_of_the_swept_target(lakes, tmp_path, k):
-    plan = _plan_checked(lakes[k][0], tmp_path, k)
+def test_a_generated_lake_that_falls_short_of_the_swept_target(lakes, tmp_path):
+    plan = _plan_checked(lakes[1][0], tmp_path, 1)
     assert plan.stats["swept_fraction"] >= 0.99
 
 
-def test_generated_lake_plans_safely_and_sweeps_the_target(lakes, tmp_path):
-    plan = _plan_checked(lakes[0][0], tmp_path, 0)
+@pytest.mark.parametrize("k", [0, 2])
+def test_generated_lake_plans_safely_and_sweeps_the_target(lakes, tmp_path, k):
+    """Lake 2 fell short (0.987) while the smoothed headland laps were drawn on the
+    decomposition outline, ~0.2 m inside the lane region's edge; they follow the piece now."""
+    plan = _plan_checked(lakes[k][0], tmp_path, k)
     assert plan.stats["swept_fraction"] >= 0.99, plan.mission.name
 
 

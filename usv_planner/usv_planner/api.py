@@ -421,7 +421,7 @@ def candidates_stage(
         near = near_area(req, sp, region_id)
         cands = []
         if portfolio:
-            cands = grid_candidates(region_id, outline, req.width, sp.space, near)
+            cands = grid_candidates(region_id, outline, req.width, sp.space, near, piece)
         small = len(shapely.get_coordinates(outline)) <= DECOMPOSE_MAX_VERTICES
         if small or not portfolio:
             cands += decomposition_candidates(

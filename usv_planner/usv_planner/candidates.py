@@ -57,10 +57,15 @@ GRID_ANGLES = 2  # best scanned angles per line placement built as grid candidat
 MAX_SPURS_ANY = 6  # spurs on a candidate when no candidate reaches the target (measured:
 #: more bought lake_1301_018 15 turns for 0.0003 of the yardstick's swept fraction)
 MIN_PIECE_AREA = 1e-4  # m^2
-#: Smoothed headland laps (``smoothed_outline``): opening radius and simplification, in lane
-#: spacings.
-SMOOTH_RADIUS = 1.0
-SMOOTH_TOLERANCE = 0.05
+#: Smoothed headland laps (``smoothed_outline``): opening radii and simplification, in lane
+#: spacings (the second radius only where no grid reaches the target with the first). They are
+#: drawn on the exact lane-region piece, not on its decomposition outline
+#: (simplified within ``api.OUTLINE_TOLERANCE`` x w inside it): on a small piece by a jagged
+#: shore the band between the two is several per cent of the reachable area (measured:
+#: lake_1301_013's pieces, at most 0.975 and 0.955 swept by anything inside the outline; 0.991
+#: and 0.973 with a lap on the piece opened by w).
+SMOOTH_RADII = (1.0, 0.5)
+SMOOTH_TOLERANCE = 0.02
 
 
 @dataclass
@@ -125,12 +130,14 @@ def coverage_of(lines: list[np.ndarray], near, width: float) -> float:
         return 0.0
 
 
-def smoothed_outline(outline: Polygon, width: float) -> list[Polygon]:
-    """The outline's morphological opening by ``SMOOTH_RADIUS`` x w, shrunk by a further
-    ``SMOOTH_TOLERANCE`` x w and simplified within as much: inside the outline (so a lap on it
+def smoothed_outline(
+    outline: Polygon, width: float, radius: float = SMOOTH_RADII[0]
+) -> list[Polygon]:
+    """The outline's (or piece's) morphological opening by ``radius`` x w, shrunk by a
+    further ``SMOOTH_TOLERANCE`` x w and simplified within as much: inside it (so a lap on it
     keeps the safety distance), without the spikes and inlets narrower than 2 r at which a lap
     on the jagged outline reverses (the yardstick's 150 deg within 3 w)."""
-    r, tol = SMOOTH_RADIUS * width, SMOOTH_TOLERANCE * width
+    r, tol = radius * width, SMOOTH_TOLERANCE * width
     opened = outline.buffer(-(r + tol), quad_segs=4).buffer(r, quad_segs=4).simplify(tol)
     return [p for p in polygons_of(opened) if p.area > MIN_PIECE_AREA]
 
@@ -191,14 +198,19 @@ def grid_candidates(
     width: float,
     space: FreeSpace,
     near,
+    piece: Polygon | None = None,
 ) -> list[Candidate]:
     """The safe survey grids of a piece (module doc), each also with headland laps round the
     exterior and round every ring (``_with_headlands``); ``outline``: the piece's
-    decomposition outline, ``near``: the reachable area its coverage is measured on."""
+    decomposition outline, ``near``: the reachable area its coverage is measured on,
+    ``piece``: the exact lane-region piece the smoothed laps are drawn on (default the
+    outline). Where none of them reaches ``COVERAGE_TARGET``, the laps are also tried on the
+    piece opened by the smaller ``SMOOTH_RADII`` (they follow narrower inlets)."""
     out = []
     minx, miny, maxx, maxy = outline.bounds
-    smooth = smoothed_outline(outline, width)
+    base = outline if piece is None else piece
     starts = [np.array([minx, miny]), np.array([maxx, maxy])]
+    plains = []
     for grid in best_grids(outline, width, GRID_ANGLES):
         levels = grid_routes(
             outline,
@@ -210,17 +222,23 @@ def grid_candidates(
             drops=FRAGMENT_DROPS,
         )
         for drop, routes in zip(FRAGMENT_DROPS, levels, strict=True):
-            if not routes:
-                continue
-            plain = [
-                CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
-                for r in routes
-            ]
-            variants = [plain] if drop == 0 else []  # scraps left out: the laps sweep them
-            for rings in ("exterior", "all") if outline.interiors else ("exterior",):
-                for shapes in ([outline], smooth):
+            if routes:
+                plain = [
+                    CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
+                    for r in routes
+                ]
+                plains.append((grid, drop, plain))
+    rings = ("exterior", "all") if outline.interiors else ("exterior",)
+    for k, radius in enumerate(SMOOTH_RADII):
+        if k and any(c.coverage >= COVERAGE_TARGET for c in out):
+            break
+        shapes = [smoothed_outline(base, width, radius)] + ([[outline]] if k == 0 else [])
+        for grid, drop, plain in plains:
+            variants = [plain] if drop == 0 and k == 0 else []  # scraps left out: laps sweep them
+            for ring in rings:
+                for shape in shapes:
                     try:
-                        variants.append([_with_headlands(r, shapes, rings, space) for r in plain])
+                        variants.append([_with_headlands(r, shape, ring, space) for r in plain])
                     except ValueError:  # a lap's transit found no way through free space
                         continue
             out.extend(
