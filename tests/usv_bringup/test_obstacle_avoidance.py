@@ -110,12 +110,18 @@ def test_blocked_path_is_skipped(monkeypatch):
     assert r["skipped_m"] > 8.0
 
 
+def _longest_lane(plan) -> np.ndarray:
+    """The plan's longest lane's points (map m)."""
+    lanes = [plan.segment_points(g) for g in plan.segments if g.kind == "lane"]
+    return max(lanes, key=lambda p: np.hypot(*(p[-1] - p[0])))
+
+
 def test_skipped_stretch_is_replanned_by_the_planner():
     from support.nodes import PAPER_LAKE
     from usv_planner.api import plan_mission_file, swept_fraction
 
     plan = plan_mission_file(PAPER_LAKE)
-    stretch = plan.path[len(plan.path) // 3 : len(plan.path) // 3 + 3]
+    stretch = _longest_lane(plan)  # a lane skipped (headland laps and short lanes are tiny)
     again = orun.reclean_plan(plan, [stretch], plan.mission.home)
     assert again is not None and len(again.path) >= 2
     sub = again.mission
@@ -216,9 +222,9 @@ def test_the_runner_hands_the_missed_stretches_to_the_follower_once():
     plan = plan_mission_file(PAPER_LAKE)
     sent, said = [], []
     driver = RecleanDriver(plan, lambda p, t: sent.append((p, t)), said.append)
-    # The track: the whole path, but one lane driven 3 m off to its side (a detour).
+    # The track: the whole path, but its longest lane driven 3 m off to its side (a detour).
     lanes = [g for g in plan.segments if g.kind == "lane"]
-    lane = lanes[len(lanes) // 3]
+    lane = max(lanes, key=lambda g: np.hypot(*(plan.path[g.end] - plan.path[g.start])))
     a, b = plan.path[lane.start], plan.path[lane.end]
     side = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
     for k, point in enumerate(plan.path):
@@ -318,8 +324,7 @@ def test_a_reclean_plan_keeps_clear_of_still_objects():
     from usv_planner.api import plan_mission_file
 
     plan = plan_mission_file(PAPER_LAKE)
-    lanes = [plan.segment_points(g) for g in plan.segments if g.kind == "lane"]
-    lane = max(lanes, key=lambda p: np.hypot(*(p[-1] - p[0])))  # a buoy on the longest lane
+    lane = _longest_lane(plan)  # a buoy on it
     buoy = 0.5 * (lane[0] + lane[-1])
     keep = 4.0
     circles = np.array([[buoy[0], buoy[1], keep]])
