@@ -62,8 +62,9 @@ SIM_IMU_RATE_HZ, SIM_IMU_OVERSAMPLE = 25.0, 4
 class StackOptions:
     """What a run varies: the one set of defaults of scripts/mission.sh and both launch files.
 
-    real_time_factor: the simulator's pacing factor (the control loop's lockstep,
-    max_command_lead, sets the factor achieved; a simulator started alone runs at its own
+    real_time_factor: the simulator's pacing factor, a cap (the control loop's lockstep,
+    max_command_lead, sets the factor achieved: 50 is above what one stack sustains on two
+    cores, so it runs as fast as its loop allows; a simulator started alone runs at its own
     default, real time). wind_speed m/s; wind_from_deg: the compass direction the wind blows
     FROM (deg clockwise from north, as a weather report; the simulator's
     ``environment.wind_from_deg``). teensy_device "": the profile's own (the stand-in's pty link
@@ -73,7 +74,7 @@ class StackOptions:
     profile: str = SIM
     mission_file: str = ""
     gains: str = "default"
-    real_time_factor: float = 20.0
+    real_time_factor: float = 50.0
     wind_speed: float = 0.0
     wind_from_deg: float = 270.0  # a west wind (toward +x), when wind_speed > 0
     seed: int = 0
