@@ -379,7 +379,8 @@ class Avoidance:
         nearest = float(np.min(np.hypot(*centres.T) - keep_out + cfg.clearance + cfg.margin))
         # Hysteresis: while avoiding, Psi must clear a wider circle before it stands again.
         wider = keep_out + (0.5 if self.active else 0.0)
-        danger_now = self._psi_danger(desired, centres, vels, wider, position, path_ahead)
+        danger_now = self._psi_danger(desired, centres, vels, wider, position, path_ahead,
+                                      keep_out)  # fmt: skip
         if danger_now <= 0.0:
             return self._inactive(desired, desired_yaw, nearest, t)
         candidates = self._candidates(desired)
@@ -470,10 +471,13 @@ class Avoidance:
         v = speeds[:, None, None] * np.stack([np.cos(headings), np.sin(headings)], axis=1)[None]
         return np.vstack([desired[None, :], v.reshape(-1, 2), np.zeros((1, 2))])
 
-    def _psi_danger(self, desired, centres, vels, keep_out, position, path_ahead) -> float:
+    def _psi_danger(
+        self, desired, centres, vels, keep_out, position, path_ahead, path_keep_out
+    ) -> float:
         """How deep and soon the follower's velocity Psi enters a keep-out (0 = never): a
         moving object by the velocity check over the horizon; a still one, given the path
-        ahead, by the path itself and Psi's straight run for ``still_horizon`` s."""
+        ahead, by the path itself (against ``path_keep_out``: no hysteresis, the path does not
+        dither) and Psi's straight run for ``still_horizon`` s."""
         still = ~np.any(vels != 0.0, axis=1)
         if path_ahead is None or len(path_ahead) == 0 or not still.any():
             return float(self._danger(desired[None, :], centres, vels, keep_out)[0])
@@ -487,7 +491,7 @@ class Avoidance:
         rel = np.asarray(path_ahead, float) - position
         gap = np.hypot(rel[:, None, 0] - centres[None, still, 0],
                        rel[:, None, 1] - centres[None, still, 1]).min(axis=0)  # fmt: skip
-        depth = np.maximum(keep_out[still] - gap, 0.0) / keep_out[still]
+        depth = np.maximum(path_keep_out[still] - gap, 0.0) / path_keep_out[still]
         return danger + float(np.sum(depth))
 
     def _danger(
