@@ -66,3 +66,44 @@ def test_bad_thresholds_are_refused():
         HealthConfig(stale_s=0.0)
     with pytest.raises(ValueError):
         HealthConfig(stall_m=float("nan"))
+
+
+def _hull_run(watch, boat, seconds, thrust_works, headwind=0.0, t0=0.0, u0=0.5, dt=0.04):
+    """A boat on a lane under a PI speed controller (0.5 m/s) with the watch's hull model;
+    ``thrust_works`` False: its thrusters give nothing (the controller pushes harder).
+    ``headwind`` N against it. Returns the sim s the watch noticed it failed (or None)."""
+    h = watch.hull
+    u, f, integral = u0, 0.0, 2.9
+    t = t0
+    noticed = None
+    while t < t0 + seconds:
+        error = 0.5 - u
+        integral += 0.8 * error * dt
+        command = max(min(2.9 + 6.0 * error + integral, 35.0), -25.0)
+        f += min(dt / h.lag_s, 1.0) * ((command if thrust_works else 0.0) - f)
+        dl, dq = h.drag_surge
+        u += dt * (f - headwind - (dl + dq * abs(u)) * u) / h.m_surge
+        t = round(t + dt, 9)
+        watch.heard(boat, t, True)
+        watch.effort(boat, t, command, 0.0, u, 0.0)
+        if noticed is None and any(b == boat for b, _ in watch.update(t)):
+            noticed = t
+    return noticed
+
+
+def test_a_hull_that_does_not_answer_its_thrusters_is_noticed_while_it_still_coasts():
+    watch = FailureWatch()
+    assert _hull_run(watch, "boat1", 30.0, thrust_works=True) is None
+    noticed = _hull_run(watch, "boat1", 10.0, thrust_works=False, t0=30.0)
+    assert noticed is not None and noticed - 30.0 <= 5.0  # the issue's 5 s
+    assert "does not answer its commands" in watch.failed["boat1"][1]
+    # Still moving when noticed: the old test (no progress in 3 s) waited for it to stop.
+    assert noticed - 30.0 < 4.5
+
+
+def test_a_headwind_that_slows_a_healthy_boat_is_not_a_failure():
+    watch = FailureWatch()
+    # 3 N against it (twice the 5 m/s gusty day's wind on this hull), its speed sagging.
+    assert _hull_run(watch, "boat2", 60.0, thrust_works=True, headwind=3.0) is None
+    gains = [g for _, g, _ in watch.response("boat2", 60.0)]
+    assert gains and min(gains) > 0.35

@@ -12,6 +12,7 @@ from usv_bringup.fleet_loop import run_fleet_loop
 from usv_bringup.right_of_way import BoatState, GiveWayRule
 from usv_planner import fleet
 from usv_planner.api import plan_mission_file
+from usv_sim.environment import EnvironmentConfig
 
 
 @pytest.mark.parametrize(("seed", "boats"), [(0, 3), (1, 2)])
@@ -46,17 +47,41 @@ def test_the_rule_pauses_resumes_and_lets_a_long_waiter_go():
         GiveWayRule(max_wait=0.0)
 
 
-@pytest.mark.parametrize(("seed", "boats", "lost"), [(0, 3, 1), (1, 2, 2)])
-def test_a_boat_whose_follower_dies_is_noticed_and_the_others_sweep_its_lanes(
-    tmp_path, seed, boats, lost
+#: The gusty lake day (config/sim_wind.yaml + sim_gusty.yaml): a healthy boat's push is
+#: partly taken by the weather, which the thruster-failure watch must not call a failure.
+GUSTY = EnvironmentConfig(
+    wind_speed=5.0,
+    wind_from_deg=200.0,
+    current_velocity=(0.05, 0.0),
+    disturbance_std=(0.8, 0.8, 0.1),
+    disturbance_bound=(2.4, 2.4, 0.3),
+    gust_speed_std=1.0,
+    gust_time_constant=8.0,
+    gust_direction_std=0.2,
+    gust_direction_time_constant=20.0,
+    wave_force_amplitude=1.0,
+    wave_moment_amplitude=0.1,
+    wave_frequencies=(0.7, 1.0, 1.4),
+)
+
+
+@pytest.mark.parametrize(
+    ("seed", "boats", "lost", "kind", "weather"),
+    [(0, 3, 1, "follower", None), (1, 2, 2, "thrusters", GUSTY)],
+)
+def test_a_boat_that_fails_is_noticed_and_the_others_sweep_its_lanes(
+    tmp_path, seed, boats, lost, kind, weather
 ):
     plan = plan_mission_file(pond(tmp_path / "pond.geojson", seed))
+    with pytest.raises(ValueError):
+        run_fleet_loop(plan, boats, fail={boats + 1: (10.0, kind)})
     share = fleet.share_plan(plan, fleet.home_points(plan, boats))
     delays = fleet.start_delays(share)[0]
     at = delays[lost - 1] + 0.5 * share.boats[lost - 1].duration_s  # halfway through its share
-    run = run_fleet_loop(plan, boats, seed=seed, fail={lost: (at, "follower")})
+    run = run_fleet_loop(plan, boats, seed=seed, environment=weather, fail={lost: (at, kind)})
     failure = run["failures"][f"boat{lost}"]
-    assert failure["kind"] == "follower" and failure["noticed_s"] - failure["at_s"] <= 5.0
+    assert failure["kind"] == kind and failure["noticed_s"] - failure["at_s"] <= 5.0
+    assert list(run["failures"]) == [f"boat{lost}"]  # no healthy boat taken for failed
     assert run["reassigned_cells"] >= 1 and run["reassigned_lanes"] >= 1
     assert run["completed"], run["sim_time_s"]  # every other boat home
     assert run["separation_violations"] == 0 and run["min_separation_m"] >= 3.0, (
@@ -69,11 +94,11 @@ def test_a_boat_whose_follower_dies_is_noticed_and_the_others_sweep_its_lanes(
     # lies at the lanes' ends the water behind it is cut off too (seed 1: 0.96; the bundled
     # lake's figure, >= 0.98, is the bench's: scripts/bench_fleet.py --loop --fail-boat).
     assert run["swept_fraction_clear"] >= 0.95, run["swept_fraction"]
+    if weather is not None:  # a dead hull in a 5 m/s wind drifts on (the others keep clear)
+        return
     # Its thrust neutral: it coasts to rest, its lanes are re-shared then (the others keep
     # clear of the stretch it may still drift along), and it creeps no farther.
     dead = run["tracks"][f"boat{lost}"]
     after = dead[dead[:, 0] >= failure["reshared_s"]]
     creep = float(np.hypot(*(after[-1, 1:] - after[0, 1:])))
     assert creep < fleet.AT_REST_M_S * fleet.DRIFT_AHEAD_S
-    with pytest.raises(ValueError):
-        run_fleet_loop(plan, boats, fail={boats + 1: (10.0, "follower")})

@@ -134,6 +134,7 @@ def run_fleet_loop(
         for b, h, d in zip(share.boats, homes, delays, strict=True)
     ]
     allocator = ThrustAllocator(DEFAULT_VEHICLE)
+    thrust = DEFAULT_VEHICLE.thruster_matrix  # forces (N) -> [Fx N, Fy N, Mz N m]
     steps = int(round(1.0 / (rate_hz * DT)))
     water = plan.mission.free_water.buffer(-plan.mission.safety_distance)
     rule = GiveWayRule(max_wait, water=lambda x, y: water.covers(Point(x, y)))
@@ -227,6 +228,9 @@ def run_fleet_loop(
                 if out.done and b.done_at is None:
                     b.done_at = t
                 forces = allocator.allocate(out.wrench).forces
+                # What the coordinator hears: the thrusters' commands, the hull's odometry.
+                fx, _, mz = thrust @ forces
+                watch.effort(b.name, t, float(fx), float(mz), s.u, s.r)
                 if b.fails:  # thrusters dead: the follower commands, nothing pushes
                     forces = np.zeros(DEFAULT_VEHICLE.thruster_count)
             for _ in range(steps):
