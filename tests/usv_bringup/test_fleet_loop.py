@@ -82,6 +82,8 @@ def test_a_boat_that_fails_is_noticed_and_the_others_sweep_its_lanes(
     failure = run["failures"][f"boat{lost}"]
     assert failure["kind"] == kind and failure["noticed_s"] - failure["at_s"] <= 5.0
     assert list(run["failures"]) == [f"boat{lost}"]  # no healthy boat taken for failed
+    # A follower still running is stopped (zero wrench: neutral PWM if the thrusters recover).
+    assert failure.get("stopped", kind == "follower") is True
     assert run["reassigned_cells"] >= 1 and run["reassigned_lanes"] >= 1
     assert run["completed"], run["sim_time_s"]  # every other boat home
     assert run["separation_violations"] == 0 and run["min_separation_m"] >= 3.0, (

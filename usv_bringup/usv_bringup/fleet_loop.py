@@ -113,8 +113,10 @@ def run_fleet_loop(
 
     ``fail``: boat number (1-based) -> (sim s, "follower" | "thrusters"): at that time the boat's
     follower dies (no more status, zero thrust: the bridge's failsafe) or its thrusters give
-    nothing while the follower runs on. The coordinator's watch (``fleet_health``) notices it
-    and gives its unswept lanes to the others (``usv_planner.fleet.reshare_failed``)."""
+    nothing while the follower runs on. The coordinator's watch (``fleet_health``) notices it,
+    stops a follower still running (``failures[boat]["stopped"]``: its wrench, so its PWM, to
+    zero should the thrusters come back) and gives its unswept lanes to the others
+    (``usv_planner.fleet.reshare_failed``)."""
     fail = dict(fail or {})
     for number, (_, kind) in fail.items():
         if not 1 <= number <= boats or kind not in FAILURES:
@@ -175,6 +177,11 @@ def run_fleet_loop(
                 b = next(x for x in fleet_boats if x.name == name)
                 failures.setdefault(name, {"kind": "", "at_s": None})
                 failures[name].update(noticed_s=t, why=why)
+                if b.fails != "follower":  # as the coordinator: stop it, its PWM to neutral
+                    s = b.sim.state
+                    stop = command_follower(b.follower, "stop", (s.x, s.y, s.yaw))
+                    b.follower = stop.follower
+                    failures[name]["stopped"] = stop.accepted
                 b.fails = b.fails or "unknown"
                 adrift[name] = t
             for name, noticed in list(adrift.items()):

@@ -416,7 +416,7 @@ def start_delays(
 
 # --------------------------------------------------------------------------- a boat that fails
 
-FAILED_KEEP_M = SEPARATION_M + 1.0  # the others' paths keep this from a failed hull (at rest)
+FAILED_KEEP_M = SEPARATION_M + 0.5  # the others' paths keep this from a failed hull (at rest)
 DETOUR_STEP_M = 0.5  # resolution of a path's detour round a failed hull
 AT_REST_M_S = 0.05  # a failed hull slower than this has come to rest: its lanes are re-shared
 DRIFT_WAIT_S = 30.0  # or after this long adrift (wind), with its drift ahead kept clear
