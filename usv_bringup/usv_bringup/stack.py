@@ -51,6 +51,8 @@ def config_dir() -> pathlib.Path:
 #: The Teensy stand-in's pty link in simulation (on the boat the bridge's own ``device``
 #: parameter, config/teensy_bridge.yaml, names the serial port).
 SIM_TEENSY_LINK = "/tmp/usv_teensy_standin"
+#: The Teensy bridge's most command frames per wall second in simulation (its keep-alive rate).
+SIM_BRIDGE_FRAME_HZ = 50.0
 #: Shortest wall period of the simulator's pacing timer in the stack, s.
 PACING_TICK_S = 0.005
 #: The simulated IMU in the stack: output rate (Hz) and internal 100 Hz samples averaged per
@@ -282,7 +284,10 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "teensy_bridge",
             "teensy_bridge",
             files("teensy_bridge"),
-            {**clock, **device},
+            # Simulation: command frames at the keep-alive rate at most (wall), not 100/s: at
+            # 10-20x real time each command would otherwise be a frame, a thrusters/pwm message
+            # and the stand-in's work, while the simulator takes thrusters/command itself.
+            {**clock, **device, **({"max_command_rate_hz": SIM_BRIDGE_FRAME_HZ} if sim else {})},
         ),
         NodeSpec(
             "usv_control",
