@@ -5,6 +5,7 @@
                                                       [--plan-only] [--out DIR]
                                                       [--loop-ponds K] [--loop]
                                                       [--fail-boat K@T[:follower|thrusters]]
+                                                      [--full-stack]
 
 Per lake and N, one JSON line: the share's planned figures (``usv_planner.fleet``: makespan
 of the share, with the schedule's start delays, its ratio to one boat, the planned tracks'
@@ -21,6 +22,9 @@ share, schedule and give-way rule over simulated hulls, true state, no DDS) on K
 ``--fail-boat K@T``: in the in-process runs, boat K's follower dies at sim T s (``:thrusters``:
 its thrusters instead); the lines add ``failures``, ``reassigned_cells`` and
 ``swept_fraction_clear`` (the swept share less the water round the dead hull no boat may enter).
+``--full-stack``: the full stack's runs only (no share figures first), default lake the bundled
+one; with ``--fail-boat K@T`` (a follower) mission.sh kills boat K's follower at sim T s and
+the coordinator re-shares its lanes (N = 1 runs without it).
 """
 
 from __future__ import annotations
@@ -68,9 +72,12 @@ def planned(lake: pathlib.Path, boats: list[int]) -> dict[int, dict]:
     return out
 
 
-def run_stack(lake: pathlib.Path, n: int, out: pathlib.Path, rtf: float | None) -> dict:
+def run_stack(
+    lake: pathlib.Path, n: int, out: pathlib.Path, rtf: float | None, kill: str | None = None
+) -> dict:
     cmd = [str(ROOT / "scripts" / "mission.sh"), "--mission", str(lake), "--out", str(out)]
     cmd += ["--boats", str(n), "--quiet"] + (["--rtf", str(rtf)] if rtf else [])
+    cmd += ["--fail-boat", kill] if kill and n > 1 else []
     proc = subprocess.run(cmd, capture_output=True, text=True)
     try:
         s = json.loads((out / "summary.json").read_text())
@@ -85,6 +92,7 @@ def run_stack(lake: pathlib.Path, n: int, out: pathlib.Path, rtf: float | None) 
         "finish_time_s": done,
         "min_separation_m": fleet.get("min_separation_m"),
         "separation_violations": fleet.get("separation_violations", 0 if n == 1 else None),
+        "reassigned_cells": fleet.get("reassigned_cells", 0),
         "swept_fraction": s.get("swept_fraction"),
         "rmse_m": s.get("rmse_m"),
         "sim_time_s": s.get("sim_time_s"),
@@ -157,13 +165,16 @@ def main() -> int:
     parser.add_argument("--loop-ponds", type=int, help="in-process closed loop on K ponds")
     parser.add_argument("--loop", action="store_true", help="in-process closed loop on --lakes")
     parser.add_argument("--fail-boat", help="K@T[:follower|thrusters]: boat K fails at sim T s")
+    parser.add_argument("--full-stack", action="store_true", help="the full stack's runs only")
     args = parser.parse_args()
     fail = {}
     try:
         if args.fail_boat is not None:
             fail = parse_failure(args.fail_boat)
-            if not (args.loop or args.loop_ponds):
-                raise ValueError("--fail-boat: in-process runs only (--loop, --loop-ponds) yet")
+            if not (args.loop or args.loop_ponds or args.full_stack):
+                raise ValueError("--fail-boat: with --loop, --loop-ponds or --full-stack")
+            if args.full_stack and any(kind != "follower" for _, kind in fail.values()):
+                raise ValueError("--fail-boat: the full stack kills a follower (no :thrusters)")
         if any(not 1 <= n <= 4 for n in args.boats):
             raise ValueError(f"--boats: each N must be 1-4, got {args.boats}")
     except ValueError as exc:
@@ -177,6 +188,16 @@ def main() -> int:
         loop_lakes(args.lakes, args.boats, fail, ref)
         return 0
     out_root = args.out or pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-"))
+    if args.full_stack:
+        lakes = args.lakes if args.lakes != DEFAULT_LAKES else DEFAULT_LAKES[:1]
+        kill = args.fail_boat.split(":")[0] if args.fail_boat else None
+        for lake in lakes:
+            for n in args.boats:
+                run = run_stack(lake, n, out_root / f"{lake.stem}_{n}", args.rtf, kill)
+                line = {"bench": "fleet_stack", "lake": lake.stem, "boats": n, **run}
+                print(json.dumps({**line, "fail_boat": kill, "ref_loop_s": ref}), flush=True)
+        print(json.dumps({"runs": str(out_root), "ref_loop_s": ref_loop_s()}), flush=True)
+        return 0
     for lake in args.lakes:
         plans = planned(lake, args.boats)
         one = plans[min(args.boats)]["planned_makespan_s"]

@@ -87,3 +87,18 @@ def test_bench_fleet_reads_a_failure_or_refuses_it(monkeypatch):
     for bad in ("2", "x@1", "2@-1", "5@10", "2@inf", "2@10:sunk", "@"):
         with pytest.raises(ValueError, match="--fail-boat"):
             bench.parse_failure(bad)
+
+
+def test_mission_sh_reads_the_boat_to_kill_or_refuses_it(capsys):
+    from usv_bringup.fleet_run import parse_kill
+    from usv_bringup.mission_runner import parse_args
+
+    assert parse_kill("2@60", 3) == ("boat2", 60.0) and parse_kill(None, 2) is None
+    for bad in ("3@10", "0@10", "2", "x@1", "2@-1", "2@nan", "2@inf", "@"):
+        with pytest.raises(ValueError, match="--fail-boat"):
+            parse_kill(bad, 2)
+    with pytest.raises(SystemExit) as exc:
+        parse_args(["--fail-boat", "1@10"])  # one boat: nobody to take its lanes
+    assert exc.value.code == 2
+    assert "--fail-boat needs --boats" in capsys.readouterr().err.strip().splitlines()[-1]
+    assert parse_args(["--boats", "2", "--fail-boat", "2@30"]).fail_boat == "2@30"

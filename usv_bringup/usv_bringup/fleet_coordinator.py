@@ -18,6 +18,14 @@ time (``rule_hz``) the rule of
 ``usv_bringup.right_of_way`` reads every boat's ``odometry/filtered`` and pauses the boat that
 gives way (``/<boat>/follower/command`` pause), resuming it once the pair is clear or after
 ``max_wait`` s (a boat that has stopped on another's path must not freeze it for ever).
+
+Failures (``usv_bringup.fleet_health.FailureWatch``, as in ``fleet_loop``): from each boat's
+``follower/status``, ``odometry/filtered`` and ``thrusters/command`` it notices a follower gone
+quiet or a hull that does not answer its thrusters, stops that boat's follower (if it still
+answers), waits until the hull has coasted to rest (or ``fleet.DRIFT_WAIT_S``), and publishes
+the re-share (``usv_planner.fleet.reshare_failed``): each boat taking lanes over gets its new
+path from where it is on its ``coverage/plan``, held where it is first for the re-share's
+delays.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ from __future__ import annotations
 import usv_common.ros  # noqa: F401
 
 # isort: split
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -33,13 +42,15 @@ import numpy as np
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 
+from usv_bringup.fleet_health import FailureWatch
 from usv_bringup.right_of_way import BoatState, GiveWayRule
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros import qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
-from usv_msgs.msg import CoveragePlan, FollowerStatus
+from usv_common.vehicle import DEFAULT_VEHICLE
+from usv_msgs.msg import CoveragePlan, FollowerStatus, ThrusterCommand
 from usv_msgs.srv import FollowerCommand
 from usv_planner import fleet
 from usv_planner.api import PlanningError, plan_mission_file
@@ -141,6 +152,12 @@ class FleetCoordinatorNode(Node):
         self.rule = GiveWayRule(cfg.max_wait)
         self.held: set[str] = set()  # pending boats paused at home
         self._command_clients = {}
+        self.watch = FailureWatch()
+        self.shares = dict(zip(cfg.boats, self.share.boats, strict=True))  # as sailed now
+        self.velocity: dict[str, tuple[float, float]] = {}  # boat -> (u m/s, r rad/s) base_link
+        self.adrift: dict[str, float] = {}  # failed boats coasting to rest: sim s noticed
+        self.reshares: list[fleet.Reshare] = []
+        self._thrust = DEFAULT_VEHICLE.thruster_matrix
         for b in cfg.boats:
             self.create_subscription(
                 Odometry, f"/{b}/{topics.ODOMETRY}", lambda m, b=b: self._on_odom(b, m), qos.SENSOR
@@ -148,14 +165,19 @@ class FleetCoordinatorNode(Node):
             self.create_subscription(
                 FollowerStatus,
                 f"/{b}/{topics.FOLLOWER_STATUS}",
-                lambda m, b=b: self.status.__setitem__(b, m),
+                lambda m, b=b: self._on_status(b, m),
                 qos.SENSOR,
+            )
+            self.create_subscription(
+                ThrusterCommand,
+                f"/{b}/{topics.THRUSTER_COMMAND}",
+                lambda m, b=b: self._on_thrust(b, m),
+                qos.COMMAND,
             )
             self._command_clients[b] = self.create_client(
                 FollowerCommand, f"/{b}/{topics.FOLLOWER_COMMAND_SERVICE}"
             )
-        if self.pending or cfg.rule_hz > 0.0:
-            self.create_timer(1.0 / (cfg.rule_hz or 2.0), self._on_timer)
+        self.create_timer(1.0 / (cfg.rule_hz or 2.0), self._on_timer)  # the watch runs always
 
     def publish_share(self, name: str, boat: fleet.BoatShare) -> None:
         header = CoveragePlan().header
@@ -182,14 +204,34 @@ class FleetCoordinatorNode(Node):
         status = self.status.get(boat)
         active = self.active[boat] and boat not in self.pending and not (status and status.done)
         self.odometry[boat] = BoatState(p.x, p.y, yaw, vx, vy, active)
+        self.velocity[boat] = (v.x, msg.twist.twist.angular.z)
+        self.watch.pose(boat, self._now(), p.x, p.y, yaw)
+
+    def _on_status(self, boat: str, msg: FollowerStatus) -> None:
+        self.status[boat] = msg
+        working = (
+            msg.state == msg.STATE_FOLLOWING
+            and not msg.done
+            and boat not in self.pending
+            and self.active[boat]
+        )
+        self.watch.heard(boat, self._now(), working)
+
+    def _on_thrust(self, boat: str, msg: ThrusterCommand) -> None:
+        if boat not in self.velocity or len(msg.force) != self._thrust.shape[1]:
+            return
+        fx, _, mz = self._thrust @ np.asarray(msg.force, float)
+        self.watch.effort(boat, self._now(), float(fx), float(mz), *self.velocity[boat])
 
     def _on_timer(self) -> None:
         now = self._now()
+        self._watch_failures(now)
         for name, (delay, _) in list(self.pending.items()):
             if now >= delay:
                 del self.pending[name]
                 self.held.discard(name)
                 self._command(name, "resume", "its scheduled start")
+                self.watch.due(name)
             elif name not in self.held and self._following(name):
                 self.held.add(name)
                 self._command(name, "pause", f"held at home until {delay:.0f} s (schedule)")
@@ -200,6 +242,75 @@ class FleetCoordinatorNode(Node):
             if why.startswith("waited"):
                 self.get_logger().warning(f"{boat}: {why}")
             self._command(boat, command, why)
+
+    def _watch_failures(self, now: float) -> None:
+        """Notice failed boats, stop them, and re-share a failed boat's lanes once at rest."""
+        for name, why in self.watch.update(now):
+            self.get_logger().error(f"{name}: failed ({why}); its unswept lanes go to the others")
+            self.active[name] = False
+            self.pending.pop(name, None)
+            self._command(name, "stop", "failed")  # its PWM neutral if the thrusters recover
+            self.adrift[name] = now
+        for name, noticed in list(self.adrift.items()):
+            odo = self.odometry.get(name)
+            moving = odo is not None and math.hypot(odo.vx, odo.vy) > fleet.AT_REST_M_S
+            if moving and now - noticed < fleet.DRIFT_WAIT_S:
+                continue  # the others sweep their own lanes while its hull coasts to rest
+            del self.adrift[name]
+            self._reshare(name, now)
+
+    def _waypoint(self, boat: str) -> int:
+        """The follower's vertex on its share's path (from its status' arc length)."""
+        share, st = self.shares[boat], self.status.get(boat)
+        if st is None:
+            return 0
+        if st.done or share.lanes[1] <= share.lanes[0] and not share.segments:
+            return len(share.path)
+        arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(share.path, axis=0).T))))
+        return int(np.clip(np.searchsorted(arc, st.along_track, side="right") - 1, 0, len(arc)))
+
+    def _reshare(self, name: str, now: float) -> None:
+        boats = list(self.cfg.boats)
+        progress = {
+            k: (np.array([self.odometry[b].x, self.odometry[b].y]), self._waypoint(b))
+            for k, b in enumerate(boats)
+            if b in self.odometry and (b == name or b not in self.watch.failed)
+        }
+        lost = boats.index(name)
+        if lost not in progress:
+            self.get_logger().error(f"{name}: no odometry heard: its lanes cannot be re-shared")
+            return
+        odo = self.odometry[name]
+        current = dataclasses.replace(self.share, boats=[self.shares[b] for b in boats])
+        reshare = fleet.reshare_failed(
+            self.plan,
+            current,
+            lost,
+            progress[lost][0],
+            progress,
+            np.array([odo.vx, odo.vy]) * fleet.DRIFT_AHEAD_S,
+        )
+        self.reshares.append(reshare)
+        takers = []
+        for k, new in reshare.boats.items():
+            b = boats[k]
+            self.shares[b], self.active[b] = new, True
+            # Its new path replaces any hold of the first schedule: the re-share's own delays
+            # hold it where it is (paused once it follows the new path), else it sails now.
+            self.pending.pop(b, None)
+            self.held.discard(b)
+            self.publish_share(b, new)
+            takers.append(b)
+            delay = reshare.delays.get(k, 0.0)
+            if delay > 0.0:
+                self.pending[b] = (now + delay, new)
+            else:
+                self.watch.due(b)
+        self.get_logger().warning(
+            f"re-shared {name}'s lanes {reshare.lanes[0]}-{reshare.lanes[1] - 1} (cells "
+            f"{list(reshare.cells)}) among {', '.join(takers) or 'nobody'}: reassigned_cells "
+            f"{len(reshare.cells)}, makespan from now {reshare.makespan_s:.0f} s"
+        )
 
     def _following(self, boat: str) -> bool:
         status = self.status.get(boat)

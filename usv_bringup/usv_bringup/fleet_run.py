@@ -15,6 +15,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import signal
 import time
 
@@ -75,15 +76,38 @@ class FleetMonitor(Monitor):
             )
 
 
+def parse_kill(text: str | None, boats: int) -> tuple[str, float] | None:
+    """``--fail-boat K@T`` -> (boat name, sim s); ValueError (one line) if it is bad."""
+    if text is None:
+        return None
+    boat, at, when = text.partition("@")
+    try:
+        k, t = int(boat), float(when)
+    except ValueError:
+        k, t = 0, math.nan
+    if not at or not 1 <= k <= boats or not (0.0 <= t < math.inf):
+        raise ValueError(
+            f"--fail-boat: expected K@T with boat K 1-{boats} and sim T >= 0 s, got {text!r}"
+        )
+    return f"boat{k}", t
+
+
 class FleetRun(MissionRun):
     """Start, watch and stop a fleet's mission (processes: stand-ins, then the stack)."""
 
-    def __init__(self, args, homes: np.ndarray, active: list[bool]) -> None:
+    def __init__(self, args, homes: np.ndarray, active: list[bool], kill=None) -> None:
         super().__init__(args)
         self.homes = homes
         self.boats = fleet_stack.boat_names(len(homes))
         self.active = dict(zip(self.boats, active, strict=True))
         self.finish: dict[str, float | None] = dict.fromkeys(self.boats)
+        self.kill = kill  # (boat, sim s): its follower's own process is killed then
+        self.victim: NodeProcess | None = None
+        self.killed_at: float | None = None
+
+    def dead(self) -> list[str]:
+        """Dead processes, less the follower killed on purpose (``--fail-boat``)."""
+        return [n for n in super().dead() if self.victim is None or n != self.victim.name]
 
     def options(self) -> StackOptions:
         wind = self.args.wind or (StackOptions.wind_speed, StackOptions.wind_from_deg)
@@ -128,6 +152,19 @@ class FleetRun(MissionRun):
         nodes = []
         for s in specs:
             label = fleet_stack.label(s)
+            if self.kill and label == f"{self.kill[0]}.path_follower":  # its own process
+                self.victim = NodeProcess(
+                    s.package,
+                    s.executable,
+                    params=s.params,
+                    params_files=s.params_files,
+                    remaps=s.remaps,
+                    name=label,
+                    node_name=s.name,
+                    log_dir=logs,
+                )
+                self.processes.append(self.victim)
+                continue
             args = ros_arguments(s.params, s.params_files, s.remaps, s.name, logs, label)
             nodes.append({"package": s.package, "executable": s.executable, "ros_args": args})
         spec_path = logs / "stack.yaml"
@@ -160,10 +197,15 @@ class FleetRun(MissionRun):
             wall = now - start
             if monitor.sim_time > last_sim:
                 last_sim, last_advance = monitor.sim_time, now
+            if self.victim is not None and self.killed_at is None:
+                if monitor.sim_time >= self.kill[1]:
+                    self.victim.send_signal(signal.SIGKILL)
+                    self.killed_at = monitor.sim_time
+                    self.log(f"{self.kill[0]}: follower killed at sim {monitor.sim_time:.1f} s")
             finished = []
             for b in self.boats:
                 st = monitor.status[b]
-                if not self.active[b]:
+                if not self.active[b] or (self.killed_at is not None and b == self.kill[0]):
                     finished.append(b)
                     continue
                 if st is None or not st.done:
@@ -229,6 +271,15 @@ def _share(args, out: pathlib.Path):
     return plan, share, homes
 
 
+def reassigned_cells(log: pathlib.Path) -> int:
+    """Cells the coordinator re-shared from failed boats (its 're-shared ...' log lines)."""
+    try:
+        text = log.read_text(errors="replace")
+    except OSError:
+        return 0
+    return sum(int(n) for n in re.findall(r"re-shared .*?reassigned_cells (\d+)", text))
+
+
 def run_fleet(args) -> int:
     """The fleet's mission (``args`` of ``mission_runner.parse_args``, ``args.boats`` >= 2)."""
     out: pathlib.Path = args.out
@@ -241,8 +292,13 @@ def run_fleet(args) -> int:
     except ValueError as exc:
         print(f"mission: --boats {args.boats}: {exc}", flush=True)
         return 2
+    try:
+        kill = parse_kill(args.fail_boat, args.boats)
+    except ValueError as exc:
+        print(f"mission: {exc}", flush=True)
+        return 2
     active = [b.lanes[1] > b.lanes[0] for b in share.boats]
-    run = FleetRun(args, homes, active)
+    run = FleetRun(args, homes, active, kill)
     run.log(
         f"{name}: {stats['lanes']} lanes shared among {args.boats} boats, planned makespan "
         f"{share.makespan_s:.0f} s (one boat {stats.get('duration_s', math.nan):.0f} s); "
@@ -283,6 +339,7 @@ def run_fleet(args) -> int:
                 run.boats,
                 homes,
                 [len(b.cells) for b in share.boats],
+                reassigned_cells(out / "logs" / "stack.log"),
             )
         )
     except Exception as exc:  # an unreadable log must not hide the run's own result

@@ -184,6 +184,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "world (usv_bringup.fleet_run); 1 (default): the single boat",
     )
     parser.add_argument(
+        "--fail-boat",
+        default=None,
+        metavar="K@T",
+        help="with --boats N > 1: boat K's follower runs in its own process and is killed "
+        "(SIGKILL) at sim T s, for the coordinator to notice and re-share its lanes",
+    )
+    parser.add_argument(
         "--battery-wh",
         default=None,
         metavar="WH",
@@ -207,6 +214,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--stall-timeout must be > 0 s and --timeout >= 0 s")
     if not 1 <= args.boats <= 4:
         parser.error(f"--boats must be 1-4, got {args.boats}")
+    if args.fail_boat is not None and args.boats < 2:
+        parser.error("--fail-boat needs --boats N > 1 (a fleet: the others take its lanes)")
     if args.boats > 1:
         given = {
             "--operator": args.operator is not None,
