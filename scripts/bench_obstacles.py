@@ -29,6 +29,7 @@ Usage: nice scripts/run.sh python scripts/bench_obstacles.py [--scenarios 20] [-
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import multiprocessing
 import pathlib
@@ -138,19 +139,29 @@ def _median(values):
 
 def _results(jobs: list, mission: pathlib.Path, workers: int):
     """(kind, line) per job, in the jobs' order; with ``workers`` > 1 in that many processes."""
-    work = [(kind, arg, str(mission)) for kind, arg in jobs]
+    yield from _in_workers(_job, [(kind, arg, str(mission)) for kind, arg in jobs], workers)
+
+
+def _in_workers(fn, items, workers: int):
+    """``fn`` of each of ``items`` in order; with ``workers`` > 1 in that many processes."""
     if workers == 1:
-        yield from map(_job, work)
+        yield from map(fn, items)
         return
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        yield from pool.imap(_job, work)
+        yield from pool.imap(fn, items)
+
+
+@functools.cache
+def _mission(path: str):
+    """(header, water, plan) of a mission file, once per process."""
+    header, water = read_water(pathlib.Path(path))
+    return header, water, plan_mission_file(pathlib.Path(path))
 
 
 def _job(job: tuple) -> tuple:
     kind, arg, mission = job
+    header, water, plan = _mission(mission)
     mission = pathlib.Path(mission)
-    header, water = read_water(mission)
-    plan = plan_mission_file(mission)
     if kind == "reference":
         return kind, reference(plan, water, mission.name, arg)
     return kind, scene(plan, water, header, arg)
@@ -212,13 +223,7 @@ def reference(plan, water, name: str, lidar_always: bool) -> dict:
 def encounters(count: int, first_seed: int, ref: float, workers: int = 1) -> None:
     """``count`` encounter scenes from ``first_seed``: a line each and a summary."""
     lines = []
-    seeds = range(first_seed, first_seed + count)
-    if workers == 1:
-        results = map(encounter, seeds)
-    else:
-        pool = multiprocessing.get_context("spawn").Pool(workers)
-        results = pool.imap(encounter, seeds)
-    for line in results:
+    for line in _in_workers(encounter, range(first_seed, first_seed + count), workers):
         line["ref_loop_s"] = ref
         lines.append(line)
         emit(line)
