@@ -280,6 +280,13 @@ def reassigned_cells(log: pathlib.Path) -> int:
     return sum(int(n) for n in re.findall(r"re-shared .*?reassigned_cells (\d+)", text))
 
 
+def _file_battery(mission) -> float | None:
+    """The mission file's ``usv.battery_wh`` (None if it gives none)."""
+    from usv_common.mission_header import read_header
+
+    return read_header(mission).battery_wh
+
+
 def run_fleet(args) -> int:
     """The fleet's mission (``args`` of ``mission_runner.parse_args``, ``args.boats`` >= 2)."""
     out: pathlib.Path = args.out
@@ -299,6 +306,11 @@ def run_fleet(args) -> int:
         return 2
     active = [b.lanes[1] > b.lanes[0] for b in share.boats]
     run = FleetRun(args, homes, active, kill)
+    if _file_battery(args.mission):
+        run.log(
+            f"the mission file's usv.battery_wh ({_file_battery(args.mission):g} Wh) is not used: "
+            "a fleet runs without sorties (each boat's battery as the simulator's default)"
+        )
     run.log(
         f"{name}: {stats['lanes']} lanes shared among {args.boats} boats, planned makespan "
         f"{share.makespan_s:.0f} s (one boat {stats.get('duration_s', math.nan):.0f} s); "
