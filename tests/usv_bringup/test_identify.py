@@ -42,3 +42,21 @@ def test_parameter_file_sets_vehicle_for_follower_and_allocator():
         veh = doc[node]["ros__parameters"]["vehicle"]
         assert veh["mass"] == DEFAULT_VEHICLE.mass
         assert veh["thruster_gains"] == [1.0, 1.0, 1.0, 1.0]
+
+
+def test_the_fit_sees_the_manoeuvre_not_the_idle_log_around_it():
+    import numpy as np
+
+    from usv_bringup.identify import IDLE_KEPT, manoeuvre_span
+
+    ct = np.arange(0.0, 600.0, 0.04)
+    cf = np.zeros((len(ct), 4))
+    cf[(ct >= 50.0) & (ct < 260.0)] = 1.0  # the manoeuvre; idle before and for 340 s after
+    ot = np.arange(0.0, 600.0, 0.02)
+    ov = np.zeros((len(ot), 3))
+    c, f, o, v = manoeuvre_span(ct, cf, ot, ov)
+    assert c[0] >= 50.0 - IDLE_KEPT[0] - 1e-9 and c[-1] <= 260.0 + IDLE_KEPT[1]
+    assert o[0] >= 50.0 - IDLE_KEPT[0] - 1e-9 and o[-1] <= 260.0 + IDLE_KEPT[1]
+    assert np.any(f != 0.0) and len(f) == len(c) and len(v) == len(o)
+    idle = manoeuvre_span(ct, np.zeros_like(cf), ot, ov)  # nothing moved: left as it is
+    assert len(idle[0]) == len(ct)

@@ -80,6 +80,25 @@ def read_series(bags: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
     return np.array(ct)[c], np.array(cf)[c], np.array(ot)[o], np.array(ov)[o]
 
 
+#: Seconds of the log kept before the first and after the last non-zero thruster command.
+IDLE_KEPT = (5.0, 10.0)
+
+
+def manoeuvre_span(
+    ct: np.ndarray, cf: np.ndarray, ot: np.ndarray, ov: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The series cut to the manoeuvre: from ``IDLE_KEPT[0]`` s before the first non-zero
+    command to ``IDLE_KEPT[1]`` s after the last one (a log that runs on idle after the
+    manoeuvre would otherwise feed the fit minutes of drift in the chop, with nothing to fit)."""
+    moving = np.flatnonzero(np.any(cf != 0.0, axis=1))
+    if len(moving) == 0:
+        return ct, cf, ot, ov
+    t0, t1 = ct[moving[0]] - IDLE_KEPT[0], ct[moving[-1]] + IDLE_KEPT[1]
+    c = (ct >= t0) & (ct <= t1)
+    o = (ot >= t0) & (ot <= t1)
+    return ct[c], cf[c], ot[o], ov[o]
+
+
 def parameter_file(fit, source: str) -> str:
     """identified.yaml: vehicle.* for the follower and the allocator."""
     veh = fit.vehicle
@@ -133,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     out = Path(args.out)
     try:
-        ct, cf, ot, ov = read_series(args.bags)
+        ct, cf, ot, ov = manoeuvre_span(*read_series(args.bags))
         data = IdentificationData.from_series(ct, cf, ot, ov)
         fit = identify(data, mass=args.mass)
     except (IdentificationError, McapFormatError, OSError, ValueError) as exc:
