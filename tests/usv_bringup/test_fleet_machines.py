@@ -133,6 +133,14 @@ def _start_boat(options: StackOptions, run, started: list[NodeProcess]) -> pathl
     return run / f"{ns}_received.jsonl"
 
 
+def _pulses(path: pathlib.Path) -> list[int]:
+    """Every pulse (us) the stand-in recorded in its frames."""
+    if not path.exists():
+        return []
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    return [p for line in lines if line["event"] == "frame" for p in line["pulse_us"]]
+
+
 @pytest.mark.ros
 def test_two_boats_stacks_in_separate_processes_never_hear_each_other(ros_node, tmp_path):
     from nav_msgs.msg import Odometry
@@ -175,6 +183,8 @@ def test_two_boats_stacks_in_separate_processes_never_hear_each_other(ros_node, 
             p.output()[-1500:] for p in started
         ]
         assert ros_node.spin_until(lambda: moved(truth["boat1"]), 60.0), started[1].output()[-2000:]
+        # Both bridges on their links (boat 2's sends its neutral keep-alive).
+        assert ros_node.spin_until(lambda: all(map(_pulses, received)), 20.0)
         graph: dict = {}
 
         def known() -> bool:  # every endpoint's node discovered (its namespace known)
@@ -205,10 +215,6 @@ def test_two_boats_stacks_in_separate_processes_never_hear_each_other(ros_node, 
     assert truth["boat2"][0][:2] == pytest.approx((6.0, 0.0), abs=0.5)  # seen after discovery
     assert max(v for *_, v in truth["boat2"]) < 0.1 < max(v for *_, v in truth["boat1"])
 
-    def pulses(path):
-        lines = [json.loads(line) for line in path.read_text().splitlines()]
-        return [p for line in lines if line["event"] == "frame" for p in line["pulse_us"]]
-
-    one, two = pulses(received[0]), pulses(received[1])
+    one, two = _pulses(received[0]), _pulses(received[1])
     assert any(p != PULSE_NEUTRAL_US for p in one)
     assert two and all(p == PULSE_NEUTRAL_US for p in two)
