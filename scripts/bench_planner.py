@@ -2,6 +2,7 @@
 """Coverage-planner benchmark on lakes it was not tuned on, scored by the independent yardstick.
 
     nice scripts/run.sh python scripts/bench_planner.py [--only NAME ...] [--generated N]
+        [--workers N]
 
 Corpus: the public lakes (``/work/shared/scenarios`` and ``config/missions``, each file once)
 plus the generated lakes of ``scripts/make_lakes.py`` for the fixed seeds ``SEEDS`` (64 lakes).
@@ -19,8 +20,9 @@ issue 13 holds; ``ref_loop_s`` (machine reference) is printed first and in the s
 The grid peer's results depend only on the mission file: they are cached under ``--cache``
 (default ``~/.cache/usv_bench_planner``) by the file's SHA-1. Plans are written under ``--keep`` if
 given (else a temporary directory). Takes about 40 min of CPU: run it with nice, split over
-processes with ``--shard K/N`` if need be, and ``--summarise OUT...`` prints the summary of
-the shards' outputs (``ref_loop_s``: the shards' best).
+processes with ``--shard K/N`` or ``--workers N`` (lakes planned at once, lines in corpus
+order; each lake's CPU seconds are still its own process time) if need be, and
+``--summarise OUT...`` prints the summary of the shards' outputs (``ref_loop_s``: the shards' best).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
@@ -105,6 +108,44 @@ def ours_line(mission_path: pathlib.Path, out: pathlib.Path) -> dict:
     score["own_turns"] = plan.stats["turns"]
     score["unreachable"] = len(plan.unreachable_targets)
     return score
+
+
+def lake_line(source: str, path: pathlib.Path, keep: pathlib.Path, cache: str) -> dict:
+    """One lake's JSON line: ours and the grid's scores, or the error that stopped it."""
+    line: dict = {"lake": path.stem, "source": source}
+    try:
+        line["ours"] = ours_line(path, keep / path.stem)
+        line["grid"] = grid_line(path, pathlib.Path(cache))
+        line["minus_grid_turns"] = line["ours"]["turns"] - line["grid"]["turns"]
+    except (MissionError, PlanningError, RuntimeError, subprocess.TimeoutExpired) as exc:
+        line["error"] = f"{type(exc).__name__}: {exc}"
+    return line
+
+
+def _emit(line: dict, lines: list[dict]) -> None:
+    lines.append(line)
+    print(json.dumps(line), flush=True)
+
+
+class _Done:
+    def __init__(self, value) -> None:
+        self._value = value
+
+    def done(self) -> bool:
+        return True
+
+    def result(self):
+        return self._value
+
+
+class _Inline:
+    """``--workers 1``: each lake in this process, as it is submitted."""
+
+    def submit(self, fn, *args) -> _Done:
+        return _Done(fn(*args))
+
+    def shutdown(self) -> None:
+        pass
 
 
 def corpus(tmp: pathlib.Path, generated: int, shard: tuple[int, int] = (0, 1), only=None):
@@ -186,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--keep", default=None, help="write each plan under DIR/<lake>/")
     ap.add_argument("--shard", default="0/1", help="K/N: every N-th lake from the K-th")
     ap.add_argument(
+        "--workers", type=int, default=1, help="lakes planned at once (processes; CPU s per lake)"
+    )
+    ap.add_argument(
         "--summarise", nargs="*", default=None, help="only print the summary of these outputs"
     )
     a = ap.parse_args(argv)
@@ -203,22 +247,21 @@ def main(argv: list[str] | None = None) -> int:
     k, n = (int(v) for v in a.shard.split("/"))
     ref = ref_loop_s()
     print(json.dumps({"ref_loop_s": ref}), flush=True)
-    lines = []
+    lines: list[dict] = []
+    jobs: list = []
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = pathlib.Path(tmp_s)
         keep = pathlib.Path(a.keep) if a.keep else tmp / "plans"
+        pool = _Inline() if a.workers <= 1 else ProcessPoolExecutor(a.workers)
         for source, path in corpus(tmp, a.generated, (k, n), a.only):
             if a.only and path.stem not in a.only:
                 continue
-            line: dict = {"lake": path.stem, "source": source}
-            try:
-                line["ours"] = ours_line(path, keep / path.stem)
-                line["grid"] = grid_line(path, pathlib.Path(a.cache))
-                line["minus_grid_turns"] = line["ours"]["turns"] - line["grid"]["turns"]
-            except (MissionError, PlanningError, RuntimeError, subprocess.TimeoutExpired) as exc:
-                line["error"] = f"{type(exc).__name__}: {exc}"
-            lines.append(line)
-            print(json.dumps(line), flush=True)
+            jobs.append(pool.submit(lake_line, source, path, keep, a.cache))
+            while jobs and (len(jobs) >= a.workers or jobs[0].done()):
+                _emit(jobs.pop(0).result(), lines)
+        for job in jobs:
+            _emit(job.result(), lines)
+        pool.shutdown()
     print(json.dumps(summarise(lines, ref)), flush=True)
     return 0
 
