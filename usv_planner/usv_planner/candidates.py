@@ -65,7 +65,7 @@ MIN_PIECE_AREA = 1e-4  # m^2
 #: lake_1301_013's pieces, at most 0.975 and 0.955 swept by anything inside the outline; 0.991
 #: and 0.973 with a lap on the piece opened by w).
 SMOOTH_RADII = (1.0, 0.5)
-SMOOTH_TOLERANCE = 0.02
+SMOOTH_TOLERANCE = 0.01
 
 
 @dataclass
@@ -138,7 +138,14 @@ def smoothed_outline(
     keeps the safety distance), without the spikes and inlets narrower than 2 r at which a lap
     on the jagged outline reverses (the yardstick's 150 deg within 3 w)."""
     r, tol = radius * width, SMOOTH_TOLERANCE * width
-    opened = outline.buffer(-(r + tol), quad_segs=4).buffer(r, quad_segs=4).simplify(tol)
+    # the erosion's arcs are chords, up to 1 - cos(pi/16) of the radius inside the circle: it
+    # is taken that much deeper. GEOS's simplification of a jagged input still leaves the
+    # ring a few cm outside here and there (measured: a lap 0.98 m from land at a 1 m safety
+    # distance), so the shape is clipped to the outline; the notches that leaves are too
+    # small to turn the heading (the counter samples every w/8).
+    deeper = (r + tol) / math.cos(math.pi / 16)
+    opened = outline.buffer(-deeper, quad_segs=4).buffer(r, quad_segs=4).simplify(tol)
+    opened = opened.intersection(outline)
     return [p for p in polygons_of(opened) if p.area > MIN_PIECE_AREA]
 
 
