@@ -17,7 +17,9 @@ Pipeline (``plan_mission``), all in the ``map`` frame, metres, as named stages:
    those that sweep the coverage target; turns counted as the yardstick counts them.
 5. ``tour_stage``: shortest transits in F (``transit``) between every cell's entries and exits;
    the tour over cells x entries by ``tour.solve_tour`` (exact DP up to
-   ``tour.EXACT_MAX_CELLS`` cells, heuristic above).
+   ``tour.EXACT_MAX_CELLS`` cells, heuristic above), also with each transit that reverses
+   the heading charged ``TOUR_REVERSAL_COSTS`` lane spacings; ``fewest_turns`` keeps the tour
+   whose path has the fewest turns, then the shortest.
 6. ``path_stage``: start -> transit -> cell routes joined by transits -> home.
 7. ``statistics_stage``: ``plan.json``'s figures (``turns``: heading reversals of the path).
 
@@ -57,9 +59,9 @@ from usv_planner.lanes import CORNERS
 from usv_planner.mission import Mission, MissionError, load_mission
 from usv_planner.near import NearArea
 from usv_planner.sweep_cells import polygons_of
-from usv_planner.tour import EXACT_MAX_CELLS, solve_tour
+from usv_planner.tour import EXACT_MAX_CELLS, solve_tour, tour_cost
 from usv_planner.transit import FreeSpace
-from usv_planner.turns import count_reversals
+from usv_planner.turns import count_reversals, junction_reverses
 
 EROSION_MARGIN = 1e-3  # m added to the safety distance in the erosions (numerical headroom)
 EROSION_QUAD_SEGS = 4
@@ -77,6 +79,11 @@ OUTLINE_TOLERANCE = 0.1
 MIN_PIECE_AREA = 1e-4  # m^2: lane-region slivers below this are numerical dust
 JOIN_TOLERANCE = 1e-6  # m: consecutive path pieces meeting within this share a point
 SWEPT_QUAD_SEGS = 16  # arc resolution of the buffers in swept_fraction
+#: The tour is solved with its cost (m) plus each of these many lane spacings for every
+#: transit that reverses the heading (``turns.junction_reverses``: a cell change or the way
+#: home); the path with the fewest turns, then the shortest, is kept (the one objective of
+#: ``candidates.choose``; the junction test only estimates the yardstick's count).
+TOUR_REVERSAL_COSTS = (0.0, 8.0, 50.0)
 
 
 class PlanningError(ValueError):
@@ -457,9 +464,44 @@ class _TourResult:
     home_node: int
 
 
-def tour_stage(req: _Request, sp: _Space, cells: list[CellWork], exact_max: int) -> _TourResult:
+def _route_headings(cells: list[CellWork]) -> tuple[np.ndarray, np.ndarray]:
+    """Unit headings (n, 4, 2) each cell's route starts and ends with, per entry corner."""
+    n = len(cells)
+    start, end = np.zeros((n, len(CORNERS), 2)), np.zeros((n, len(CORNERS), 2))
+    for i, cw in enumerate(cells):
+        for c, route in enumerate(cw.routes):
+            d = np.diff(route.points, axis=0)
+            d = d[np.hypot(d[:, 0], d[:, 1]) > 1e-9]
+            if len(d):
+                start[i, c] = d[0] / np.hypot(*d[0])
+                end[i, c] = d[-1] / np.hypot(*d[-1])
+    return start, end
+
+
+def _junction_reversals(cells, transits, entry_idx, exit_idx, s_t: int, h_t: int, width: float):
+    """Whether each transit of the tour's cost arrays (start -> entry, exit -> entry,
+    exit -> home) reverses the heading (``turns.junction_reverses``): (n, 4), (n, 4, n, 4),
+    (n, 4) arrays of 0 / 1."""
+    first, last = transits.end_legs()
+    length = transits.distance
+    head_in, head_out = _route_headings(cells)
+    none = np.zeros(2)
+    e, x = entry_idx, exit_idx
+    at_start = junction_reverses(none, first[s_t][e], last[s_t][e], length[s_t][e], head_in, width)
+    xe = (x[:, :, None, None], e[None, None, :, :])
+    between = junction_reverses(
+        head_out[:, :, None, None], first[xe], last[xe], length[xe], head_in[None, None], width
+    )
+    home = junction_reverses(head_out, first[x, h_t], last[x, h_t], length[x, h_t], none, width)
+    return at_start.astype(float), between.astype(float), home.astype(float)
+
+
+def tour_stage(
+    req: _Request, sp: _Space, cells: list[CellWork], exact_max: int
+) -> list[_TourResult]:
     """Stage 5, tour: shortest transits between start, home and every cell's entry and exit,
-    and the order and entries of the cells (``tour.solve_tour``)."""
+    and the order and entries of the cells (``tour.solve_tour``), once per
+    ``TOUR_REVERSAL_COSTS`` (``fewest_turns`` keeps the one with the fewest turns)."""
     n = len(cells)
     pts = [sp.start_anchor, sp.home_anchor]
     for cw in cells:
@@ -488,8 +530,33 @@ def tour_stage(req: _Request, sp: _Space, cells: list[CellWork], exact_max: int)
         finish = dist[exit_idx, h_t]
         if not np.all(np.isfinite(start_cost)) or not np.all(np.isfinite(finish)):
             raise PlanningError("a cell corner cannot be reached through free water")
-        tour = solve_tour(start_cost, step, finish, exact_max)
-    return _TourResult(tour, transits, entry_idx, exit_idx, s_t, h_t)
+        rev = _junction_reversals(cells, transits, entry_idx, exit_idx, s_t, h_t, req.width)
+        tours = []
+        for cost in TOUR_REVERSAL_COSTS:
+            penalty = cost * req.width
+            t = solve_tour(
+                start_cost + penalty * rev[0],
+                step + penalty * rev[1],
+                finish + penalty * rev[2],
+                exact_max,
+            )
+            length = tour_cost(start_cost, step, finish, t.order, t.corners)
+            tours.append(dataclasses.replace(t, cost=length))  # metres, without penalties
+        return [_TourResult(t, transits, entry_idx, exit_idx, s_t, h_t) for t in tours]
+    return [_TourResult(tour, transits, entry_idx, exit_idx, s_t, h_t)]
+
+
+def fewest_turns(req: _Request, sp: _Space, cells: list[CellWork], tours: list[_TourResult]):
+    """Of the tour stage's tours, the one whose path has the fewest turns (as the yardstick
+    counts them), then the shortest: (tour, ``path_stage``'s output)."""
+    best = None
+    for tr in tours:
+        out = path_stage(req, sp, cells, tr)
+        length = float(np.hypot(*np.diff(out[0], axis=0).T).sum())
+        key = (count_reversals(out[0], req.width), length)
+        if best is None or key < best[0]:
+            best = (key, tr, out)
+    return best[1], best[2]
 
 
 def path_stage(
@@ -605,8 +672,8 @@ def plan_mission(
     sp, cut_off = free_space_stage(req)
     per_piece = candidates_stage(req, sp, decompose or _default_decompose(), portfolio)
     cells, won = choice_stage(per_piece)
-    tr = tour_stage(req, sp, cells, exact_max_cells)
-    path, segments, planned = path_stage(req, sp, cells, tr)
+    tours = tour_stage(req, sp, cells, exact_max_cells)
+    tr, (path, segments, planned) = fewest_turns(req, sp, cells, tours)
     unreachable = unreachable_targets(req.mission, sp.pieces)
     stats = statistics_stage(req, path, segments, planned, tr, len(sp.pieces), won, unreachable, t0)
     plan = Plan(

@@ -344,6 +344,25 @@ class Transits:
         k = len(points)
         self.distance = dist[:, :k]
 
+    def end_legs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit directions (K, K, 2) of the first and of the last leg of every path i -> j
+        (zero where i == j or j cannot be reached)."""
+        k = len(self.points)
+        pred = self._pred[:, :k]  # pred[i, j]: the node before j on the way from i
+        ok = (pred >= 0) & np.isfinite(self.distance)
+        rows = np.broadcast_to(np.arange(k)[:, None], (k, k))
+        cols = rows.T
+        before_end = np.where(ok, pred, cols)
+        after_start = np.where(ok.T, pred.T, rows)  # the graph is undirected
+        first = self._nodes[after_start] - self.points[rows]
+        last = self.points[cols] - self._nodes[before_end]
+
+        def unit(d: np.ndarray) -> np.ndarray:
+            norm = np.hypot(d[..., 0], d[..., 1])[..., None]
+            return np.where(norm > 1e-12, d / np.maximum(norm, 1e-12), 0.0)
+
+        return unit(first), unit(last)
+
     def path(self, i: int, j: int) -> np.ndarray:
         """The polyline (M, 2) from query point i to query point j; raises if unreachable."""
         if not np.isfinite(self.distance[i, j]):

@@ -81,3 +81,32 @@ def count_reversals(points: np.ndarray, width: float) -> int:
             i += 1
         k = int(np.searchsorted(candidate, i))
     return turns
+
+
+def _signed(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Signed angle (rad) from direction u to direction v (..., 2); 0 where either is zero."""
+    return np.arctan2(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0], (u * v).sum(-1))
+
+
+def junction_reverses(
+    before: np.ndarray,
+    first: np.ndarray,
+    last: np.ndarray,
+    length: np.ndarray,
+    after: np.ndarray,
+    width: float,
+) -> np.ndarray:
+    """Whether a transit joining two routes is a heading reversal as ``count_reversals``
+    counts it, vectorised: ``before`` the heading the first route ends with, ``first`` and
+    ``last`` the transit's first and last leg directions, ``length`` its length (m),
+    ``after`` the heading the next route starts with (all (..., 2); a zero vector where there
+    is none: the start or home). A reversal at either bend, or, on a transit shorter than the
+    window, in the turning of both bends together (the net turn along the transit taken
+    from its first leg to its last)."""
+    thr = math.radians(REVERSAL_DEG)
+    a1, a2 = _signed(before, first), _signed(last, after)
+    bend = _signed(first, last)
+    short = length < REVERSAL_WINDOW * width
+    direct = np.abs(_signed(before, after)) >= thr
+    rev = (np.abs(a1) >= thr) | (np.abs(a2) >= thr) | (short & (np.abs(a1 + bend + a2) >= thr))
+    return np.where(length <= 1e-9, direct, rev)
