@@ -113,8 +113,10 @@ def run_fleet_loop(
 
     ``fail``: boat number (1-based) -> (sim s, "follower" | "thrusters"): at that time the boat's
     follower dies (no more status, zero thrust: the bridge's failsafe) or its thrusters give
-    nothing while the follower runs on. The coordinator's watch (``fleet_health``) notices it
-    and gives its unswept lanes to the others (``usv_planner.fleet.reshare_failed``)."""
+    nothing while the follower runs on. The coordinator's watch (``fleet_health``) notices it,
+    stops a follower still running (``failures[boat]["stopped"]``: its wrench, so its PWM, to
+    zero should the thrusters come back) and gives its unswept lanes to the others
+    (``usv_planner.fleet.reshare_failed``)."""
     fail = dict(fail or {})
     for number, (_, kind) in fail.items():
         if not 1 <= number <= boats or kind not in FAILURES:
@@ -134,6 +136,7 @@ def run_fleet_loop(
         for b, h, d in zip(share.boats, homes, delays, strict=True)
     ]
     allocator = ThrustAllocator(DEFAULT_VEHICLE)
+    thrust = DEFAULT_VEHICLE.thruster_matrix  # forces (N) -> [Fx N, Fy N, Mz N m]
     steps = int(round(1.0 / (rate_hz * DT)))
     water = plan.mission.free_water.buffer(-plan.mission.safety_distance)
     rule = GiveWayRule(max_wait, water=lambda x, y: water.covers(Point(x, y)))
@@ -174,6 +177,11 @@ def run_fleet_loop(
                 b = next(x for x in fleet_boats if x.name == name)
                 failures.setdefault(name, {"kind": "", "at_s": None})
                 failures[name].update(noticed_s=t, why=why)
+                if b.fails != "follower":  # as the coordinator: stop it, its PWM to neutral
+                    s = b.sim.state
+                    stop = command_follower(b.follower, "stop", (s.x, s.y, s.yaw))
+                    b.follower = stop.follower
+                    failures[name]["stopped"] = stop.accepted
                 b.fails = b.fails or "unknown"
                 adrift[name] = t
             for name, noticed in list(adrift.items()):
@@ -227,6 +235,9 @@ def run_fleet_loop(
                 if out.done and b.done_at is None:
                     b.done_at = t
                 forces = allocator.allocate(out.wrench).forces
+                # What the coordinator hears: the thrusters' commands, the hull's odometry.
+                fx, _, mz = thrust @ forces
+                watch.effort(b.name, t, float(fx), float(mz), s.u, s.r)
                 if b.fails:  # thrusters dead: the follower commands, nothing pushes
                     forces = np.zeros(DEFAULT_VEHICLE.thruster_count)
             for _ in range(steps):

@@ -184,6 +184,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "world (usv_bringup.fleet_run); 1 (default): the single boat",
     )
     parser.add_argument(
+        "--fail-boat",
+        default=None,
+        metavar="K@T",
+        help="with --boats N > 1: boat K's follower runs in its own process and is killed "
+        "(SIGKILL) at sim T s, for the coordinator to notice and re-share its lanes",
+    )
+    parser.add_argument(
         "--battery-wh",
         default=None,
         metavar="WH",
@@ -207,6 +214,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--stall-timeout must be > 0 s and --timeout >= 0 s")
     if not 1 <= args.boats <= 4:
         parser.error(f"--boats must be 1-4, got {args.boats}")
+    if args.fail_boat is not None and args.boats < 2:
+        parser.error("--fail-boat needs --boats N > 1 (a fleet: the others take its lanes)")
     if args.boats > 1:
         given = {
             "--operator": args.operator is not None,
@@ -480,7 +489,7 @@ class MissionRun:
             status = monitor.status
             if reclean is not None:
                 reclean.step(status, monitor.sim_time)
-                extra_s = reclean.extra_length_m / 0.25  # the re-clean plan's time, as the path's
+                extra_s = reclean.extra_time_s  # the re-clean plan's time, as the path's
             if not self.args.quiet and wall - last_print >= 2.0 and status is not None:
                 last_print = wall
                 rtf = monitor.sim_time / wall if wall > 0 else 0.0

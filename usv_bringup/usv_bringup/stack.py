@@ -51,6 +51,8 @@ def config_dir() -> pathlib.Path:
 #: The Teensy stand-in's pty link in simulation (on the boat the bridge's own ``device``
 #: parameter, config/teensy_bridge.yaml, names the serial port).
 SIM_TEENSY_LINK = "/tmp/usv_teensy_standin"
+#: The Teensy bridge's most command frames per wall second in simulation (its keep-alive rate).
+SIM_BRIDGE_FRAME_HZ = 50.0
 #: Shortest wall period of the simulator's pacing timer in the stack, s.
 PACING_TICK_S = 0.005
 #: The simulated IMU in the stack: output rate (Hz) and internal 100 Hz samples averaged per
@@ -62,8 +64,9 @@ SIM_IMU_RATE_HZ, SIM_IMU_OVERSAMPLE = 25.0, 4
 class StackOptions:
     """What a run varies: the one set of defaults of scripts/mission.sh and both launch files.
 
-    real_time_factor: the simulator's pacing factor (the control loop's lockstep,
-    max_command_lead, sets the factor achieved; a simulator started alone runs at its own
+    real_time_factor: the simulator's pacing factor, a cap (the control loop's lockstep,
+    max_command_lead, sets the factor achieved: 50 is above what one stack sustains on two
+    cores, so it runs as fast as its loop allows; a simulator started alone runs at its own
     default, real time). wind_speed m/s; wind_from_deg: the compass direction the wind blows
     FROM (deg clockwise from north, as a weather report; the simulator's
     ``environment.wind_from_deg``). teensy_device "": the profile's own (the stand-in's pty link
@@ -73,7 +76,7 @@ class StackOptions:
     profile: str = SIM
     mission_file: str = ""
     gains: str = "default"
-    real_time_factor: float = 20.0
+    real_time_factor: float = 50.0
     wind_speed: float = 0.0
     wind_from_deg: float = 270.0  # a west wind (toward +x), when wind_speed > 0
     seed: int = 0
@@ -281,7 +284,10 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
             "teensy_bridge",
             "teensy_bridge",
             files("teensy_bridge"),
-            {**clock, **device},
+            # Simulation: command frames at the keep-alive rate at most (wall), not 100/s: at
+            # 10-20x real time each command would otherwise be a frame, a thrusters/pwm message
+            # and the stand-in's work, while the simulator takes thrusters/command itself.
+            {**clock, **device, **({"max_command_rate_hz": SIM_BRIDGE_FRAME_HZ} if sim else {})},
         ),
         NodeSpec(
             "usv_control",
