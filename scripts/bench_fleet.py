@@ -22,9 +22,11 @@ share, schedule and give-way rule over simulated hulls, true state, no DDS) on K
 ``--fail-boat K@T``: in the in-process runs, boat K's follower dies at sim T s (``:thrusters``:
 its thrusters instead); the lines add ``failures``, ``reassigned_cells`` and
 ``swept_fraction_clear`` (the swept share less the water round the dead hull no boat may enter).
-``--full-stack``: the full stack's runs only (no share figures first), default lake the bundled
-one; with ``--fail-boat K@T`` (a follower) mission.sh kills boat K's follower at sim T s and
-the coordinator re-shares its lanes (N = 1 runs without it).
+``--gusty``: the in-process runs on the gusty lake day (config/sim_wind.yaml + sim_gusty.yaml;
+on the ponds the wind from 37 x seed deg).
+``--full-stack``: the full stack's runs only (no share figures first), default lake the
+bundled one; with ``--fail-boat K@T`` (a follower) mission.sh kills boat K's follower at sim
+T s and the coordinator re-shares its lanes (N = 1 runs without it).
 """
 
 from __future__ import annotations
@@ -120,12 +122,32 @@ def parse_failure(text: str) -> dict[int, tuple[float, str]]:
     return {k: (t, kind)}
 
 
-def loop_run(plan, n: int, seed: int, fail: dict, ref: float, **labels) -> None:
+def gusty_day(wind_from_deg: float | None = None):
+    """The gusty lake day of the stack (config/sim_wind.yaml, then sim_gusty.yaml) as the
+    in-process hulls' EnvironmentConfig; ``wind_from_deg`` turns its wind."""
+    import dataclasses
+
+    import yaml
+
+    from usv_sim.environment import EnvironmentConfig
+
+    values: dict = {}
+    for name in ("sim_wind.yaml", "sim_gusty.yaml"):
+        doc = yaml.safe_load((ROOT / "config" / name).read_text())
+        values.update(doc["simulator"]["ros__parameters"]["environment"])
+    names = {f.name for f in dataclasses.fields(EnvironmentConfig)}
+    env = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items() if k in names}
+    if wind_from_deg is not None:
+        env["wind_from_deg"] = wind_from_deg
+    return EnvironmentConfig(**env)
+
+
+def loop_run(plan, n: int, seed: int, fail: dict, ref: float, weather=None, **labels) -> None:
     from usv_bringup.fleet_loop import run_fleet_loop
 
     fail = {k: v for k, v in fail.items() if k <= n and n >= 2}
     t0, w0 = time.process_time(), time.monotonic()
-    r = run_fleet_loop(plan, n, seed=seed, fail=fail)
+    r = run_fleet_loop(plan, n, seed=seed, fail=fail, environment=weather)
     r.pop("tracks")
     line = {"bench": "fleet_loop", **labels, **r}
     line["cpu_s"] = round(time.process_time() - t0, 1)
@@ -134,16 +156,21 @@ def loop_run(plan, n: int, seed: int, fail: dict, ref: float, **labels) -> None:
     print(json.dumps(line, default=float), flush=True)
 
 
-def loop_lakes(lakes: list[pathlib.Path], boats: list[int], fail: dict, ref: float) -> None:
+def loop_lakes(
+    lakes: list[pathlib.Path], boats: list[int], fail: dict, ref: float, gusty: bool = False
+) -> None:
     from usv_planner.api import plan_mission_file
 
     for lake in lakes:
         plan = plan_mission_file(lake)
         for n in boats:
-            loop_run(plan, n, 0, fail, ref, lake=lake.stem, boats=n)
+            weather = gusty_day() if gusty else None
+            loop_run(plan, n, 0, fail, ref, weather, lake=lake.stem, boats=n, gusty=gusty)
 
 
-def loop_ponds(count: int, boats: list[int], ref: float, fail: dict | None = None) -> None:
+def loop_ponds(
+    count: int, boats: list[int], ref: float, fail: dict | None = None, gusty: bool = False
+) -> None:
     sys.path.insert(0, str(ROOT / "tests"))
     from support.fleet_lakes import pond
     from usv_planner.api import plan_mission_file
@@ -152,7 +179,8 @@ def loop_ponds(count: int, boats: list[int], ref: float, fail: dict | None = Non
     for seed in range(count):
         plan = plan_mission_file(pond(tmp / f"pond{seed}.geojson", seed))
         for n in [b for b in boats if b >= 2]:
-            loop_run(plan, n, seed, fail or {}, ref, pond_seed=seed)
+            weather = gusty_day(float(37 * seed % 360)) if gusty else None
+            loop_run(plan, n, seed, fail or {}, ref, weather, pond_seed=seed, gusty=gusty)
 
 
 def main() -> int:
@@ -166,6 +194,11 @@ def main() -> int:
     parser.add_argument("--loop", action="store_true", help="in-process closed loop on --lakes")
     parser.add_argument("--fail-boat", help="K@T[:follower|thrusters]: boat K fails at sim T s")
     parser.add_argument("--full-stack", action="store_true", help="the full stack's runs only")
+    parser.add_argument(
+        "--gusty",
+        action="store_true",
+        help="in-process runs on the gusty lake day (ponds: wind from 37 x seed deg)",
+    )
     args = parser.parse_args()
     fail = {}
     try:
@@ -182,10 +215,10 @@ def main() -> int:
         return 2
     ref = ref_loop_s()
     if args.loop_ponds:
-        loop_ponds(args.loop_ponds, args.boats, ref, fail)
+        loop_ponds(args.loop_ponds, args.boats, ref, fail, args.gusty)
         return 0
     if args.loop:
-        loop_lakes(args.lakes, args.boats, fail, ref)
+        loop_lakes(args.lakes, args.boats, fail, ref, args.gusty)
         return 0
     out_root = args.out or pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-"))
     if args.full_stack:
