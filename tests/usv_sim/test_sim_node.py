@@ -249,7 +249,7 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
         lambda m: truth.append((seconds(m.header.stamp), m.pose.pose.position.x, time.monotonic())),
         COMMAND,
     )
-    pub = node.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
+    pubs: list = []  # the command publisher, made once this process hears /clock (below)
     ticks: list[float] = []
     # The /clock stream as the node's time source gets it (best effort, depth 1): a gap in it
     # spanning a whole timer period is a stall of this test process, not of the simulator.
@@ -263,7 +263,7 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
         t = now.nanoseconds * 1e-9
         if 0.0 < t < 2.1 - 1e-9:  # the tick of the period starting at 2.0 may come late
             ticks.append(t)
-            pub.publish(ThrusterCommand(header=_header(now), force=[4.0, 4.0, 4.0, 4.0]))
+            pubs[0].publish(ThrusterCommand(header=_header(now), force=[4.0, 4.0, 4.0, 4.0]))
 
     node.create_timer(0.1, on_tick)
     sim = node_process(
@@ -280,6 +280,13 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
         },
         name=f"simulator_x{int(factor)}",
     )
+    # The simulator's hold ends once its /clock writer has matched this process's readers, but
+    # DDS matches each side on its own: the readers here may match the writer later, and lose
+    # every /clock until then (2 s of sim time at factor 10 in a CI run). Hearing the held clock
+    # (0, republished every 0.1 s) shows this side has matched; only then comes the publisher
+    # the hold waits for.
+    assert ros_node.spin_until(lambda: bool(seen), timeout=20.0), sim.output()
+    pubs.append(node.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND))
     now = lambda: node.get_clock().now().nanoseconds * 1e-9  # noqa: E731
     done = lambda: now() > 2.15 and truth and truth[-1][0] >= 2.0  # noqa: E731
     assert ros_node.spin_until(done, timeout=20.0), sim.output()
