@@ -30,6 +30,8 @@
     arrival_radius: 0.3        # m
     search_back: 0.5           # m of arc behind the progress
     search_ahead: 1.0          # m of arc ahead (below the 2 m lane spacing)
+    progress_timeout: 30.0     # s without progress_distance of progress -> advance past (0 = never)
+    progress_distance: 0.5     # m
     # --- obstacle avoidance on scan (usv_control.avoidance; README "Obstacles") ------------
     mission_file: ""           # the water and dead zones it keeps to; '' = no map
     avoidance:

@@ -140,3 +140,81 @@ def test_predict_pose_moves_the_odometry_to_now():
     x, y, yaw = predict_pose(1.0, 2.0, 0.5, 0.4, -0.2, 0.1, 0.25)
     assert (x, y, yaw) == pytest.approx((1.1, 1.95, 0.525))
     assert predict_pose(1.0, 2.0, 0.5, 0.4, -0.2, 0.1, 0.0) == (1.0, 2.0, 0.5)
+
+
+#: The paper lake's plan near (63.2, -16.1) at 15c9b8c, moved to the origin: a lane, a 1.95 m
+#: turn south, a 0.35 m boundary leg east, then the next lane back west over that leg's line.
+HAIRPIN = np.array(
+    [[-11.0, 0.0], [0.0, 0.0], [-0.02, -1.95], [0.33, -1.95], [-10.67, -1.86], [-10.33, -3.81]]
+)
+
+
+def test_closed_loop_takes_a_hairpin_whose_leg_is_too_short_to_turn_on():
+    # The way back lies on the short leg's line: the nearest point used to flip back to that
+    # leg and the boat shuttled at its tip for ever. A sharp corner passed is never gone back
+    # over, so the hairpin is taken at once, without the no-progress rule.
+    gains = dataclasses.replace(FollowerGains(), progress_timeout=0.0)
+    f = PathFollower(HAIRPIN, gains)
+    plant = HullPlant(x=-11.0, y=0.0)
+    track, outs = run_closed_loop(f, ThrustAllocator(), plant, 150.0)
+    assert outs[-1].done, f"stuck at s = {outs[-1].along_track:.2f} m of {f.length:.2f} m"
+    assert not f.advanced
+    along = np.array([o.along_track for o in outs])
+    tip = f.path.sharp_corners[0]
+    after = along[np.argmax(along > tip) :]
+    assert np.all(after >= tip)  # never back over the tip once past it
+    assert polyline_cross_track(HAIRPIN, track).max() < 0.4
+
+
+def circling(f, centre, radius, duration, rate_hz=25.0, period=20.0):
+    """Feed ``f`` a boat circling ``centre`` (map m) at ``radius`` m for ``duration`` s."""
+    outs = []
+    for k in range(int(duration * rate_hz)):
+        t = k / rate_hz
+        a = 2.0 * math.pi * t / period
+        w = 2.0 * math.pi / period
+        x, y = centre[0] + radius * math.cos(a), centre[1] + radius * math.sin(a)
+        vx, vy = -radius * w * math.sin(a), radius * w * math.cos(a)
+        outs.append(f.update(t, x, y, a + 0.5 * math.pi, vx, vy, w))
+    return outs
+
+
+def test_a_waypoint_the_boat_circles_without_reaching_is_passed_after_the_timeout():
+    # A dead-end spur's tip (a sharp corner) the boat circles 0.4 m short of: the search does
+    # not look past the tip until the progress reaches it, so the progress never grows.
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [4.0, 0.0], [4.0, 2.0], [10.0, 2.0]])
+    gains = dataclasses.replace(FollowerGains(), progress_timeout=20.0, progress_distance=0.5)
+    f = PathFollower(path, gains)
+    outs = circling(f, (9.0, 0.0), 0.6, 19.0)
+    assert not f.advanced and all(o.along_track < 10.0 for o in outs)
+    outs += circling(f, (9.0, 0.0), 0.6, 45.0)[len(outs) :]
+    assert f.advanced, "the follower never gave up on the tip"
+    start, end = f.advanced[0]
+    assert 10.0 < end <= start + gains.search_ahead + gains.progress_distance
+    said = [o.message for o in outs if o.message.startswith("no progress")]
+    assert said and "near waypoint 1: advanced" in said[0]
+    # The progress never goes back before what it advanced to.
+    first = next(i for i, o in enumerate(outs) if o.message.startswith("no progress"))
+    assert all(o.along_track >= end - 1e-9 for o in outs[first + 1 :])
+
+
+def test_no_progress_rule_is_off_while_paused_and_at_zero_timeout():
+    path = np.array([[0.0, 0.0], [10.0, 0.0]])
+    off = PathFollower(path, dataclasses.replace(FollowerGains(), progress_timeout=0.0))
+    for k in range(2000):  # 80 s standing still at the start
+        off.update(k / 25.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert not off.advanced
+    f = PathFollower(path, dataclasses.replace(FollowerGains(), progress_timeout=5.0))
+    f.hold_pose = (0.0, 0.0, 0.0)  # paused (command_follower "pause")
+    for k in range(500):
+        f.update(k / 25.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert not f.advanced
+
+
+def test_a_boat_that_cannot_reach_the_end_is_done_after_the_timeout():
+    # Held 1 m short of the end (inside the search's reach, outside the arrival radius).
+    path = np.array([[0.0, 0.0], [10.0, 0.0]])
+    f = PathFollower(path, dataclasses.replace(FollowerGains(), progress_timeout=5.0))
+    outs = [f.update(k / 25.0, 9.0, 0.4, 0.0, 0.0, 0.0, 0.0) for k in range(25 * 12)]
+    assert outs[-1].done and outs[-1].state == FollowerState.HOLDING
+    assert any("at the end of the path" in o.message for o in outs)

@@ -10,7 +10,15 @@ Behaviour:
 * The plan's polyline is rounded (``corner_radius``, see ``path``) and the field's traversal
   norm eta(s) slows the boat on arcs, at sharp corners and towards the end (``profile``); the
   convergent part keeps the cruise norm ``eta`` (see ``vector_field``).
-* The nearest point is searched around the current progress only (never jumps lanes).
+* The nearest point is searched around the current progress only (never jumps lanes), and
+  never goes back over a sharp corner once past it: on a reversal the way back lies on the
+  leg out, and a nearest point flipping back to that leg would shuttle the boat at the tip
+  for ever.
+* No progress (``progress_timeout`` s following with less than ``progress_distance`` m of
+  progress, the avoidance layer not steering: a leg too short to turn on, a waypoint the boat
+  circles): the progress advances ``search_ahead`` m past the best it reached (recorded in
+  ``advanced``; the message says so) so that a mission never stalls on one piece of path.
+  At the path's end the follower is then done, holding as near the end as it can.
 * At the end (progress within ``arrival_radius`` of the path's end and the boat within
   ``arrival_radius`` of the end point) the follower holds position at the end point and the
   heading of the path's last leg, and reports ``done``; it stays so until a new follower is made.
@@ -29,6 +37,7 @@ Behaviour:
 
 from __future__ import annotations
 
+import bisect
 import enum
 import math
 from dataclasses import dataclass
@@ -39,9 +48,12 @@ from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 from usv_control.allocation import ThrustAllocator
 from usv_control.controller import VelocityTracker
 from usv_control.gains import FollowerGains
-from usv_control.path import PathError, ReferencePath
+from usv_control.path import POINT_TOLERANCE, PathError, ReferencePath
 from usv_control.profile import SpeedProfile
 from usv_control.vector_field import FieldSample, hold_field, path_field
+
+#: m past a sharp corner at which the nearest point is on the piece after it (passed).
+CORNER_PASSED = 1e-9
 
 
 class FollowerState(enum.IntEnum):
@@ -141,7 +153,9 @@ class PathFollower:
         self.state = FollowerState.FAULT if self.fault else FollowerState.FOLLOWING
         self.avoidance = None  # usv_control.avoidance.Avoidance, or None: follow regardless
         self.skipped: list[tuple[float, float]] = []  # (from s, to s) m skipped when blocked
-        self._s_floor = 0.0  # m: the progress never goes back before the last skip's end
+        self._s_floor = 0.0  # m: the progress never goes back before this (a skip, a corner)
+        self.advanced: list[tuple[float, float]] = []  # (from s, to s) m passed for no progress
+        self._progress_mark: tuple[float, float] | None = None  # (t s, s m) progress last grew
 
     def _speed_profile(self) -> SpeedProfile:
         g = self.gains
@@ -197,6 +211,7 @@ class PathFollower:
             return self._zero(FollowerState.FAULT, self.fault)
         self.tracker.reset()
         self._t_prev = None
+        self._progress_mark = None
         self.state = FollowerState.STOPPED
         return self._zero(FollowerState.STOPPED, reason)
 
@@ -216,6 +231,7 @@ class PathFollower:
         if self.waiting:
             self.tracker.reset()
             self._t_prev = None
+            self._progress_mark = None
             self.state = FollowerState.IDLE
             return self._zero(FollowerState.IDLE, "path loaded: waiting for the start command")
         g = self.gains
@@ -223,20 +239,20 @@ class PathFollower:
         if dt < 0.0 or dt > g.max_dt:
             # Clock jumped back (sim restart) or a long gap: start the dynamic terms afresh.
             self.tracker.restart_filters()
+            self._progress_mark = None
             dt = 0.0
         self._t_prev = t
         position = np.array([x, y])
         velocity = np.array([vx, vy])
-        proj = self.path.project(position, self.s, g.search_back, g.search_ahead)
-        if proj.s < self._s_floor:  # skipped ahead: never creep back before the skip's end
-            proj = self.path.project(position, self._s_floor, 0.0, g.search_ahead)
-        self.s = proj.s
+        proj = self._project(position)
         end = self.path.waypoints[-1]
         paused = self.hold_pose is not None
         if not self.done and not paused and proj.s >= self.path.length - g.arrival_radius:
             if math.hypot(x - end[0], y - end[1]) <= g.arrival_radius:
                 self.done = True
                 self.tracker.reset()
+        if paused or self.done:
+            self._progress_mark = None
         if paused:
             hx, hy, hyaw = self.hold_pose
             sample = hold_field(position, np.array([hx, hy]), velocity, g.eta, g.k_f, hyaw)
@@ -257,8 +273,10 @@ class PathFollower:
                 state, message = FollowerState.RETURNING, "returning home"
             else:
                 state, message = FollowerState.FOLLOWING, "following the path"
+            steered = False
             if self.avoidance is not None:
-                sample, message = self._avoid(t, position, velocity, sample, message)
+                sample, message, steered = self._avoid(t, position, velocity, sample, message)
+            message = self._watch_progress(t, steered) or message
         wrench, e_psi = self.tracker.step(
             dt, sample, yaw, velocity, yaw_rate, integrate=not self._saturated
         )
@@ -280,8 +298,56 @@ class PathFollower:
             message=message,
         )
 
+    def _project(self, position: np.ndarray):
+        """The nearest point near the progress, never before the floor (a skip's end, a sharp
+        corner passed); a sharp corner the nearest point is past becomes the floor."""
+        g = self.gains
+        proj = self.path.project(position, self.s, g.search_back, g.search_ahead)
+        if proj.s < self._s_floor:  # never creep back before a skip's end or a corner passed
+            proj = self.path.project(position, self._s_floor, 0.0, g.search_ahead)
+        corners = self.path.sharp_corners
+        passed = bisect.bisect_left(corners, proj.s - CORNER_PASSED) - 1
+        if passed >= 0:
+            self._s_floor = max(self._s_floor, corners[passed])
+        self.s = proj.s
+        return proj
+
+    def _watch_progress(self, t: float, steered: bool) -> str:
+        """The no-progress rule (module docstring) at time ``t`` (s); ``steered``: the avoidance
+        layer steers this cycle (its own blocked clock rules then). Returns a message or ''."""
+        g = self.gains
+        mark = self._progress_mark
+        if (
+            g.progress_timeout <= 0.0
+            or steered
+            or mark is None
+            or self.s >= mark[1] + g.progress_distance
+        ):
+            self._progress_mark = (t, self.s)
+            return ""
+        if t - mark[0] < g.progress_timeout:
+            return ""
+        start = self.s
+        target = min(max(self.s, mark[1]) + g.search_ahead, self.path.length)
+        self._progress_mark = (t, target)
+        where = self.path.waypoint_index(start)
+        if target <= start + POINT_TOLERANCE:  # at the end already: as near as the boat gets
+            self.done = True
+            self.tracker.reset()
+            return (
+                f"no progress for {g.progress_timeout:g} s at the end of the path: "
+                "holding as near the end as the boat gets"
+            )
+        self.advanced.append((start, target))
+        self.s = self._s_floor = max(self._s_floor, target)
+        return (
+            f"no progress for {g.progress_timeout:g} s near waypoint {where + 1}: "
+            f"advanced {target - start:.2f} m along the path"
+        )
+
     def _avoid(self, t, position, velocity, sample, message):
-        """The avoidance layer's say on this cycle's field sample (see the module docstring)."""
+        """The avoidance layer's say on this cycle's field sample (see the module docstring):
+        (sample, message, whether the layer steers)."""
         self.avoidance.follow_path(self)  # the blocked clock counts along this path
         ahead = None
         if self.avoidance.tracks(t):  # only then is there anything to check the path against
@@ -291,9 +357,9 @@ class PathFollower:
         )
         note = self._skip_ahead(t) if res.skip else ""
         if not res.active:
-            return sample, note or message
+            return sample, note or message, False
         avoided = FieldSample(res.velocity, np.zeros(2), res.yaw, 0.0, sample.convergence)
-        return avoided, note or res.message
+        return avoided, note or res.message, True
 
     def _path_ahead(self, distance: float) -> np.ndarray:
         """(P, 2) map m: the path from the progress on, ``distance`` m of it, every 0.5 m."""

@@ -176,6 +176,25 @@ class FollowerGains:
         ),
     )
 
+    progress_timeout: float = field(
+        default=30.0,
+        metadata=_doc(
+            "s following the path with less than progress_distance of progress (a leg too "
+            "short to turn on, a waypoint the boat circles) before the follower advances "
+            "search_ahead along the path past it; 0 = never",
+            range=(0.0, 3600.0),
+            live=True,
+        ),
+    )
+    progress_distance: float = field(
+        default=0.5,
+        metadata=_doc(
+            "progress along the path that restarts the progress_timeout clock, m",
+            range=(0.01, 100.0),
+            live=True,
+        ),
+    )
+
     def __post_init__(self) -> None:
         for f in fields(FollowerGains):  # not a subclass's extra fields
             value = getattr(self, f.name)
@@ -193,6 +212,7 @@ class FollowerGains:
             "search_ahead",
             "max_dt",
             "feedforward_filter",
+            "progress_distance",
         )
         for name in positive:
             if not getattr(self, name) > 0.0:
@@ -208,6 +228,7 @@ class FollowerGains:
             "search_back",
             "integral_force_limit",
             "integral_torque_limit",
+            "progress_timeout",
         )
         for name in nonneg:
             if getattr(self, name) < 0.0:

@@ -259,6 +259,12 @@ class ReferencePath:
     def end_tangent(self) -> np.ndarray:
         return self.tangent_at(self.length)
 
+    @property
+    def sharp_corners(self) -> tuple[float, ...]:
+        """Arc lengths (m, ascending) of the joints where the tangent jumps (corners left sharp,
+        e.g. reversals)."""
+        return tuple(self._gates)
+
     def element_at(self, s: float) -> int:
         """Index of the piece holding arc length ``s`` (a joint belongs to the next piece)."""
         k = bisect.bisect_right(self._s0_list, s) - 1
