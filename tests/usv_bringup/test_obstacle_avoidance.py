@@ -74,7 +74,26 @@ def test_never_leaves_the_water_while_avoiding(monkeypatch):
     assert narrow.free(r["track"], 0.5).all()
 
 
-@pytest.mark.parametrize("seed", [901, 902, 903, 906])  # swimmer, head-on, crossing, mix
+def test_a_vessel_overtaking_in_a_narrow_channel_is_let_past_on_the_side_with_room(monkeypatch):
+    # Encounter seed 1070's second meeting: a 1.5 m boat overtakes from astern at 1.8 m/s,
+    # 2.2 m to starboard of the lane, in a channel 5.4 m wide to the south and 7 m to the
+    # north. The side of an object is the side it passes on, astern as ahead. (Counted from
+    # where it is now, the overtaker astern-right was on the left of a turn to port, whose
+    # side the closed-side check then ruled out: the boat squeezed to starboard, 0.88 m.)
+    monkeypatch.setattr(orun, "swept_fraction", lambda mission, track: 0.0)
+    monkeypatch.setattr(orun, "reachable_swept", lambda *args: 0.0)
+    channel = WaterMap(np.array([[-60.0, -5.4], [400.0, -5.4], [400.0, 7.0], [-60.0, 7.0]]))
+    boat = Obstacle("boat", "boat", 1.46, -25.0, -2.2, 1.8, 0.08)
+    plan = _plan(((0.0, 0.0), (80.0, 0.0)))
+    r = orun.run_mission(plan, channel, [boat], reclean=False, time_limit=45.0)
+    assert r["collisions"] == 0 and r["min_obstacle_clearance_m"] >= 2.0, r["closest_approach"]
+    assert channel.free(r["track"], 0.5).all()
+    assert r["track"][:, 1].min() > -1.0  # it never crossed the overtaker's track
+
+
+# swimmer, head-on, crossing, mix; 1070: a boat head-on in a channel with no room to starboard
+# of it (passed to port, early), then overtaking from astern (0.94 m before)
+@pytest.mark.parametrize("seed", [901, 902, 903, 906, 1070])
 def test_seeded_encounters_keep_clearance(seed):
     # Seeded kinds the hand-made cases above do not cover; the wider corpus (all kinds, many
     # seeds) is scripts/bench_obstacles.py --encounters N.

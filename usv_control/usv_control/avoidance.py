@@ -402,19 +402,25 @@ class Avoidance:
         # Starboard breaks ties. With a vessel head-on, passing it port to port (it on our
         # left: we turned to starboard) is all but required (COLREG rule 14).
         cost += 0.1 * self._port_of(candidates, desired)
+        # Keep to the side of the nearest object chosen when this episode began.
+        k = int(np.argmin(np.hypot(*centres.T) - keep_out))
+        side = self._pass_side(candidates, centres[k], vels[k], desired)
+        # A side with no water to pass on (the shore or a dead zone within the keep-out) is
+        # ruled out, even when the episode chose it: it would be a dead end.
+        closed = self._closed_sides(position, centres[k], vels[k], desired, float(keep_out[k]))
+        for s_closed in closed:
+            cost += 50.0 * (side == s_closed)
+        port_only = False
         if self.head_on:
             closing = -np.einsum("kj,kj->k", centres, vels) / np.maximum(np.hypot(*centres.T), 1e-6)
             v = int(np.argmax(closing))
-            port_pass = candidates[:, 0] * centres[v, 1] - candidates[:, 1] * centres[v, 0] < 0.0
-            cost += 20.0 * port_pass
-        # Keep to the side of the nearest object chosen when this episode began.
-        k = int(np.argmin(np.hypot(*centres.T) - keep_out))
-        side = np.sign(candidates[:, 0] * centres[k, 1] - candidates[:, 1] * centres[k, 0])
-        # A side with no water to pass on (the shore or a dead zone within the keep-out) is
-        # ruled out, even when the episode chose it: it would be a dead end.
-        closed = self._closed_sides(position + centres[k], desired, float(keep_out[k]))
-        for s_closed in closed:
-            cost += 50.0 * (side == s_closed)
+            # No water to starboard of it (a narrow channel, the vessel on our side of it):
+            # the rule cannot be kept, and waiting in its way is worse than passing to port
+            # early, while there is room (the vessel does not see us).
+            port_only = v == k and 1.0 in closed and len(closed) < 2
+            if not port_only:
+                port_pass = candidates[:, 0] * centres[v, 1] - candidates[:, 1] * centres[v, 0] < 0
+                cost += 20.0 * port_pass
         if self._side in closed and len(closed) < 2:
             self._side = -self._side
         if self._side:
@@ -431,7 +437,11 @@ class Avoidance:
         self.active = True
         self._previous = best
         skip = self._blocked(t, along_track)
-        kind = "head-on vessel: giving way to starboard" if self.head_on else "avoiding"
+        kind = (
+            ("head-on vessel, no room to starboard: passing it to port" if port_only
+             else "head-on vessel: giving way to starboard")
+            if self.head_on else "avoiding"
+        )  # fmt: skip
         message = (
             f"{kind} (event {self.events}): {len(tracks)} object(s), "
             f"nearest {nearest:.1f} m from the hull; "
@@ -516,14 +526,42 @@ class Avoidance:
         urgency = 1.0 + (T - np.clip(t_in, 0.0, T)) / T
         return np.sum(np.where(depth > 0.0, depth * urgency, 0.0), axis=1)
 
-    def _closed_sides(self, obj: np.ndarray, desired: np.ndarray, keep_out: float) -> list:
-        """The sides (+1: object on our left, -1: on our right) on which the boat, heading
-        along ``desired``, cannot pass the object at ``obj`` (map m) ``keep_out`` m off, for
-        want of free water abeam of it and a keep-out before and after."""
+    @staticmethod
+    def _pass_side(
+        cand: np.ndarray, centre: np.ndarray, vel: np.ndarray, desired: np.ndarray
+    ) -> np.ndarray:
+        """(N,) +1 where candidate velocity ``cand`` passes the object (``centre`` relative to
+        the boat, m; ``vel`` m/s) with it on our left, -1 on our right, 0 for stopping. An
+        object ahead (or abeam): the side of the candidate's heading it is on now. One astern
+        (overtaking): the side of the desired course it is on at the closest approach, i.e.
+        the side it will pass on (now it may lie on the other side of a turn away from it)."""
+        now = np.sign(cand[:, 0] * centre[1] - cand[:, 1] * centre[0])
+        if float(centre @ desired) >= 0.0:
+            return now
+        u = desired / max(float(np.hypot(*desired)), 1e-6)
+        w = vel[None, :] - cand
+        ww = np.maximum(np.einsum("nj,nj->n", w, w), 1e-9)
+        t = np.maximum(-(w @ centre) / ww, 0.0)
+        rel = centre[None, :] + w * t[:, None]
+        later = np.sign(rel[:, 1] * u[0] - rel[:, 0] * u[1])
+        return np.where(np.any(cand != 0.0, axis=1), later, 0.0)
+
+    def _closed_sides(
+        self, position: np.ndarray, centre: np.ndarray, vel: np.ndarray, desired: np.ndarray,
+        keep_out: float,
+    ) -> list:  # fmt: skip
+        """The sides (+1: object on our left, -1: on our right) on which the boat at
+        ``position`` (map m), heading along ``desired``, cannot pass the object ``centre`` m
+        from it (moving at ``vel`` m/s) ``keep_out`` m off, for want of free water abeam of
+        it and a keep-out before and after, where it will be when abeam (within the
+        horizon)."""
         if self.water is None:
             return []
         u = desired / max(float(np.hypot(*desired)), 1e-6)
         left = np.array([-u[1], u[0]])
+        along, closing = float(centre @ u), float((vel - desired) @ u)
+        t = -along / closing if along * closing < 0.0 else 0.0  # it comes abeam then
+        obj = position + centre + vel * min(t, self.config.horizon)
         out = []
         for s, normal in ((1.0, -left), (-1.0, left)):
             abeam = obj + normal * keep_out
