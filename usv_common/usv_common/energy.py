@@ -27,10 +27,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from usv_common.frames import map_to_body
+from usv_common.interp import interp
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
 #: Air density at 20 deg C (kg/m^3), as the simulator's wind force uses it.
@@ -86,10 +88,16 @@ class BatterySpec:
         """Charge (Ah) the capacity stands for at the nominal voltage."""
         return self.capacity_wh / self.nominal_voltage
 
+    @cached_property
+    def _ocv_table(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """cell_ocv as (states of charge, cell volts), float tuples (read at every sim step)."""
+        soc, volts = zip(*self.cell_ocv, strict=True)
+        return tuple(map(float, soc)), tuple(map(float, volts))
+
     def open_circuit_voltage(self, soc: float) -> float:
         """Pack open-circuit voltage (V) at state of charge ``soc`` (0-1, clipped)."""
-        soc_pts, volts = zip(*self.cell_ocv, strict=True)
-        return self.cells * float(np.interp(min(max(soc, 0.0), 1.0), soc_pts, volts))
+        soc_pts, volts = self._ocv_table
+        return self.cells * interp(min(max(soc, 0.0), 1.0), soc_pts, volts)
 
     def energy_wh(self, soc: float) -> float:
         """Wh the pack holds at state of charge ``soc`` (0-1, clipped) down to empty, at the

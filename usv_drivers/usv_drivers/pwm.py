@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_common.interp import interp
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
 PULSE_NEUTRAL_US = 1500
@@ -72,7 +73,7 @@ class CurveTable:
 
     def pulse_at(self, magnitude: float) -> float:
         """Pulse (us) of a force magnitude (N) in [0, max_force]."""
-        return float(np.interp(magnitude, self.force, self.pulse))
+        return interp(magnitude, self.force, self.pulse)
 
     def force_at(self, pulse: float) -> float:
         """Force magnitude (N) of a pulse on this table's side; 0 inside the deadband."""
@@ -173,6 +174,7 @@ class PwmMapper:
         self.lower = -np.array(
             [min(vehicle.max_reverse_thrust, c.reverse.max_force) for c in curves]
         )
+        self._lower, self._upper = tuple(self.lower.tolist()), tuple(self.upper.tolist())
 
     @property
     def neutral(self) -> PwmFrame:
@@ -181,12 +183,16 @@ class PwmMapper:
 
     def map(self, force: Sequence[float]) -> PwmFrame:
         """Pulses of ``force`` (N per thruster). Raises CommandError on a malformed command."""
+        # Plain floats: at every command numpy's per-call cost was most of the mapping's.
         f = np.asarray(force, dtype=float)
         if f.shape != (len(self.curves),):
             raise CommandError(f"expected {len(self.curves)} thruster forces, got {f.size}")
-        if not np.all(np.isfinite(f)):
-            raise CommandError(f"thruster forces must be finite, got {f.tolist()}")
-        limited = np.clip(f, self.lower, self.upper)
-        clamped = tuple(bool(v) for v in limited != f)
-        pulses = tuple(c.pulse(float(v)) for c, v in zip(self.curves, limited, strict=True))
+        values = f.tolist()
+        if not all(math.isfinite(v) for v in values):
+            raise CommandError(f"thruster forces must be finite, got {values}")
+        limited = [
+            min(max(v, lo), hi) for v, lo, hi in zip(values, self._lower, self._upper, strict=True)
+        ]
+        clamped = tuple(a != b for a, b in zip(limited, values, strict=True))
+        pulses = tuple(c.pulse(v) for c, v in zip(self.curves, limited, strict=True))
         return PwmFrame(pulses, clamped)

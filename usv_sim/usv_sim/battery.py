@@ -43,7 +43,8 @@ class Battery:
         self.vehicle = vehicle
         self._charge_ah = initial_soc * spec.capacity_ah
         self._energy_wh = 0.0  # delivered to the load since the start (recharges do not reset)
-        self._last = self._reading(0.0, 0.0)
+        self._last: BatteryReading | None = self._reading(0.0, 0.0)
+        self._drawn = (0.0, 0.0, 0.0)  # (V, A, W) of the last draw: the reading, built lazily
 
     @property
     def soc(self) -> float:
@@ -56,17 +57,21 @@ class Battery:
     def drain(self, thrust: Sequence[float], dt: float) -> BatteryReading:
         """One step of ``dt`` s at actual thruster forces ``thrust`` (N); an empty pack delivers
         nothing more (the reading then shows 0 V)."""
+        self.draw(thrust, dt)
+        return self.reading
+
+    def draw(self, thrust: Sequence[float], dt: float) -> None:
+        """``drain`` without building the reading (the simulator reports it at 2 Hz, and draws
+        at every 10 ms step)."""
         if self.depleted:
             self._last = BatteryReading(0.0, 0.0, 0.0, 0.0, 0.0, self._energy_wh)
-            return self._last
+            return
         power = float(self.vehicle.electrical_power(thrust))
         voltage, current = self.spec.terminal(self.soc, power)
         self._charge_ah -= current * dt / 3600.0
         self._energy_wh += power * dt / 3600.0
-        self._last = BatteryReading(
-            voltage, current, self.soc, max(self._charge_ah, 0.0), power, self._energy_wh
-        )
-        return self._last
+        self._last = None
+        self._drawn = (voltage, current, power)
 
     def _reading(self, power: float, current: float) -> BatteryReading:
         voltage = self.spec.open_circuit_voltage(self.soc) - current * self.spec.internal_resistance
@@ -77,6 +82,11 @@ class Battery:
     @property
     def reading(self) -> BatteryReading:
         """The latest reading (after the last drain, or at rest after a recharge)."""
+        if self._last is None:
+            voltage, current, power = self._drawn
+            self._last = BatteryReading(
+                voltage, current, self.soc, max(self._charge_ah, 0.0), power, self._energy_wh
+            )
         return self._last
 
     def recharge(self, soc: float = 1.0) -> None:

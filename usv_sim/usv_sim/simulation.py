@@ -98,9 +98,9 @@ class Simulation:
             k = hull.steps
             imu = gps = reading = None
             if self.battery is not None:
-                reading = self.battery.drain(state.thrust, hull.dt)
-                if k % self._battery_every:
-                    reading = None
+                self.battery.draw(state.thrust, hull.dt)
+                if k % self._battery_every == 0:
+                    reading = self.battery.reading
             if self._imu_every and k % self._imu_every == 0:
                 imu = self.imu.sample(hull.time, state, hull.body_acceleration())
             if self._gps_every and k % self._gps_every == 0:
