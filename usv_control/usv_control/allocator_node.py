@@ -16,6 +16,7 @@ from __future__ import annotations
 import usv_common.ros  # noqa: F401
 
 # isort: split
+import array
 import math
 import time
 from dataclasses import dataclass, field
@@ -66,6 +67,8 @@ class ThrustAllocatorNode(Node):
         self.timed_out = True
         self._last_log: dict[str, float] = {}
         self.pub = self.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
+        self._command_msg = ThrusterCommand()
+        self._command_msg.header.frame_id = frames.BASE_LINK
         self.create_subscription(WrenchStamped, topics.CMD_WRENCH, self.on_wrench, COMMAND)
         self.create_timer(1.0 / self.cfg.watchdog_hz, self.on_watchdog)
         veh = self.vehicle
@@ -90,10 +93,10 @@ class ThrustAllocatorNode(Node):
     def _publish(self, forces: np.ndarray, stamp: TimeMsg | None = None) -> None:
         """``stamp``: the wrench's (the command is for the time the wrench was computed for);
         None (watchdog, rejections): the node clock."""
-        msg = ThrusterCommand()
+        msg = self._command_msg  # one message, refilled (publish serialises it at once)
         msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
-        msg.header.frame_id = frames.BASE_LINK
-        msg.force = [float(f) for f in forces]
+        # float64 array.array: taken as it is (a list is checked element by element)
+        msg.force = array.array("d", np.asarray(forces, dtype=float).tolist())
         self.pub.publish(msg)
 
     def _zero(self) -> None:
@@ -106,7 +109,8 @@ class ThrustAllocatorNode(Node):
             self._zero()
             return
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        age = self._now() - stamp
+        now = self._now()
+        age = now - stamp
         if stamp > 0.0 and abs(age) > self.cfg.wrench_timeout:  # unstamped (0) is accepted
             self._throttled("old", f"wrench rejected: stamped {age:.2f} s from now; zero thrust")
             self._zero()
@@ -117,7 +121,7 @@ class ThrustAllocatorNode(Node):
             self._throttled("nan", "wrench rejected: not finite; zero thrust")
             self._zero()
             return
-        self.last_valid = self._now()
+        self.last_valid = now
         if self.timed_out:
             self.timed_out = False
             self.get_logger().info("wrench commands arriving: allocating")

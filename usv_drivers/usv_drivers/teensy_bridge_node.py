@@ -183,6 +183,8 @@ class TeensyBridge(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.pub_pwm = self.create_publisher(ThrusterPwm, topics.THRUSTER_PWM, COMMAND)
+        self._pwm_msg = ThrusterPwm()
+        self._not_clamped = (False,) * DEFAULT_VEHICLE.thruster_count
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, COMMAND)
         self.create_subscription(
             ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND
@@ -290,11 +292,12 @@ class TeensyBridge(Node):
             self._publish_pwm(frame, armed)
 
     def _publish_pwm(self, frame: PwmFrame, armed: bool) -> None:
-        msg = ThrusterPwm()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.pulse_us = list(frame.pulse_us)
+        msg = self._pwm_msg  # one message, refilled (each frame on the wire is one)
+        stamp = msg.header.stamp
+        stamp.sec, stamp.nanosec = self.get_clock().now().seconds_nanoseconds()
+        msg.pulse_us = frame.pulse_us
         msg.armed = armed
-        msg.clamped = list(frame.clamped) if armed else [False] * len(frame.pulse_us)
+        msg.clamped = frame.clamped if armed else self._not_clamped
         self.pub_pwm.publish(msg)
 
     def _send_heartbeat(self) -> None:
