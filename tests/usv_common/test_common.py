@@ -31,6 +31,17 @@ def test_one_point_to_geodetic_equals_pymap3d(lat0, lon0, x, y):
     assert abs((lon - lons[0] + 180.0) % 360.0 - 180.0) < 1e-10
 
 
+@given(st.floats(-89.9, 89.9), st.floats(-180, 180), st.floats(-0.05, 0.05), st.floats(-0.05, 0.05))
+def test_one_point_to_map_equals_pymap3d(lat0, lon0, dlat, dlon):
+    """The scalar path (plain floats) gives pymap3d's answer for the array path (~5 km)."""
+    frame = LocalFrame(lat0, lon0)
+    lat, lon = lat0 + dlat, (lon0 + dlon + 180.0) % 360.0 - 180.0
+    x, y = frame.to_map(lat, lon)
+    xs, ys = frame.to_map(np.array([lat]), np.array([lon]))  # pymap3d
+    assert isinstance(x, float) and isinstance(y, float)
+    assert abs(x - xs[0]) < 1e-6 and abs(y - ys[0]) < 1e-6
+
+
 def test_map_axes_are_east_and_north():
     frame = LocalFrame(37.459, 126.952)
     x, y = frame.to_map(37.459 + 1e-4, 126.952)  # north of the datum

@@ -2,8 +2,9 @@
 
 The map frame is East-North-Up at a datum on the WGS84 ellipsoid, height 0 m for the datum and
 every point, up dropped (the scenario format's definition). Computed with pymap3d; one point
-from map to WGS84 (the simulated GPS, ten fixes per simulated second) in plain floats here
-(pymap3d's ECEF -> geodetic takes ~0.35 ms a call on a scalar; this ~10 us, equal to 1e-11 deg).
+in plain floats here, both ways: map to WGS84 (the simulated GPS, ten fixes per simulated
+second: pymap3d's ECEF -> geodetic takes ~0.35 ms a call on a scalar; this ~10 us, equal to
+1e-11 deg) and WGS84 to map (the EKF's fixes: equal to pymap3d's within 1e-6 m).
 """
 
 from __future__ import annotations
@@ -50,7 +51,9 @@ class LocalFrame:
         object.__setattr__(self, "_enu", (origin, sp, cp, sl, cl))
 
     def to_map(self, lat, lon):
-        """Geodetic (deg) -> map (x east, y north; m). Scalars or arrays."""
+        """Geodetic (deg) -> map (x east, y north; m). Scalars (plain floats back) or arrays."""
+        if np.ndim(lat) == 0 and np.ndim(lon) == 0:
+            return self._map_point(float(lat), float(lon))
         lat_a = np.asarray(lat, dtype=float)
         lon_a = np.asarray(lon, dtype=float)
         x, y, _ = pymap3d.geodetic2enu(
@@ -72,6 +75,19 @@ class LocalFrame:
             x_a, np.asarray(y, dtype=float), np.zeros_like(x_a), self.datum_lat, self.datum_lon, 0.0
         )
         return lat, lon
+
+    def _map_point(self, lat: float, lon: float) -> tuple[float, float]:
+        """``to_map`` of one point (deg -> m): geodetic -> ECEF at height 0, then into ENU."""
+        (x0, y0, z0), sp, cp, sl, cl = self._enu
+        phi, lam = math.radians(lat), math.radians(lon)
+        s = math.sin(phi)
+        n = WGS84_A / math.sqrt(1.0 - WGS84_E2 * s * s)
+        c = math.cos(phi)
+        dx, dy = n * c * math.cos(lam) - x0, n * c * math.sin(lam) - y0
+        dz = n * (1.0 - WGS84_E2) * s - z0
+        east = -sl * dx + cl * dy
+        north = -sp * cl * dx - sp * sl * dy + cp * dz
+        return east, north
 
     def _point(self, east: float, north: float) -> tuple[float, float]:
         """``to_geodetic`` of one point (m -> deg): ENU -> ECEF, then ECEF -> geodetic by
