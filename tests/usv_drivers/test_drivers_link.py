@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import socket
+import threading
 import time
 
 import pytest
@@ -139,3 +140,71 @@ def test_standin_on_an_existing_serial_device(tmp_path, node_process):
         assert [1600, 1500, 1400, 1500] in frames
     finally:
         peer.close()
+
+
+class _SlowDevice:
+    """A transport whose writes wait until ``gate`` is set (a device that does not drain)."""
+
+    description = "slow device"
+
+    def __init__(self) -> None:
+        self.gate = threading.Event()
+        self.written: list[bytes] = []
+
+    def open(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def read(self, timeout: float) -> bytes:
+        time.sleep(timeout)
+        return b""
+
+    def write(self, data: bytes) -> None:
+        self.gate.wait(5.0)
+        self.written.append(data)
+
+
+def test_background_writes_never_wait_for_the_device_and_the_latest_frame_wins():
+    device = _SlowDevice()
+    runner = LinkRunner(device, lambda d, t: None, background_writes=True)
+    runner.start()
+    try:
+        deadline = time.monotonic() + 5.0
+        while not runner.status().connected:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        start = time.monotonic()
+        assert runner.write(b"frame 0", slot="override")  # the writer blocks on this one
+        time.sleep(0.05)
+        assert runner.write(b"heartbeat")
+        for k in range(1, 4):
+            assert runner.write(f"frame {k}".encode(), slot="override")
+        assert time.monotonic() - start < 1.0  # none of them waited for the device
+        assert device.written == []
+        device.gate.set()
+        while len(device.written) < 3:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        # frames 1 and 2 were replaced while they waited: the newest went, after the heartbeat
+        assert device.written == [b"frame 0", b"heartbeat", b"frame 3"]
+        assert runner.status().replaced == 2
+    finally:
+        runner.stop()
+
+
+def test_background_writes_are_all_sent_before_stop_closes():
+    device = _SlowDevice()
+    runner = LinkRunner(device, lambda d, t: None, background_writes=True)
+    runner.start()
+    deadline = time.monotonic() + 5.0
+    while not runner.status().connected:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    for k in range(3):
+        assert runner.write(f"neutral {k}".encode())
+    device.gate.set()
+    runner.stop()
+    assert device.written == [b"neutral 0", b"neutral 1", b"neutral 2"]
+    assert not runner.write(b"late")  # closed: refused, not queued

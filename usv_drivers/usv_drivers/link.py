@@ -10,16 +10,20 @@ Endpoint strings (one parameter selects the transport):
 ``LinkRunner`` owns one transport in a thread: it opens it (retrying every ``reconnect_period``
 seconds while the device is absent), hands every received chunk to a callback, and reopens it
 when the device disappears (a USB cable pulled, a pty closed). Writes come from any thread.
-Pure module: no rclpy.
+With ``background_writes`` a writer thread puts them on the wire, so the caller (a ROS
+executor's only thread) never waits for a device that does not drain: a full pty buffer
+blocked the whole stack for up to the write timeout. A write with a ``slot`` replaces the one
+of the same slot still waiting (the latest frame wins). Pure module: no rclpy.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import socket
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 
 import serial
@@ -175,6 +179,7 @@ class LinkStatus:
     bytes_tx: int
     write_errors: int
     last_error: str
+    replaced: int = 0  # background writes replaced by a newer one of their slot before sending
 
 
 class LinkRunner:
@@ -182,6 +187,7 @@ class LinkRunner:
 
     ``on_bytes(data, t)`` is called from the reader thread with each received chunk and its
     arrival time (``time.monotonic()``, s); ``on_connect()`` after each successful open.
+    ``background_writes``: writes are queued for a writer thread (see the module doc).
     """
 
     def __init__(
@@ -191,13 +197,15 @@ class LinkRunner:
         on_connect: Callable[[], None] | None = None,
         reconnect_period: float = 1.0,
         read_timeout: float = 0.05,
+        background_writes: bool = False,
     ) -> None:
         self._transport = transport
         self._on_bytes = on_bytes
         self._on_connect = on_connect
         self._reconnect_period = reconnect_period
         self._read_timeout = read_timeout
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # state and counters (never held across I/O)
+        self._io = threading.Lock()  # the transport's open, close and write (taken before _lock)
         self._stop = threading.Event()
         self._connected = False
         self._broken = False
@@ -206,17 +214,33 @@ class LinkRunner:
         self._bytes_tx = 0
         self._write_errors = 0
         self._last_error = ""
+        self._replaced = 0
         self._thread = threading.Thread(target=self._run, name="link", daemon=True)
+        # Background writes: slot (or a sequence number) -> bytes, in the order they came.
+        self._pending: dict[Hashable, bytes] = {}
+        self._order = itertools.count()
+        self._wake = threading.Condition(self._lock)
+        self._writer = (
+            threading.Thread(target=self._write_queued, name="link-writer", daemon=True)
+            if background_writes
+            else None
+        )
 
     def start(self) -> None:
         self._thread.start()
+        if self._writer is not None:
+            self._writer.start()
 
     def stop(self) -> None:
-        """Stop the reader thread and close the device (pending writes are done first)."""
+        """Stop the threads and close the device (pending writes are done first)."""
         self._stop.set()
+        if self._writer is not None and self._writer.is_alive():
+            with self._wake:
+                self._wake.notify()
+            self._writer.join(timeout=2.0)
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
-        with self._lock:
+        with self._io, self._lock:
             self._transport.close()
             self._connected = False
 
@@ -230,28 +254,64 @@ class LinkRunner:
                 self._bytes_tx,
                 self._write_errors,
                 self._last_error,
+                self._replaced,
             )
 
-    def write(self, data: bytes) -> bool:
-        """Send ``data`` if the device is open; False if it is not (the error is recorded)."""
+    def write(self, data: bytes, slot: Hashable | None = None) -> bool:
+        """Send ``data`` if the device is open; False if it is not (the error is recorded).
+
+        With background writes: queued for the writer thread (True = queued); ``slot`` names
+        what the bytes are (e.g. "override"), and a queued write of the same slot not yet sent
+        is replaced by this one. Without: written now (``slot`` is not used).
+        """
         with self._lock:
             if not self._connected or self._broken:
                 return False
+            if self._writer is not None:
+                if slot is None:
+                    slot = ("fifo", next(self._order))
+                elif self._pending.pop(slot, None) is not None:
+                    self._replaced += 1
+                self._pending[slot] = data
+                self._wake.notify()
+                return True
+        return self._write_now(data)
+
+    def _write_now(self, data: bytes) -> bool:
+        with self._io:
+            with self._lock:  # closed (and maybe reopened) since the caller looked
+                if not self._connected or self._broken:
+                    return False
             try:
                 self._transport.write(data)
             except LinkError as exc:
-                self._write_errors += 1
-                self._last_error = str(exc)
-                self._broken = True  # the reader thread closes and reopens it
+                with self._lock:
+                    self._write_errors += 1
+                    self._last_error = str(exc)
+                    self._broken = True  # the reader thread closes and reopens it
                 return False
+        with self._lock:
             self._bytes_tx += len(data)
-            return True
+        return True
+
+    def _write_queued(self) -> None:
+        """Writer thread: the queued writes in order; at stop, what is queued, then exit."""
+        while True:
+            with self._wake:
+                while not self._pending and not self._stop.is_set():
+                    self._wake.wait()
+                if not self._pending:
+                    return
+                data = self._pending.pop(next(iter(self._pending)))
+                writable = self._connected and not self._broken
+            if writable:
+                self._write_now(data)
 
     def _run(self) -> None:
         while not self._stop.is_set():
             if not self._connected:
                 try:
-                    with self._lock:
+                    with self._io, self._lock:
                         self._transport.open()
                         self._connected, self._broken = True, False
                         self._connects += 1
@@ -276,8 +336,9 @@ class LinkRunner:
                 self._on_bytes(data, time.monotonic())
 
     def _drop(self, reason: str) -> None:
-        with self._lock:
+        with self._io, self._lock:
             self._transport.close()
             self._connected = False
             self._last_error = reason
+            self._pending.clear()  # frames for the link that went: not for the next one
         self._stop.wait(min(self._reconnect_period, 0.2))

@@ -1,8 +1,10 @@
 """teensy_bridge: thruster forces (usv_msgs/ThrusterCommand, N) -> PWM over MAVLink to the Teensy.
 
 Subscribes ``thrusters/command`` and ``thrusters/stop`` (std_msgs/Bool); serves
-``thrusters/arm`` (std_srvs/SetBool); publishes ``thrusters/pwm`` (each frame put on the wire)
-and ``/diagnostics``. The wire protocol is in usv_drivers/teensy_protocol.py and README.md.
+``thrusters/arm`` (std_srvs/SetBool); publishes ``thrusters/pwm`` (each frame handed to the
+link's writer thread, which puts it on the wire; one replaced there by a newer frame before
+the device took it is counted as ``frames_replaced`` in ``/diagnostics``) and
+``/diagnostics``. The wire protocol is in usv_drivers/teensy_protocol.py and README.md.
 
 A frame goes out at once on each valid command (low latency) and at ``frame_rate_hz`` on a
 steady-clock timer (keep-alive, and neutral within one period of a command timeout); a tick
@@ -197,6 +199,9 @@ class TeensyBridge(Node):
             self._on_bytes,
             on_connect=self._on_connect,
             reconnect_period=self.cfg.reconnect_period_s,
+            # A device that does not drain (a full pty, a stuck USB CDC) must not hold the
+            # executor's thread in write(): a writer thread sends, the newest override wins.
+            background_writes=True,
         )
         self.link.start()
         self.create_timer(1.0 / self.cfg.frame_rate_hz, self._on_frame_timer, clock=self._steady)
@@ -283,7 +288,7 @@ class TeensyBridge(Node):
                 frame.pulse_us, self.cfg.teensy_system_id, self.cfg.teensy_component_id
             )
         )
-        if self.link.write(data):
+        if self.link.write(data, slot="override"):
             with self._lock:
                 self.feedback.sent(frame.pulse_us, now)
                 self._frames_sent += 1
@@ -382,6 +387,7 @@ class TeensyBridge(Node):
                 "bad_frames": bad_total,
                 "connects": status.connects,
                 "write_errors": status.write_errors,
+                "frames_replaced": status.replaced,
                 "last_error": status.last_error or "none",
                 "feedback_pulse_us": list(self._feedback),
             }
