@@ -27,6 +27,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from usv_common import frames, topics
+from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND
@@ -78,7 +79,7 @@ class ThrustAllocatorNode(Node):
         )
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return now_ns(self.get_clock()) * 1e-9
 
     def _throttled(self, key: str, text: str, level: str = "warning") -> None:
         now = time.monotonic()

@@ -46,6 +46,7 @@ from sensor_msgs.msg import LaserScan
 
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
+from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, LATCHED, SENSOR
@@ -296,7 +297,7 @@ class PathFollowerNode(Node):
 
     # ------------------------------------------------------------------ helpers
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return now_ns(self.get_clock()) * 1e-9
 
     def _throttled(self, key: str, text: str) -> None:
         """Warn at most once per LOG_PERIOD (wall) per kind of problem."""

@@ -35,6 +35,7 @@ from sensor_msgs.msg import Imu, NavSatFix
 from usv_common import frames, topics
 from usv_common.geodesy import LocalFrame
 from usv_common.mission_header import map_origin
+from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
@@ -185,7 +186,7 @@ class EkfNode(Node):
 
     # -- input ---------------------------------------------------------------------------------
     def _now(self) -> float | None:
-        ns = self.get_clock().now().nanoseconds
+        ns = now_ns(self.get_clock())
         return ns * 1e-9 if ns > 0 else None
 
     def _on_imu(self, msg: Imu) -> None:

@@ -37,6 +37,7 @@ from rclpy.node import Node
 
 from usv_common import topics
 from usv_common.ros import diagnostics, qos
+from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_logging.mcap_bag import BagWriter, TopicInfo, WriterOptions, request_for_offers
@@ -223,7 +224,7 @@ class McapRecorder(Node):
             self._record(topic, taken[0])
 
     def _record(self, topic: str, data: bytes) -> None:
-        now = self.get_clock().now().nanoseconds
+        now = now_ns(self.get_clock())
         stamp = cdr_header_stamp_ns(data) if self._header_typed[topic] else None
         if self._sim_time:
             # The time source's /clock callback waits in the executor while a queue is
