@@ -1,12 +1,16 @@
-"""usv_common.ros.cdr: a header stamp read from the serialized bytes equals the message's."""
+"""usv_common.ros.cdr: a header stamp, an Odometry and an Imu read from the serialized bytes equal the
+message's."""
 
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
+from sensor_msgs.msg import Imu
 
-from usv_common.ros.cdr import header_stamp
+from usv_common.ros.cdr import header_stamp, imu, odometry
 
 
 def test_the_stamp_of_a_serialized_message_is_its_header_stamp():
@@ -24,3 +28,66 @@ def test_big_endian_and_bad_bytes():
         header_stamp(b"\x00\x01\x00\x00")
     with pytest.raises(ValueError, match="encapsulation"):
         header_stamp(b"\x00\x07\x00\x00" + bytes(8))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.text(st.characters(blacklist_characters="\x00"), max_size=9),  # C strings: no NUL
+    st.text(st.characters(blacklist_characters="\x00"), max_size=9),
+    st.lists(st.floats(allow_nan=False), min_size=85, max_size=85),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_odometry_fields_equal_the_message(frame, child, values, sec, nanosec):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id, msg.child_frame_id = frame, child
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = values[0:7]
+    msg.pose.covariance = values[7:43]
+    t = msg.twist.twist
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = values[43:49]
+    msg.twist.covariance = values[49:85]
+    od = odometry(serialize_message(msg))
+    assert od.stamp == sec + 1e-9 * nanosec
+    assert (od.frame_id, od.child_frame_id) == (frame, child)
+    assert od.position + od.orientation == tuple(values[0:7])
+    assert od.pose_covariance == tuple(values[7:43])
+    assert od.linear + od.angular == tuple(values[43:49])
+    assert od.twist_covariance == tuple(values[49:85])
+
+
+def test_odometry_rejects_bytes_that_are_not_one():
+    data = serialize_message(Odometry())
+    for bad in (data[:40], data[:14], data[:12] + (999).to_bytes(4, "little") + data[16:]):
+        with pytest.raises(ValueError):
+            odometry(bad)
+    with pytest.raises(ValueError, match="encapsulation"):
+        odometry(b"\x00\x07" + data[2:])
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.text(st.characters(blacklist_characters="\x00"), max_size=9),
+    st.lists(st.floats(allow_nan=False), min_size=37, max_size=37),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_imu_fields_equal_the_message(frame, values, sec, nanosec):
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = values[0:4]
+    msg.orientation_covariance = values[4:13]
+    w.x, w.y, w.z = values[13:16]
+    msg.angular_velocity_covariance = values[16:25]
+    a.x, a.y, a.z = values[25:28]
+    msg.linear_acceleration_covariance = values[28:37]
+    f = imu(serialize_message(msg))
+    assert (f.stamp, f.frame_id) == (sec + 1e-9 * nanosec, frame)
+    assert f.orientation + f.orientation_covariance == tuple(values[0:13])
+    assert f.angular_velocity + f.angular_velocity_covariance == tuple(values[13:25])
+    assert f.linear_acceleration + f.linear_acceleration_covariance == tuple(values[25:37])
+    with pytest.raises(ValueError):
+        imu(serialize_message(msg)[:-8])

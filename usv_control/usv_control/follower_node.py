@@ -46,6 +46,7 @@ from sensor_msgs.msg import LaserScan
 
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
+from usv_common.ros import cdr
 from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
@@ -206,7 +207,9 @@ class PathFollowerNode(Node):
         else:
             self.create_subscription(PathMsg, topics.COVERAGE_PATH, self.on_path, LATCHED)
             source = topics.COVERAGE_PATH
-        self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, COMMAND)
+        # Raw: the fields are read from the bytes (usv_common.ros.cdr), not from an Odometry
+        # object built per estimate (25 a second; its take and conversion were ~70 us each).
+        self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, COMMAND, raw=True)
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
         self._wrench_msg = WrenchStamped()
         self._wrench_msg.header.frame_id = frames.BASE_LINK
@@ -346,49 +349,55 @@ class PathFollowerNode(Node):
             f" (corners rounded within {ref.corner_deviation:.3f} m)"
         )
 
-    def on_odometry(self, msg: Odometry) -> None:
-        p = msg.pose.pose.position
-        q = msg.pose.pose.orientation
-        tw = msg.twist.twist
-        values = (p.x, p.y, q.x, q.y, q.z, q.w, tw.linear.x, tw.linear.y, tw.angular.z)
+    def on_odometry(self, data: bytes) -> None:
+        """A serialized nav_msgs/Odometry (map -> base_link) from the estimator."""
+        try:
+            msg = cdr.odometry(data)
+        except ValueError as exc:
+            self._throttled("odom_bytes", f"odometry rejected: not a nav_msgs/Odometry ({exc})")
+            return
+        (px, py, _), (qx, qy, qz, qw) = msg.position, msg.orientation
+        vx_body, vy_body, _ = msg.linear
+        yaw_rate = msg.angular[2]
+        values = (px, py, qx, qy, qz, qw, vx_body, vy_body, yaw_rate)
         if not all(math.isfinite(v) for v in values):
             self._throttled("odom_nan", "odometry rejected: not finite")
             self.odom = None
             return
-        if not 0.5 < q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1.5:
+        if not 0.5 < qx * qx + qy * qy + qz * qz + qw * qw < 1.5:
             self._throttled("odom_quat", "odometry rejected: orientation quaternion not unit")
             self.odom = None
             return
-        if not _is_map(msg.header.frame_id) or not _is_base_link(msg.child_frame_id):
+        if not _is_map(msg.frame_id) or not _is_base_link(msg.child_frame_id):
             self._throttled(
                 "odom_frame",
-                f"odometry rejected: frames '{msg.header.frame_id}' -> '{msg.child_frame_id}'"
+                f"odometry rejected: frames '{msg.frame_id}' -> '{msg.child_frame_id}'"
                 " (expected map -> base_link)",
             )
             return
-        cov = msg.pose.covariance
+        cov = msg.pose_covariance
         var = max(cov[0], cov[7])
         if not math.isfinite(var):
             self._throttled("odom_cov", "odometry rejected: covariance not finite")
             self.odom = None
             return
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = msg.stamp
         if self.odom is not None and stamp < self.odom.stamp:
             self._throttled("odom_order", "odometry rejected: older than the previous message")
             return
-        yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
-        self._poses.append((stamp, p.x, p.y, yaw))
+        yaw = quaternion_to_yaw(qx, qy, qz, qw)
+        self._poses.append((stamp, px, py, yaw))
         # twist in base_link (nav_msgs convention); the follower works in map
-        vx, vy = body_to_map(yaw, tw.linear.x, tw.linear.y)
+        vx, vy = body_to_map(yaw, vx_body, vy_body)
         self.odom = _Odom(
             received=self._now(),
             stamp=stamp,
-            x=p.x,
-            y=p.y,
+            x=px,
+            y=py,
             yaw=yaw,
             vx=vx,
             vy=vy,
-            yaw_rate=tw.angular.z,
+            yaw_rate=yaw_rate,
             position_std=math.sqrt(max(var, 0.0)),
         )
         if stamp - self._last_cycle_stamp >= 0.999 / self.cfg.rate_hz:

@@ -35,6 +35,7 @@ from sensor_msgs.msg import Imu, NavSatFix
 from usv_common import frames, topics
 from usv_common.geodesy import LocalFrame
 from usv_common.mission_header import map_origin
+from usv_common.ros import cdr
 from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
@@ -107,19 +108,19 @@ def _to_time(msg_stamp, seconds: float) -> None:
     msg_stamp.nanosec = min(int(round((seconds - sec) * 1e9)), 999_999_999)
 
 
-def imu_sample(msg: Imu) -> ImuSample:
-    """sensor_msgs/Imu -> ImuSample (orientation None when its covariance[0] is -1, REP-145)."""
-    o = msg.orientation
-    ocov = np.asarray(msg.orientation_covariance, dtype=float)
-    orientation = None if ocov[0] == -1.0 else np.array([o.x, o.y, o.z, o.w])
-    w, a = msg.angular_velocity, msg.linear_acceleration
+def imu_sample(data: bytes) -> ImuSample:
+    """A serialized sensor_msgs/Imu -> ImuSample (orientation None when its covariance[0] is -1,
+    REP-145). Read from the bytes (usv_common.ros.cdr): no Imu object per sample. ValueError
+    for bytes that are not an Imu."""
+    f = cdr.imu(data)
+    ocov = np.array(f.orientation_covariance)
     return ImuSample(
-        stamp=_stamp(msg.header),
-        angular_velocity=np.array([w.x, w.y, w.z]),
-        linear_acceleration=np.array([a.x, a.y, a.z]),
-        orientation=orientation,
-        angular_velocity_covariance=np.asarray(msg.angular_velocity_covariance, dtype=float),
-        linear_acceleration_covariance=np.asarray(msg.linear_acceleration_covariance, dtype=float),
+        stamp=f.stamp,
+        angular_velocity=np.array(f.angular_velocity),
+        linear_acceleration=np.array(f.linear_acceleration),
+        orientation=None if ocov[0] == -1.0 else np.array(f.orientation),
+        angular_velocity_covariance=np.array(f.angular_velocity_covariance),
+        linear_acceleration_covariance=np.array(f.linear_acceleration_covariance),
         orientation_covariance=ocov,
     )
 
@@ -171,7 +172,8 @@ class EkfNode(Node):
             if self.cfg.publish_tf and TransformBroadcaster is not None
             else None
         )
-        self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR_BURST)
+        # Raw: the IMU's fields are read from the bytes (imu_sample), no Imu object each.
+        self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR_BURST, raw=True)
         self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR_BURST)
         self._period = 1.0 / self.cfg.publish_rate_hz
         self.create_timer(1.0, self._publish_diagnostics)
@@ -189,9 +191,9 @@ class EkfNode(Node):
         ns = now_ns(self.get_clock())
         return ns * 1e-9 if ns > 0 else None
 
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         try:
-            sample = imu_sample(msg)
+            sample = imu_sample(data)
         except (ValueError, TypeError, IndexError) as exc:
             self._report(Outcome("invalid", f"imu: cannot read message: {exc}"), "imu")
             return
