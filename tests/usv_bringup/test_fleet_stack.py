@@ -26,6 +26,9 @@ def test_every_boat_gets_its_stack_under_its_namespace(tmp_path):
     sim = nodes[1]
     assert sim.params["boats"] == ["boat1", "boat2", "boat3"]
     assert sim.params["boat_homes"] == [0.0, 0.0, 5.0, 0.0, 0.0, 5.0]
+    assert "thrusters_fail_at" not in sim.params  # no fault injected
+    failing = fleet_stack.fleet_nodes(options, homes, tmp_path, {"boat2": 40.0})
+    assert failing[1].params["thrusters_fail_at"] == [-1.0, 40.0, -1.0]
     bridges = [n for n in nodes if n.name == "teensy_bridge"]
     assert len({n.params["device"] for n in bridges}) == 3  # one stand-in each
     topics = nodes[0].params["topics"]
@@ -93,8 +96,9 @@ def test_mission_sh_reads_the_boat_to_kill_or_refuses_it(capsys):
     from usv_bringup.fleet_run import parse_kill
     from usv_bringup.mission_runner import parse_args
 
-    assert parse_kill("2@60", 3) == ("boat2", 60.0) and parse_kill(None, 2) is None
-    for bad in ("3@10", "0@10", "2", "x@1", "2@-1", "2@nan", "2@inf", "@"):
+    assert parse_kill("2@60", 3) == ("boat2", 60.0, "follower") and parse_kill(None, 2) is None
+    assert parse_kill("1@5.5:thrusters", 2) == ("boat1", 5.5, "thrusters")
+    for bad in ("3@10", "0@10", "2", "x@1", "2@-1", "2@nan", "2@inf", "@", "2@10:sunk"):
         with pytest.raises(ValueError, match="--fail-boat"):
             parse_kill(bad, 2)
     with pytest.raises(SystemExit) as exc:

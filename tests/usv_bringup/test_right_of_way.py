@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -76,6 +77,40 @@ def test_a_parked_boat_stops_the_other_only_for_an_imminent_breach():
     assert give_way({"boat1": parked, "boat2": leaving})[0] == {}
     close = BoatState(-2.5, -1.0, math.pi / 2, 0.0, 0.5)  # within 3 s of a 2.5 m pass
     assert set(give_way({"boat1": parked, "boat2": close})[0]) == {"boat2"}
+
+
+def test_a_boat_waiting_for_a_failed_hull_is_never_let_go_into_it():
+    # The 0.38 m pass of the paper lake's kill run: max_wait released a boat into a dead hull.
+    rule = GiveWayRule(max_wait=10.0)
+    dead = BoatState(0.0, 0.0, 0.0, 0.0, 0.0, active=False, failed=True)
+    coming = BoatState(-3.3, 0.0, 0.0, 0.5, 0.0)  # 3.3 m astern of it, sailing at it
+    far = dataclasses.replace(coming, x=-4.0)  # its way turns round the hull 3.5 m off it
+    assert rule.update(0.0, {"boat1": dead, "boat2": far}) == []
+    assert [c[:2] for c in rule.update(0.0, {"boat1": dead, "boat2": coming})] == [
+        ("boat2", "pause")
+    ]
+    for t in (11.0, 100.0, 1000.0):  # long past max_wait: still waiting
+        assert rule.update(t, {"boat1": dead, "boat2": coming}) == []
+    # Stopped, it may go on (on its way routed round the hull, leading off it); sailing past
+    # the hull, or routed round it anew (``forget``: judged afresh), it is not stopped.
+    stopped = dataclasses.replace(coming, vx=0.0)
+    assert rule.update(1001.0, {"boat1": dead, "boat2": stopped}) == [("boat2", "resume", "clear")]
+    passing = BoatState(-3.3, 3.3, 0.0, 0.5, 0.0)
+    assert rule.update(1002.0, {"boat1": dead, "boat2": passing}) == []
+    rule.update(1003.0, {"boat1": dead, "boat2": coming})
+    rule.forget("boat2")
+    assert rule.update(1004.0, {"boat1": dead, "boat2": passing}) == []
+    # A parked boat that is not failed still lets a long waiter go (it may be on its way).
+    rule = GiveWayRule(max_wait=10.0)
+    parked = dataclasses.replace(dead, failed=False)
+    rule.update(0.0, {"boat1": parked, "boat2": coming})
+    assert [c[:2] for c in rule.update(11.0, {"boat1": parked, "boat2": coming})] == [
+        ("boat2", "resume")
+    ]
+    # A boat let go once (another conflict) waits again when it meets a failed hull.
+    assert [c[:2] for c in rule.update(12.0, {"boat1": dead, "boat2": coming})] == [
+        ("boat2", "pause")
+    ]
 
 
 def _head_on_in_a_corridor(max_wait: float):

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from planner_helpers import mission_doc, rect, write
 from shapely.geometry import LineString, Point
+from shapely.ops import substring
 
 from support.nodes import MISSIONS
 from usv_planner import fleet
@@ -189,20 +190,29 @@ def test_a_failed_boats_unswept_lanes_go_to_the_others_clear_of_its_hull(tmp_pat
     progress = {k: (share.boats[k].home, 0) for k in range(boats)}  # the others not started
     progress[lost] = (hull, waypoint)
     r = fleet.reshare_failed(plan, share, lost, hull, progress)
-    u, b = r.lanes
-    assert (u, b) == (boat.lanes[0] + len(lane_segs) // 2, boat.lanes[1])
+    u, b = boat.lanes[0] + len(lane_segs) // 2, boat.lanes[1]
+    assert r.lanes == tuple(range(u, b))
     lanes = fleet.lane_items(plan)
     assert r.cells == tuple(sorted({lanes[i].cell_id for i in range(u, b)}))
     assert lost not in r.boats and r.boats
-    taken = sorted(s.lanes for s in r.boats.values() if s.lanes[1] > s.lanes[0])  # u..b once
-    assert taken[0][0] == u and taken[-1][1] == b
-    assert all(taken[i][1] == taken[i + 1][0] for i in range(len(taken) - 1))
+    # Each new way sweeps the rest of the boat's own lanes, then some of u..b: u..b once in
+    # all (less a lane wholly within the hull's disc, left unswept).
+    taken = []
+    for k, new in r.boats.items():
+        ids = new.plan_lanes()
+        assert len(ids) == sum(s.kind == "lane" for s in new.segments)
+        assert ids[: len(share.boats[k].plan_lanes())] == share.boats[k].plan_lanes()
+        taken += ids[len(share.boats[k].plan_lanes()) :]
+    assert len(taken) == len(set(taken)) and set(taken) <= set(range(u, b))
+    assert len(taken) >= b - u - 2
     water = plan.mission.free_water
     for k, new in r.boats.items():
         own = share.boats[k]
         assert np.allclose(new.path[0], own.home) and np.allclose(new.path[-1], own.home)
-        # Its own lanes first, then the ones it took over, every new path clear of the hull.
-        assert LineString(new.path).distance(Point(hull)) >= 0.97 * fleet.FAILED_KEEP_M
+        # Its own lanes first, then the ones it took over, every new path clear of the hull
+        # over the next DETOUR_AHEAD_M (farther on the hull may have drifted: KeepClear).
+        near = substring(LineString(new.path), 0.0, fleet.DETOUR_AHEAD_M)
+        assert near.distance(Point(hull)) >= 0.97 * fleet.FAILED_KEEP_M
         assert water.covers(LineString(new.path))
         assert new.segments[0].start == 0 and new.segments[-1].end == len(new.path) - 1
         assert all(
@@ -210,7 +220,8 @@ def test_a_failed_boats_unswept_lanes_go_to_the_others_clear_of_its_hull(tmp_pat
         )
         lane_len = sum(s.length for s in new.segments if s.kind == "lane")
         own_len = sum(s.length for s in own.segments if s.kind == "lane")
-        taken_len = sum(lanes[i].length for i in range(*new.lanes)) if new.lanes[1] else 0.0
+        more = new.plan_lanes()[len(own.plan_lanes()) :]
+        taken_len = sum(lanes[i].length for i in more)
         # Lanes through the hull's disc are cut round it: at most its diameter each is lost.
         assert lane_len >= own_len + taken_len - 2 * fleet.FAILED_KEEP_M * (b - u)
     # The rest of a boat's own path starts where it is; a finished boat's rest is that point.
@@ -219,4 +230,89 @@ def test_a_failed_boats_unswept_lanes_go_to_the_others_clear_of_its_hull(tmp_pat
     assert pts.tolist() == [[1.0, 2.0]] and segs == []
     # Nothing left to sweep (it failed on its way home): nothing to give.
     done = fleet.reshare_failed(plan, share, lost, boat.home, {**progress, lost: (hull, 10**6)})
-    assert done.boats == {} and done.lanes[0] == done.lanes[1]
+    assert done.boats == {} and done.lanes == ()
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_a_second_failure_gives_up_the_first_takers_own_lanes_and_those_it_took(tmp_path, seed):
+    from support.fleet_lakes import pond
+
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", seed), 1.0)
+    share = fleet.share_plan(plan, fleet.home_points(plan, 3))
+    working = [k for k in range(3) if share.boats[k].lanes[1] > share.boats[k].lanes[0]]
+    assert len(working) == 3, [b.lanes for b in share.boats]
+    first, taker_probe, _ = working
+    boat = share.boats[first]
+    lane_segs = [s for s in boat.segments if s.kind == "lane"]
+    middle = lane_segs[len(lane_segs) // 2]
+    hull = boat.path[middle.start]
+    progress = {k: (share.boats[k].home, 0) for k in range(3)}
+    progress[first] = (hull, middle.start)
+    r1 = fleet.reshare_failed(plan, share, first, hull, progress)
+    assert r1.boats
+    now = fleet.FleetShare(
+        [r1.boats.get(k, share.boats[k]) for k in range(3)], 0.0, share.lanes, True
+    )
+    # The boat that took the most over fails before it has swept any of its new way.
+    second = max(r1.boats, key=lambda k: len(r1.boats[k].plan_lanes()))
+    assert second != first and second in (taker_probe, working[2])
+    taker = now.boats[second]
+    at = taker.path[0]
+    progress2 = {k: (now.boats[k].path[0], 0) for k in range(3) if k != first}
+    r2 = fleet.reshare_failed(plan, now, second, at, progress2)
+    # Everything it had left goes on: the rest of its own lanes and the ones it took over.
+    assert r2.lanes == tuple(sorted(taker.plan_lanes()))
+    assert set(taker.plan_lanes()) - set(share.boats[second].plan_lanes())  # it had taken some
+    (third,) = [k for k in range(3) if k not in (first, second)]
+    new = r2.boats[third]
+    already = now.boats[third].plan_lanes()
+    assert new.plan_lanes()[: len(already)] == already
+    gone = set(r2.lanes) - set(new.plan_lanes())
+    assert len(gone) <= 2, gone  # at most the lanes wholly within the hulls' discs
+    water = plan.mission.free_water
+    assert water.covers(LineString(new.path))
+    assert np.allclose(new.path[-1], share.boats[third].home)
+
+
+def test_a_way_is_routed_round_a_drifting_failed_hull_from_where_the_boat_is(tmp_path):
+    from support.fleet_lakes import pond
+
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", 0))
+    share = fleet.share_plan(plan, fleet.home_points(plan, 2))
+    boat = max(share.boats, key=lambda b: b.length_m)
+    lane_segs = [s for s in boat.segments if s.kind == "lane"]
+    lane = lane_segs[len(lane_segs) // 2]
+    a, b = boat.path[lane.start], boat.path[lane.end]
+    at = a + 0.2 * (b - a)  # the boat, on its lane
+    dead = a + 0.6 * (b - a) + np.array([0.0, 0.5])  # a dead hull drifting onto it
+    v = np.array([0.0, -0.05])
+    drift = fleet.drift_hull(dead, v * fleet.DRIFT_AHEAD_S)
+    keep = fleet.KeepClear(plan)
+    new = keep.reroutes({"boat": (boat, lane.start, at)}, [(dead, v)])["boat"]
+    assert np.allclose(new.path[0], at) and np.allclose(new.path[-1], boat.home)
+    assert plan.mission.free_water.covers(LineString(new.path))
+    ahead = substring(LineString(new.path), 0.0, fleet.DETOUR_AHEAD_M)
+    assert ahead.distance(drift) >= 0.99 * fleet.FAILED_KEEP_M
+    # The lanes it had left, in order, less any wholly within the hull's disc.
+    left = fleet.unfinished_lanes(boat, lane.start)
+    ids = new.plan_lanes()
+    assert len(ids) == sum(s.kind == "lane" for s in new.segments)
+    assert list(ids) == [i for i in left if i in ids] and len(ids) >= len(left) - 2
+    # Clear of it already: nothing to do; nor once the boat is home.
+    assert keep.reroutes({"boat": (new, 0, at)}, [(dead, v)]) == {}
+    assert keep.reroutes({"boat": (boat, len(boat.path), boat.home)}, [(dead, v)]) == {}
+    # Sailed on from vertex to vertex, routed round the hull again wherever its way ahead
+    # comes near it (a lane farther on passes it too): it never comes near it, and it sweeps
+    # every lane it had left but the ones through the hull's disc.
+    way, w, sailed, swept = new, 0, [at], []
+    while w < len(way.path) - 1:
+        w += 1
+        sailed.append(way.path[w])
+        lanes = [s for s in way.segments if s.kind == "lane"]
+        swept += [i for i, s in zip(way.plan_lanes(), lanes, strict=True) if s.end == w]
+        again = keep.reroutes({"boat": (way, w, way.path[w])}, [(dead, v)])
+        if again:
+            way, w = again["boat"], 0
+    assert LineString(sailed).distance(drift) >= 0.97 * fleet.REROUTE_AT_M
+    assert np.allclose(sailed[-1], boat.home)
+    assert len(set(swept)) >= len(left) - 3

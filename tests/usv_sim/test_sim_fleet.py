@@ -1,5 +1,6 @@
 """The simulator's world with several hulls (``boats``): each boat's own namespaced topics,
-commands to one hull move only that hull, one /clock; bad fleet parameters stop the node."""
+commands to one hull move only that hull, one /clock, an injected thruster failure
+(``thrusters_fail_at``) leaves its hull unmoved; bad fleet parameters stop the node."""
 
 from __future__ import annotations
 
@@ -35,7 +36,10 @@ def test_two_hulls_in_one_world(node_process, ros_node):
         )
         ros_node.create_subscription(Imu, f"/{b}/{topics.IMU}", imu[b].append, SENSOR)
     ros_node.create_subscription(Clock, topics.CLOCK, lambda m: clock.append(seconds(m.clock)), 10)
-    push = ros_node.create_publisher(ThrusterCommand, f"/boat2/{topics.THRUSTER_COMMAND}", COMMAND)
+    push = {
+        b: ros_node.create_publisher(ThrusterCommand, f"/{b}/{topics.THRUSTER_COMMAND}", COMMAND)
+        for b in truth
+    }
     sim = node_process(
         "usv_sim",
         "simulator",
@@ -46,6 +50,7 @@ def test_two_hulls_in_one_world(node_process, ros_node):
             "mission_file": str(MISSIONS / "01_convex_rect.geojson"),
             "boats": ["boat1", "boat2"],
             "boat_homes": HOMES,
+            "thrusters_fail_at": [0.0, -1.0],  # boat1's thrusters dead from the start
         },
     )
     started = lambda: all(truth.values()) and all(imu.values()) and clock  # noqa: E731
@@ -54,12 +59,13 @@ def test_two_hulls_in_one_world(node_process, ros_node):
     assert (first["boat1"].x, first["boat1"].y) == pytest.approx((0.0, 0.0), abs=1e-6)
     assert (first["boat2"].x, first["boat2"].y) == pytest.approx((10.0, 0.0), abs=1e-6)
 
-    def command() -> bool:  # boat2 forward, stamped at the world's time
+    def command() -> bool:  # both forward, stamped at the world's time: only boat2 moves
         msg = ThrusterCommand()
         t = clock[-1]
         msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int((t % 1.0) * 1e9)
         msg.force = [5.0, 5.0, 5.0, 5.0]
-        push.publish(msg)
+        for pub in push.values():
+            pub.publish(msg)
         return bool(clock) and clock[-1] >= t0 + 4.0
 
     t0 = clock[-1]
@@ -68,6 +74,7 @@ def test_two_hulls_in_one_world(node_process, ros_node):
     last = {b: truth[b][-1].pose.pose.position for b in truth}
     moved = {b: abs(last[b].x - first[b].x) + abs(last[b].y - first[b].y) for b in truth}
     assert moved["boat2"] > 0.5 and moved["boat1"] < 0.05, moved
+    assert "boat1: thrusters failed (injected)" in sim.output()
     # One world on one clock: both hulls stamp on the same sim time grid (compared as sets:
     # a loaded machine may deliver one topic's latest messages later than the other's).
     stamps = {b: {(m.header.stamp.sec, m.header.stamp.nanosec) for m in truth[b]} for b in truth}
@@ -83,6 +90,10 @@ def test_two_hulls_in_one_world(node_process, ros_node):
     [
         ({"boats": ["boat1", "boat2"], "boat_homes": [0.0, 0.0]}, "boat_homes"),
         ({"boats": ["boat1", "boat1"], "boat_homes": HOMES}, "distinct"),
+        (
+            {"boats": ["boat1", "boat2"], "boat_homes": HOMES, "thrusters_fail_at": [1.0]},
+            "thrusters_fail_at",
+        ),
     ],
 )
 def test_bad_fleet_parameters_stop_the_node(node_process, params, fault):

@@ -25,7 +25,11 @@ quiet or a hull that does not answer its thrusters, stops that boat's follower (
 answers), waits until the hull has coasted to rest (or ``fleet.DRIFT_WAIT_S``), and publishes
 the re-share (``usv_planner.fleet.reshare_failed``): each boat taking lanes over gets its new
 path from where it is on its ``coverage/plan``, held where it is first for the re-share's
-delays.
+delays. A failed hull is no boat that will move out of the way: from the moment it is noticed,
+every boat whose way passes within ``fleet.FAILED_KEEP_M`` of where it is now (its last
+odometry, and the stretch it may drift along) gets a new way from where it is, round it
+(``usv_planner.fleet.KeepClear``; again whenever it drifts towards a way), and the give-way
+rule never lets a boat that waits for it go on into it (``max_wait`` does not apply).
 """
 
 from __future__ import annotations
@@ -56,6 +60,15 @@ from usv_planner import fleet
 from usv_planner.api import PlanningError, plan_mission_file
 from usv_planner.mission import DEFAULT_SAFETY_DISTANCE, MissionError
 from usv_planner.planner_node import plan_to_msg
+
+REROUTE_SETTLE_S = 3.0  # sim s after a new share before its follower's status is judged by it
+PATH_LENGTH_TOLERANCE_M = 0.5
+
+
+def _spans(lanes: tuple[int, ...]) -> str:
+    """Plan lanes as runs: '3-7, 12-15'."""
+    runs = fleet.lane_runs(sorted(lanes))
+    return ", ".join(f"{a}-{b - 1}" for a, b in runs) or "none"
 
 
 @dataclass(frozen=True)
@@ -116,6 +129,7 @@ class FleetCoordinatorNode(Node):
         except (MissionError, PlanningError, ValueError) as exc:
             raise ConfigError(f"fleet_coordinator: {exc}") from None
         self.plan = plan
+        self.sent: dict[str, float] = {}  # boat -> sim s its current share was sent
         self._plan_pubs = {
             b: self.create_publisher(CoveragePlan, f"/{b}/{topics.COVERAGE_PLAN}", qos.LATCHED)
             for b in cfg.boats
@@ -150,6 +164,7 @@ class FleetCoordinatorNode(Node):
         self.odometry: dict[str, BoatState] = {}
         self.status: dict[str, FollowerStatus] = {}
         self.rule = GiveWayRule(cfg.max_wait)
+        self.keep_clear = fleet.KeepClear(plan)
         self.held: set[str] = set()  # pending boats paused at home
         self._command_clients = {}
         self.watch = FailureWatch()
@@ -180,6 +195,7 @@ class FleetCoordinatorNode(Node):
         self.create_timer(1.0 / (cfg.rule_hz or 2.0), self._on_timer)  # the watch runs always
 
     def publish_share(self, name: str, boat: fleet.BoatShare) -> None:
+        self.sent[name] = self._now()
         header = CoveragePlan().header
         header.frame_id = frames.MAP
         header.stamp = self.get_clock().now().to_msg()
@@ -203,7 +219,8 @@ class FleetCoordinatorNode(Node):
         p = msg.pose.pose.position
         status = self.status.get(boat)
         active = self.active[boat] and boat not in self.pending and not (status and status.done)
-        self.odometry[boat] = BoatState(p.x, p.y, yaw, vx, vy, active)
+        failed = boat in self.watch.failed
+        self.odometry[boat] = BoatState(p.x, p.y, yaw, vx, vy, active, failed)
         self.velocity[boat] = (v.x, msg.twist.twist.angular.z)
         self.watch.pose(boat, self._now(), p.x, p.y, yaw)
 
@@ -226,6 +243,7 @@ class FleetCoordinatorNode(Node):
     def _on_timer(self) -> None:
         now = self._now()
         self._watch_failures(now)
+        self._keep_clear(now)
         for name, (delay, _) in list(self.pending.items()):
             if now >= delay:
                 del self.pending[name]
@@ -259,20 +277,53 @@ class FleetCoordinatorNode(Node):
             del self.adrift[name]
             self._reshare(name, now)
 
-    def _waypoint(self, boat: str) -> int:
-        """The follower's vertex on its share's path (from its status' arc length)."""
+    def _keep_clear(self, now: float) -> None:
+        """Route every boat still sailing whose way passes a failed hull round it, from where
+        it is (the hull's odometry: where it is now, drifting)."""
+        hulls = [
+            (np.array([o.x, o.y]), np.array([o.vx, o.vy]))
+            for b in self.watch.failed
+            if (o := self.odometry.get(b)) is not None
+        ]
+        if not hulls:
+            return
+        sailing = {}
+        for b in self.cfg.boats:
+            odo, st = self.odometry.get(b), self.status.get(b)
+            if b in self.watch.failed or odo is None or st is None or st.done:
+                continue
+            if now - self.sent.get(b, -math.inf) < REROUTE_SETTLE_S:
+                continue  # its follower may not be on its newest way yet
+            waypoint = self._waypoint(b)
+            if waypoint is not None:
+                sailing[b] = (self.shares[b], waypoint, np.array([odo.x, odo.y]))
+        for b, new in self.keep_clear.reroutes(sailing, hulls).items():
+            self.shares[b] = new
+            self.publish_share(b, new)
+            self.rule.forget(b)  # its follower restarts on the new way, not paused
+            self.held.discard(b)  # one the schedule holds is paused again on it
+            self.get_logger().warning(
+                f"{b}: routed round the failed hull ({fleet.FAILED_KEEP_M:g} m clear), "
+                f"{new.length_m:.0f} m to go"
+            )
+
+    def _waypoint(self, boat: str) -> int | None:
+        """The follower's vertex on its share's path (from its status' arc length); None while
+        its status is not of that path (the follower smooths corners: never longer)."""
         share, st = self.shares[boat], self.status.get(boat)
         if st is None:
             return 0
         if st.done or share.lanes[1] <= share.lanes[0] and not share.segments:
             return len(share.path)
+        if st.path_length > share.length_m + PATH_LENGTH_TOLERANCE_M:
+            return None
         arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(share.path, axis=0).T))))
         return int(np.clip(np.searchsorted(arc, st.along_track, side="right") - 1, 0, len(arc)))
 
     def _reshare(self, name: str, now: float) -> None:
         boats = list(self.cfg.boats)
         progress = {
-            k: (np.array([self.odometry[b].x, self.odometry[b].y]), self._waypoint(b))
+            k: (np.array([self.odometry[b].x, self.odometry[b].y]), self._waypoint(b) or 0)
             for k, b in enumerate(boats)
             if b in self.odometry and (b == name or b not in self.watch.failed)
         }
@@ -307,7 +358,7 @@ class FleetCoordinatorNode(Node):
             else:
                 self.watch.due(b)
         self.get_logger().warning(
-            f"re-shared {name}'s lanes {reshare.lanes[0]}-{reshare.lanes[1] - 1} (cells "
+            f"re-shared {name}'s lanes {_spans(reshare.lanes)} (cells "
             f"{list(reshare.cells)}) among {', '.join(takers) or 'nobody'}: reassigned_cells "
             f"{len(reshare.cells)}, makespan from now {reshare.makespan_s:.0f} s"
         )

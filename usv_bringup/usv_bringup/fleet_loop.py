@@ -9,7 +9,8 @@ and the coordinator's run-time rule (``right_of_way.GiveWayRule``, pausing and r
 followers with ``command_follower``) at ``rule_hz``. What it leaves out: DDS and the nodes'
 latencies, the EKF (the followers and the rule see the true state), the bridges' PWM.
 A boat may be made to fail (``fail``): the coordinator's watch (``fleet_health``) notices it
-and its unswept lanes go to the others (``usv_planner.fleet.reshare_failed``).
+and its unswept lanes go to the others (``usv_planner.fleet.reshare_failed``); from then on
+every way that passes where its hull drifts is routed round it (``fleet.KeepClear``).
 
 Cheap enough for tests and for many seeds in a bench: it measures what the full stack's log
 measures (least hull distance from the true tracks, separation violations, the fleet's swept
@@ -150,6 +151,8 @@ def run_fleet_loop(
     reshares: list[fleet.Reshare] = []
     failures: dict[str, dict] = {}
     adrift: dict[str, float] = {}  # failed boats whose hull still coasts: sim s noticed
+    keep_clear = fleet.KeepClear(plan)
+    reroutes = 0
     while t < limit:
         for number, (at, kind) in fail.items():
             b = fleet_boats[number - 1]
@@ -215,7 +218,11 @@ def run_fleet_loop(
                         command_follower(other.follower, "resume", (s.x, s.y, s.yaw))
                         watch.due(other.name)
                 limit = max(limit, t + 3.0 * reshare.makespan_s + 300.0)
-            states = {b.name: b.state() for b in fleet_boats}
+            reroutes += _keep_clear(keep_clear, fleet_boats, watch, rule, gains)
+            states = {
+                b.name: dataclasses.replace(b.state(), failed=b.name in watch.failed)
+                for b in fleet_boats
+            }
             for name, command, _why in rule.update(t, states):
                 b = next(x for x in fleet_boats if x.name == name)
                 s = b.sim.state
@@ -268,7 +275,8 @@ def run_fleet_loop(
         "pauses": pauses,
         "failures": failures,
         "reassigned_cells": sum(len(r.cells) for r in reshares),
-        "reassigned_lanes": sum(r.lanes[1] - r.lanes[0] for r in reshares),
+        "reassigned_lanes": sum(len(r.lanes) for r in reshares),
+        "reroutes": reroutes,
         "sim_time_s": t,
         "tracks": tracks,
     }
@@ -287,6 +295,33 @@ def _reshare(plan: Plan, share: fleet.FleetShare, boats: list[_Boat], lost: _Boa
     return fleet.reshare_failed(
         plan, _current(share, boats), boats.index(lost), at, progress, v * fleet.DRIFT_AHEAD_S
     )
+
+
+def _keep_clear(keep_clear, boats: list[_Boat], watch, rule, gains) -> int:
+    """As the coordinator: every boat still sailing whose way passes a failed hull (where it
+    is now) gets a new way round it from where it is; how many did."""
+    hulls = [
+        (np.array([b.sim.state.x, b.sim.state.y]), np.asarray(b.sim.state.velocity_map[:2]))
+        for b in boats
+        if b.name in watch.failed
+    ]
+    if not hulls:
+        return 0
+    sailing = {
+        b.name: (b.share, b.waypoint(), np.array([b.sim.state.x, b.sim.state.y]))
+        for b in boats
+        if not b.fails and b.follower is not None and b.done_at is None
+    }
+    routed = keep_clear.reroutes(sailing, hulls)
+    for b in boats:
+        if b.name in routed:
+            b.share = routed[b.name]
+            b.follower = PathFollower(b.share.path, gains, DEFAULT_VEHICLE)
+            rule.forget(b.name)
+            if b.held:  # the schedule holds it: paused on its new way too
+                s = b.sim.state
+                command_follower(b.follower, "pause", (s.x, s.y, s.yaw))
+    return len(routed)
 
 
 def _blocked(plan: Plan, hulls: list[np.ndarray]):

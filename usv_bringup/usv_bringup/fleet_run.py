@@ -76,20 +76,27 @@ class FleetMonitor(Monitor):
             )
 
 
-def parse_kill(text: str | None, boats: int) -> tuple[str, float] | None:
-    """``--fail-boat K@T`` -> (boat name, sim s); ValueError (one line) if it is bad."""
+FAILURES = ("follower", "thrusters")
+
+
+def parse_kill(text: str | None, boats: int) -> tuple[str, float, str] | None:
+    """``--fail-boat K@T[:follower|thrusters]`` -> (boat name, sim s, kind); ValueError (one
+    line) if it is bad."""
     if text is None:
         return None
-    boat, at, when = text.partition("@")
+    head, _, kind = text.partition(":")
+    boat, at, when = head.partition("@")
+    kind = kind or FAILURES[0]
     try:
         k, t = int(boat), float(when)
     except ValueError:
         k, t = 0, math.nan
-    if not at or not 1 <= k <= boats or not (0.0 <= t < math.inf):
+    if not at or not 1 <= k <= boats or not (0.0 <= t < math.inf) or kind not in FAILURES:
         raise ValueError(
-            f"--fail-boat: expected K@T with boat K 1-{boats} and sim T >= 0 s, got {text!r}"
+            f"--fail-boat: expected K@T[:{'|'.join(FAILURES)}] with boat K 1-{boats} and sim "
+            f"T >= 0 s, got {text!r}"
         )
-    return f"boat{k}", t
+    return f"boat{k}", t, kind
 
 
 class FleetRun(MissionRun):
@@ -101,7 +108,8 @@ class FleetRun(MissionRun):
         self.boats = fleet_stack.boat_names(len(homes))
         self.active = dict(zip(self.boats, active, strict=True))
         self.finish: dict[str, float | None] = dict.fromkeys(self.boats)
-        self.kill = kill  # (boat, sim s): its follower's own process is killed then
+        self.kill = kill  # (boat, sim s, kind): its follower's own process is killed then
+        # ("follower"), or the simulator's thrusters of that hull give nothing ("thrusters")
         self.victim: NodeProcess | None = None
         self.killed_at: float | None = None
 
@@ -148,11 +156,15 @@ class FleetRun(MissionRun):
         missing = [d for d in devices if not os.path.exists(d)]
         if missing:
             raise RuntimeError(f"a Teensy stand-in did not create {', '.join(missing)}")
-        specs = fleet_stack.fleet_nodes(self.options(), [tuple(h) for h in self.homes], self.out)
+        thrusters = {self.kill[0]: self.kill[1]} if self.kill and self.kill[2] != "follower" else {}
+        specs = fleet_stack.fleet_nodes(
+            self.options(), [tuple(h) for h in self.homes], self.out, thrusters
+        )
         nodes = []
         for s in specs:
             label = fleet_stack.label(s)
-            if self.kill and label == f"{self.kill[0]}.path_follower":  # its own process
+            killed = self.kill and self.kill[2] == "follower"
+            if killed and label == f"{self.kill[0]}.path_follower":  # its own process
                 self.victim = NodeProcess(
                     s.package,
                     s.executable,
@@ -197,11 +209,14 @@ class FleetRun(MissionRun):
             wall = now - start
             if monitor.sim_time > last_sim:
                 last_sim, last_advance = monitor.sim_time, now
-            if self.victim is not None and self.killed_at is None:
+            if self.kill is not None and self.killed_at is None:
                 if monitor.sim_time >= self.kill[1]:
-                    self.victim.send_signal(signal.SIGKILL)
                     self.killed_at = monitor.sim_time
-                    self.log(f"{self.kill[0]}: follower killed at sim {monitor.sim_time:.1f} s")
+                    if self.victim is not None:
+                        self.victim.send_signal(signal.SIGKILL)
+                        self.log(f"{self.kill[0]}: follower killed at sim {monitor.sim_time:.1f} s")
+                    else:  # the simulator cuts its thrust at kill[1] itself
+                        self.log(f"{self.kill[0]}: thrusters fail at sim {self.kill[1]:.1f} s")
             finished = []
             for b in self.boats:
                 st = monitor.status[b]

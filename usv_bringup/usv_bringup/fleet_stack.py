@@ -92,9 +92,13 @@ def fleet_programs(boats: list[str], run_dir: pathlib.Path) -> list[ProgramSpec]
 
 
 def fleet_nodes(
-    options: StackOptions, homes: list[tuple[float, float]], run_dir: pathlib.Path
+    options: StackOptions,
+    homes: list[tuple[float, float]],
+    run_dir: pathlib.Path,
+    thrusters_fail: dict[str, float] | None = None,
 ) -> list[NodeSpec]:
-    """The fleet's nodes in start order; ``homes`` (m, map) one per boat."""
+    """The fleet's nodes in start order; ``homes`` (m, map) one per boat; ``thrusters_fail``:
+    boat -> sim s from which the simulator gives its hull no thrust (a fault injection)."""
     boats = boat_names(len(homes))
     logs = run_dir / "logs"
     logs.mkdir(parents=True, exist_ok=True)
@@ -105,9 +109,10 @@ def fleet_nodes(
         dataclasses.replace(recorder, params={**recorder.params, "topics": boat_topics(boats)})
     ]
     sim = base["simulator"]
-    nodes.append(
-        dataclasses.replace(sim, params={**sim.params, "boats": boats, "boat_homes": flat})
-    )
+    world = {"boats": boats, "boat_homes": flat}
+    if thrusters_fail:
+        world["thrusters_fail_at"] = [float(thrusters_fail.get(b, -1.0)) for b in boats]
+    nodes.append(dataclasses.replace(sim, params={**sim.params, **world}))
     for b in boats:
         device = boat_device(run_dir, b)
         for name in BOAT_NODES:

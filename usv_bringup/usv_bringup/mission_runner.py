@@ -186,9 +186,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--fail-boat",
         default=None,
-        metavar="K@T",
+        metavar="K@T[:thrusters]",
         help="with --boats N > 1: boat K's follower runs in its own process and is killed "
-        "(SIGKILL) at sim T s, for the coordinator to notice and re-share its lanes",
+        "(SIGKILL) at sim T s (':thrusters': the simulator gives its hull no thrust from then "
+        "on), for the coordinator to notice and re-share its lanes",
     )
     parser.add_argument(
         "--battery-wh",

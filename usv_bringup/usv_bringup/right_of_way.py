@@ -7,7 +7,10 @@ whose closest approach within ``horizon`` s, at their present velocities, is und
 (station keeping) until the pair is clear again. As on the water (COLREG rule 15), the boat
 that has the other on its starboard side gives way; when each has the other on its starboard
 side, or neither has, the higher-numbered boat does. A boat that is not moving never gives
-way (it cannot clear the other's path by waiting), so the moving one waits for it.
+way (it cannot clear the other's path by waiting), so the moving one waits for it. A failed
+hull (``BoatState.failed``) stops a boat only while it closes on it and would breach within
+``DEAD_HORIZON_S`` (the coordinator routes every way round it), and such a wait is never cut
+short by ``max_wait``.
 Head on (each dead ahead of the other, within ``HEAD_ON_DEG``: two boats meeting in one
 corridor) waiting alone cannot clear the way: the boat giving way steps ``ASIDE_M`` to its
 starboard (``GiveWayRule.aside``: where to hold, if that water is free), the other waits
@@ -30,6 +33,7 @@ HORIZON_S = 6.0
 STILL_M_S = 0.05  # slower than this: not moving
 PARKED_HORIZON_S = 3.0  # ahead of a parked boat only an imminent breach counts (paths curve)
 HEAD_ON_DEG = 30.0
+DEAD_HORIZON_S = 1.0  # ahead of a failed hull only a breach this imminent stops a boat
 ASIDE_M = SEPARATION_M + 3.0 * MARGIN_M  # off the other's way, clear of its hysteresis
 
 
@@ -41,6 +45,7 @@ class BoatState:
     vx: float  # map frame
     vy: float
     active: bool = True  # False: done, failed or idle (never gives way, keeps its place)
+    failed: bool = False  # a dead hull: it will not move out of anyone's way
 
 
 def closest_approach(a: BoatState, b: BoatState, horizon: float) -> tuple[float, float]:
@@ -74,13 +79,23 @@ def moving(s: BoatState) -> bool:
 
 
 def give_way(
+    states: dict[str, BoatState], decided: dict | None = None, **rule
+) -> tuple[dict[str, str], dict]:
+    """Boats that must wait now -> why, and the pairs' decisions (pair -> the boat giving way):
+    ``_give_way``'s first two (``rule``: its separation, margin, horizon)."""
+    waits, decided, _ = _give_way(states, decided, **rule)
+    return waits, decided
+
+
+def _give_way(
     states: dict[str, BoatState],
     decided: dict | None = None,
     separation: float = SEPARATION_M,
     margin: float = MARGIN_M,
     horizon: float = HORIZON_S,
-) -> tuple[dict[str, str], dict]:
-    """Boats that must wait now -> why, and the pairs' decisions (pair -> the boat giving way).
+) -> tuple[dict[str, str], dict, dict[str, set[str]]]:
+    """Boats that must wait now -> why, the pairs' decisions (pair -> the boat giving way), and
+    each waiting boat's others (boat -> the boats it waits for).
 
     ``states`` in boat order (boat1 first); ``decided``: the decisions of the last call. A
     decision stands until the pair is clear (now and ahead farther than ``separation + 2
@@ -91,9 +106,20 @@ def give_way(
     names = list(states)
     decided = dict(decided or {})
     waits: dict[str, str] = {}
+    against: dict[str, set[str]] = {}
     for i, j in itertools.combinations(range(len(names)), 2):
         a, b = names[i], names[j]
         sa, sb = states[a], states[b]
+        if sa.failed or sb.failed:
+            for key in ((a, b), (a, b, "both"), (a, b, "v"), (a, b, "head-on")):
+                decided.pop(key, None)
+            why = _off_the_dead(sa, sb, separation) if not sa.failed else ""
+            why = why or (_off_the_dead(sb, sa, separation) if not sb.failed else "")
+            boat, dead = (a, b) if sb.failed else (b, a)
+            if why:
+                waits.setdefault(boat, f"keeps off failed {dead}: {why}")
+                against.setdefault(boat, set()).add(dead)
+            continue
         # A parked boat (done, idle, held, failed) will not move: the other's straight-line
         # prediction over the full horizon would stop it where its path curves round it.
         both = sa.active and sb.active
@@ -141,6 +167,7 @@ def give_way(
         waits.setdefault(
             loser, f"gives way to {other}: closest {gap:.1f} m in {when:.1f} s (now {now:.1f} m)"
         )
+        against.setdefault(loser, set()).add(other)
         # The one giving way stands (or will be) on the other's way: both wait, until the
         # node's max_wait lets the first waiter go on (a hysteresis of one margin).
         blocked = (a, b, "both")
@@ -154,16 +181,33 @@ def give_way(
             decided[blocked] = loser
             if states[other].active:
                 waits.setdefault(other, f"{loser} is on its way ({block:.1f} m)")
+                against.setdefault(other, set()).add(loser)
         else:
             decided.pop(blocked, None)
-    return waits, decided
+    return waits, decided, against
+
+
+def _off_the_dead(boat: BoatState, dead: BoatState, separation: float) -> str:
+    """Why ``boat`` must stop for the failed hull ``dead`` ('' if not): it closes on it and
+    would be nearer than ``separation`` within ``DEAD_HORIZON_S``. Its way is routed round the
+    hull (``usv_planner.fleet.KeepClear``): a longer straight-line look would stop it where its
+    way turns round it, and no decision stands (stopped, it may go on the way that leads off)."""
+    if not boat.active:
+        return ""
+    now = math.hypot(dead.x - boat.x, dead.y - boat.y)
+    gap, when = closest_approach(boat, dead, DEAD_HORIZON_S)
+    if gap < separation and gap < now - 1e-3:
+        return f"closest {gap:.1f} m in {when:.1f} s (now {now:.1f} m)"
+    return ""
 
 
 class GiveWayRule:
     """``give_way`` over time, as the coordinator applies it at ``rule_hz``: which boats to
     pause or resume now. A boat pauses when it must give way, resumes once its pair is clear,
     or after ``max_wait`` s (sim) of waiting (a boat stopped on another's way must not freeze
-    it for ever); after that, that conflict never pauses it again."""
+    it for ever); after that, that conflict never pauses it again. Never so while it waits for
+    a failed hull (``BoatState.failed``: it will not move away): it waits until its way is
+    routed round it (``usv_planner.fleet.KeepClear``; ``forget`` the boat then)."""
 
     def __init__(self, max_wait: float = 60.0, water=None, **rule) -> None:
         if not max_wait > 0.0:
@@ -179,15 +223,16 @@ class GiveWayRule:
         """Commands to send now: (boat, "pause" | "resume", why)."""
         if len(states) < 2:
             return []
-        waits, self.decided = give_way(states, self.decided, **self.rule)
+        waits, self.decided, against = _give_way(states, self.decided, **self.rule)
         commands = []
         for boat, why in waits.items():
             since = self.waiting.get(boat)
-            if since is None:
+            dead = any(states[o].failed for o in against.get(boat, ()))
+            if since is None or (dead and since == math.inf):  # a dead hull: wait again
                 self.waiting[boat] = now
                 self._step_aside(boat, states[boat])
                 commands.append((boat, "pause", why))
-            elif now - since > self.max_wait:
+            elif now - since > self.max_wait and not dead:
                 self.waiting[boat] = math.inf
                 commands.append((boat, "resume", f"waited {now - since:.0f} s, goes on ({why})"))
         for boat in [b for b in self.waiting if b not in waits]:
@@ -195,6 +240,13 @@ class GiveWayRule:
             self.aside.pop(boat, None)
             commands.append((boat, "resume", "clear"))
         return commands
+
+    def forget(self, boat: str) -> None:
+        """``boat`` has a new way (its follower restarted on it, not paused): judge it afresh."""
+        self.waiting.pop(boat, None)
+        self.aside.pop(boat, None)
+        for key in [k for k in self.decided if boat in k[:2]]:
+            del self.decided[key]
 
     def _step_aside(self, boat: str, s: BoatState) -> None:
         """Head on and giving way: hold ``ASIDE_M`` to starboard (if that water is free)."""

@@ -58,6 +58,13 @@ class BoatShare:
     cells: tuple[int, ...]  # ids of the plan's cells it sweeps (a cell may be shared)
     duration_s: float  # at the follower's speed schedule
     length_m: float
+    lane_ids: tuple[int, ...] = ()  # the plan's lane of each of its lane segments, in path
+    # order (() = ``range(*lanes)``: a first share's one run); a boat that took lanes over
+    # sweeps the rest of its own, then those: not one run
+
+    def plan_lanes(self) -> tuple[int, ...]:
+        """The plan's lane numbers of its lane segments, in the order it sweeps them."""
+        return self.lane_ids or tuple(range(*self.lanes))
 
 
 @dataclass(frozen=True)
@@ -282,8 +289,8 @@ def share_plan(plan: Plan, homes: np.ndarray, limits: SpeedLimits = FOLLOWER_LIM
         if not stale:
             exact = True
             break
-    lane_runs = [(k, groups[a][0], groups[b - 1][1] + 1) for k, a, b in runs]
-    return _share_from_runs(plan, homes, lane_runs, len(lanes), exact, limits, transits)
+    cut = [(k, groups[a][0], groups[b - 1][1] + 1) for k, a, b in runs]
+    return _share_from_runs(plan, homes, cut, len(lanes), exact, limits, transits)
 
 
 def _share_from_runs(plan, homes, runs, lane_count, exact, limits, transits=None) -> FleetShare:
@@ -319,7 +326,9 @@ def _boat(plan, k, home, lanes, a, b, transits, limits) -> BoatShare:
     path = np.vstack([out, body[1:], ret[1:]])
     cells = tuple(sorted({lanes[i].cell_id for i in range(a, b)}))
     est = estimate_path_energy(path, limits=limits)
-    return BoatShare(k, home, path, segments, (a, b), cells, est.duration_s, _length(path))
+    return BoatShare(
+        k, home, path, segments, (a, b), cells, est.duration_s, _length(path), tuple(range(a, b))
+    )
 
 
 def _length(p: np.ndarray) -> float:
@@ -421,21 +430,39 @@ DETOUR_STEP_M = 0.5  # resolution of a path's detour round a failed hull
 AT_REST_M_S = 0.05  # a failed hull slower than this has come to rest: its lanes are re-shared
 DRIFT_WAIT_S = 30.0  # or after this long adrift (wind), with its drift ahead kept clear
 DRIFT_AHEAD_S = 20.0  # the stretch it may still drift along: its velocity times this
+REROUTE_AT_M = SEPARATION_M + 0.25  # a way that comes this near a failed hull as it is now
+# is routed round it again (at FAILED_KEEP_M: it drifts 0.25 m towards the way first)
+DETOUR_AHEAD_M = 20.0  # a way is routed round a failed hull only this far ahead of the boat
+# (40 s at the cleaning speed): a hull adrift will be elsewhere by the time the boat gets
+# farther, and lanes cut round where it lay then would stay unswept for nothing
 
 
 def _lane_segments(boat: BoatShare) -> list[Segment]:
     return [s for s in boat.segments if s.kind == "lane"]
 
 
-def unfinished_lanes(boat: BoatShare, waypoint: int) -> tuple[int, int]:
-    """The plan's lanes [first, last) of ``boat``'s share not yet swept when it is on the leg
-    from its path's vertex ``waypoint`` (the follower's ``waypoint``): the lane it is on counts
-    as unswept (it is swept again whole)."""
-    a, b = boat.lanes
-    for k, seg in enumerate(_lane_segments(boat)):
-        if waypoint < seg.end:
-            return a + k, b
-    return b, b
+def unfinished_lanes(boat: BoatShare, waypoint: int) -> tuple[int, ...]:
+    """The plan's lanes of ``boat``'s share not yet swept when it is on the leg from its path's
+    vertex ``waypoint`` (the follower's ``waypoint``), in the order it would sweep them (a boat
+    that took lanes over: the rest of its own, then those): the lane it is on counts as
+    unswept (it is swept again whole)."""
+    ids = boat.plan_lanes()
+    return tuple(i for i, s in zip(ids, _lane_segments(boat), strict=True) if waypoint < s.end)
+
+
+def _rest(
+    boat: BoatShare, waypoint: int, position: np.ndarray, end: int
+) -> tuple[np.ndarray, list[Segment]]:
+    """The boat's path from ``position`` (on the leg from vertex ``waypoint``) to its vertex
+    ``end``, with its segments re-indexed."""
+    w = max(int(waypoint), 0)
+    pts = np.vstack([position[None], boat.path[w + 1 : end + 1]])
+    segments = []
+    for s in boat.segments:
+        if s.end > w and s.start < end:
+            start, stop = max(s.start - w, 0), min(s.end, end) - w
+            segments.append(Segment(s.kind, s.cell_id, start, stop, _length(pts[start : stop + 1])))
+    return pts, segments
 
 
 def rest_of_sweep(
@@ -447,14 +474,7 @@ def rest_of_sweep(
     lanes = _lane_segments(boat)
     if not lanes or waypoint >= lanes[-1].end:
         return position[None], []
-    w, e = max(int(waypoint), 0), lanes[-1].end
-    pts = np.vstack([position[None], boat.path[w + 1 : e + 1]])
-    segments = []
-    for s in boat.segments:
-        if s.end > w and s.start < e:
-            start, end = max(s.start - w, 0), s.end - w
-            segments.append(Segment(s.kind, s.cell_id, start, end, _length(pts[start : end + 1])))
-    return pts, segments
+    return _rest(boat, waypoint, position, lanes[-1].end)
 
 
 def _assemble(pieces: list[tuple[str, int, np.ndarray]]) -> tuple[np.ndarray, list[Segment]]:
@@ -472,14 +492,42 @@ def _assemble(pieces: list[tuple[str, int, np.ndarray]]) -> tuple[np.ndarray, li
 
 
 def detour(
-    path: np.ndarray, segments: list[Segment], hull, radius: float, space: FreeSpace
+    path: np.ndarray,
+    segments: list[Segment],
+    hull,
+    radius: float,
+    space: FreeSpace,
+    within: float = math.inf,
 ) -> tuple[np.ndarray, list[Segment]]:
     """``path`` with every stretch that comes within ``radius`` m of ``hull`` (a shapely
-    geometry: a point, or the stretch it may still drift along) replaced by the shortest way
-    round it through ``space`` (free water, the hull's surroundings cut out here), each detour
-    keeping the segment of the point where it leaves the path."""
-    if len(path) < 2 or LineString(path).distance(hull) >= radius:
-        return path, segments
+    geometry: a point, or the stretch it may still drift along), entered within ``within`` m
+    along it, replaced by the shortest way round it through ``space`` (free water, the hull's
+    surroundings cut out here), each detour keeping the segment of the point where it leaves
+    the path."""
+    out, new_segments, _ = _detour(path, segments, hull, radius, space, within)
+    return out, new_segments
+
+
+def _ahead(path: np.ndarray, within: float) -> np.ndarray:
+    """The first ``within`` m of ``path`` (its points up to there and the point there)."""
+    if not math.isfinite(within) or len(path) < 2:
+        return path
+    line = LineString(path)
+    if line.length <= within:
+        return path
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))))
+    n = int(np.searchsorted(arc, within, side="right"))
+    end = np.asarray(line.interpolate(within).coords[0])
+    return np.vstack([path[:n], end[None]])
+
+
+def _detour(
+    path, segments, hull, radius, space, within=math.inf
+) -> tuple[np.ndarray, list[Segment], list[int]]:
+    """``detour``, and which of ``segments`` are left (indices; one wholly within ``radius`` is
+    gone)."""
+    if len(path) < 2 or LineString(_ahead(path, within)).distance(hull) >= radius:
+        return path, segments, list(range(len(segments)))
     pts, owner = [], []
     for k, s in enumerate(segments):  # densified where it matters, each point with its segment
         piece = path[s.start : s.end + 1]
@@ -490,6 +538,13 @@ def detour(
         owner.extend([k] * (len(piece) - first))
     pts = np.asarray(pts)
     inside = shapely.distance(shapely.points(pts), hull) < radius
+    if math.isfinite(within):  # only the stretches entered within ``within`` m
+        arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+        entered = inside & ~np.concatenate(([False], inside[:-1]))
+        run = np.cumsum(entered)  # which stretch inside each point is in (1-based)
+        late = np.flatnonzero(entered & (arc > within))
+        if len(late):
+            inside &= run < run[late[0]]
     free = space.geometry.difference(hull.buffer(radius * 0.98, quad_segs=16))
     around = FreeSpace(free) if not free.is_empty else space
     # Round the hull along the edge of what it keeps clear (sweeping as near it as allowed),
@@ -524,7 +579,7 @@ def detour(
     out = np.asarray(out_pts)
     keep = np.concatenate(([True], np.hypot(*np.diff(out, axis=0).T) > JOIN_TOLERANCE))
     out, kept_owner = out[keep], np.asarray(out_owner)[keep]
-    new_segments = []
+    new_segments, kept = [], []
     for k, s in enumerate(segments):
         idx = np.flatnonzero(kept_owner == k)
         if len(idx) == 0:
@@ -534,7 +589,8 @@ def detour(
         if end > start:
             piece = out[start : end + 1]
             new_segments.append(Segment(s.kind, s.cell_id, start, end, _length(piece)))
-    return out, new_segments
+            kept.append(k)
+    return out, new_segments, kept
 
 
 def _round_the_hull(ring: np.ndarray, a: np.ndarray, b: np.ndarray, water) -> np.ndarray | None:
@@ -551,16 +607,70 @@ def _round_the_hull(ring: np.ndarray, a: np.ndarray, b: np.ndarray, water) -> np
     return None
 
 
+def _share(k, home, path, segments, ids, cells, limits) -> BoatShare:
+    """A boat's share on ``path`` whose lane segments sweep the plan's lanes ``ids``."""
+    est = estimate_path_energy(path, limits=limits)
+    span = (min(ids), max(ids) + 1) if ids else (0, 0)
+    return BoatShare(k, home, path, segments, span, cells, est.duration_s, _length(path), ids)
+
+
+def _detoured(
+    boat: BoatShare, hull, keep: float, space: FreeSpace, limits, within: float = DETOUR_AHEAD_M
+) -> BoatShare:
+    """``boat`` with its path ``detour``-ed ``keep`` m round ``hull`` over its first ``within``
+    m (a lane wholly within that is left unswept: it is no longer among its lanes)."""
+    lane_at = {
+        k: n for n, k in enumerate(k for k, s in enumerate(boat.segments) if s.kind == "lane")
+    }
+    ids = boat.plan_lanes()
+    path, segments, kept = _detour(boat.path, boat.segments, hull, keep, space, within)
+    left = tuple(ids[lane_at[k]] for k in kept if k in lane_at)
+    return _share(boat.index, boat.home, path, segments, left, boat.cells, limits)
+
+
+def drift_hull(xy: np.ndarray, drift: np.ndarray | None = None):
+    """A failed hull as the others keep clear of it (shapely, map m): its point, or the
+    stretch ``drift`` (m) it may still drift along."""
+    xy = np.asarray(xy, float).reshape(2)
+    drift = np.zeros(2) if drift is None else np.asarray(drift, float).reshape(2)
+    return LineString([xy, xy + drift]) if np.hypot(*drift) > 1e-6 else Point(xy)
+
+
+def lane_runs(ids: list[int]) -> list[tuple[int, int]]:
+    """Plan lanes (ascending) as runs [first, last) of consecutive lanes."""
+    runs: list[tuple[int, int]] = []
+    for i in ids:
+        if runs and runs[-1][1] == i:
+            runs[-1] = (runs[-1][0], i + 1)
+        else:
+            runs.append((i, i + 1))
+    return runs
+
+
+def _tour_times(path, items, ids, tau, speed) -> tuple[np.ndarray, np.ndarray]:
+    """When a tour through ``items`` (the plan's lanes ``ids``, ascending) reaches each one's
+    start and end (s): the plan's own times within a run of consecutive lanes, a straight
+    transit at ``speed`` across a gap (lanes swept already)."""
+    t0, t1 = np.empty(len(items)), np.empty(len(items))
+    shift = 0.0
+    for n, (seg, i) in enumerate(zip(items, ids, strict=True)):
+        if n and i != ids[n - 1] + 1:
+            gap = float(np.hypot(*(path[seg.start] - path[items[n - 1].end]))) / speed
+            shift = t1[n - 1] + gap - tau[seg.start]
+        t0[n], t1[n] = tau[seg.start] + shift, tau[seg.end] + shift
+    return t0, t1
+
+
 @dataclass(frozen=True)
 class Reshare:
     """The unfinished lanes of a failed boat given to the others (``usv_planner.fleet``)."""
 
     failed: int  # 0-based boat number
-    lanes: tuple[int, int]  # the plan's lanes [first, last) it had not swept
+    lanes: tuple[int, ...]  # the plan's lanes it had not swept (its own and any it took over)
     cells: tuple[int, ...]  # their cells
     boats: dict[int, BoatShare]  # boat -> its new path from where it is now (its own rest,
-    # then the lanes it takes over: ``lanes``, then home; (0, 0) for a boat only routed round
-    # the failed hull); boats whose way is unchanged are left out
+    # then the lanes it takes over, then home; a boat only routed round the failed hull: its
+    # rest and home); boats whose way is unchanged are left out
     makespan_s: float  # from now, the last of the boats taking work over home
     delays: dict[int, float] = field(default_factory=dict)  # boat -> s to hold where it is
     # first (``start_delays`` over every boat's way from now: what the split could not avoid)
@@ -585,31 +695,30 @@ def reshare_failed(
     taking nothing over whose way passes it is routed round it too. ``progress``: boat ->
     (position (2,) m, the follower's waypoint on its own share's path) for every boat still
     able to sail (idle and finished boats too: waypoint past their lanes) and the failed one.
-    Of the split over all the others and each single one, the fastest whose planned tracks
-    from now keep ``SEPARATION_M + SCHEDULE_MARGIN_M`` apart is taken."""
-    failed_xy = np.asarray(failed_xy, float).reshape(2)
-    drift = np.zeros(2) if drift is None else np.asarray(drift, float).reshape(2)
-    hull = (
-        LineString([failed_xy, failed_xy + drift]) if np.hypot(*drift) > 1e-6 else Point(failed_xy)
-    )
-    lost = share.boats[failed]
-    u, b = unfinished_lanes(lost, progress[failed][1])
+    A failed boat that had taken lanes over (a second failure) gives up the rest of its own
+    and those alike. Of the split over all the others and each single one, the fastest whose
+    planned tracks from now keep ``SEPARATION_M + SCHEDULE_MARGIN_M`` apart is taken."""
+    hull = drift_hull(failed_xy, drift)
+    ids = sorted(unfinished_lanes(share.boats[failed], progress[failed][1]))
     lanes = lane_items(plan)
-    cells = tuple(sorted({lanes[i].cell_id for i in range(u, b)}))
+    cells = tuple(sorted({lanes[i].cell_id for i in ids}))
     survivors = sorted(k for k in progress if k != failed)
-    if u >= b or not survivors:
-        return Reshare(failed, (u, b), cells, {}, 0.0)
+    if not ids or not survivors:
+        return Reshare(failed, tuple(ids), cells, {}, 0.0)
     homes = np.array([bs.home for bs in share.boats])
     transits = _Transits(plan, homes, SEPARATION_M + SCHEDULE_MARGIN_M, [(hull, keep)])
     rests = {k: rest_of_sweep(share.boats[k], progress[k][1], progress[k][0]) for k in survivors}
+    own = {k: unfinished_lanes(share.boats[k], progress[k][1]) for k in survivors}
     # The DP's boats are the survivors: each starts from the end of its own rest, that late.
-    sub = lanes[u:b]
+    sub = [lanes[i] for i in ids]
     groups = _groups(sub)
     tau = estimate_path_energy(plan.path, limits=limits).time_at_waypoint
-    first = np.array([sub[a].start for a, _ in groups])
-    last = np.array([sub[e].end for _, e in groups])
-    p_first, p_last = plan.path[first], plan.path[last]
     speed = limits.cruise_speed
+    t_start, t_end = _tour_times(plan.path, sub, ids, tau, speed)
+    t_first = t_start[[a for a, _ in groups]]
+    t_last = t_end[[e for _, e in groups]]
+    p_first = plan.path[[sub[a].start for a, _ in groups]]
+    p_last = plan.path[[sub[e].end for _, e in groups]]
     start = np.array([rests[k][0][-1] for k in survivors])
     late = np.array(
         [estimate_path_energy(rests[k][0], limits=limits).duration_s for k in survivors]
@@ -622,7 +731,7 @@ def reshare_failed(
 
     def split(boats: list[int]) -> list[tuple[int, int, int]]:
         for _ in range(MAX_LAZY_ROUNDS):
-            _, runs = split_tour(block_costs(go[boats], back[boats], tau[first], tau[last]))
+            _, runs = split_tour(block_costs(go[boats], back[boats], t_first, t_last))
             runs = [(boats[j], a, e) for j, a, e in runs]
             stale = False
             for j, a, e in runs:
@@ -637,18 +746,16 @@ def reshare_failed(
                 return runs
         return runs
 
+    def taken_over(k: int, run_ids: list[int]) -> BoatShare:
+        runs = lane_runs(run_ids)
+        taken = _taken_over(plan, share.boats[k], rests[k], own[k], lanes, runs, transits, limits)
+        return _detoured(taken, hull, keep, transits.space, limits)
+
     def build(runs) -> dict[int, BoatShare]:
-        new: dict[int, BoatShare] = {}
-        for j, a, e in runs:
-            k = survivors[j]
-            la, lb = u + groups[a][0], u + groups[e - 1][1] + 1
-            taken = _taken_over(plan, share.boats[k], rests[k], lanes, (la, lb), transits, limits)
-            path, segments = detour(taken.path, taken.segments, hull, keep, transits.space)
-            est = estimate_path_energy(path, limits=limits)
-            new[k] = BoatShare(
-                k, taken.home, path, segments, (la, lb), taken.cells, est.duration_s, _length(path)
-            )
-        return new
+        return {
+            survivors[j]: taken_over(survivors[j], ids[groups[a][0] : groups[e - 1][1] + 1])
+            for j, a, e in runs
+        }
 
     # The least makespan over all the survivors, unless their planned tracks from now would
     # meet (two boats on neighbouring lanes at once): then the fastest single boat whose
@@ -656,14 +763,9 @@ def reshare_failed(
     ahead = {k: _rest_of_path(share.boats[k], *progress[k][::-1]) for k in survivors}
     rerouted = {}  # boats taking nothing over whose way still passes the failed hull
     for k in survivors:
-        if len(ahead[k]) > 1 and LineString(ahead[k]).distance(hull) < keep:
-            home = _taken_over(plan, share.boats[k], rests[k], lanes, None, transits, limits)
-            path, segments = detour(home.path, home.segments, hull, keep, transits.space)
-            est = estimate_path_energy(path, limits=limits)
-            rerouted[k] = BoatShare(
-                k, home.home, path, segments, (0, 0), home.cells, est.duration_s, _length(path)
-            )
-            ahead[k] = path
+        if len(ahead[k]) > 1 and LineString(_ahead(ahead[k], DETOUR_AHEAD_M)).distance(hull) < keep:
+            rerouted[k] = taken_over(k, [])
+            ahead[k] = rerouted[k].path
     options = [build(split(list(range(len(survivors)))))]
     options += sorted(
         (build(split([j])) for j in range(len(survivors))),
@@ -686,7 +788,78 @@ def reshare_failed(
     delays, _, _ = start_delays(FleetShare(ways, 0.0, 0, True))
     held = {k: d for k, d in zip(survivors, delays, strict=True)}
     makespan = max((s.duration_s + held[k] for k, s in new.items()), default=0.0)
-    return Reshare(failed, (u, b), cells, new, makespan, held)
+    return Reshare(failed, tuple(ids), cells, new, makespan, held)
+
+
+def route_round(
+    boat: BoatShare,
+    waypoint: int,
+    position: np.ndarray,
+    hull,
+    space: FreeSpace,
+    trigger: float = REROUTE_AT_M,
+    keep: float = FAILED_KEEP_M,
+    limits: SpeedLimits = FOLLOWER_LIMITS,
+    within: float = DETOUR_AHEAD_M,
+) -> BoatShare | None:
+    """``boat``'s way from ``position`` (on the leg from vertex ``waypoint``) to its home,
+    detoured ``keep`` m round ``hull`` (``drift_hull``: a failed hull where it is now) if its
+    next ``within`` m pass within ``trigger`` m of it; None if they do not (or it is home)."""
+    position = np.asarray(position, float).reshape(2)
+    w = max(int(waypoint), 0)
+    if w >= len(boat.path) - 1:
+        return None
+    ahead = np.vstack([position[None], boat.path[w + 1 :]])
+    if LineString(_ahead(ahead, within)).distance(hull) >= trigger:
+        return None
+    pts, segments = _rest(boat, w, position, len(boat.path) - 1)
+    rest = _share(
+        boat.index, boat.home, pts, segments, unfinished_lanes(boat, w), boat.cells, limits
+    )
+    return _detoured(rest, hull, keep, space, limits, within)
+
+
+class KeepClear:
+    """The ways of the boats still sailing kept clear of failed hulls as they drift (pure; at
+    the coordinator's rule rate): a failed hull is no boat that will move out of the way."""
+
+    def __init__(self, plan: Plan, limits: SpeedLimits = FOLLOWER_LIMITS) -> None:
+        self.plan = plan
+        self.limits = limits
+        self._space: FreeSpace | None = None
+
+    @property
+    def space(self) -> FreeSpace:
+        if self._space is None:
+            self._space = free_space(self.plan.mission, self.plan.mission.safety_distance)
+        return self._space
+
+    def reroutes(
+        self,
+        boats: dict[str, tuple[BoatShare, int, np.ndarray]],
+        hulls: list[tuple[np.ndarray, np.ndarray]],
+    ) -> dict[str, BoatShare]:
+        """Boats whose way (boat -> (share, the follower's waypoint on it, position m)) passes
+        within ``REROUTE_AT_M`` of a failed hull in its next ``DETOUR_AHEAD_M`` (``hulls``:
+        (position m, velocity m/s), kept clear along the ``DRIFT_AHEAD_S`` it may drift) ->
+        their new way from where they are, round it (``route_round``)."""
+        out = {}
+        for name, (share, waypoint, position) in boats.items():
+            new = None
+            for xy, velocity in hulls:
+                hull = drift_hull(xy, np.asarray(velocity, float) * DRIFT_AHEAD_S)
+                routed = route_round(
+                    new or share,
+                    0 if new else waypoint,
+                    position,
+                    hull,
+                    self.space,
+                    limits=self.limits,
+                )
+                new = routed or new
+            if new is not None:
+                out[name] = new
+        return out
 
 
 def _duration(path: np.ndarray, limits: SpeedLimits) -> float:
@@ -718,16 +891,18 @@ def _planned_gap(paths: list[np.ndarray], limits: SpeedLimits, dt: float = 1.0) 
     return min(float(np.min(np.hypot(*(a - b).T))) for a, b in itertools.combinations(xy, 2))
 
 
-def _taken_over(plan, boat, rest, lanes, run, transits, limits) -> BoatShare:
-    """Boat ``boat``'s new path: its rest, a transit to the ``run``'s first lane, the plan's
-    path through the run, and home (``run`` None: its rest and home)."""
-    (rest_pts, rest_segs), (la, lb) = rest, run or (0, 0)
+def _taken_over(plan, boat, rest, rest_lanes, lanes, runs, transits, limits) -> BoatShare:
+    """Boat ``boat``'s new path: its rest (sweeping the plan's lanes ``rest_lanes``), then for
+    each of ``runs`` ([first, last) of the plan's lanes) a transit to its first lane and the
+    plan's path through it, and home (``runs`` empty: its rest and home)."""
+    rest_pts, rest_segs = rest
     k = boat.index
     pieces = [(s.kind, s.cell_id, rest_pts[s.start : s.end + 1]) for s in rest_segs]
     if not pieces:
         pieces = [("transit", -1, rest_pts[:1])]
     end = rest_pts[-1]
-    if lb > la:
+    taken: list[int] = []
+    for la, lb in runs:
         s0, s1 = lanes[la].start, lanes[lb - 1].end
         pieces.append(("transit", -1, transits.path(k, end, plan.path[s0])))
         pieces += [
@@ -736,8 +911,8 @@ def _taken_over(plan, boat, rest, lanes, run, transits, limits) -> BoatShare:
             if s.start >= s0 and s.end <= s1
         ]
         end = plan.path[s1]
+        taken += range(la, lb)
     pieces.append(("transit", -1, transits.path(k, end, boat.home)))
     path, segments = _assemble(pieces)
-    cells = tuple(sorted(set(boat.cells) | {lanes[i].cell_id for i in range(la, lb)}))
-    est = estimate_path_energy(path, limits=limits)
-    return BoatShare(k, boat.home, path, segments, run, cells, est.duration_s, _length(path))
+    cells = tuple(sorted(set(boat.cells) | {lanes[i].cell_id for i in taken}))
+    return _share(k, boat.home, path, segments, (*rest_lanes, *taken), cells, limits)

@@ -152,6 +152,13 @@ class SimulatorConfig:
         default_factory=list,
         metadata={"doc": "with boats: start positions [x1, y1, x2, y2, ...] in map, m"},
     )
+    thrusters_fail_at: list[float] = field(
+        default_factory=list,
+        metadata={
+            "doc": "fault injection, with boats: sim s from which each hull's thrusters give "
+            "no thrust whatever they are commanded ([t1, t2, ...], < 0 never; [] = none)"
+        },
+    )
     obstacles: str = field(
         default="",
         metadata={
@@ -245,6 +252,8 @@ class SimulatorConfig:
             raise ValueError(f"lead_startup_factor must be > 0, got {self.lead_startup_factor}")
         if self.boats and len(self.boat_homes) != 2 * len(self.boats):
             raise ValueError("boat_homes must hold an (x, y) pair for each of the boats")
+        if self.thrusters_fail_at and len(self.thrusters_fail_at) != len(self.boats):
+            raise ValueError("thrusters_fail_at must hold one sim time for each of the boats")
         if len(set(self.boats)) != len(self.boats) or not all(
             b.replace("_", "a").isalnum() and not b[0].isdigit() for b in self.boats
         ):
@@ -293,6 +302,7 @@ class _Hull:
             ThrusterCommand, self.topic(topics.THRUSTER_COMMAND), self._on_command, COMMAND
         )
         self.newest_estimate: float | None = None
+        self.fails_at = math.inf  # sim s its thrusters give nothing from (fault injection)
         if cfg.lead_estimate_topic and cfg.max_command_lead > 0.0:
             # Only the stamp is read: raw, no Odometry object (two 36-element covariances) per
             # estimate.
@@ -385,6 +395,13 @@ class _Hull:
         due and returns the outputs (the node publishes /clock from the first hull's)."""
         sim = self.sim
         command = self.gate.command(sim.time)
+        if sim.time >= self.fails_at:  # the injected thruster failure: nothing pushes
+            if math.isfinite(self.fails_at):
+                self.node.get_logger().warning(
+                    self.said(f"thrusters failed (injected) at sim time {sim.time:.3f} s")
+                )
+                self.fails_at = -math.inf
+            command = (0.0,) * len(command)
         timed_out = self.gate.timed_out(sim.time)
         if timed_out != self.timed_out:
             self.timed_out = timed_out
@@ -506,6 +523,8 @@ class SimulatorNode(Node):
             ]
         except ValueError as exc:
             raise ConfigError(f"simulator: invalid parameters: {exc}") from None
+        for hull, at in zip(self.hulls, cfg.thrusters_fail_at, strict=False):
+            hull.fails_at = float(at) if at >= 0.0 else math.inf
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
         # /clock as remapped (a namespaced world's /boat1/clock): the hold counts its readers.
         self._clock_topic = self.resolve_topic_name(topics.CLOCK)
