@@ -25,8 +25,9 @@ its thrusters instead); the lines add ``failures``, ``reassigned_cells`` and
 ``--gusty``: the in-process runs on the gusty lake day (config/sim_wind.yaml + sim_gusty.yaml;
 on the ponds the wind from 37 x seed deg).
 ``--full-stack``: the full stack's runs only (no share figures first), default lake the
-bundled one; with ``--fail-boat K@T`` (a follower) mission.sh kills boat K's follower at sim
-T s and the coordinator re-shares its lanes (N = 1 runs without it).
+bundled one, N ascending (``ratio_to_one``: makespan over N = 1's); with ``--fail-boat K@T``
+mission.sh kills boat K's follower at sim T s (``:thrusters``: the simulator gives its hull no
+thrust from then on) and the coordinator re-shares its lanes (N = 1 runs without it).
 """
 
 from __future__ import annotations
@@ -95,6 +96,7 @@ def run_stack(
         "min_separation_m": fleet.get("min_separation_m"),
         "separation_violations": fleet.get("separation_violations", 0 if n == 1 else None),
         "reassigned_cells": fleet.get("reassigned_cells", 0),
+        "reroutes": fleet.get("reroutes", 0),
         "swept_fraction": s.get("swept_fraction"),
         "rmse_m": s.get("rmse_m"),
         "sim_time_s": s.get("sim_time_s"),
@@ -105,21 +107,10 @@ def run_stack(
 
 def parse_failure(text: str) -> dict[int, tuple[float, str]]:
     """``K@T[:kind]`` -> {K: (T, kind)}; ValueError (one line) if it is bad."""
-    from usv_bringup.fleet_loop import FAILURES
+    from usv_bringup.fleet_run import parse_kill
 
-    head, _, kind = text.partition(":")
-    boat, at, when = head.partition("@")
-    kind = kind or FAILURES[0]
-    try:
-        k, t = int(boat), float(when)
-    except ValueError:
-        k, t = 0, float("nan")
-    if not at or not 1 <= k <= 4 or not (t >= 0.0 and t < float("inf")) or kind not in FAILURES:
-        raise ValueError(
-            f"--fail-boat: expected K@T[:{'|'.join(FAILURES)}] with boat K 1-4 and sim T >= 0 "
-            f"s, got {text!r}"
-        )
-    return {k: (t, kind)}
+    boat, t, kind = parse_kill(text, 4)
+    return {int(boat.removeprefix("boat")): (t, kind)}
 
 
 def gusty_day(wind_from_deg: float | None = None):
@@ -206,8 +197,6 @@ def main() -> int:
             fail = parse_failure(args.fail_boat)
             if not (args.loop or args.loop_ponds or args.full_stack):
                 raise ValueError("--fail-boat: with --loop, --loop-ponds or --full-stack")
-            if args.full_stack and any(kind != "follower" for _, kind in fail.values()):
-                raise ValueError("--fail-boat: the full stack kills a follower (no :thrusters)")
         if any(not 1 <= n <= 4 for n in args.boats):
             raise ValueError(f"--boats: each N must be 1-4, got {args.boats}")
     except ValueError as exc:
@@ -223,11 +212,15 @@ def main() -> int:
     out_root = args.out or pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-"))
     if args.full_stack:
         lakes = args.lakes if args.lakes != DEFAULT_LAKES else DEFAULT_LAKES[:1]
-        kill = args.fail_boat.split(":")[0] if args.fail_boat else None
+        kill = args.fail_boat
         for lake in lakes:
-            for n in args.boats:
+            one = None
+            for n in sorted(args.boats):
                 run = run_stack(lake, n, out_root / f"{lake.stem}_{n}", args.rtf, kill)
                 line = {"bench": "fleet_stack", "lake": lake.stem, "boats": n, **run}
+                one = run.get("makespan_s") if n == 1 else one
+                if one and run.get("makespan_s"):
+                    line["ratio_to_one"] = round(run["makespan_s"] / one, 3)
                 print(json.dumps({**line, "fail_boat": kill, "ref_loop_s": ref}), flush=True)
         print(json.dumps({"runs": str(out_root), "ref_loop_s": ref_loop_s()}), flush=True)
         return 0

@@ -28,6 +28,8 @@ import numpy as np
 
 from usv_common.vehicle import DEFAULT_VEHICLE, VehicleModel
 
+FAILURES = ("follower", "thrusters")  # the failures injected in runs: its follower killed, or
+# its thrusters giving nothing while the follower runs on
 STALE_S = 2.0  # the follower publishes its status at its control rate (20 Hz)
 STALL_S = 3.0
 STALL_M = 0.3

@@ -33,7 +33,7 @@ from usv_bringup.fleet_evaluate import (
     min_separation,
     separation_violations,
 )
-from usv_bringup.fleet_health import FailureWatch
+from usv_bringup.fleet_health import FAILURES, FailureWatch
 from usv_bringup.right_of_way import BoatState, GiveWayRule
 from usv_bringup.stack import config_dir
 from usv_common.vehicle import DEFAULT_VEHICLE
@@ -92,9 +92,6 @@ class _Boat:
         if f is None or f.path is None or self.done_at is not None:
             return len(self.share.path)
         return f.path.waypoint_index(f.s)
-
-
-FAILURES = ("follower", "thrusters")
 
 
 def run_fleet_loop(

@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 
 from usv_bringup import fleet_stack
+from usv_bringup.fleet_health import FAILURES
 from usv_bringup.launcher import NodeProcess, ros_arguments
 from usv_bringup.mission_runner import (
     HOLD_CONFIRM_S,
@@ -74,9 +75,6 @@ class FleetMonitor(Monitor):
             self.node.create_subscription(
                 Odometry, f"/{boat}/{topics.GROUND_TRUTH}", on_truth, self._qos
             )
-
-
-FAILURES = ("follower", "thrusters")
 
 
 def parse_kill(text: str | None, boats: int) -> tuple[str, float, str] | None:
@@ -295,6 +293,14 @@ def reassigned_cells(log: pathlib.Path) -> int:
     return sum(int(n) for n in re.findall(r"re-shared .*?reassigned_cells (\d+)", text))
 
 
+def reroutes(log: pathlib.Path) -> int:
+    """Ways the coordinator routed round a failed hull (its 'routed round' log lines)."""
+    try:
+        return log.read_text(errors="replace").count("routed round the failed hull")
+    except OSError:
+        return 0
+
+
 def _file_battery(mission) -> float | None:
     """The mission file's ``usv.battery_wh`` (None if it gives none)."""
     from usv_common.mission_header import read_header
@@ -371,6 +377,8 @@ def run_fleet(args) -> int:
         )
     except Exception as exc:  # an unreadable log must not hide the run's own result
         summary["evaluation_error"] = f"{type(exc).__name__}: {exc}"
+    if isinstance(summary.get("fleet"), dict):
+        summary["fleet"]["reroutes"] = reroutes(out / "logs" / "stack.log")
     boats = summary.get("boats", [])
     returned = bool(boats) and all(b["returned_home"] for b in boats)
     completed = result.completed and returned and not left and all(b["completed"] for b in boats)
