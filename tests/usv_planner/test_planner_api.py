@@ -11,6 +11,7 @@ from shapely.geometry import LineString, Point
 
 from support.nodes import MISSIONS
 from usv_planner.api import PlanningError, plan_mission, swept_fraction
+from usv_planner.hairpins import hairpins
 from usv_planner.mission import load_mission
 from usv_planner.turns import count_reversals
 
@@ -40,6 +41,14 @@ def test_no_path_point_closer_than_the_safety_distance_on_every_scenario(plans):
             assert LineString(island.coords).distance(line) >= s - 1e-6, name
         for dz, dz_name in zip(m.dead_zones, m.dead_zone_names, strict=True):
             assert dz.distance(line) >= s - 1e-6, (name, dz_name)
+
+
+def test_no_scenario_plan_has_a_hairpin(plans):
+    """No leg shorter than the vehicle's min_reversal_leg at a heading reversal: the paper
+    lake's 0.35 m leg into a lane that starts the other way, near (63.55, -18.06), made the
+    follower circle there for ever."""
+    for name, plan in plans.items():
+        assert hairpins(plan.path) == [], name
 
 
 def _yardstick_swept(plan) -> float:

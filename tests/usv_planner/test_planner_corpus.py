@@ -22,6 +22,7 @@ from shapely.geometry import LineString
 from support.nodes import ROOT
 from usv_planner.api import PlanningError, plan_mission
 from usv_planner.candidates import COVERAGE_SLACK, COVERAGE_TARGET, Candidate, choose
+from usv_planner.hairpins import hairpins
 from usv_planner.mission import load_mission, parse_mission
 from usv_planner.turns import count_reversals
 
@@ -108,6 +109,7 @@ def _plan_checked(doc, tmp_path, k):
     if m.dead_zones:
         assert m.obstacles.distance(inner) >= s - 1e-3, m.name
     assert plan.stats["turns"] == count_reversals(plan.path, plan.lane_spacing)
+    assert hairpins(plan.path) == [], m.name  # no leg shorter than the hull at a reversal
     return plan
 
 

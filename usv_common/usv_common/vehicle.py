@@ -223,6 +223,14 @@ class VehicleModel:
         return math.hypot(0.5 * self.length, 0.5 * self.beam)
 
     @property
+    def min_reversal_leg(self) -> float:
+        """Shortest straight leg (m) a path may have next to a heading reversal: one hull length
+        (0.80 m). The follower stops and turns round on a reversal's sharp corner; on a leg
+        shorter than the hull, still turning from the corner before, it cannot line up with
+        the leg first and circles (the paper lake's 0.35 m leg, session 8)."""
+        return self.length
+
+    @property
     def yaw_lever(self) -> float:
         """T_z of thesis eq. 4.2 (m)."""
         return self.thruster_x * math.sin(self.thruster_tilt) + self.thruster_y * math.cos(

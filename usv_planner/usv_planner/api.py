@@ -20,7 +20,9 @@ Pipeline (``plan_mission``), all in the ``map`` frame, metres, as named stages:
    ``tour.EXACT_MAX_CELLS`` cells, heuristic above), also with each transit that reverses
    the heading charged ``TOUR_REVERSAL_COSTS`` lane spacings; ``fewest_turns`` keeps the tour
    whose path has the fewest turns, then the shortest.
-6. ``path_stage``: start -> transit -> cell routes joined by transits -> home.
+6. ``path_stage``: start -> transit -> cell routes joined by transits -> home, its hairpins
+   mended (``hairpins``: no leg shorter than the vehicle's ``min_reversal_leg`` at a heading
+   reversal).
 7. ``statistics_stage``: ``plan.json``'s figures (``turns``: heading reversals of the path).
 
 If home (or the start) is itself closer than s to land or a dead zone, the path begins/ends with
@@ -55,6 +57,7 @@ from usv_planner.candidates import (
     with_spurs,
 )
 from usv_planner.energy import energy_stats
+from usv_planner.hairpins import mend_hairpins, reindex
 from usv_planner.lanes import CORNERS
 from usv_planner.mission import Mission, MissionError, load_mission
 from usv_planner.near import NearArea
@@ -596,7 +599,27 @@ def path_stage(
     if len(points) < 2:
         # nothing to sweep and home = start: a path that stays put, still a valid LineString
         points = [points[0], req.home]
-    return np.asarray(points), builder.segments, planned
+    path, segments = without_hairpins(np.asarray(points), builder.segments, sp.space)
+    return path, segments, planned
+
+
+def without_hairpins(
+    path: np.ndarray, segments: list[Segment], space: FreeSpace
+) -> tuple[np.ndarray, list[Segment]]:
+    """The path with its hairpins mended (``hairpins.mend_hairpins``: no leg shorter than the
+    vehicle's ``min_reversal_leg`` at a heading reversal; chords only in free space), and its
+    segments moved onto the points that stay (a segment left without length goes)."""
+    keep = mend_hairpins(path, space.visible)
+    if keep.all():
+        return path, segments
+    kept = path[keep]
+    out = []
+    for sg in segments:
+        start, end = reindex(keep, sg.start), reindex(keep, sg.end)
+        if end > start:
+            length = float(np.hypot(*np.diff(kept[start : end + 1], axis=0).T).sum())
+            out.append(dataclasses.replace(sg, start=start, end=end, length=length))
+    return kept, out
 
 
 def statistics_stage(
