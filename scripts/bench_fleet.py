@@ -97,6 +97,8 @@ def run_stack(
         "separation_violations": fleet.get("separation_violations", 0 if n == 1 else None),
         "reassigned_cells": fleet.get("reassigned_cells", 0),
         "reroutes": fleet.get("reroutes", 0),
+        "failed_boats": fleet.get("failed_boats", []),
+        "survivors_makespan_s": fleet.get("survivors_makespan_s"),
         "swept_fraction": s.get("swept_fraction"),
         "rmse_m": s.get("rmse_m"),
         "sim_time_s": s.get("sim_time_s"),

@@ -316,3 +316,23 @@ def test_a_way_is_routed_round_a_drifting_failed_hull_from_where_the_boat_is(tmp
     assert LineString(sailed).distance(drift) >= 0.97 * fleet.REROUTE_AT_M
     assert np.allclose(sailed[-1], boat.home)
     assert len(set(swept)) >= len(left) - 3
+
+
+def test_the_leg_a_boat_is_on_comes_from_its_segment_and_position_not_its_arc_length(tmp_path):
+    from support.fleet_lakes import pond
+
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", 0))
+    boat = max(fleet.share_plan(plan, fleet.home_points(plan, 2)).boats, key=lambda b: b.length_m)
+    for k, seg in enumerate(boat.segments):
+        for leg in range(seg.start, seg.end):
+            a, b = boat.path[leg], boat.path[leg + 1]
+            if np.hypot(*(b - a)) < 1e-6:
+                continue
+            mid = 0.5 * (a + b) + np.array([0.05, -0.05])  # off its leg by a tracking error
+            assert fleet.waypoint_on(boat, k, mid) == leg
+    # Lanes 2 m apart: the segment, not the nearest leg of the whole path, decides.
+    lanes = [k for k, s in enumerate(boat.segments) if s.kind == "lane"]
+    first, second = (boat.segments[k] for k in lanes[:2])
+    on_second = 0.5 * (boat.path[second.start] + boat.path[second.end])
+    assert fleet.waypoint_on(boat, lanes[0], on_second) == first.start
+    assert fleet.waypoint_on(boat, 10**6, on_second) == second.start  # unknown: the whole path

@@ -69,6 +69,8 @@ class RunData:
     )
     plan_xy: np.ndarray | None = None
     plan_source: str | None = None
+    plans: list[tuple[float, np.ndarray]] = field(default_factory=list)  # every coverage/plan
+    # in order, (its stamp s, its path): a fleet's boat gets new ones (re-shares, detours)
     mission_name: str = ""
     plan_stats: dict[str, float] = field(default_factory=dict)
     thrust_t: list[float] = field(default_factory=list)
@@ -164,6 +166,7 @@ def _collect(run: RunData, key: str, msg: Any, log_time: int) -> None:
         xy = _path_xy(msg.path)
         if len(xy) >= 2:
             run.plan_xy, run.plan_source = xy, topics.COVERAGE_PLAN
+            run.plans.append((_stamp(msg, log_time), xy))
             run.mission_name = msg.mission_name
             run.plan_stats = {
                 "plan_length_m": float(msg.length),

@@ -308,17 +308,17 @@ class FleetCoordinatorNode(Node):
             )
 
     def _waypoint(self, boat: str) -> int | None:
-        """The follower's vertex on its share's path (from its status' arc length); None while
-        its status is not of that path (the follower smooths corners: never longer)."""
-        share, st = self.shares[boat], self.status.get(boat)
+        """The follower's vertex on its share's path (the leg of its status' segment nearest
+        its odometry); None while its status is not of that path (the follower smooths
+        corners: its path is never longer)."""
+        share, st, odo = self.shares[boat], self.status.get(boat), self.odometry.get(boat)
         if st is None:
             return 0
         if st.done or share.lanes[1] <= share.lanes[0] and not share.segments:
             return len(share.path)
-        if st.path_length > share.length_m + PATH_LENGTH_TOLERANCE_M:
+        if st.path_length > share.length_m + PATH_LENGTH_TOLERANCE_M or odo is None:
             return None
-        arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(share.path, axis=0).T))))
-        return int(np.clip(np.searchsorted(arc, st.along_track, side="right") - 1, 0, len(arc)))
+        return fleet.waypoint_on(share, st.segment_index, np.array([odo.x, odo.y]))
 
     def _reshare(self, name: str, now: float) -> None:
         boats = list(self.cfg.boats)

@@ -87,6 +87,20 @@ def fleet_swept_fraction(mission, tracks: list[np.ndarray], blocked=None) -> flo
     return float(min(1.0, overlap_area(shapely.union_all(parts), region) / region.area))
 
 
+def _cross_track(run, t: np.ndarray, xy: np.ndarray, cross_track) -> np.ndarray:
+    """Cross-track error (m) of each sample from the plan in force at its time: a boat's first
+    share until the coordinator sent it another (a re-share, a way round a failed hull)."""
+    plans = run.plans or [(-math.inf, run.plan_xy)]
+    starts = np.array([-math.inf] + [s for s, _ in plans[1:]])
+    which = np.searchsorted(starts, t, side="right") - 1
+    cte = np.empty(len(t))
+    for k, (_, plan) in enumerate(plans):
+        sel = which == k
+        if sel.any():
+            cte[sel] = cross_track(plan, xy[sel])
+    return cte
+
+
 def _boat_figures(run, home, cells: int) -> tuple[dict, np.ndarray, np.ndarray]:
     from usv_control.path import polyline_cross_track
     from usv_msgs.msg import FollowerStatus
@@ -98,11 +112,11 @@ def _boat_figures(run, home, cells: int) -> tuple[dict, np.ndarray, np.ndarray]:
     following = [s[0] for s in run.status if s[1] == FollowerStatus.STATE_FOLLOWING]
     cte = np.empty(0)
     if run.plan_xy is not None and len(t) and following:
-        t1 = done_t if done_t is not None else t[-1]
+        t1 = done_t if done_t is not None else max(following)  # a failed boat: till it failed
         sel = np.flatnonzero((t >= min(following)) & (t <= t1))
         sel = sel[thin_by_time(t[sel], TRACK_MIN_DT)] if len(sel) else sel
         if len(sel):
-            cte = polyline_cross_track(run.plan_xy, xy[sel])
+            cte = _cross_track(run, t[sel], xy[sel], polyline_cross_track)
     final = xy[-1] if len(xy) else np.array([math.nan, math.nan])
     home_dist = float(np.hypot(*(final - np.asarray(home, float))))
     figures = {

@@ -293,12 +293,15 @@ def reassigned_cells(log: pathlib.Path) -> int:
     return sum(int(n) for n in re.findall(r"re-shared .*?reassigned_cells (\d+)", text))
 
 
-def reroutes(log: pathlib.Path) -> int:
-    """Ways the coordinator routed round a failed hull (its 'routed round' log lines)."""
+def coordinator_events(log: pathlib.Path) -> dict:
+    """From the coordinator's log lines: the boats it took for failed (``failed_boats``) and how
+    many ways it routed round a failed hull (``reroutes``)."""
     try:
-        return log.read_text(errors="replace").count("routed round the failed hull")
+        text = log.read_text(errors="replace")
     except OSError:
-        return 0
+        text = ""
+    failed = re.findall(r"\[fleet_coordinator\]: (\w+): failed \(", text)
+    return {"failed_boats": failed, "reroutes": text.count("routed round the failed hull")}
 
 
 def _file_battery(mission) -> float | None:
@@ -378,7 +381,15 @@ def run_fleet(args) -> int:
     except Exception as exc:  # an unreadable log must not hide the run's own result
         summary["evaluation_error"] = f"{type(exc).__name__}: {exc}"
     if isinstance(summary.get("fleet"), dict):
-        summary["fleet"]["reroutes"] = reroutes(out / "logs" / "stack.log")
+        events = coordinator_events(out / "logs" / "stack.log")
+        finish = [
+            b["finish_time_s"]
+            for b in summary.get("boats", [])
+            if b["cells"] and b["boat"] not in events["failed_boats"]
+        ]
+        # The last boat home of those that did not fail (makespan_s: of every boat).
+        events["survivors_makespan_s"] = max(finish) if finish and None not in finish else None
+        summary["fleet"].update(events)
     boats = summary.get("boats", [])
     returned = bool(boats) and all(b["returned_home"] for b in boats)
     completed = result.completed and returned and not left and all(b["completed"] for b in boats)

@@ -819,6 +819,23 @@ def route_round(
     return _detoured(rest, hull, keep, space, limits, within)
 
 
+def waypoint_on(boat: BoatShare, segment: int, position: np.ndarray) -> int:
+    """The vertex of ``boat.path`` that starts the leg the boat is on: the leg of its segment
+    ``segment`` (the follower's ``segment_index``; out of range: the whole path) nearest to
+    ``position`` (m, map). Not from the follower's arc length: it follows a path smoothed at
+    the corners, shorter by up to tens of metres after many turns."""
+    if 0 <= segment < len(boat.segments):
+        lo, hi = boat.segments[segment].start, boat.segments[segment].end
+    else:
+        lo, hi = 0, len(boat.path) - 1
+    if hi <= lo:
+        return lo
+    a, b = boat.path[lo:hi], boat.path[lo + 1 : hi + 1]
+    d = b - a
+    t = np.clip(np.einsum("ij,ij->i", position - a, d) / np.maximum((d * d).sum(1), 1e-12), 0, 1)
+    return lo + int(np.argmin(np.hypot(*(a + t[:, None] * d - position).T)))
+
+
 class KeepClear:
     """The ways of the boats still sailing kept clear of failed hulls as they drift (pure; at
     the coordinator's rule rate): a failed hull is no boat that will move out of the way."""
