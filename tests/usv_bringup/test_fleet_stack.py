@@ -106,3 +106,31 @@ def test_mission_sh_reads_the_boat_to_kill_or_refuses_it(capsys):
     assert exc.value.code == 2
     assert "--fail-boat needs --boats" in capsys.readouterr().err.strip().splitlines()[-1]
     assert parse_args(["--boats", "2", "--fail-boat", "2@30"]).fail_boat == "2@30"
+
+
+def test_the_coordinators_log_gives_the_failed_boats_and_reroutes(tmp_path):
+    from usv_bringup.fleet_run import coordinator_events
+
+    log = tmp_path / "stack.log"
+    log.write_text(
+        "[ERROR] [1.0] [fleet_coordinator]: boat2: failed (no follower status for 2.1 s)\n"
+        "[WARN] [2.0] [fleet_coordinator]: boat1: routed round the failed hull (3.5 m clear)\n"
+        "[WARN] [3.0] [fleet_coordinator]: boat1: routed round the failed hull (3.5 m clear)\n"
+    )
+    assert coordinator_events(log) == {"failed_boats": ["boat2"], "reroutes": 2}
+    assert coordinator_events(tmp_path / "none.log") == {"failed_boats": [], "reroutes": 0}
+
+
+def test_cross_track_is_measured_from_the_plan_in_force_at_each_instant():
+    from types import SimpleNamespace
+
+    from usv_bringup.fleet_evaluate import _cross_track
+    from usv_control.path import polyline_cross_track
+
+    first = np.array([[0.0, 0.0], [10.0, 0.0]])
+    second = np.array([[0.0, 5.0], [10.0, 5.0]])  # a new way from sim 10 s on
+    run = SimpleNamespace(plans=[(0.0, first), (10.0, second)], plan_xy=second)
+    t = np.array([1.0, 9.0, 11.0, 20.0])
+    xy = np.array([[1.0, 0.1], [9.0, -0.1], [3.0, 5.2], [8.0, 4.8]])
+    cte = np.abs(_cross_track(run, t, xy, polyline_cross_track))
+    assert cte == pytest.approx([0.1, 0.1, 0.2, 0.2], abs=1e-9)
