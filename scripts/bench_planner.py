@@ -190,6 +190,7 @@ def summarise(lines: list[dict], ref: float) -> dict:
         if (ln["grid"]["swept"] or 0) >= SWEPT_MIN
     ]
     worst = max(excess) if excess else (0, None)
+    by_lake = {ln["lake"]: ln["grid"] for ln in ok}
     min_swept = min((ln["ours"]["swept"] or 0 for ln in ok), default=None)
     min_clear = min((ln["ours"]["min_clearance_m"] for ln in ok), default=None)
     max_cpu = max((ln["ours"]["cpu_s"] for ln in ok), default=None)
@@ -207,6 +208,25 @@ def summarise(lines: list[dict], ref: float) -> dict:
         "min_swept": min_swept,
         "min_clearance_m": min_clear,
         "max_cpu_s": max_cpu,
+        # the lakes that fail each line; a grid with clearance < 0 sweeps through land, islands
+        # or dead zones (its lanes keep no safety distance), which no valid plan can match
+        "failing": {
+            "over_grid_by_more_than_one": [
+                {"lake": lake, "excess": e, "grid_clearance_m": by_lake[lake]["min_clearance_m"]}
+                for e, lake in sorted(excess, reverse=True)
+                if e > 1
+            ],
+            "swept_below": [
+                {"lake": ln["lake"], "swept": ln["ours"]["swept"]}
+                for ln in ok
+                if (ln["ours"]["swept"] or 0) < SWEPT_MIN
+            ],
+            "cpu_over": [
+                {"lake": ln["lake"], "cpu_s": ln["ours"]["cpu_s"]}
+                for ln in ok
+                if ln["ours"]["cpu_s"] >= CPU_MAX_S
+            ],
+        },
         "holds": {
             "turn_ratio<=0.90": ratio is not None and ratio <= TURN_RATIO_MAX,
             "never_more_than_one_turn_above_grid": worst[0] <= 1,

@@ -18,8 +18,9 @@ Pipeline (``plan_mission``), all in the ``map`` frame, metres, as named stages:
 5. ``tour_stage``: shortest transits in F (``transit``) between every cell's entries and exits;
    the tour over cells x entries by ``tour.solve_tour`` (exact DP up to
    ``tour.EXACT_MAX_CELLS`` cells, heuristic above), also with each transit that reverses
-   the heading charged ``TOUR_REVERSAL_COSTS`` lane spacings; ``fewest_turns`` keeps the tour
-   whose path has the fewest turns, then the shortest.
+   the heading charged ``TOUR_REVERSAL_COSTS`` lane spacings (only where the first tour has
+   such a transit); ``fewest_turns`` keeps the tour whose path has the fewest turns, then the
+   shortest.
 6. ``path_stage``: start -> transit -> cell routes joined by transits -> home, its hairpins
    mended (``hairpins``: no leg shorter than the vehicle's ``min_reversal_leg`` at a heading
    reversal).
@@ -536,6 +537,8 @@ def tour_stage(
         rev = _junction_reversals(cells, transits, entry_idx, exit_idx, s_t, h_t, req.width)
         tours = []
         for cost in TOUR_REVERSAL_COSTS:
+            if tours and tour_cost(*rev, tours[0].order, tours[0].corners) == 0:
+                break  # the uncharged tour reverses at no junction: charges cannot change it
             penalty = cost * req.width
             t = solve_tour(
                 start_cost + penalty * rev[0],
