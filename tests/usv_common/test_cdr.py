@@ -1,5 +1,5 @@
-"""usv_common.ros.cdr: a header stamp, an Odometry and an Imu read from the serialized bytes equal the
-message's."""
+"""usv_common.ros.cdr: a header stamp, an Odometry and an Imu read from the serialized bytes
+equal the message's."""
 
 from __future__ import annotations
 
