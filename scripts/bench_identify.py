@@ -4,11 +4,14 @@
 In-process, no DDS. Per plant seed (usv_sim.plant.draw_plant):
 1. fly: the identification manoeuvre (usv_control.manoeuvre.ManoeuvrePlayer, open loop,
    commands at the manoeuvre node's 25 Hz) on the perturbed hull in the calm lake
-   (config/sim.yaml: light chop); odometry as the stack records it: the simulator's IMU and
-   RTK GPS through the EKF core (bench_control.EkfFeedback), body velocity = the EKF's velocity
-   over ground rotated into base_link (``--odometry truth``: the true velocity plus noise);
-2. fit: usv_control.identification.identify with the weighed mass (the true rigid-body
-   mass, as on the boat), written as scripts/identify.sh writes it (usv_bringup.identify.
+   (config/sim.yaml: light chop); recorded as the stack records it: the simulator's IMU and
+   RTK GPS samples (kept for the second stage) through the EKF core (bench_control.
+   EkfFeedback), odometry body velocity = the EKF's velocity over ground rotated into
+   base_link (``--odometry truth``: the true velocity plus noise);
+2. fit, as scripts/identify.sh fits: usv_control.identification.identify (equation error on the
+   odometry) with the weighed mass (the true rigid-body mass, as on the boat), and with
+   ``--fit oe`` usv_control.output_error.refine (output error on the GPS and the IMU, as
+   identify.sh --output-error); written as identify.sh writes it (usv_bringup.identify.
    parameter_file) and read back as the bench's --vehicle reads a parameter file;
 3. compare each drag coefficient and thruster gain with the true value (ratio fit / true;
    the issue's bound: within 15 %);
@@ -20,7 +23,8 @@ One JSON line per seed (bench "identify_run") and a summary (bench "identify"): 
 error per parameter over the seeds, seeds within 15 %, RMSE with the identified vs the default
 model, with ref_loop_s.
 Usage: scripts/run.sh python scripts/bench_identify.py [--seeds 0 1 2] [--workers 2]
-       [--odometry ekf|truth] [--feedback truth|ekf] [--no-track]
+       [--odometry ekf|truth] [--fit oe|ee] [--feedback truth|ekf] [--no-track]
+Tuning seeds 0-19; seeds 100-119 are held out (never tuned on).
 """
 
 from __future__ import annotations
@@ -40,12 +44,15 @@ sys.path.insert(0, str(HERE))
 
 import bench_control as bc  # noqa: E402
 import bench_robustness as br  # noqa: E402
+from bench_ekf import to_gps, to_imu  # noqa: E402
 from benchref import ref_loop_s  # noqa: E402
 
 from usv_bringup.identify import parameter_file  # noqa: E402
-from usv_common.frames import map_to_body  # noqa: E402
+from usv_common.frames import map_to_body, quaternion_to_yaw  # noqa: E402
+from usv_common.vehicle import DEFAULT_VEHICLE  # noqa: E402
 from usv_control.identification import IdentificationData, identify  # noqa: E402
 from usv_control.manoeuvre import ManoeuvrePlayer  # noqa: E402
+from usv_control.output_error import SensorSeries, refine  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
 from usv_sim.plant import DRAG_FIELDS, draw_plant  # noqa: E402
 
@@ -53,35 +60,46 @@ TOLERANCE = 0.15
 COMMAND_STEPS = 4  # 0.01 s sim steps per manoeuvre command (25 Hz)
 
 
-def fly(plan, plant, seed: int, odometry: str) -> IdentificationData:
-    """The manoeuvre on ``plant`` in the calm lake, recorded as commands and odometry."""
+def fly(plan, plant, seed: int, odometry: str) -> tuple[IdentificationData, SensorSeries]:
+    """The manoeuvre on ``plant`` in the calm lake, recorded as the stack records it: commands,
+    odometry, and the raw GPS fixes (in map) and IMU samples (yaw, gyro z) the EKF took."""
     env = bc.load_environment(*br.LAKES["calm"])
     home = np.asarray(plan.mission.home, dtype=float)
     sim = HullSimulator(
         environment=env, dt=bc.DT, seed=seed, x=home[0], y=home[1], yaw=0.0, plant=plant
     )
-    ekf = bc.EkfFeedback(sim, plan.mission.frame, seed) if odometry == "ekf" else None
+    ekf = bc.EkfFeedback(sim, plan.mission.frame, seed)
+    frame = plan.mission.frame
     rng = np.random.default_rng(seed)
     player = ManoeuvrePlayer()
-    ct, cf, vt, vel = [], [], [], []
+    ct, cf, vt, vel, gps, imu = [], [], [], [], [], []
     while sim.time < player.duration:
         forces = player.forces_at(sim.time)
         ct.append(sim.time)
         cf.append(forces)
-        if ekf is not None:
-            ekf.advance(forces, COMMAND_STEPS)
+        for out in ekf.sim.advance(forces, COMMAND_STEPS):
+            if out.imu is not None:
+                q = out.imu.orientation
+                imu.append((out.imu.stamp, quaternion_to_yaw(*q), out.imu.angular_velocity[2]))
+                ekf.estimator.add_imu(to_imu(out.imu), out.imu.stamp)
+            if out.gps is not None and out.gps.has_fix:
+                x, y = frame.to_map(out.gps.latitude, out.gps.longitude)
+                gps.append((out.gps.stamp, float(x), float(y)))
+                ekf.estimator.add_gps(to_gps(out.gps, frame, None), out.gps.stamp)
+        if odometry == "ekf":
             od = ekf.odometry()
             if od is None:
                 continue
             _, _, yaw, vx, vy, r = od
             body = (*map_to_body(yaw, vx, vy), r)
         else:
-            for _ in range(COMMAND_STEPS):
-                st = sim.step(forces)
+            st = sim.state
             body = (st.u, st.v, st.r) + rng.normal(0.0, [0.01, 0.01, 0.005])
         vt.append(sim.time)
         vel.append(body)
-    return IdentificationData.from_series(np.array(ct), np.array(cf), np.array(vt), np.array(vel))
+    data = IdentificationData.from_series(np.array(ct), np.array(cf), np.array(vt), np.array(vel))
+    g, i = np.array(gps), np.array(imu)
+    return data, SensorSeries(g[:, 0], g[:, 1:3], i[:, 0], i[:, 1], i[:, 2])
 
 
 def track(plan, plant, seed: int, vehicle, feedback: str) -> dict:
@@ -99,12 +117,15 @@ def track(plan, plant, seed: int, vehicle, feedback: str) -> dict:
 
 
 def _job(args: tuple) -> dict:
-    seed, odometry, feedback, do_track = args
+    seed, odometry, feedback, do_track, method = args
     t0 = time.process_time()
     plan = br.plan_mission_file(bc.MISSION)
     plant = draw_plant(seed)
     true = plant.vehicle
-    fit = identify(fly(plan, plant, seed, odometry), mass=true.mass)  # the boat was weighed
+    data, sensors = fly(plan, plant, seed, odometry)
+    fit = identify(data, mass=true.mass)  # the boat was weighed
+    if method == "oe":
+        fit = refine(data, fit, sensors, DEFAULT_VEHICLE)
     with tempfile.TemporaryDirectory() as tmp:
         path = pathlib.Path(tmp) / "identified.yaml"
         path.write_text(parameter_file(fit, f"bench_identify plant seed {seed}"))
@@ -116,6 +137,7 @@ def _job(args: tuple) -> dict:
         "bench": "identify_run",
         "plant_seed": seed,
         "odometry": odometry,
+        "fit": fit.method,
         "ratio_fit_over_true": {k: round(v, 3) for k, v in ratios.items()},
         "worst_error": round(max(abs(v - 1.0) for v in ratios.values()), 3),
         "within_15pct": all(abs(v - 1.0) <= TOLERANCE for v in ratios.values()),
@@ -137,6 +159,7 @@ def summarise(runs: list[dict], ref: float) -> dict:
         "bench": "identify",
         "seeds": [r["plant_seed"] for r in runs],
         "odometry": runs[0]["odometry"],
+        "fit": runs[0]["fit"],
         "worst_error_per_parameter": worst,
         "seeds_within_15pct": sum(r["within_15pct"] for r in runs),
         "all_within_15pct": all(r["within_15pct"] for r in runs),
@@ -159,12 +182,17 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     ap.add_argument("--odometry", choices=("ekf", "truth"), default="ekf")
     ap.add_argument("--feedback", choices=sorted(br.FEEDBACK), default="truth")
+    ap.add_argument(
+        "--fit", choices=("ee", "oe"), default="ee",
+        help="ee: equation error on the odometry (identify.sh's default); oe: then the output "
+        "error on the GPS and the IMU (identify.sh --output-error)",
+    )  # fmt: skip
     ap.add_argument("--no-track", action="store_true", help="the fit only, no missions")
     args = ap.parse_args()
     if args.workers < 1 or min(args.seeds) < 0:
         raise SystemExit("--workers must be >= 1, seeds >= 0")
     ref = ref_loop_s()
-    jobs = [(s, args.odometry, args.feedback, not args.no_track) for s in args.seeds]
+    jobs = [(s, args.odometry, args.feedback, not args.no_track, args.fit) for s in args.seeds]
     runs = []
     with multiprocessing.Pool(args.workers) as pool:
         for line in pool.imap(_job, jobs):

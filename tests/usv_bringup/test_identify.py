@@ -3,6 +3,7 @@ and the parameter file the follower and allocator take."""
 
 from __future__ import annotations
 
+import pytest
 import yaml
 
 from support.mcap_testdata import evaluation_run, write_bag
@@ -60,3 +61,21 @@ def test_the_fit_sees_the_manoeuvre_not_the_idle_log_around_it():
     assert np.any(f != 0.0) and len(f) == len(c) and len(v) == len(o)
     idle = manoeuvre_span(ct, np.zeros_like(cf), ot, ov)  # nothing moved: left as it is
     assert len(idle[0]) == len(ct)
+
+
+def test_the_gps_and_imu_are_read_for_the_output_error_stage(tmp_path):
+    """Fixes become metres in a plane at the first fix (no datum needed), the IMU yaw and rate."""
+    import numpy as np
+
+    from support.mcap_testdata import sensor_run
+    from usv_bringup.identify import read_sensors
+
+    bag = write_bag(tmp_path / "run", sensor_run(duration=4.0))
+    sensors = read_sensors([str(bag)])
+    assert sensors is not None and len(sensors.gps_t) == 40 and len(sensors.imu_t) == 400
+    travelled = sensors.gps_xy[-1] - sensors.gps_xy[0]
+    assert np.hypot(*travelled) == pytest.approx(0.5 * 3.9, abs=0.1)  # 0.5 m/s for 3.9 s
+    assert np.arctan2(travelled[1], travelled[0]) == pytest.approx(0.2, abs=0.1)
+    assert np.allclose(sensors.yaw, 0.2) and np.allclose(sensors.yaw_rate, 0.0)
+    events, _, _ = evaluation_run(offset=0.1)  # no gps/fix, no imu/data: the first stage only
+    assert read_sensors([str(write_bag(tmp_path / "eval", events))]) is None

@@ -62,3 +62,53 @@ def test_a_log_without_excitation_is_refused_with_the_reason():
         identify(data)
     with pytest.raises(IdentificationError, match="overlap"):
         IdentificationData.from_series(t[:10], np.zeros((10, 4)), t[:10], np.zeros((10, 3)))
+
+
+def _true_parameters(plant):
+    v = plant.vehicle
+    return np.array([
+        v.mass + v.added_mass_sway, v.iz + v.added_inertia_yaw, v.drag_lin_surge,
+        v.drag_quad_surge, v.drag_lin_sway, v.drag_quad_sway, v.drag_lin_yaw, v.drag_quad_yaw,
+        *v.thruster_gains, *plant.dead_band, *plant.com_offset, plant.delay,
+    ])  # fmt: skip
+
+
+def test_the_output_error_model_is_the_simulators_hull_and_sees_a_wrong_drag():
+    """Simulated with the TRUE plant's parameters from the true states, the output-error
+    model's segments follow the simulator's base_link track (dead bands, delay, lag, gains and
+    centre of mass included) to under a centimetre over 10 s; a 20 % wrong sway drag shows."""
+    from usv_common.vehicle import DEFAULT_VEHICLE
+    from usv_control.output_error import OutputErrorProblem, SensorSeries
+
+    plant = draw_plant(5)
+    sim = HullSimulator(environment=EnvironmentConfig(), plant=plant, seed=0)
+    player = ManoeuvrePlayer()
+    rows, ct, cf = [], [], []
+    forces = (0.0,) * 4
+    for k in range(int(round(31.0 / sim.dt))):  # the sway steps at two levels and a coast
+        t = 53.0 + k * sim.dt
+        if k % 4 == 0:
+            forces = player.forces_at(t)
+            ct.append(sim.time)
+            cf.append(forces)
+        s = sim.step(forces)
+        rows.append((sim.time, s.x, s.y, s.yaw, s.u, s.v, s.r))
+    a = np.array(rows)
+    sensors = SensorSeries(a[::10, 0], a[::10, 1:3], a[:, 0], a[:, 3], a[:, 6])
+    v = plant.vehicle
+    problem = OutputErrorProblem(
+        np.array(ct), np.array(cf), sensors, v.mass + v.added_mass_surge, DEFAULT_VEHICLE
+    )
+    assert problem.segments == 3
+    start = problem.initial_states(a[:, 0], a[:, 4:7])
+    p = _true_parameters(plant)
+    sigma = np.concatenate([np.full(len(m[4]), m[5]) for m in problem.meas])
+    fixes = 2 * len(problem.meas[0][4])
+
+    def position_error(params):  # m, every fix of every 10 s segment
+        return np.abs(problem.residuals(params, start) * sigma)[:fixes]
+
+    assert position_error(p).max() < 0.01, position_error(p).max()
+    wrong = p.copy()
+    wrong[5] *= 1.2  # quadratic sway drag
+    assert position_error(wrong).max() > 5.0 * position_error(p).max()

@@ -1,8 +1,11 @@
 """System identification from one recorded run: ``scripts/identify.sh RUN_BAG --out DIR``.
 
-Reads ``thrusters/command`` (the forces sent to the thrusters) and ``odometry/filtered`` (the
-EKF's body velocity: twist in base_link) from the run's mcap — never ``sim/ground_truth`` —
-fits the hull with usv_control.identification and writes into DIR:
+Reads ``thrusters/command`` (the forces sent to the thrusters), ``odometry/filtered`` (the
+EKF's body velocity: twist in base_link), ``gps/fix`` (RTK positions) and ``imu/data`` (yaw,
+yaw rate) from the run's mcap — never ``sim/ground_truth`` — and fits the hull with
+usv_control.identification's equation error on the odometry; with ``--output-error`` it then
+refines that fit by usv_control.output_error's output error on the GPS and the IMU (without
+fixes or IMU in the log: the first stage alone, said on stderr). Writes into DIR:
 
 * ``identified.yaml``  a ROS parameter file: ``vehicle.*`` for path_follower and
   thrust_allocator (mass, inertia, added mass, drag, thruster gains), for
@@ -25,12 +28,16 @@ from pathlib import Path
 import numpy as np
 
 from usv_common import topics
+from usv_common.frames import quaternion_to_yaw
+from usv_common.geodesy import LocalFrame
+from usv_common.vehicle import DEFAULT_VEHICLE
 from usv_control.identification import (
     DRAG_NAMES,
     IdentificationData,
     IdentificationError,
     identify,
 )
+from usv_control.output_error import SensorSeries, refine
 from usv_logging.mcap_reader import McapFile, McapFormatError, bag_files
 
 VEHICLE_FIELDS = (
@@ -38,19 +45,16 @@ VEHICLE_FIELDS = (
 )  # fmt: skip
 
 
-def read_series(bags: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(command times s, forces (K, 4) N, odometry times s, body velocity (M, 3)) of a run."""
+def _messages(bags: list[str], wanted: set[str]):
+    """(topic, stamp s, decoded message) of the ``wanted`` topics; a bad message is skipped."""
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
-    wanted = {"/" + topics.THRUSTER_COMMAND: "cmd", "/" + topics.ODOMETRY: "odom"}
-    ct, cf, ot, ov = [], [], [], []
     for bag in bags:
         for path in bag_files(bag):
             factory, decoders = DecoderFactory(), {}
             for m in McapFile(path).messages():
-                key = wanted.get(m.channel.topic)
-                if key is None or m.schema is None:
+                if m.channel.topic not in wanted or m.schema is None:
                     continue
                 dec = decoders.get(m.channel.id)
                 if dec is None:
@@ -64,13 +68,21 @@ def read_series(bags: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
                 except Exception:  # noqa: BLE001 - one bad message: skip it
                     continue
                 t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 or m.log_time * 1e-9
-                if key == "cmd" and len(msg.force) == 4:
-                    ct.append(t)
-                    cf.append([float(f) for f in msg.force])
-                elif key == "odom":
-                    tw = msg.twist.twist
-                    ot.append(t)
-                    ov.append((tw.linear.x, tw.linear.y, tw.angular.z))
+                yield m.channel.topic, t, msg
+
+
+def read_series(bags: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(command times s, forces (K, 4) N, odometry times s, body velocity (M, 3)) of a run."""
+    cmd_topic, odom_topic = "/" + topics.THRUSTER_COMMAND, "/" + topics.ODOMETRY
+    ct, cf, ot, ov = [], [], [], []
+    for topic, t, msg in _messages(bags, {cmd_topic, odom_topic}):
+        if topic == cmd_topic and len(msg.force) == 4:
+            ct.append(t)
+            cf.append([float(f) for f in msg.force])
+        elif topic == odom_topic:
+            tw = msg.twist.twist
+            ot.append(t)
+            ov.append((tw.linear.x, tw.linear.y, tw.angular.z))
     if not ct or not ot:
         raise IdentificationError(
             f"{', '.join(bags)}: need {topics.THRUSTER_COMMAND} and {topics.ODOMETRY} "
@@ -78,6 +90,28 @@ def read_series(bags: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
         )
     c, o = np.argsort(ct, kind="stable"), np.argsort(ot, kind="stable")
     return np.array(ct)[c], np.array(cf)[c], np.array(ot)[o], np.array(ov)[o]
+
+
+def read_sensors(bags: list[str]) -> SensorSeries | None:
+    """The GPS fixes (in a local ENU plane at the first fix: the fit needs no datum) and the
+    IMU's yaw and yaw rate; None when the log has too few of either."""
+    gps_topic, imu_topic = "/" + topics.GPS_FIX, "/" + topics.IMU
+    fixes, imu = [], []
+    for topic, t, msg in _messages(bags, {gps_topic, imu_topic}):
+        if topic == gps_topic:
+            if msg.status.status >= 0 and np.isfinite(msg.latitude + msg.longitude):
+                fixes.append((t, msg.latitude, msg.longitude))
+        else:
+            q = msg.orientation
+            yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+            if np.isfinite(yaw) and np.isfinite(msg.angular_velocity.z):
+                imu.append((t, yaw, msg.angular_velocity.z))
+    if len(fixes) < 10 or len(imu) < 10:
+        return None
+    g = np.array(sorted(fixes))
+    i = np.array(sorted(imu))
+    x, y = LocalFrame(float(g[0, 1]), float(g[0, 2])).to_map(g[:, 1], g[:, 2])
+    return SensorSeries(g[:, 0], np.column_stack([x, y]), i[:, 0], i[:, 1], i[:, 2])
 
 
 #: Seconds of the log kept before the first and after the last non-zero thruster command.
@@ -148,6 +182,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--mass", type=float, help="weighed rigid-body mass, kg (default: usv_common.vehicle's)"
     )
+    parser.add_argument(
+        "--output-error",
+        action="store_true",
+        help="refine the fit on gps/fix and imu/data (output error; ~1 min CPU)",
+    )
     parser.add_argument("--no-plot", action="store_true")
     args = parser.parse_args(argv)
     out = Path(args.out)
@@ -155,6 +194,11 @@ def main(argv: list[str] | None = None) -> int:
         ct, cf, ot, ov = manoeuvre_span(*read_series(args.bags))
         data = IdentificationData.from_series(ct, cf, ot, ov)
         fit = identify(data, mass=args.mass)
+        sensors = read_sensors(args.bags) if args.output_error else None
+        if args.output_error and sensors is None:
+            print("identify: no GPS fixes or IMU in the log: equation error only", file=sys.stderr)
+        elif sensors is not None:
+            fit = refine(data, fit, sensors, DEFAULT_VEHICLE)
     except (IdentificationError, McapFormatError, OSError, ValueError) as exc:
         print(f"identify: error: {exc}", file=sys.stderr)
         return 1

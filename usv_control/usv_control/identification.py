@@ -121,6 +121,10 @@ class FitResult:
     windows: int
     predicted: np.ndarray  # (N, 3) u, v, r of the fitted model, restarted every segment
     prediction_nrmse: tuple[float, float, float]  # per axis, RMS error / RMS of the signal
+    #: "equation error" (this module, on the odometry) or "output error" (usv_control.
+    #: output_error, on the GPS and IMU; residual and windows are then its own: the RMS of the
+    #: sigma-weighted residuals and the count of segments)
+    method: str = "equation error"
 
     def to_dict(self) -> dict:
         veh = self.vehicle
@@ -138,6 +142,7 @@ class FitResult:
             "residual": self.residual,
             "windows": self.windows,
             "prediction_nrmse_u_v_r": list(self.prediction_nrmse),
+            "method": self.method,
         }
 
 
