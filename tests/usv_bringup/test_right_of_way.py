@@ -92,7 +92,7 @@ def test_a_boat_waiting_for_a_failed_hull_is_never_let_go_into_it():
     for t in (11.0, 100.0, 1000.0):  # long past max_wait: still waiting
         assert rule.update(t, {"boat1": dead, "boat2": coming}) == []
     # Stopped, it may go on (on its way routed round the hull, leading off it); sailing past
-    # the hull, or routed round it anew (``forget``: judged afresh), it is not stopped.
+    # the hull, or routed round it anew (``forget``), it is not stopped.
     stopped = dataclasses.replace(coming, vx=0.0)
     assert rule.update(1001.0, {"boat1": dead, "boat2": stopped}) == [("boat2", "resume", "clear")]
     passing = BoatState(-3.3, 3.3, 0.0, 0.5, 0.0)
@@ -111,6 +111,13 @@ def test_a_boat_waiting_for_a_failed_hull_is_never_let_go_into_it():
     assert [c[:2] for c in rule.update(12.0, {"boat1": dead, "boat2": coming})] == [
         ("boat2", "pause")
     ]
+    # Routed round a failed hull while it gives way to a sailing boat, its follower restarts
+    # unpaused on the new way: the next update pauses it again (the decision stands).
+    rule = GiveWayRule(max_wait=60.0)
+    a, b = east(0.0, 0.0), north(3.0, -3.0)  # boat1 has boat2 on its starboard side
+    assert [c[:2] for c in rule.update(0.0, {"boat1": a, "boat2": b})] == [("boat1", "pause")]
+    rule.forget("boat1")
+    assert [c[:2] for c in rule.update(0.2, {"boat1": a, "boat2": b})] == [("boat1", "pause")]
 
 
 def _head_on_in_a_corridor(max_wait: float):

@@ -242,11 +242,10 @@ class GiveWayRule:
         return commands
 
     def forget(self, boat: str) -> None:
-        """``boat`` has a new way (its follower restarted on it, not paused): judge it afresh."""
+        """``boat`` has a new way (its follower restarted on it, not paused): if it must still
+        give way, the next ``update`` pauses it again (the pairs' decisions stand)."""
         self.waiting.pop(boat, None)
         self.aside.pop(boat, None)
-        for key in [k for k in self.decided if boat in k[:2]]:
-            del self.decided[key]
 
     def _step_aside(self, boat: str, s: BoatState) -> None:
         """Head on and giving way: hold ``ASIDE_M`` to starboard (if that water is free)."""
