@@ -182,3 +182,16 @@ def test_a_head_on_meeting_in_a_corridor_is_resolved_by_the_rule_not_by_max_wait
     # ... and went on once they had passed, long before max_wait could release anyone.
     assert not any(why.startswith("waited") for *_, why in commands)
     assert [c[1:] for c in commands if c[2] == "resume"] == [(name, "resume", "clear")]
+
+
+def test_max_wait_lets_one_of_a_pair_go_at_a_time():
+    # Both wait (the one giving way stands on the other's way); max_wait lets one go, the
+    # other waits on while it passes (both let go at once crossed at 2.78 m on the paper lake).
+    rule = GiveWayRule(max_wait=10.0)
+    states = {"boat1": east(0.0, 0.0), "boat2": north(0.5, -3.5)}
+    assert {c[:2] for c in rule.update(0.0, states)} == {("boat1", "pause"), ("boat2", "pause")}
+    (cmd,) = rule.update(11.0, states)
+    assert cmd[1] == "resume" and cmd[2].startswith("waited")
+    other = "boat2" if cmd[0] == "boat1" else "boat1"
+    assert rule.let_go[cmd[0]] == {other}
+    assert rule.update(30.0, states) == []  # the other waits on: the first still passes it

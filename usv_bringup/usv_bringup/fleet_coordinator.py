@@ -259,7 +259,22 @@ class FleetCoordinatorNode(Node):
         for boat, command, why in self.rule.update(now, states):
             if why.startswith("waited"):
                 self.get_logger().warning(f"{boat}: {why}")
+                self._pass_round(boat)
             self._command(boat, command, why)
+
+    def _pass_round(self, boat: str) -> None:
+        """``boat``, let go by ``max_wait``, passes the boats it waited for (they wait on where
+        they are) ``fleet.FAILED_KEEP_M`` round them: its way ahead routed round them."""
+        odo, waypoint = self.odometry.get(boat), self._waypoint(boat)
+        waiting = [self.odometry[o] for o in self.rule.let_go.get(boat, ()) if o in self.odometry]
+        if odo is None or waypoint is None or not waiting:
+            return
+        still = [(np.array([o.x, o.y]), np.zeros(2)) for o in waiting]
+        sailing = {boat: (self.shares[boat], waypoint, np.array([odo.x, odo.y]))}
+        for b, new in self.keep_clear.reroutes(sailing, still, fleet.PASS_AHEAD_M).items():
+            self.shares[b] = new
+            self.publish_share(b, new)
+            self.get_logger().warning(f"{b}: routed round the boats it waited for")
 
     def _watch_failures(self, now: float) -> None:
         """Notice failed boats, stop them, and re-share a failed boat's lanes once at rest."""

@@ -149,7 +149,7 @@ def run_fleet_loop(
     failures: dict[str, dict] = {}
     adrift: dict[str, float] = {}  # failed boats whose hull still coasts: sim s noticed
     keep_clear = fleet.KeepClear(plan)
-    reroutes = 0
+    reroutes = passes = 0
     while t < limit:
         for number, (at, kind) in fail.items():
             b = fleet_boats[number - 1]
@@ -220,13 +220,15 @@ def run_fleet_loop(
                 b.name: dataclasses.replace(b.state(), failed=b.name in watch.failed)
                 for b in fleet_boats
             }
-            for name, command, _why in rule.update(t, states):
+            for name, command, why in rule.update(t, states):
                 b = next(x for x in fleet_boats if x.name == name)
                 s = b.sim.state
                 pose = rule.aside.get(name, (s.x, s.y, s.yaw)) if command == "pause" else None
                 r = command_follower(b.follower, command, pose or (s.x, s.y, s.yaw))
                 b.follower = r.follower
                 pauses += command == "pause" and r.accepted
+                if why.startswith("waited"):
+                    passes += _pass_round(keep_clear, b, fleet_boats, rule, gains)
         for b in fleet_boats:
             s = b.sim.state
             if cycle % record_every == 0:
@@ -274,6 +276,7 @@ def run_fleet_loop(
         "reassigned_cells": sum(len(r.cells) for r in reshares),
         "reassigned_lanes": sum(len(r.lanes) for r in reshares),
         "reroutes": reroutes,
+        "passes": passes,  # boats let go by max_wait routed round the ones they waited for
         "sim_time_s": t,
         "tracks": tracks,
     }
@@ -318,6 +321,22 @@ def _keep_clear(keep_clear, boats: list[_Boat], watch, rule, gains) -> int:
             if b.held:  # the schedule holds it: paused on its new way too
                 s = b.sim.state
                 command_follower(b.follower, "pause", (s.x, s.y, s.yaw))
+    return len(routed)
+
+
+def _pass_round(keep_clear, boat: _Boat, boats: list[_Boat], rule, gains) -> int:
+    """As the coordinator: ``boat``, let go by max_wait, is routed round the boats it waited
+    for (they wait on where they are); 1 if it was."""
+    waiting = [b for b in boats if b.name in rule.let_go.get(boat.name, ())]
+    s = boat.sim.state
+    if not waiting or boat.follower is None:
+        return 0
+    still = [(np.array([b.sim.state.x, b.sim.state.y]), np.zeros(2)) for b in waiting]
+    sailing = {boat.name: (boat.share, boat.waypoint(), np.array([s.x, s.y]))}
+    routed = keep_clear.reroutes(sailing, still, fleet.PASS_AHEAD_M)
+    if boat.name in routed:
+        boat.share = routed[boat.name]
+        boat.follower = PathFollower(boat.share.path, gains, DEFAULT_VEHICLE)
     return len(routed)
 
 

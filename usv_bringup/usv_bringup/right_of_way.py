@@ -205,7 +205,9 @@ class GiveWayRule:
     """``give_way`` over time, as the coordinator applies it at ``rule_hz``: which boats to
     pause or resume now. A boat pauses when it must give way, resumes once its pair is clear,
     or after ``max_wait`` s (sim) of waiting (a boat stopped on another's way must not freeze
-    it for ever); after that, that conflict never pauses it again. Never so while it waits for
+    it for ever); after that, that conflict never pauses it again, and the boats it waited
+    for (``let_go``) wait on until it is clear: one of a pair goes at a time, routed round
+    the other (both let go at once crossed at 2.78 m on the paper lake). Never so while it waits for
     a failed hull (``BoatState.failed``: it will not move away): it waits until its way is
     routed round it (``usv_planner.fleet.KeepClear``; ``forget`` the boat then)."""
 
@@ -218,6 +220,8 @@ class GiveWayRule:
         self.decided: dict = {}
         self.waiting: dict[str, float] = {}  # boat -> s it started giving way (inf: let go)
         self.aside: dict[str, tuple[float, float, float]] = {}  # boat -> pose to hold (pause)
+        self.let_go: dict[str, set[str]] = {}  # boat let go by max_wait -> the ones it waited
+        # for (they wait on while it passes: the coordinator routes it round them, KeepClear)
 
     def update(self, now: float, states: dict[str, BoatState]) -> list[tuple[str, str, str]]:
         """Commands to send now: (boat, "pause" | "resume", why)."""
@@ -233,11 +237,16 @@ class GiveWayRule:
                 self._step_aside(boat, states[boat])
                 commands.append((boat, "pause", why))
             elif now - since > self.max_wait and not dead:
+                others = against.get(boat, set())
+                if any(self.waiting.get(o) == math.inf for o in others):
+                    continue  # one of them already goes on: one at a time (it passes round it)
                 self.waiting[boat] = math.inf
+                self.let_go[boat] = set(others)
                 commands.append((boat, "resume", f"waited {now - since:.0f} s, goes on ({why})"))
         for boat in [b for b in self.waiting if b not in waits]:
             del self.waiting[boat]
             self.aside.pop(boat, None)
+            self.let_go.pop(boat, None)
             commands.append((boat, "resume", "clear"))
         return commands
 

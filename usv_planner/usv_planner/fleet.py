@@ -432,6 +432,7 @@ DRIFT_WAIT_S = 30.0  # or after this long adrift (wind), with its drift ahead ke
 DRIFT_AHEAD_S = 20.0  # the stretch it may still drift along: its velocity times this
 REROUTE_AT_M = SEPARATION_M + 0.25  # a way that comes this near a failed hull as it is now
 # is routed round it again (at FAILED_KEEP_M: it drifts 0.25 m towards the way first)
+PASS_AHEAD_M = 60.0  # a boat let go past others that wait is routed round them this far ahead
 DETOUR_AHEAD_M = 20.0  # a way is routed round a failed hull only this far ahead of the boat
 # (40 s at the cleaning speed): a hull adrift will be elsewhere by the time the boat gets
 # farther, and lanes cut round where it lay then would stay unswept for nothing
@@ -855,11 +856,14 @@ class KeepClear:
         self,
         boats: dict[str, tuple[BoatShare, int, np.ndarray]],
         hulls: list[tuple[np.ndarray, np.ndarray]],
+        within: float = DETOUR_AHEAD_M,
     ) -> dict[str, BoatShare]:
         """Boats whose way (boat -> (share, the follower's waypoint on it, position m)) passes
         within ``REROUTE_AT_M`` of a failed hull in its next ``DETOUR_AHEAD_M`` (``hulls``:
         (position m, velocity m/s), kept clear along the ``DRIFT_AHEAD_S`` it may drift) ->
-        their new way from where they are, round it (``route_round``)."""
+        their new way from where they are, round it (``route_round``). Also for a boat let
+        go past others that wait (``hulls``: where they hold station, ``within`` its way
+        until it is past them)."""
         out = {}
         for name, (share, waypoint, position) in boats.items():
             new = None
@@ -872,6 +876,7 @@ class KeepClear:
                     hull,
                     self.space,
                     limits=self.limits,
+                    within=within,
                 )
                 new = routed or new
             if new is not None:
