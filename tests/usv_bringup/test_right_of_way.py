@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -78,6 +79,47 @@ def test_a_parked_boat_stops_the_other_only_for_an_imminent_breach():
     assert set(give_way({"boat1": parked, "boat2": close})[0]) == {"boat2"}
 
 
+def test_a_boat_waiting_for_a_failed_hull_is_never_let_go_into_it():
+    # The 0.38 m pass of the paper lake's kill run: max_wait released a boat into a dead hull.
+    rule = GiveWayRule(max_wait=10.0)
+    dead = BoatState(0.0, 0.0, 0.0, 0.0, 0.0, active=False, failed=True)
+    coming = BoatState(-3.3, 0.0, 0.0, 0.5, 0.0)  # 3.3 m astern of it, sailing at it
+    far = dataclasses.replace(coming, x=-4.0)  # its way turns round the hull 3.5 m off it
+    assert rule.update(0.0, {"boat1": dead, "boat2": far}) == []
+    assert [c[:2] for c in rule.update(0.0, {"boat1": dead, "boat2": coming})] == [
+        ("boat2", "pause")
+    ]
+    for t in (11.0, 100.0, 1000.0):  # long past max_wait: still waiting
+        assert rule.update(t, {"boat1": dead, "boat2": coming}) == []
+    # Stopped, it may go on (on its way routed round the hull, leading off it); sailing past
+    # the hull, or routed round it anew (``forget``), it is not stopped.
+    stopped = dataclasses.replace(coming, vx=0.0)
+    assert rule.update(1001.0, {"boat1": dead, "boat2": stopped}) == [("boat2", "resume", "clear")]
+    passing = BoatState(-3.3, 3.3, 0.0, 0.5, 0.0)
+    assert rule.update(1002.0, {"boat1": dead, "boat2": passing}) == []
+    rule.update(1003.0, {"boat1": dead, "boat2": coming})
+    rule.forget("boat2")
+    assert rule.update(1004.0, {"boat1": dead, "boat2": passing}) == []
+    # A parked boat that is not failed still lets a long waiter go (it may be on its way).
+    rule = GiveWayRule(max_wait=10.0)
+    parked = dataclasses.replace(dead, failed=False)
+    rule.update(0.0, {"boat1": parked, "boat2": coming})
+    assert [c[:2] for c in rule.update(11.0, {"boat1": parked, "boat2": coming})] == [
+        ("boat2", "resume")
+    ]
+    # A boat let go once (another conflict) waits again when it meets a failed hull.
+    assert [c[:2] for c in rule.update(12.0, {"boat1": dead, "boat2": coming})] == [
+        ("boat2", "pause")
+    ]
+    # Routed round a failed hull while it gives way to a sailing boat, its follower restarts
+    # unpaused on the new way: the next update pauses it again (the decision stands).
+    rule = GiveWayRule(max_wait=60.0)
+    a, b = east(0.0, 0.0), north(3.0, -3.0)  # boat1 has boat2 on its starboard side
+    assert [c[:2] for c in rule.update(0.0, {"boat1": a, "boat2": b})] == [("boat1", "pause")]
+    rule.forget("boat1")
+    assert [c[:2] for c in rule.update(0.2, {"boat1": a, "boat2": b})] == [("boat1", "pause")]
+
+
 def _head_on_in_a_corridor(max_wait: float):
     """Two hulls sailing at each other along one 12 m wide corridor (y in [-6, 6] m), each with
     its follower, the rule at 5 Hz as the coordinator applies it (pure: no ROS)."""
@@ -140,3 +182,16 @@ def test_a_head_on_meeting_in_a_corridor_is_resolved_by_the_rule_not_by_max_wait
     # ... and went on once they had passed, long before max_wait could release anyone.
     assert not any(why.startswith("waited") for *_, why in commands)
     assert [c[1:] for c in commands if c[2] == "resume"] == [(name, "resume", "clear")]
+
+
+def test_max_wait_lets_one_of_a_pair_go_at_a_time():
+    # Both wait (the one giving way stands on the other's way); max_wait lets one go, the
+    # other waits on while it passes (both let go at once crossed at 2.78 m on the paper lake).
+    rule = GiveWayRule(max_wait=10.0)
+    states = {"boat1": east(0.0, 0.0), "boat2": north(0.5, -3.5)}
+    assert {c[:2] for c in rule.update(0.0, states)} == {("boat1", "pause"), ("boat2", "pause")}
+    (cmd,) = rule.update(11.0, states)
+    assert cmd[1] == "resume" and cmd[2].startswith("waited")
+    other = "boat2" if cmd[0] == "boat1" else "boat1"
+    assert rule.let_go[cmd[0]] == {other}
+    assert rule.update(30.0, states) == []  # the other waits on: the first still passes it

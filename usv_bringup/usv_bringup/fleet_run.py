@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 
 from usv_bringup import fleet_stack
+from usv_bringup.fleet_health import FAILURES
 from usv_bringup.launcher import NodeProcess, ros_arguments
 from usv_bringup.mission_runner import (
     HOLD_CONFIRM_S,
@@ -76,20 +77,24 @@ class FleetMonitor(Monitor):
             )
 
 
-def parse_kill(text: str | None, boats: int) -> tuple[str, float] | None:
-    """``--fail-boat K@T`` -> (boat name, sim s); ValueError (one line) if it is bad."""
+def parse_kill(text: str | None, boats: int) -> tuple[str, float, str] | None:
+    """``--fail-boat K@T[:follower|thrusters]`` -> (boat name, sim s, kind); ValueError (one
+    line) if it is bad."""
     if text is None:
         return None
-    boat, at, when = text.partition("@")
+    head, _, kind = text.partition(":")
+    boat, at, when = head.partition("@")
+    kind = kind or FAILURES[0]
     try:
         k, t = int(boat), float(when)
     except ValueError:
         k, t = 0, math.nan
-    if not at or not 1 <= k <= boats or not (0.0 <= t < math.inf):
+    if not at or not 1 <= k <= boats or not (0.0 <= t < math.inf) or kind not in FAILURES:
         raise ValueError(
-            f"--fail-boat: expected K@T with boat K 1-{boats} and sim T >= 0 s, got {text!r}"
+            f"--fail-boat: expected K@T[:{'|'.join(FAILURES)}] with boat K 1-{boats} and sim "
+            f"T >= 0 s, got {text!r}"
         )
-    return f"boat{k}", t
+    return f"boat{k}", t, kind
 
 
 class FleetRun(MissionRun):
@@ -101,7 +106,8 @@ class FleetRun(MissionRun):
         self.boats = fleet_stack.boat_names(len(homes))
         self.active = dict(zip(self.boats, active, strict=True))
         self.finish: dict[str, float | None] = dict.fromkeys(self.boats)
-        self.kill = kill  # (boat, sim s): its follower's own process is killed then
+        self.kill = kill  # (boat, sim s, kind): its follower's own process is killed then
+        # ("follower"), or the simulator's thrusters of that hull give nothing ("thrusters")
         self.victim: NodeProcess | None = None
         self.killed_at: float | None = None
 
@@ -148,11 +154,15 @@ class FleetRun(MissionRun):
         missing = [d for d in devices if not os.path.exists(d)]
         if missing:
             raise RuntimeError(f"a Teensy stand-in did not create {', '.join(missing)}")
-        specs = fleet_stack.fleet_nodes(self.options(), [tuple(h) for h in self.homes], self.out)
+        thrusters = {self.kill[0]: self.kill[1]} if self.kill and self.kill[2] != "follower" else {}
+        specs = fleet_stack.fleet_nodes(
+            self.options(), [tuple(h) for h in self.homes], self.out, thrusters
+        )
         nodes = []
         for s in specs:
             label = fleet_stack.label(s)
-            if self.kill and label == f"{self.kill[0]}.path_follower":  # its own process
+            killed = self.kill and self.kill[2] == "follower"
+            if killed and label == f"{self.kill[0]}.path_follower":  # its own process
                 self.victim = NodeProcess(
                     s.package,
                     s.executable,
@@ -197,11 +207,14 @@ class FleetRun(MissionRun):
             wall = now - start
             if monitor.sim_time > last_sim:
                 last_sim, last_advance = monitor.sim_time, now
-            if self.victim is not None and self.killed_at is None:
+            if self.kill is not None and self.killed_at is None:
                 if monitor.sim_time >= self.kill[1]:
-                    self.victim.send_signal(signal.SIGKILL)
                     self.killed_at = monitor.sim_time
-                    self.log(f"{self.kill[0]}: follower killed at sim {monitor.sim_time:.1f} s")
+                    if self.victim is not None:
+                        self.victim.send_signal(signal.SIGKILL)
+                        self.log(f"{self.kill[0]}: follower killed at sim {monitor.sim_time:.1f} s")
+                    else:  # the simulator cuts its thrust at kill[1] itself
+                        self.log(f"{self.kill[0]}: thrusters fail at sim {self.kill[1]:.1f} s")
             finished = []
             for b in self.boats:
                 st = monitor.status[b]
@@ -280,6 +293,17 @@ def reassigned_cells(log: pathlib.Path) -> int:
     return sum(int(n) for n in re.findall(r"re-shared .*?reassigned_cells (\d+)", text))
 
 
+def coordinator_events(log: pathlib.Path) -> dict:
+    """From the coordinator's log lines: the boats it took for failed (``failed_boats``) and how
+    many ways it routed round a failed hull (``reroutes``)."""
+    try:
+        text = log.read_text(errors="replace")
+    except OSError:
+        text = ""
+    failed = re.findall(r"\[fleet_coordinator\]: (\w+): failed \(", text)
+    return {"failed_boats": failed, "reroutes": text.count("routed round the failed hull")}
+
+
 def _file_battery(mission) -> float | None:
     """The mission file's ``usv.battery_wh`` (None if it gives none)."""
     from usv_common.mission_header import read_header
@@ -356,6 +380,16 @@ def run_fleet(args) -> int:
         )
     except Exception as exc:  # an unreadable log must not hide the run's own result
         summary["evaluation_error"] = f"{type(exc).__name__}: {exc}"
+    if isinstance(summary.get("fleet"), dict):
+        events = coordinator_events(out / "logs" / "stack.log")
+        finish = [
+            b["finish_time_s"]
+            for b in summary.get("boats", [])
+            if b["cells"] and b["boat"] not in events["failed_boats"]
+        ]
+        # The last boat home of those that did not fail (makespan_s: of every boat).
+        events["survivors_makespan_s"] = max(finish) if finish and None not in finish else None
+        summary["fleet"].update(events)
     boats = summary.get("boats", [])
     returned = bool(boats) and all(b["returned_home"] for b in boats)
     completed = result.completed and returned and not left and all(b["completed"] for b in boats)
