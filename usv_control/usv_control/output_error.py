@@ -23,9 +23,9 @@ force) push the simulated track away from the measured one; short ones lose the 
 10 s (the manoeuvre's steps are 8-10 s long) was the best of 5, 10 and 20 s on plant seed 1
 (worst drag or gain error 33, 14, 70 %, EKF run, session 8).
 
-Status (session 8): opt-in (``identify.sh --output-error``), not yet the default: on the
-tuning seeds measured so far it is not better than the equation error on every hull (the
-linear sway drag is the weak parameter; README, "System identification").
+Status (session 8): opt-in (``identify.sh --output-error``), not the default: on tuning seeds
+0-9 the gains and the delay come out well, the linear drags scatter more than the equation
+error's (worst 11-87 %; README, "System identification").
 """
 
 from __future__ import annotations
