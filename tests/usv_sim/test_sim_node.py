@@ -234,14 +234,17 @@ def test_bad_thruster_commands_are_rejected_and_timeout_zeroes_thrust(node_proce
     assert sim.alive()
 
 
-def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, float, float]:
+def run_constant_surge(
+    node_process, ros_node, factor: float, attempt: int = 0
+) -> tuple[list, set, float, float, str]:
     """A use_sim_time node with a 10 Hz timer commands constant surge until sim t = 2 s.
 
     Returns (sim times of the timer ticks in (0, 2] s, the timer periods the test process
-    could not have seen, hull x at t = 2 s, wall seconds the 2 s took). The test
+    could not have seen, hull x at t = 2 s, wall seconds the 2 s took, what a failure should
+    show: the /clock gaps and the simulator's last output). The test
     process only takes /clock and 10 Hz ground truth, so that it is not the bottleneck.
     """
-    node = sim_time_node(ros_node, f"surge_{int(factor)}")
+    node = sim_time_node(ros_node, f"surge_{int(factor)}_{attempt}")
     truth: list[tuple[float, float, float]] = []  # (sim s, x m, wall s)
     node.create_subscription(
         Odometry,
@@ -277,8 +280,11 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
             "enable_gps": False,
             "enable_imu": False,
             "ground_truth_hz": 10.0,
+            # A starved simulator falls behind in 20 ms steps of sim time rather than jumping
+            # up to 1 s in one tick (the default cap), which no 10 Hz timer can follow.
+            "max_steps_per_tick": 2,
         },
-        name=f"simulator_x{int(factor)}",
+        name=f"simulator_x{int(factor)}_{attempt}",
     )
     # The simulator's hold ends once its /clock writer has matched this process's readers, but
     # DDS matches each side on its own: the readers here may match the writer later, and lose
@@ -301,7 +307,27 @@ def run_constant_surge(node_process, ros_node, factor: float) -> tuple[list, flo
     stalled = {
         k for k in range(1, 21) for a, b in gaps if a < k / 10 - 1e-9 and b >= (k + 1) / 10 - 1e-9
     }
-    return ticks, stalled, at_2[1], wall
+    jumps = [(a, b) for a, b in zip(seen, seen[1:], strict=False) if b - a > 0.1 + 1e-9]
+    why = f"factor {factor:g}: /clock gaps {jumps[:5]} of {len(seen)} heard; {sim.output()[-600:]}"
+    return ticks, stalled, at_2[1], wall, why
+
+
+#: Runs of one factor before the test gives up on a machine too loaded to measure the timer.
+MEASURE_ATTEMPTS = 5
+
+
+def measured_surge(node_process, ros_node, factor: float) -> tuple[list, set, float, float]:
+    """run_constant_surge until a run is not starved: more than 8 of the 20 timer periods
+    unseen (this process stalled for 0.8 s of sim time, 80 ms of wall time at factor 10: seen
+    with the whole suite running on both cores) measures nothing about the timer, so it is run
+    again."""
+    reasons = []
+    for attempt in range(MEASURE_ATTEMPTS):
+        ticks, stalled, x, wall, why = run_constant_surge(node_process, ros_node, factor, attempt)
+        if len(stalled) <= 8:
+            return ticks, stalled, x, wall
+        reasons.append(why)
+    raise AssertionError(f"every run starved: {reasons}")
 
 
 def _header(now):
@@ -320,13 +346,13 @@ def test_use_sim_time_nodes_behave_the_same_at_factor_1_and_10(node_process, ros
     CI run): the first command's wall transport delay (1-20 ms on a loaded machine) is factor
     times more sim time at factor 10 (missions remove it with max_command_lead),
     and the hull starts that much later; the physics itself is identical (same seed, same steps)."""
-    ticks1, stalled1, x1, wall1 = run_constant_surge(node_process, ros_node, 1.0)
-    ticks10, stalled10, x10, wall10 = run_constant_surge(node_process, ros_node, 10.0)
+    ticks1, stalled1, x1, wall1 = measured_surge(node_process, ros_node, 1.0)
+    ticks10, stalled10, x10, wall10 = measured_surge(node_process, ros_node, 10.0)
     for ticks, stalled in ((ticks1, stalled1), (ticks10, stalled10)):
         windows = [math.floor(t * 10.0 + 1e-6) for t in ticks]  # which 0.1 s period
         assert len(set(windows)) == len(windows) and set(windows) <= set(range(1, 21)), ticks
         missed = set(range(1, 21)) - set(windows) - stalled
-        assert len(missed) <= 1 and len(stalled) <= 8, (ticks, stalled)
+        assert len(missed) <= 1, (ticks, stalled)
     assert x1 > 0.5  # it did move under the commands
     assert abs(x1 - x10) < 0.25, (x1, x10)
     # How fast each factor ran on the wall clock is a figure of scripts/bench_sim.py, not a test.
