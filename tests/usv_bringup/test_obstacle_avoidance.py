@@ -10,6 +10,7 @@ import types
 
 import numpy as np
 import pytest
+import shapely
 
 import usv_bringup.obstacle_run as orun
 from usv_common.water import WaterMap
@@ -284,7 +285,7 @@ def test_a_planner_fault_in_the_reclean_ends_the_run_with_the_reason(monkeypatch
     def broken(*args, **kwargs):
         raise KeyError((23, 31))  # a planner fault seen on a re-clean region (pond seed 1801)
 
-    monkeypatch.setattr(rr, "reclean_after", broken)
+    monkeypatch.setattr(rr, "reclean_round", broken)
     said = []
     driver = rr.RecleanDriver(None, lambda p, t: None, said.append)
     driver.track.add(0.0, 0.0)
@@ -404,3 +405,64 @@ def test_a_path_that_keeps_clear_of_a_still_buoy_is_followed_round_it():
     assert not active(path) and active(None)
     # A path into the keep-out is avoided, given or not.
     assert active(np.column_stack([np.linspace(0.0, 9.0, 19), np.linspace(0.0, 1.0, 19)]))
+
+
+def test_the_missed_region_is_what_the_track_left_unswept_not_the_slivers():
+    from support.nodes import PAPER_LAKE
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(PAPER_LAKE)
+    w = plan.lane_spacing
+    # The obstacle-free mission's path leaves only slivers (corners): nothing to re-clean.
+    assert orun.missed_region(plan.mission, plan.path, w) == []
+    # Its longest lane driven 3 m off to one side (a detour): that lane's swath is missed,
+    # and so is nothing else.
+    lanes = [g for g in plan.segments if g.kind == "lane"]
+    lane = max(lanes, key=lambda g: np.hypot(*(plan.path[g.end] - plan.path[g.start])))
+    a, b = plan.path[lane.start], plan.path[lane.end]
+    side = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
+    track = plan.path.copy()
+    track[lane.start : lane.end + 1] += 3.0 * side
+    pieces = orun.missed_region(plan.mission, track, w)
+    assert pieces
+    middle = shapely.Point(0.5 * (a + b))
+    assert any(p.distance(middle) < 0.5 * w for p in pieces)
+    assert sum(p.area for p in pieces) < 1.2 * w * np.hypot(*(b - a))
+    # Re-planned, it is swept again.
+    again = orun.reclean_after(plan, track, track[-1])
+    assert again is not None
+    assert orun.missed_region(plan.mission, np.vstack([track, again.path]), w) == []
+
+
+def test_the_runner_replans_what_a_round_missed_while_the_missed_area_shrinks():
+    from support.nodes import PAPER_LAKE
+    from usv_bringup.reclean_runner import RecleanDriver
+    from usv_planner.api import plan_mission_file, swept_fraction
+
+    plan = plan_mission_file(PAPER_LAKE)
+    sent = []
+    driver = RecleanDriver(plan, lambda p, t: sent.append(p), lambda text: None)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(plan.path, axis=0).T))])
+    for point in plan.path[s <= 0.8 * s[-1]]:  # the path's last fifth skipped
+        driver.track.add(*point)
+    driver.step(_Status(True), 20.0)
+    assert driver.phase == "sent" and driver.rounds == 1
+    missed = [driver.missed_m2]
+    # The boat drives the first round's plan but for its last half (skipped again).
+    path = sent[0].path
+    for point in path[: len(path) // 2]:
+        driver.track.add(*point)
+    driver.step(_Status(False), 30.0)
+    driver.step(_Status(True), 200.0)
+    assert driver.rounds == 2 and len(sent) == 2 and driver.missed_m2 < missed[-1]
+    # Each later round driven in full: it ends when nothing is left or nothing is gained.
+    t = 200.0
+    while not driver.finished:
+        missed.append(driver.missed_m2)
+        for point in sent[-1].path:
+            driver.track.add(*point)
+        driver.step(_Status(False), t + 10.0)
+        driver.step(_Status(True), t + 200.0)
+        t += 200.0
+    assert driver.rounds <= orun.RECLEAN_ROUNDS and missed == sorted(missed, reverse=True)
+    assert swept_fraction(plan.mission, driver.track.xy) >= 0.985

@@ -5,9 +5,10 @@ re-cleaning of skipped stretches re-planned with the coverage planner.
 What scripts/bench_obstacles.py and the tests run: the same cores as the nodes, fed with the
 TRUE state (no EKF) on one schedule: physics every 0.01 s, control at 25 Hz, a scan at 10 Hz
 (not cast while no obstacle is within the lidar's range: it would hold the mapped shore only,
-which the avoidance layer drops; the layer is fed an empty scan then). The re-clean plan keeps
-clear of the still objects the layer has seen (:func:`still_keep_clear`), and its time limit
-is the one a path of its length gets.
+which the avoidance layer drops; the layer is fed an empty scan then). The re-clean plans what
+the track left unswept of the reachable area (:func:`missed_region`), clear of the still
+objects the layer has seen (:func:`still_keep_clear`), in rounds: what one misses goes to the
+next (:func:`reclean_round`); each round's time limit is the one a path of its length gets.
 Scoring (:func:`hull_clearance`): the hull is its 0.80 m x 0.64 m rectangle, an obstacle its
 circle; clearance = the distance between them (negative = overlap = a collision).
 """
@@ -20,6 +21,7 @@ import types
 
 import numpy as np
 import shapely
+import shapely.errors
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from usv_common.frames import map_to_body
@@ -29,7 +31,8 @@ from usv_control.allocation import ThrustAllocator
 from usv_control.avoidance import Avoidance, AvoidanceConfig, scan_points
 from usv_control.follower import PathFollower
 from usv_control.gains import FollowerGains
-from usv_planner.api import Plan, plan_mission, swept_fraction
+from usv_planner.api import Plan, plan_mission, reachable_area, swept_fraction
+from usv_planner.sweep_cells import polygons_of
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
 from usv_sim.lidar import LidarConfig, LidarModel
@@ -42,6 +45,15 @@ SCAN_EVERY = 10  # steps: 10 Hz, config/sim.yaml lidar.rate_hz
 NO_RETURNS = np.zeros((0, 2))
 #: m a re-clean plan keeps beyond the avoidance's keep-out from a still object (no brushing).
 REPLAN_MARGIN = 0.4
+#: m: a missed region thinner than twice this is a sliver along a swath's edge, not re-cleaned
+#: (the obstacle-free paper-lake mission leaves 6.2 m^2 unswept, none of it thicker than 0.6 m)
+MISSED_OPENING = 0.3
+#: lane spacings squared: a missed piece smaller than this is not re-cleaned
+MIN_MISSED = 0.05
+#: re-clean rounds at most: what one round misses (its own detours and skips) goes to the next
+RECLEAN_ROUNDS = 3
+#: a round is planned only while the missed area shrinks to under this share of the last one
+RECLEAN_PROGRESS = 0.9
 
 
 def hull_clearance(
@@ -58,26 +70,37 @@ def hull_clearance(
     return np.hypot(ex, ey) - radii
 
 
-def missed_stretches(path: np.ndarray, track: np.ndarray, lane_spacing: float) -> list[np.ndarray]:
-    """Polylines (map m) of the planned ``path`` that the driven ``track`` left unswept: path
-    points farther than a third of a lane from the track (detours round obstacles as well as
-    the skipped stretches), in runs of at least two samples 0.5 m apart."""
-    path = np.asarray(path, float)
+def missed_region(mission, track: np.ndarray, width: float) -> list[Polygon]:
+    """Polygons (map m) of the reachable cleanable area of ``mission`` that the driven
+    ``track`` (N, 2) left unswept (its ``width`` swath): skipped stretches, detours round
+    obstacles and the rejoins after them, wherever they are. Slivers thinner than
+    2 x ``MISSED_OPENING`` along a swath's edge (a lane followed a little off, a corner) are
+    left, and so are pieces under ``MIN_MISSED`` lane spacings squared: the obstacle-free
+    mission leaves none of either (nothing to re-clean)."""
+    region = reachable_area(mission, width)
     track = np.asarray(track, float).reshape(-1, 2)
-    if len(path) < 2 or len(track) < 2:
-        return [path] if len(path) >= 2 else []
-    seg = np.hypot(*np.diff(path, axis=0).T)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    samples = np.arange(0.0, s[-1] + 0.25, 0.5)
-    pts = np.column_stack([np.interp(samples, s, path[:, 0]), np.interp(samples, s, path[:, 1])])
-    far = shapely.distance(shapely.points(pts), LineString(track)) > lane_spacing / 3.0
-    runs = np.split(np.arange(len(pts)), np.flatnonzero(np.diff(far.astype(int))) + 1)
-    out = []
-    for run in runs:
-        if far[run[0]]:
-            lo, hi = max(run[0] - 1, 0), min(run[-1] + 1, len(pts) - 1)
-            out.append(pts[lo : hi + 1])
-    return out
+    track = track[np.all(np.isfinite(track), axis=1)]
+    if region.is_empty or len(track) < 2:
+        return polygons_of(region) if len(track) < 2 else []
+    swept = LineString(track).buffer(0.5 * width, quad_segs=16)
+    miss = _robust("difference", region, swept)
+    opened = _robust("intersection", miss.buffer(-MISSED_OPENING).buffer(MISSED_OPENING), region)
+    return [g for g in polygons_of(opened) if g.area >= MIN_MISSED * width * width]
+
+
+def _robust(op: str, a, b):
+    """``a.<op>(b)`` (shapely); on a GEOS robustness failure (a ring that nearly touches
+    itself: "side location conflict"), again after make_valid, then on a 1 um grid."""
+    try:
+        return getattr(a, op)(b)
+    except shapely.errors.GEOSException:
+        pass
+    a, b = shapely.make_valid(a), shapely.make_valid(b)
+    try:
+        return getattr(a, op)(b)
+    except shapely.errors.GEOSException:
+        grid = 1e-6
+        return getattr(shapely.set_precision(a, grid), op)(shapely.set_precision(b, grid))
 
 
 def keep_clear(mission, circles: np.ndarray, start_xy: np.ndarray | None = None):
@@ -98,7 +121,7 @@ def keep_clear(mission, circles: np.ndarray, start_xy: np.ndarray | None = None)
     ]
     if not discs:
         return mission
-    cleanable = mission.cleanable.difference(shapely.union_all(discs))
+    cleanable = _robust("difference", mission.cleanable, shapely.union_all(discs))
     return dataclasses.replace(
         mission,
         dead_zones=tuple(mission.dead_zones) + tuple(discs),
@@ -117,16 +140,16 @@ def reclean_plan(
     ``circles`` (K, 3) [x m, y m, R m]: still objects the plan keeps its lanes and transits R m
     from (:func:`keep_clear`), so that the boat does not meet them again."""
     w = plan.lane_spacing
-    mission = plan.mission
-    if circles is not None and len(circles):
-        mission = keep_clear(mission, circles, np.asarray(start_xy, float))
+    mission = _round(plan.mission, circles, start_xy)
     swept = shapely.union_all([LineString(p).buffer(0.5 * w) for p in pieces if len(p) >= 2])
-    region = swept.intersection(mission.cleanable)
-    polys = [
-        g
-        for g in getattr(region, "geoms", [region])
-        if isinstance(g, Polygon) and g.area > 0.05 * w * w
-    ]
+    region = _robust("intersection", swept, mission.cleanable)
+    polys = [g for g in polygons_of(region) if g.area > MIN_MISSED * w * w]
+    return plan_region(mission, polys, start_xy, w)
+
+
+def plan_region(mission, polys: list[Polygon], start_xy: np.ndarray, width: float) -> Plan | None:
+    """The coverage planner's plan (lane spacing ``width`` m) of the cleanable pieces
+    ``polys`` of ``mission``, from ``start_xy`` (map m); None without pieces."""
     if not polys:
         return None
     region = MultiPolygon(polys) if len(polys) > 1 else polys[0]
@@ -138,8 +161,15 @@ def reclean_plan(
         extra={},
     )
     return plan_mission(
-        sub, w, start_xy=np.asarray(start_xy, float), safety_distance=mission.safety_distance
+        sub, width, start_xy=np.asarray(start_xy, float), safety_distance=mission.safety_distance
     )
+
+
+def _round(mission, circles: np.ndarray | None, start_xy: np.ndarray):
+    """``mission`` with the still objects ``circles`` kept clear (none: as it is)."""
+    if circles is None or not len(circles):
+        return mission
+    return keep_clear(mission, circles, np.asarray(start_xy, float))
 
 
 def reclean_after(
@@ -149,16 +179,34 @@ def reclean_after(
     lane_spacing: float | None = None,
     circles: np.ndarray | None = None,
 ) -> Plan | None:
-    """The re-cleaning plan once the mission's path is done: what the driven ``track`` (map m)
-    left of ``plan.path`` (:func:`missed_stretches`), re-planned from ``position`` with the
-    coverage planner round the still objects ``circles`` (:func:`reclean_plan`); None when
-    nothing is left. What both the in-process run and the mission runner
-    (usv_bringup.reclean_runner) hand the follower."""
-    pieces = missed_stretches(plan.path, track, lane_spacing or plan.lane_spacing)
-    if not pieces:
-        return None
-    again = reclean_plan(plan, pieces, np.asarray(position, float), circles)
-    return again if again is not None and len(again.path) >= 2 else None
+    """The re-cleaning plan once the mission's path (or a re-clean before) is done: what the
+    driven ``track`` (map m) left unswept of the reachable cleanable area round the still
+    objects ``circles`` (:func:`missed_region`: skipped and detoured stretches alike),
+    re-planned from ``position`` with the coverage planner; None when nothing is left. What
+    both the in-process run and the mission runner (usv_bringup.reclean_runner) hand the
+    follower."""
+    return reclean_round(plan, track, position, lane_spacing, circles)[0]
+
+
+def reclean_round(
+    plan: Plan,
+    track: np.ndarray,
+    position: np.ndarray,
+    lane_spacing: float | None = None,
+    circles: np.ndarray | None = None,
+    last_missed: float = math.inf,
+) -> tuple[Plan | None, float]:
+    """(:func:`reclean_after`'s plan, the missed area it is planned for, m^2); no plan unless
+    that area shrank to under ``RECLEAN_PROGRESS`` of ``last_missed`` (the last round's): a
+    round that recovered nothing is not repeated."""
+    w = lane_spacing or plan.lane_spacing
+    mission = _round(plan.mission, circles, position)
+    polys = missed_region(mission, track, w)
+    area = float(sum(g.area for g in polys))
+    if area <= 0.0 or area >= RECLEAN_PROGRESS * last_missed:
+        return None, area
+    again = plan_region(mission, polys, position, w)
+    return (again if again is not None and len(again.path) >= 2 else None), area
 
 
 def still_keep_clear(still: np.ndarray, config: AvoidanceConfig | None = None) -> np.ndarray:
@@ -229,6 +277,8 @@ def run_mission(
     reclean_error = ""  # the re-clean plan's failure, if it failed
     kept_clear = np.zeros((0, 3))  # the still objects the re-clean plan kept clear of
     phase = "clean"
+    rounds = 0  # re-clean rounds planned
+    missed = math.inf  # m^2 the last re-clean round was planned for
     done_at = None
     forces = np.zeros(DEFAULT_VEHICLE.thruster_count)
     steps = 0
@@ -268,36 +318,29 @@ def run_mission(
                 cte_sq += out.cross_track_error**2
                 cte_n += 1
             if out.done:
-                if phase == "clean":
-                    skipped = list(follower.skipped)
-                    # What the track missed: the skipped stretches and any detour's lane.
-                    again = None
-                    if reclean and av is not None:
-                        kept_clear = still_keep_clear(av.still_objects(), av.config)
-                        try:
-                            again = reclean_after(plan, np.array(track), np.array([st.x, st.y]),
-                                                  circles=kept_clear)  # fmt: skip
-                        except Exception as exc:  # noqa: BLE001 - reported, the run goes on
-                            reclean_error = f"{type(exc).__name__}: {exc}"
-                    if again is not None:
-                        phase = "reclean"
-                        recleaned_m = float(again.stats["length_m"])
-                        follower = PathFollower(again.path, gains)
-                        follower.avoidance = av
-                        # The re-clean gets the time a path of its length is given.
-                        limit = max(limit, hull.time + _time_allowed(follower.length, gains))
-                    else:
-                        phase = "done"
-                elif phase == "reclean":
-                    skipped += [(a, b) for a, b in follower.skipped]  # skipped again: lost
-                    phase = "done"
-                if phase == "done":
+                skipped += list(follower.skipped)  # a re-clean's skips go to the next round
+                again = None
+                if reclean and av is not None and rounds < RECLEAN_ROUNDS:
+                    # What the track missed: the skipped stretches, any detour's lane.
+                    kept_clear = still_keep_clear(av.still_objects(), av.config)
+                    try:
+                        again, missed = reclean_round(plan, np.array(track), np.array(
+                            [st.x, st.y]), circles=kept_clear, last_missed=missed)  # fmt: skip
+                    except Exception as exc:  # noqa: BLE001 - reported, the run goes on
+                        reclean_error = f"{type(exc).__name__}: {exc}"
+                if again is None:
                     done_at = hull.time
                     break
+                phase, rounds = "reclean", rounds + 1
+                recleaned_m += float(again.stats["length_m"])
+                follower = PathFollower(again.path, gains)
+                follower.avoidance = av
+                # The re-clean gets the time a path of its length is given.
+                limit = max(limit, hull.time + _time_allowed(follower.length, gains))
         hull.step(forces)
         steps += 1
-    if phase == "clean":  # out of time: what was skipped so far
-        skipped = list(follower.skipped)
+    if done_at is None:  # out of time: what was skipped so far
+        skipped += list(follower.skipped)
     track_xy = np.array(track)
     keep_out = (avoidance or AvoidanceConfig()).keep_out
     return {

@@ -2,12 +2,14 @@
 
 With ``mission.sh --obstacles`` the runner keeps the boat's own track (``odometry/filtered``,
 the EKF: what the boat knows, not the simulator's truth). When the follower reports the end of
-the mission's path, ``RecleanDriver`` hands it what the track left unswept, the skipped and
-the detoured stretches (usv_bringup.obstacle_run.reclean_after: re-planned from where the boat
-is with the same coverage planner, clear of the still objects the follower's avoidance layer
-reported on ``avoidance/still_objects``), as a usv_msgs/CoveragePlan on ``coverage/plan``; the
-follower takes it like any plan and follows it (avoiding again if need be). The run ends when
-that plan is done too, or at once when nothing was missed. The in-process bench runs the same
+the mission's path, ``RecleanDriver`` hands it what the track left unswept of the reachable
+area, the skipped and the detoured stretches (usv_bringup.obstacle_run.reclean_round:
+re-planned from where the boat is with the same coverage planner, clear of the still objects
+the follower's avoidance layer reported on ``avoidance/still_objects``), as a
+usv_msgs/CoveragePlan on ``coverage/plan``; the follower takes it like any plan and follows it
+(avoiding again if need be). What a round misses goes to the next (up to RECLEAN_ROUNDS, while
+the missed area shrinks). The run ends when the last round is done, or at once when nothing
+was missed. The in-process bench runs the same
 handover (usv_bringup.obstacle_run.run_mission).
 """
 
@@ -18,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from usv_bringup.obstacle_run import reclean_after, still_keep_clear
+from usv_bringup.obstacle_run import RECLEAN_ROUNDS, reclean_round, still_keep_clear
 
 SEND_TIMEOUT_S = 30.0  # sim s for the follower to take the re-clean plan before it is sent again
 TRACK_STEP_M = 0.25  # the track keeps a point every this far (the odometry comes at 25 Hz)
@@ -48,7 +50,8 @@ class RecleanDriver:
     """The re-clean phases, one ``step()`` per monitor tick.
 
     Phases: ``cleaning`` (the mission's path) -> [``sent`` (until the follower follows the
-    re-clean plan) -> ``recleaning``] -> ``done``. ``send(plan, sim_time)`` publishes a
+    re-clean plan) -> ``recleaning``] x up to RECLEAN_ROUNDS (what a round misses goes to
+    the next while the missed area shrinks) -> ``done``. ``send(plan, sim_time)`` publishes a
     usv_planner Plan (the ROS end is the runner's); ``plan`` is the mission's plan, the same
     as the planner node's (usv_planner.api.plan_mission_file with its defaults).
     """
@@ -60,7 +63,9 @@ class RecleanDriver:
         self.track = Track()
         self.phase = "cleaning"
         self.again = None  # the re-clean plan
-        self.recleaned_m = 0.0
+        self.recleaned_m = 0.0  # m: every round's plan
+        self.rounds = 0  # re-clean rounds sent
+        self.missed_m2 = math.inf  # m^2: the area the last round was planned for
         self.since = 0.0
         self.error = ""  # why the re-clean could not be planned, if it could not
         #: (K, 3) [x m, y m, radius m]: the still objects the follower's avoidance layer has
@@ -88,30 +93,41 @@ class RecleanDriver:
         getattr(self, "_" + self.phase)(status, sim_time)
 
     def _cleaning(self, status, sim_time: float) -> None:
-        if not (status.done and status.message.startswith("end of path")):
-            return
+        if status.done and status.message.startswith("end of path"):
+            self._plan_round(sim_time)
+
+    def _plan_round(self, sim_time: float) -> None:
+        """Plan and send the next re-clean round, or end: nothing (more) missed, the missed
+        area no longer shrinking, RECLEAN_ROUNDS done, or a planner fault."""
         track = self.track.xy
-        if len(track) < 2:
+        if len(track) < 2 or self.rounds >= RECLEAN_ROUNDS:
             self.phase = "done"
             return
         try:
-            self.again = reclean_after(
-                self.plan, track, track[-1], circles=still_keep_clear(self.still)
-            )
+            self.again, self.missed_m2 = reclean_round(
+                self.plan, track, track[-1], circles=still_keep_clear(self.still),
+                last_missed=self.missed_m2,
+            )  # fmt: skip
         except Exception as exc:  # noqa: BLE001 - a planner fault must not end the run unsaved
             self.log(f"re-clean not planned ({type(exc).__name__}: {exc}); the boat is home")
             self.error = f"{type(exc).__name__}: {exc}"
             self.phase = "done"
             return
         if self.again is None:
-            self.log("re-clean: the track left nothing of the path unswept")
+            gained = self.missed_m2 <= 0.0 or self.rounds == 0
+            self.log(
+                f"re-clean: {self.missed_m2:.1f} m^2 left unswept"
+                + ("" if gained else ", no less than the last round's: not re-planned")
+            )
             self.phase = "done"
             return
-        self.recleaned_m = float(self.again.stats["length_m"])
+        self.rounds += 1
+        length = float(self.again.stats["length_m"])
+        self.recleaned_m += length
         self.log(
-            f"re-clean: {len(self.again.cells)} stretch(es) missed (skipped or detoured), "
-            f"re-planned: {self.recleaned_m:.0f} m from where the boat is, clear of "
-            f"{len(self.still)} still object(s)"
+            f"re-clean round {self.rounds}: {self.missed_m2:.1f} m^2 in {len(self.again.cells)} "
+            f"piece(s) missed (skipped or detoured), re-planned: {length:.0f} m from where the "
+            f"boat is, clear of {len(self.still)} still object(s)"
         )
         self.send(self.again, sim_time)
         self.phase, self.since = "sent", sim_time
@@ -126,8 +142,8 @@ class RecleanDriver:
 
     def _recleaning(self, status, sim_time: float) -> None:
         if status.done:
-            self.log("re-clean done")
-            self.phase = "done"
+            self.log(f"re-clean round {self.rounds} done")
+            self._plan_round(sim_time)
 
     def _done(self, status, sim_time: float) -> None:
         pass
