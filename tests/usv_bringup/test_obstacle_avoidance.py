@@ -14,7 +14,7 @@ import shapely
 
 import usv_bringup.obstacle_run as orun
 from usv_common.water import WaterMap
-from usv_control.avoidance import Avoidance, AvoidanceConfig, scan_points
+from usv_control.avoidance import STILL_SCANS, Avoidance, AvoidanceConfig, scan_points
 from usv_sim.obstacles import Obstacle
 
 LONG = WaterMap(np.array([[-60.0, -30.0], [400.0, -30.0], [400.0, 30.0], [-60.0, 30.0]]))
@@ -93,8 +93,10 @@ def test_a_vessel_overtaking_in_a_narrow_channel_is_let_past_on_the_side_with_ro
 
 
 # swimmer, head-on, crossing, mix; 1070: a boat head-on in a channel with no room to starboard
-# of it (passed to port, early), then overtaking from astern (0.94 m before)
-@pytest.mark.parametrize("seed", [901, 902, 903, 906, 1070])
+# of it (passed to port, early), then overtaking from astern (0.94 m before); 33: a boat
+# overtaking from astern just after a head-on one passed (1.50 m while the side chosen for the
+# head-on one was held for it)
+@pytest.mark.parametrize("seed", [33, 901, 902, 903, 906, 1070])
 def test_seeded_encounters_keep_clearance(seed):
     # Seeded kinds the hand-made cases above do not cover; the wider corpus (all kinds, many
     # seeds) is scripts/bench_obstacles.py --encounters N.
@@ -466,3 +468,21 @@ def test_the_runner_replans_what_a_round_missed_while_the_missed_area_shrinks():
         t += 200.0
     assert driver.rounds <= orun.RECLEAN_ROUNDS and missed == sorted(missed, reverse=True)
     assert swept_fraction(plan.mission, driver.track.xy) >= 0.985
+
+
+def test_a_buoy_seen_still_is_kept_the_still_margin_off_not_the_full_one():
+    # A lane passing a buoy between the two keep-outs: followed once the buoy has been seen
+    # still (its place is known), avoided while it is new.
+    cfg = AvoidanceConfig()
+    lateral = 0.5 + 0.5 * (cfg.keep_out + cfg.still_keep_out)
+    path = np.column_stack([np.linspace(0.0, 12.0, 25), np.zeros(25)])
+
+    def acts(scans: int) -> bool:
+        av = Avoidance(cfg)
+        _buoy_scans(av, (6.0, lateral), 0.5, 0.1 * np.arange(scans))
+        t = 0.1 * scans
+        out = av.step(t, np.zeros(2), np.zeros(2), np.array([0.5, 0.0]), 0.0, 0.0, path)
+        return out.active
+
+    assert acts(2)
+    assert not acts(STILL_SCANS + 5)

@@ -212,10 +212,10 @@ def reclean_round(
 def still_keep_clear(still: np.ndarray, config: AvoidanceConfig | None = None) -> np.ndarray:
     """(K, 3) [x m, y m, R m]: the still objects ``still`` (K, 3) [x, y, radius] an avoidance
     layer has seen (Avoidance.still_objects), each with the distance a re-plan keeps the boat's
-    centre from it: its radius + the layer's planning keep-out + ``REPLAN_MARGIN`` (the lanes
-    stay outside the layer's check)."""
+    centre from it: its radius + the layer's keep-out for a still object + ``REPLAN_MARGIN``
+    (the lanes stay outside the layer's check)."""
     out = np.array(still, float).reshape(-1, 3)
-    out[:, 2] += (config or AvoidanceConfig()).keep_out + REPLAN_MARGIN
+    out[:, 2] += (config or AvoidanceConfig()).still_keep_out + REPLAN_MARGIN
     return out
 
 

@@ -58,6 +58,13 @@ class AvoidanceConfig:
         default=0.6,
         metadata={"doc": "planning margin on the clearance (tracking, object size), m"},
     )
+    still_margin: float = field(
+        default=0.3,
+        metadata={
+            "doc": "the planning margin for an object seen still in STILL_SCANS scans in a row "
+            "(a buoy: its place and size are known by then), m"
+        },
+    )
     hull_radius: float = field(
         default=HULL_RADIUS, metadata={"doc": "hull's far corner from base_link, m"}
     )
@@ -112,7 +119,8 @@ class AvoidanceConfig:
     )
 
     def __post_init__(self) -> None:
-        for name in ("clearance", "margin", "hull_radius", "map_tolerance", "map_margin"):
+        for name in ("clearance", "margin", "still_margin", "hull_radius", "map_tolerance",
+                     "map_margin"):  # fmt: skip
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"avoidance.{name} must be finite and >= 0, got {v}")
@@ -130,6 +138,11 @@ class AvoidanceConfig:
     def keep_out(self) -> float:
         """What the boat's centre keeps from an object's edge when planning (m)."""
         return self.hull_radius + self.clearance + self.margin
+
+    @property
+    def still_keep_out(self) -> float:
+        """... from a still object's edge (m): with ``still_margin`` for ``margin``."""
+        return self.hull_radius + self.clearance + min(self.still_margin, self.margin)
 
 
 def scan_points(
@@ -291,6 +304,7 @@ class Avoidance:
         self._blocked_since: tuple[float, float] | None = None  # (t s, along-track s m)
         self._previous: np.ndarray | None = None  # the velocity chosen last cycle
         self._side = 0.0  # +1: the nearest object passed on our left... -1 on our right
+        self._side_of: Track | None = None  # ... that object (a side is kept per object)
         self._last_active = -math.inf  # s: the last cycle that avoided (events debounced)
         self._path_key: object = None  # the path the blocked clock counts progress along
         #: Still objects seen (buoys, moored boats): [x m, y m, radius m] in map, one row each,
@@ -374,9 +388,15 @@ class Avoidance:
             return self._inactive(desired, desired_yaw)
         centres = np.array([tr.at(t) for tr in tracks]) - position
         vels = np.array([tr.moving_velocity for tr in tracks])
-        # A moving object gets room for its tracked velocity's error: 0.5 s of its speed.
-        keep_out = np.array([tr.radius for tr in tracks]) + cfg.keep_out + 0.5 * np.hypot(*vels.T)
-        nearest = float(np.min(np.hypot(*centres.T) - keep_out + cfg.clearance + cfg.margin))
+        # A moving object gets room for its tracked velocity's error: 0.5 s of its speed; one
+        # seen still for STILL_SCANS scans (a buoy) the still margin.
+        settled = np.array([tr.still_scans >= STILL_SCANS for tr in tracks])
+        radii = np.array([tr.radius for tr in tracks])
+        keep_out = (
+            radii + np.where(settled, cfg.still_keep_out, cfg.keep_out) + 0.5 * np.hypot(*vels.T)
+        )
+        nearest = float(np.min(np.hypot(*centres.T) - radii - cfg.hull_radius
+                               - 0.5 * np.hypot(*vels.T)))  # fmt: skip
         # Hysteresis: while avoiding, Psi must clear a wider circle before it stands again.
         wider = keep_out + (0.5 if self.active else 0.0)
         danger_now = self._psi_danger(desired, centres, vels, wider, position, path_ahead,
@@ -404,6 +424,10 @@ class Avoidance:
         cost += 0.1 * self._port_of(candidates, desired)
         # Keep to the side of the nearest object chosen when this episode began.
         k = int(np.argmin(np.hypot(*centres.T) - keep_out))
+        if tracks[k] is not self._side_of:
+            # Another object is the nearest now (a boat overtaking after a head-on one has
+            # passed): its side is chosen afresh, not held from the one before.
+            self._side, self._side_of = 0.0, tracks[k]
         side = self._pass_side(candidates, centres[k], vels[k], desired)
         # A side with no water to pass on (the shore or a dead zone within the keep-out) is
         # ruled out, even when the episode chose it: it would be a dead end.
