@@ -223,7 +223,7 @@ def reachable_swept(mission, track: np.ndarray, field: ObstacleField, keep_out: 
     """The swept fraction against what the avoidance leaves reachable: the mission's reachable
     area less a disc round each static obstacle (never moving: a buoy) that the boat's centre
     keeps out of by design (its radius + ``keep_out``: the layer's hull corner + clearance +
-    margin). Ground truth, for scoring."""
+    still margin, 2.81 m). Ground truth, for scoring."""
     static = [
         (o.x, o.y, o.radius + keep_out)
         for o in field.obstacles
@@ -342,7 +342,7 @@ def run_mission(
     if done_at is None:  # out of time: what was skipped so far
         skipped += list(follower.skipped)
     track_xy = np.array(track)
-    keep_out = (avoidance or AvoidanceConfig()).keep_out
+    keep_out = (avoidance or AvoidanceConfig()).still_keep_out  # a static obstacle is still
     return {
         "completed": done_at is not None,
         "mission_s": done_at if done_at is not None else math.nan,
