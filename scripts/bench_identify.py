@@ -15,7 +15,8 @@ In-process, no DDS. Per plant seed (usv_sim.plant.draw_plant):
    parameter_file) and read back as the bench's --vehicle reads a parameter file;
 3. compare each drag coefficient and thruster gain with the true value (ratio fit / true;
    the issue's bound: within 15 %);
-4. track (``--no-track`` skips it): the bundled lake's mission on the same hull, calm, with
+4. track (``--no-track`` skips it): the bundled lake's mission on the same hull, in each of
+   ``--lakes`` (default calm; gusty: bench_robustness's 5 m/s gusty wind with waves), with
    the controller on the default model and on the identified one (bench_robustness's
    scoring: the true track against the plan; ``--feedback`` as bench_robustness).
 
@@ -24,6 +25,7 @@ error per parameter over the seeds, seeds within 15 %, RMSE with the identified 
 model, with ref_loop_s.
 Usage: scripts/run.sh python scripts/bench_identify.py [--seeds 0 1 2] [--workers 2]
        [--odometry ekf|truth] [--fit oe|ee] [--feedback truth|ekf] [--no-track]
+       [--lakes calm gusty]
 Tuning seeds 0-19; seeds 100-119 are held out (never tuned on).
 """
 
@@ -102,10 +104,11 @@ def fly(plan, plant, seed: int, odometry: str) -> tuple[IdentificationData, Sens
     return data, SensorSeries(g[:, 0], g[:, 1:3], i[:, 0], i[:, 1], i[:, 2])
 
 
-def track(plan, plant, seed: int, vehicle, feedback: str) -> dict:
-    """The calm mission on ``plant`` with the controller on ``vehicle``: RMSE, p95, max (m)."""
+def track(plan, plant, seed: int, vehicle, feedback: str, lake: str = "calm") -> dict:
+    """The mission on ``plant`` in ``lake`` (bench_robustness.LAKES) with the controller on
+    ``vehicle``: RMSE, p95, max (m)."""
     gains = bc.load_gains(br.CONFIG / "follower.yaml")
-    env = bc.load_environment(*br.LAKES["calm"])
+    env = bc.load_environment(*br.LAKES[lake])
     r = bc.run(plan, gains, env, seed=seed, plant=plant, vehicle=vehicle, feedback=feedback)
     xte = np.abs(r["xte_plan"])
     return {
@@ -117,7 +120,7 @@ def track(plan, plant, seed: int, vehicle, feedback: str) -> dict:
 
 
 def _job(args: tuple) -> dict:
-    seed, odometry, feedback, do_track, method = args
+    seed, odometry, feedback, lakes, method = args
     t0 = time.process_time()
     plan = br.plan_mission_file(bc.MISSION)
     plant = draw_plant(seed)
@@ -144,10 +147,13 @@ def _job(args: tuple) -> dict:
         "delay_s": {"fit": round(fit.delay, 3), "true": round(plant.delay, 3)},
         "prediction_nrmse": [round(v, 3) for v in fit.prediction_nrmse],
     }
-    if do_track:
+    if lakes:
         line["feedback"] = feedback
-        line["default_model"] = track(plan, plant, seed, br.DEFAULT_VEHICLE, feedback)
-        line["identified_model"] = track(plan, plant, seed, identified, feedback)
+        for lake in lakes:
+            line[lake] = {
+                "default_model": track(plan, plant, seed, br.DEFAULT_VEHICLE, feedback, lake),
+                "identified_model": track(plan, plant, seed, identified, feedback, lake),
+            }
     line["cpu_s"] = round(time.process_time() - t0, 1)
     return line
 
@@ -164,14 +170,19 @@ def summarise(runs: list[dict], ref: float) -> dict:
         "seeds_within_15pct": sum(r["within_15pct"] for r in runs),
         "all_within_15pct": all(r["within_15pct"] for r in runs),
     }
-    if "identified_model" in runs[0]:
-        ident = [r["identified_model"]["rmse_m"] for r in runs]
-        default = [r["default_model"]["rmse_m"] for r in runs]
-        out |= {
-            "feedback": runs[0]["feedback"],
+    lakes = [lake for lake in br.LAKES if lake in runs[0]]
+    if lakes:
+        out["feedback"] = runs[0]["feedback"]
+    for lake in lakes:
+        ident = [r[lake]["identified_model"]["rmse_m"] for r in runs]
+        default = [r[lake]["default_model"]["rmse_m"] for r in runs]
+        out[lake] = {
             "rmse_identified_m": ident,
             "rmse_default_m": default,
             "identified_at_least_as_good": all(i <= d for i, d in zip(ident, default, strict=True)),
+            "all_completed": all(
+                r[lake][m]["completed"] for r in runs for m in ("default_model", "identified_model")
+            ),
         }
     return out | {"ref_loop_s": round(ref, 3)}
 
@@ -188,11 +199,16 @@ def main() -> None:
         "error on the GPS and the IMU (identify.sh --output-error)",
     )  # fmt: skip
     ap.add_argument("--no-track", action="store_true", help="the fit only, no missions")
+    ap.add_argument(
+        "--lakes", nargs="+", choices=sorted(br.LAKES), default=["calm"],
+        help="lakes of the tracking missions (default calm; gusty: 5 m/s wind, gusts, waves)",
+    )  # fmt: skip
     args = ap.parse_args()
     if args.workers < 1 or min(args.seeds) < 0:
         raise SystemExit("--workers must be >= 1, seeds >= 0")
     ref = ref_loop_s()
-    jobs = [(s, args.odometry, args.feedback, not args.no_track, args.fit) for s in args.seeds]
+    lakes = () if args.no_track else tuple(args.lakes)
+    jobs = [(s, args.odometry, args.feedback, lakes, args.fit) for s in args.seeds]
     runs = []
     with multiprocessing.Pool(args.workers) as pool:
         for line in pool.imap(_job, jobs):
