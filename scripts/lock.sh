@@ -12,14 +12,7 @@ PY=${USV_PYTHON:-$(command -v python3.11 || command -v python3)}
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 "$PY" -m venv "$TMP/venv"
-mapfile -t reqs < <("$TMP/venv/bin/python" - <<'PYEOF'
-import tomllib
-groups = tomllib.load(open("pyproject.toml", "rb"))["dependency-groups"]
-for name in ("ros", "runtime", "test"):
-    for req in groups[name]:
-        print(req)
-PYEOF
-)
+mapfile -t reqs < <("$TMP/venv/bin/python" scripts/requirements.py)
 echo "[lock] installing ${#reqs[@]} requirements unpinned" >&2
 "$TMP/venv/bin/python" -m pip install --quiet --disable-pip-version-check "${reqs[@]}"
 {

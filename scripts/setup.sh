@@ -16,20 +16,14 @@ log() { echo "[setup] $*" >&2; }
 hash_of() { sha256sum "$@" | sha256sum | cut -c1-16; }
 
 # 1. Virtual environment with the locked dependencies ---------------------------------------
-req_stamp=$(hash_of pyproject.toml constraints.txt scripts/setup.sh scripts/fix_wheels.py)
+req_stamp=$(hash_of pyproject.toml constraints.txt scripts/setup.sh scripts/fix_wheels.py \
+  scripts/requirements.py)
 if [[ ! -x $VENV/bin/python || "$(cat "$VENV/.usv-req-stamp" 2>/dev/null)" != "$req_stamp" ]]; then
   "$PY" -c 'import sys; assert sys.version_info[:2] in ((3, 11), (3, 12)), sys.version' || {
     log "need Python 3.11 (the ROS wheels are cp311); set USV_PYTHON"; exit 1; }
   log "creating $VENV with $("$PY" --version)"
   "$PY" -m venv "$VENV"
-  mapfile -t reqs < <("$VENV/bin/python" - <<'PYEOF'
-import tomllib
-groups = tomllib.load(open("pyproject.toml", "rb"))["dependency-groups"]
-for name in ("ros", "runtime", "test"):
-    for req in groups[name]:
-        print(req)
-PYEOF
-)
+  mapfile -t reqs < <("$VENV/bin/python" scripts/requirements.py)
   log "installing ${#reqs[@]} requirements (locked by constraints.txt)"
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -c constraints.txt "${reqs[@]}"
   log "applying the ROS wheel fixes"
