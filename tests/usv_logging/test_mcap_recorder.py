@@ -225,8 +225,10 @@ def test_sim_time_run_at_rtf_10_with_config_file(tmp_path, node_process, ros_nod
 
     from support.nodes import CONFIG
 
-    # Deep reliable queues: this test is about the times recorded, not about throughput on a
-    # loaded machine (scripts/bench_mcap.py measures that).
+    # Deep reliable queues on both sides: this test is about the times recorded, not about
+    # throughput on a loaded machine (scripts/bench_mcap.py measures that). A reader history
+    # shorter than the burst loses messages once the recorder falls behind (load 12: 3,260 of
+    # 4,000 were written with the shipped depth of 1,000).
     deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
     clock_pub = ros_node.create_publisher(Clock, "/clock", deep)
     imu_pub = ros_node.create_publisher(Imu, "imu/data", deep)
@@ -243,7 +245,8 @@ def test_sim_time_run_at_rtf_10_with_config_file(tmp_path, node_process, ros_nod
         "usv_logging",
         "mcap_recorder",
         params_files=[CONFIG / "mcap_recorder.yaml"],
-        params={"output": str(bag), "use_sim_time": True, **FAST},
+        # queue_depth: the recorder's own history holds every message of the burst too.
+        params={"output": str(bag), "use_sim_time": True, "queue_depth": 2000, **FAST},
     )
     _wait_recording(rec, "/clock", "/imu/data")
     ros_node.spin_until(
