@@ -1,16 +1,30 @@
-"""usv_common.ros.cdr: a header stamp, an Odometry and an Imu read from the serialized bytes
-equal the message's."""
+"""usv_common.ros.cdr: a header stamp, an Odometry, an Imu, a ThrusterCommand, a WrenchStamped
+and a NavSatFix read from the serialized bytes equal the message's."""
 
 from __future__ import annotations
 
+import array
+
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, NavSatFix
 
-from usv_common.ros.cdr import header_stamp, imu, odometry
+from usv_common.ros.cdr import (
+    header_stamp,
+    header_time,
+    imu,
+    nav_sat_fix,
+    odometry,
+    thruster_command,
+    wrench_stamped,
+)
+from usv_msgs.msg import ThrusterCommand
+
+FRAMES = st.text(st.characters(blacklist_characters="\x00"), max_size=9)  # C strings: no NUL
 
 
 def test_the_stamp_of_a_serialized_message_is_its_header_stamp():
@@ -91,3 +105,76 @@ def test_imu_fields_equal_the_message(frame, values, sec, nanosec):
     assert f.linear_acceleration + f.linear_acceleration_covariance == tuple(values[25:37])
     with pytest.raises(ValueError):
         imu(serialize_message(msg)[:-8])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    FRAMES,
+    st.lists(st.floats(allow_nan=False), max_size=7),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_thruster_command_fields_equal_the_message(frame, forces, sec, nanosec):
+    msg = ThrusterCommand()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame
+    msg.force = array.array("d", forces)
+    data = serialize_message(msg)
+    f = thruster_command(data)
+    assert (f.stamp, f.frame_id, f.force) == (sec + 1e-9 * nanosec, frame, tuple(forces))
+    assert header_time(data) == (sec, nanosec)
+    with pytest.raises(ValueError):
+        thruster_command(data[:-1] if forces else data[:12])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    FRAMES,
+    st.lists(st.floats(allow_nan=False), min_size=6, max_size=6),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_wrench_stamped_fields_equal_the_message(frame, values, sec, nanosec):
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = values
+    data = serialize_message(msg)
+    w = wrench_stamped(data)
+    assert (w.stamp, w.frame_id) == (sec + 1e-9 * nanosec, frame)
+    assert w.force + w.torque == tuple(values)
+    with pytest.raises(ValueError):
+        wrench_stamped(data[:-1])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    FRAMES,
+    st.integers(-128, 127),
+    st.integers(0, 65535),
+    st.lists(st.floats(allow_nan=False), min_size=12, max_size=12),
+    st.integers(0, 255),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_nav_sat_fix_fields_equal_the_message(frame, status, service, values, kind, sec, nanosec):
+    msg = NavSatFix()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame
+    msg.status.status, msg.status.service = status, service
+    msg.latitude, msg.longitude, msg.altitude = values[0:3]
+    msg.position_covariance = values[3:12]
+    msg.position_covariance_type = kind
+    data = serialize_message(msg)
+    f = nav_sat_fix(data)
+    assert (f.stamp, f.frame_id, f.status, f.service) == (
+        sec + 1e-9 * nanosec,
+        frame,
+        status,
+        service,
+    )
+    assert (f.latitude, f.longitude, f.altitude) + f.position_covariance == tuple(values)
+    assert f.position_covariance_type == kind
+    with pytest.raises(ValueError):
+        nav_sat_fix(data[:-1])

@@ -22,11 +22,11 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from usv_common import frames, topics
+from usv_common.ros import cdr
 from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
@@ -70,7 +70,11 @@ class ThrustAllocatorNode(Node):
         self.pub = self.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
         self._command_msg = ThrusterCommand()
         self._command_msg.header.frame_id = frames.BASE_LINK
-        self.create_subscription(WrenchStamped, topics.CMD_WRENCH, self.on_wrench, COMMAND)
+        # Raw: the wrench is read from the bytes (usv_common.ros.cdr), no WrenchStamped object
+        # (four nested messages) per command.
+        self.create_subscription(
+            WrenchStamped, topics.CMD_WRENCH, self.on_wrench, COMMAND, raw=True
+        )
         self.create_timer(1.0 / self.cfg.watchdog_hz, self.on_watchdog)
         veh = self.vehicle
         self.get_logger().info(
@@ -91,11 +95,15 @@ class ThrustAllocatorNode(Node):
             else:
                 self.get_logger().warning(text)
 
-    def _publish(self, forces: np.ndarray, stamp: TimeMsg | None = None) -> None:
-        """``stamp``: the wrench's (the command is for the time the wrench was computed for);
-        None (watchdog, rejections): the node clock."""
+    def _publish(self, forces: np.ndarray, stamp: tuple[int, int] | None = None) -> None:
+        """``stamp`` (sec, nanosec): the wrench's (the command is for the time the wrench was
+        computed for); None (watchdog, rejections): the node clock."""
         msg = self._command_msg  # one message, refilled (publish serialises it at once)
-        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
+        t = msg.header.stamp
+        if stamp is None:
+            t.sec, t.nanosec = divmod(now_ns(self.get_clock()), 1_000_000_000)
+        else:
+            t.sec, t.nanosec = stamp
         # float64 array.array: taken as it is (a list is checked element by element)
         msg.force = array.array("d", np.asarray(forces, dtype=float).tolist())
         self.pub.publish(msg)
@@ -103,21 +111,26 @@ class ThrustAllocatorNode(Node):
     def _zero(self) -> None:
         self._publish(np.zeros(self.allocator.matrix.shape[1]))
 
-    def on_wrench(self, msg: WrenchStamped) -> None:
-        frame = msg.header.frame_id
+    def on_wrench(self, data: bytes) -> None:
+        try:
+            msg = cdr.wrench_stamped(data)
+        except ValueError as exc:
+            self._throttled("bytes", f"wrench rejected: unreadable ({exc}); zero thrust")
+            self._zero()
+            return
+        frame = msg.frame_id
         if not (frame in ("", frames.BASE_LINK) or frame.endswith("/" + frames.BASE_LINK)):
             self._throttled("frame", f"wrench rejected: frame '{frame}' is not base_link")
             self._zero()
             return
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = msg.stamp
         now = self._now()
         age = now - stamp
         if stamp > 0.0 and abs(age) > self.cfg.wrench_timeout:  # unstamped (0) is accepted
             self._throttled("old", f"wrench rejected: stamped {age:.2f} s from now; zero thrust")
             self._zero()
             return
-        w = msg.wrench
-        res = self.allocator.allocate(np.array([w.force.x, w.force.y, w.torque.z]))
+        res = self.allocator.allocate(np.array([msg.force[0], msg.force[1], msg.torque[2]]))
         if not res.valid:
             self._throttled("nan", "wrench rejected: not finite; zero thrust")
             self._zero()
@@ -132,7 +145,7 @@ class ThrustAllocatorNode(Node):
                 f"thrust saturated: delivering {100 * res.scale:.0f} % of the demanded wrench",
                 "info",
             )
-        self._publish(res.forces, msg.header.stamp if stamp > 0.0 else None)
+        self._publish(res.forces, cdr.header_time(data) if stamp > 0.0 else None)
 
     def on_watchdog(self) -> None:
         now = self._now()

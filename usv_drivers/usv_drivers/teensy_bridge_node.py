@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.time import Time
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from usv_common import topics
-from usv_common.ros import diagnostics
+from usv_common.ros import cdr, diagnostics
+from usv_common.ros.clock import now_ns
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND
@@ -188,8 +188,10 @@ class TeensyBridge(Node):
         self._pwm_msg = ThrusterPwm()
         self._not_clamped = (False,) * DEFAULT_VEHICLE.thruster_count
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, COMMAND)
+        # Raw: the forces and the stamp are read from the bytes (usv_common.ros.cdr), no
+        # ThrusterCommand object per command.
         self.create_subscription(
-            ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND
+            ThrusterCommand, topics.THRUSTER_COMMAND, self._on_command, COMMAND, raw=True
         )
         self.create_subscription(Bool, topics.STOP, self._on_stop, COMMAND)
         self.create_service(SetBool, topics.THRUSTER_ARM, self._on_arm)
@@ -214,24 +216,32 @@ class TeensyBridge(Node):
 
     # --- ROS inputs -------------------------------------------------------------------------
 
-    def _command_time(self, msg: ThrusterCommand, arrival: float) -> float | None:
-        """Monotonic time the command was made: arrival minus its age by the header stamp.
+    def _command_time(self, stamp: float, arrival: float) -> float | None:
+        """Monotonic time the command was made: arrival minus its age by the header stamp (s).
 
         A command delayed in transport is then timed out from when it was computed, and one
         older than the timeout is stale (None). Without a stamp, or on sim time (where stamp
         ages are sim seconds, not wall seconds), the arrival time is used.
         """
-        stamp = msg.header.stamp
-        if self._sim_time or (stamp.sec == 0 and stamp.nanosec == 0):
+        if self._sim_time or stamp == 0.0:
             return arrival
-        age = (self.get_clock().now() - Time.from_msg(stamp)).nanoseconds * 1e-9
+        age = now_ns(self.get_clock()) * 1e-9 - stamp
         if age > self.cfg.command_timeout_s:
             return None
         return arrival - max(age, 0.0)
 
-    def _on_command(self, msg: ThrusterCommand) -> None:
+    def _on_command(self, data: bytes) -> None:
         now = time.monotonic()
-        made = self._command_time(msg, now)
+        try:
+            msg = cdr.thruster_command(data)
+        except ValueError as exc:
+            with self._lock:
+                self.core.counters.rejected += 1
+            self.get_logger().warn(
+                f"rejected unreadable thruster command: {exc}", throttle_duration_sec=1.0
+            )
+            return
+        made = self._command_time(msg.stamp, now)
         if made is None:
             with self._lock:
                 self._stale += 1

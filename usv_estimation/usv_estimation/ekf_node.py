@@ -98,10 +98,6 @@ class EkfNodeConfig:
             raise ValueError("map_frame and base_frame must be non-empty")
 
 
-def _stamp(header) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
-
-
 def _to_time(msg_stamp, seconds: float) -> None:
     sec = math.floor(seconds)
     msg_stamp.sec = int(sec)
@@ -125,16 +121,18 @@ def imu_sample(data: bytes) -> ImuSample:
     )
 
 
-def gps_sample(msg: NavSatFix) -> GpsSample:
-    """sensor_msgs/NavSatFix -> GpsSample."""
+def gps_sample(data: bytes) -> GpsSample:
+    """A serialized sensor_msgs/NavSatFix -> GpsSample, read from the bytes
+    (usv_common.ros.cdr). ValueError for bytes that are not a NavSatFix."""
+    f = cdr.nav_sat_fix(data)
     return GpsSample(
-        stamp=_stamp(msg.header),
-        latitude=float(msg.latitude),
-        longitude=float(msg.longitude),
-        altitude=float(msg.altitude),
-        status=int(msg.status.status),
-        position_covariance=np.asarray(msg.position_covariance, dtype=float),
-        covariance_type=int(msg.position_covariance_type),
+        stamp=f.stamp,
+        latitude=f.latitude,
+        longitude=f.longitude,
+        altitude=f.altitude,
+        status=f.status,
+        position_covariance=np.array(f.position_covariance),
+        covariance_type=f.position_covariance_type,
     )
 
 
@@ -172,9 +170,10 @@ class EkfNode(Node):
             if self.cfg.publish_tf and TransformBroadcaster is not None
             else None
         )
-        # Raw: the IMU's fields are read from the bytes (imu_sample), no Imu object each.
+        # Raw: the IMU's and the fix's fields are read from the bytes (imu_sample, gps_sample),
+        # no message object each.
         self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR_BURST, raw=True)
-        self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR_BURST)
+        self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR_BURST, raw=True)
         self._period = 1.0 / self.cfg.publish_rate_hz
         self.create_timer(1.0, self._publish_diagnostics)
         tf_state = "on" if self._tf else "off"
@@ -199,9 +198,9 @@ class EkfNode(Node):
             return
         self._feed(self._merge.imu(sample.stamp, sample))
 
-    def _on_gps(self, msg: NavSatFix) -> None:
+    def _on_gps(self, data: bytes) -> None:
         try:
-            sample = gps_sample(msg)
+            sample = gps_sample(data)
         except (ValueError, TypeError, IndexError) as exc:
             self._report(Outcome("invalid", f"gps: cannot read message: {exc}"), "gps")
             return

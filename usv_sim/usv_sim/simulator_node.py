@@ -50,7 +50,7 @@ from std_srvs.srv import Trigger
 from usv_common import frames, topics
 from usv_common.energy import BatterySpec
 from usv_common.mission_header import map_origin
-from usv_common.ros.cdr import header_stamp
+from usv_common.ros.cdr import header_stamp, thruster_command
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.ros.qos import COMMAND, SENSOR
@@ -298,8 +298,14 @@ class _Hull:
         self._battery_pub = node.create_publisher(BatteryState, self.topic(topics.BATTERY), COMMAND)
         self._battery_msg = self._battery_template()
         node.create_service(Trigger, self.topic(topics.BATTERY_RECHARGE_SERVICE), self._on_recharge)
+        # Raw: the forces and the stamp are read from the bytes (usv_common.ros.cdr), no
+        # ThrusterCommand object per command.
         self._command_sub = node.create_subscription(
-            ThrusterCommand, self.topic(topics.THRUSTER_COMMAND), self._on_command, COMMAND
+            ThrusterCommand,
+            self.topic(topics.THRUSTER_COMMAND),
+            self._on_command,
+            COMMAND,
+            raw=True,
         )
         self.newest_estimate: float | None = None
         self.fails_at = math.inf  # sim s its thrusters give nothing from (fault injection)
@@ -336,9 +342,13 @@ class _Hull:
         return f"{self.name}: {text}" if self.prefix else text
 
     # -- commands ------------------------------------------------------------------------------
-    def _on_command(self, msg: ThrusterCommand) -> None:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        rejection = self.gate.offer(msg.force, stamp, self.sim.time)
+    def _on_command(self, data: bytes) -> None:
+        try:
+            msg = thruster_command(data)
+        except ValueError as exc:
+            self._log_rejection("bytes", f"not a ThrusterCommand: {exc}")
+            return
+        rejection = self.gate.offer(msg.force, msg.stamp, self.sim.time)
         if rejection is not None:
             self._log_rejection(rejection.kind, rejection.reason)
         else:

@@ -19,13 +19,19 @@ _STAMP = {0: struct.Struct(">iI"), 1: struct.Struct("<iI")}
 def header_stamp(data: bytes) -> float:
     """The header stamp (s) of a serialized message whose first field is a std_msgs/Header;
     ValueError for bytes too short or an unknown encapsulation."""
+    sec, nanosec = header_time(data)
+    return sec + 1e-9 * nanosec
+
+
+def header_time(data: bytes) -> tuple[int, int]:
+    """The header stamp as its two fields (sec, nanosec), exact; ValueError as
+    ``header_stamp``."""
     if len(data) < 12:
         raise ValueError(f"{len(data)} bytes: too short for a header stamp")
     layout = _STAMP.get(data[1]) if data[0] == 0 else None
     if layout is None:
         raise ValueError(f"unknown CDR encapsulation {bytes(data[:2]).hex()}")
-    sec, nanosec = layout.unpack_from(data, 4)
-    return sec + 1e-9 * nanosec
+    return layout.unpack_from(data, 4)
 
 
 _U32 = {0: struct.Struct(">I"), 1: struct.Struct("<I")}
@@ -52,9 +58,7 @@ def odometry(data: bytes) -> OdometryFields:
     """A serialized nav_msgs/Odometry read without building the Python message (its take and
     conversion cost ~70 us here: ten nested message objects, two covariance arrays; this ~5
     us). ValueError for bytes that are not one (too short, bad encapsulation or string)."""
-    stamp = header_stamp(data)
-    little = data[1]
-    frame_id, offset = _string(data, 12, little)
+    stamp, frame_id, offset, little = _header(data)
     child_frame_id, offset = _string(data, offset, little)
     offset = _aligned(offset, 8)
     tail = _ODOMETRY_TAIL[little]
@@ -64,6 +68,14 @@ def odometry(data: bytes) -> OdometryFields:
     return OdometryFields(
         stamp, frame_id, child_frame_id, v[0:3], v[3:7], v[7:43], v[43:46], v[46:49], v[49:85]
     )
+
+
+def _header(data: bytes) -> tuple[float, str, int, int]:
+    """(stamp s, frame_id, offset after the header, 1 if little-endian) of a serialized
+    message that starts with a std_msgs/Header; ValueError as ``header_stamp``."""
+    stamp = header_stamp(data)
+    frame_id, offset = _string(data, 12, data[1])
+    return stamp, frame_id, offset, data[1]
 
 
 def _aligned(offset: int, size: int) -> int:
@@ -109,12 +121,92 @@ class ImuFields(NamedTuple):
 def imu(data: bytes) -> ImuFields:
     """A serialized sensor_msgs/Imu read without building the Python message (its take and
     conversion: three covariance arrays, five nested objects). ValueError as ``odometry``."""
-    stamp = header_stamp(data)
-    little = data[1]
-    frame_id, offset = _string(data, 12, little)
+    stamp, frame_id, offset, little = _header(data)
     offset = _aligned(offset, 8)
     tail = _IMU_TAIL[little]
     if offset + tail.size > len(data):
         raise ValueError(f"{len(data)} bytes: too short for sensor_msgs/Imu")
     v = tail.unpack_from(data, offset)
     return ImuFields(stamp, frame_id, v[0:4], v[4:13], v[13:16], v[16:25], v[25:28], v[28:37])
+
+
+class ForcesFields(NamedTuple):
+    """The fields of a serialized usv_msgs/ThrusterCommand."""
+
+    stamp: float  # s
+    frame_id: str
+    force: tuple[float, ...]  # N per thruster
+
+
+def thruster_command(data: bytes) -> ForcesFields:
+    """A serialized usv_msgs/ThrusterCommand (header, float64[] force) read without building
+    the Python message (its take costs ~40 us here, this ~3 us). ValueError as ``odometry``."""
+    stamp, frame_id, offset, little = _header(data)
+    offset = _aligned(offset, 4)
+    if offset + 4 > len(data):
+        raise ValueError(f"{len(data)} bytes: too short for usv_msgs/ThrusterCommand")
+    (n,) = _U32[little].unpack_from(data, offset)
+    offset = _aligned(offset + 4, 8) if n else offset + 4
+    if n > (len(data) - offset) // 8:
+        raise ValueError(f"{len(data)} bytes: too short for {n} forces")
+    return ForcesFields(
+        stamp, frame_id, struct.unpack_from(f"{'<>'[little ^ 1]}{n}d", data, offset)
+    )
+
+
+_WRENCH = {0: struct.Struct(">6d"), 1: struct.Struct("<6d")}
+
+
+class WrenchFields(NamedTuple):
+    """The fields of a serialized geometry_msgs/WrenchStamped (frame as in the message)."""
+
+    stamp: float  # s
+    frame_id: str
+    force: tuple[float, float, float]  # N
+    torque: tuple[float, float, float]  # N m
+
+
+def wrench_stamped(data: bytes) -> WrenchFields:
+    """A serialized geometry_msgs/WrenchStamped read without building the Python message (its
+    take costs ~90 us here: four nested objects). ValueError as ``odometry``."""
+    stamp, frame_id, offset, little = _header(data)
+    offset = _aligned(offset, 8)
+    layout = _WRENCH[little]
+    if offset + layout.size > len(data):
+        raise ValueError(f"{len(data)} bytes: too short for geometry_msgs/WrenchStamped")
+    v = layout.unpack_from(data, offset)
+    return WrenchFields(stamp, frame_id, v[0:3], v[3:6])
+
+
+#: sensor_msgs/NavSatFix after its frame_id: status (int8 status, uint16 service) and, from the
+#: next 8-byte boundary, latitude, longitude, altitude, the 9 covariances and the uint8 type.
+_U16 = {0: struct.Struct(">H"), 1: struct.Struct("<H")}
+_FIX_TAIL = {0: struct.Struct(">12dB"), 1: struct.Struct("<12dB")}
+
+
+class NavSatFixFields(NamedTuple):
+    """The fields of a serialized sensor_msgs/NavSatFix."""
+
+    stamp: float  # s
+    frame_id: str
+    status: int  # NavSatStatus.status
+    service: int  # NavSatStatus.service
+    latitude: float  # deg
+    longitude: float  # deg
+    altitude: float  # m
+    position_covariance: tuple[float, ...]  # 9, row-major, m^2 (ENU)
+    position_covariance_type: int
+
+
+def nav_sat_fix(data: bytes) -> NavSatFixFields:
+    """A serialized sensor_msgs/NavSatFix read without building the Python message (its take
+    costs ~70 us here). ValueError as ``odometry``."""
+    stamp, frame_id, offset, little = _header(data)
+    service_at = _aligned(offset + 1, 2)  # int8 status at offset, uint16 service aligned
+    tail_at, tail = _aligned(service_at + 2, 8), _FIX_TAIL[little]
+    if tail_at + tail.size > len(data):
+        raise ValueError(f"{len(data)} bytes: too short for sensor_msgs/NavSatFix")
+    status = data[offset] - 256 if data[offset] > 127 else data[offset]
+    (service,) = _U16[little].unpack_from(data, service_at)
+    v = tail.unpack_from(data, tail_at)
+    return NavSatFixFields(stamp, frame_id, status, service, v[0], v[1], v[2], v[3:12], v[12])
