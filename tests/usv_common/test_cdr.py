@@ -1,5 +1,6 @@
 """usv_common.ros.cdr: a header stamp, an Odometry, an Imu, a ThrusterCommand, a WrenchStamped
-and a NavSatFix read from the serialized bytes equal the message's."""
+and a NavSatFix read from the serialized bytes equal the message's; the encoders' bytes
+deserialize to the message."""
 
 from __future__ import annotations
 
@@ -10,17 +11,23 @@ from geometry_msgs.msg import WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, NavSatFix
 
 from usv_common.ros.cdr import (
+    clock_bytes,
     header_stamp,
     header_time,
     imu,
+    imu_encoder,
     nav_sat_fix,
     odometry,
+    odometry_encoder,
     thruster_command,
+    thruster_command_encoder,
     wrench_stamped,
+    wrench_stamped_encoder,
 )
 from usv_msgs.msg import ThrusterCommand
 
@@ -178,3 +185,56 @@ def test_nav_sat_fix_fields_equal_the_message(frame, status, service, values, ki
     assert f.position_covariance_type == kind
     with pytest.raises(ValueError):
         nav_sat_fix(data[:-1])
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    FRAMES,
+    FRAMES,
+    st.lists(st.floats(allow_nan=False), min_size=85, max_size=85),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_encoded_messages_deserialize_to_the_message(frame, child, values, sec, nanosec):
+    """Each encoder's bytes are the message publish(msg) sends (padding aside)."""
+    odom = Odometry()
+    odom.header.stamp.sec, odom.header.stamp.nanosec = sec, nanosec
+    odom.header.frame_id, odom.child_frame_id = frame, child
+    p, q = odom.pose.pose.position, odom.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = values[0:7]
+    odom.pose.covariance = values[7:43]
+    t = odom.twist.twist
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = values[43:49]
+    odom.twist.covariance = values[49:85]
+    assert (
+        deserialize_message(odometry_encoder(frame, child).encode(sec, nanosec, *values), Odometry)
+        == odom
+    )
+
+    m = Imu()
+    m.header.stamp, m.header.frame_id = odom.header.stamp, frame
+    o, w, a = m.orientation, m.angular_velocity, m.linear_acceleration
+    o.x, o.y, o.z, o.w = values[0:4]
+    m.orientation_covariance = values[4:13]
+    w.x, w.y, w.z = values[13:16]
+    m.angular_velocity_covariance = values[16:25]
+    a.x, a.y, a.z = values[25:28]
+    m.linear_acceleration_covariance = values[28:37]
+    assert deserialize_message(imu_encoder(frame).encode(sec, nanosec, *values[:37]), Imu) == m
+
+    ws = WrenchStamped()
+    ws.header.stamp, ws.header.frame_id = odom.header.stamp, frame
+    f, tq = ws.wrench.force, ws.wrench.torque
+    f.x, f.y, f.z, tq.x, tq.y, tq.z = values[0:6]
+    data = wrench_stamped_encoder(frame).encode(sec, nanosec, *values[:6])
+    assert deserialize_message(data, WrenchStamped) == ws
+
+    for n in (0, 1, 4):
+        tc = ThrusterCommand()
+        tc.header.stamp, tc.header.frame_id = odom.header.stamp, frame
+        tc.force = array.array("d", values[:n])
+        data = thruster_command_encoder(frame, n).encode(sec, nanosec, *values[:n])
+        assert deserialize_message(data, ThrusterCommand) == tc
+        assert thruster_command(data).force == tuple(values[:n])
+
+    assert deserialize_message(clock_bytes(sec, nanosec), Clock).clock == odom.header.stamp

@@ -257,6 +257,10 @@ def test_transform_matches_the_odometry():
     """map -> base_link as broadcast where tf2_ros exists (not here): same pose as odometry."""
     from types import SimpleNamespace
 
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    from usv_common.ros.cdr import odometry_encoder
     from usv_estimation.ekf_node import EkfNode, EkfNodeConfig
     from usv_estimation.estimator import OdometryEstimate
 
@@ -265,9 +269,11 @@ def test_transform_matches_the_odometry():
         body_rates=(0.0, 0.0, 0.2), pose_covariance=np.eye(6).ravel(),
         twist_covariance=np.eye(6).ravel(), velocity_map=(0.0, 0.0),
     )  # fmt: skip
-    shell = SimpleNamespace(cfg=EkfNodeConfig())
+    shell = SimpleNamespace(cfg=EkfNodeConfig(), _odom_encoder=odometry_encoder("map", "base_link"))
     tf = EkfNode.transform_msg(shell, od)
     odom = EkfNode.odometry_msg(shell, od)
+    # What the node publishes: the same message, as its bytes.
+    assert deserialize_message(EkfNode.odometry_bytes(shell, od), Odometry) == odom
     assert (tf.header.frame_id, tf.child_frame_id) == ("map", "base_link")
     assert (tf.header.stamp.sec, tf.header.stamp.nanosec) == (12, 250_000_000)
     assert tf.header.stamp == odom.header.stamp

@@ -16,7 +16,6 @@ from __future__ import annotations
 import usv_common.ros  # noqa: F401
 
 # isort: split
-import array
 import math
 import time
 from dataclasses import dataclass, field
@@ -68,8 +67,10 @@ class ThrustAllocatorNode(Node):
         self.timed_out = True
         self._last_log: dict[str, float] = {}
         self.pub = self.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
-        self._command_msg = ThrusterCommand()
-        self._command_msg.header.frame_id = frames.BASE_LINK
+        # Published as its bytes (usv_common.ros.cdr): no ThrusterCommand object per command.
+        self._command_encoder = cdr.thruster_command_encoder(
+            frames.BASE_LINK, self.allocator.matrix.shape[1]
+        )
         # Raw: the wrench is read from the bytes (usv_common.ros.cdr), no WrenchStamped object
         # (four nested messages) per command.
         self.create_subscription(
@@ -98,15 +99,11 @@ class ThrustAllocatorNode(Node):
     def _publish(self, forces: np.ndarray, stamp: tuple[int, int] | None = None) -> None:
         """``stamp`` (sec, nanosec): the wrench's (the command is for the time the wrench was
         computed for); None (watchdog, rejections): the node clock."""
-        msg = self._command_msg  # one message, refilled (publish serialises it at once)
-        t = msg.header.stamp
         if stamp is None:
-            t.sec, t.nanosec = divmod(now_ns(self.get_clock()), 1_000_000_000)
-        else:
-            t.sec, t.nanosec = stamp
-        # float64 array.array: taken as it is (a list is checked element by element)
-        msg.force = array.array("d", np.asarray(forces, dtype=float).tolist())
-        self.pub.publish(msg)
+            stamp = divmod(now_ns(self.get_clock()), 1_000_000_000)
+        self.pub.publish(
+            self._command_encoder.encode(*stamp, *np.asarray(forces, dtype=float).tolist())
+        )
 
     def _zero(self) -> None:
         self._publish(np.zeros(self.allocator.matrix.shape[1]))

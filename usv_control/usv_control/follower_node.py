@@ -211,8 +211,8 @@ class PathFollowerNode(Node):
         # object built per estimate (25 a second; its take and conversion were ~70 us each).
         self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, COMMAND, raw=True)
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.CMD_WRENCH, COMMAND)
-        self._wrench_msg = WrenchStamped()
-        self._wrench_msg.header.frame_id = frames.BASE_LINK
+        # Published as its bytes (usv_common.ros.cdr): no WrenchStamped object per cycle.
+        self._wrench_encoder = cdr.wrench_stamped_encoder(frames.BASE_LINK)
         self.status_pub = self.create_publisher(FollowerStatus, topics.FOLLOWER_STATUS, COMMAND)
         self.plan_points: np.ndarray | None = None
         self.create_service(FollowerCommand, topics.FOLLOWER_COMMAND_SERVICE, self.on_command)
@@ -443,12 +443,10 @@ class PathFollowerNode(Node):
         t = self._control_time(now)
         out = self._cycle(now, t)
         stamp = _stamp_msg(t)
-        wrench = self._wrench_msg  # one message, refilled (publish serialises it at once)
-        wrench.header.stamp = stamp
-        wrench.wrench.force.x = float(out.wrench[0])
-        wrench.wrench.force.y = float(out.wrench[1])
-        wrench.wrench.torque.z = float(out.wrench[2])
-        self.wrench_pub.publish(wrench)
+        fx, fy, mz = (float(v) for v in out.wrench)
+        self.wrench_pub.publish(
+            self._wrench_encoder.encode(stamp.sec, stamp.nanosec, fx, fy, 0.0, 0.0, 0.0, mz)
+        )
         self._log_transition(out)
         if self._status_due(t, out):
             self._publish_status(stamp, out)

@@ -98,10 +98,14 @@ class EkfNodeConfig:
             raise ValueError("map_frame and base_frame must be non-empty")
 
 
-def _to_time(msg_stamp, seconds: float) -> None:
+def _time_parts(seconds: float) -> tuple[int, int]:
+    """A stamp (s) as builtin_interfaces/Time's (sec, nanosec)."""
     sec = math.floor(seconds)
-    msg_stamp.sec = int(sec)
-    msg_stamp.nanosec = min(int(round((seconds - sec) * 1e9)), 999_999_999)
+    return int(sec), min(int(round((seconds - sec) * 1e9)), 999_999_999)
+
+
+def _to_time(msg_stamp, seconds: float) -> None:
+    msg_stamp.sec, msg_stamp.nanosec = _time_parts(seconds)
 
 
 def imu_sample(data: bytes) -> ImuSample:
@@ -163,7 +167,8 @@ class EkfNode(Node):
         self._was_initialized = False
 
         self._odom_pub = self.create_publisher(Odometry, topics.ODOMETRY, COMMAND)
-        self._odom_msg = Odometry()  # one message, refilled (publish serialises it at once)
+        # Published as its bytes (odometry_bytes): no Odometry object to convert per estimate.
+        self._odom_encoder = cdr.odometry_encoder(self.cfg.map_frame, self.cfg.base_frame)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._tf = (
             TransformBroadcaster(self)
@@ -268,7 +273,7 @@ class EkfNode(Node):
             if last is None or od.stamp > last + 2 * self._period
             else (last + self._period)
         )
-        self._odom_pub.publish(self.odometry_msg(od, self._odom_msg))
+        self._odom_pub.publish(self.odometry_bytes(od))
         if self._tf is not None:
             self._tf.sendTransform(self.transform_msg(od))
 
@@ -289,6 +294,21 @@ class EkfNode(Node):
         t.angular.x, t.angular.y, t.angular.z = od.body_rates
         msg.twist.covariance = np.asarray(od.twist_covariance, dtype=np.float64)
         return msg
+
+    def odometry_bytes(self, od: OdometryEstimate) -> bytes:
+        """``od`` as the serialized nav_msgs/Odometry (the message ``odometry_msg`` builds)."""
+        return self._odom_encoder.encode(
+            *_time_parts(od.stamp),
+            od.x,
+            od.y,
+            0.0,
+            *frames.rpy_to_quaternion(od.roll, od.pitch, od.yaw),
+            *np.asarray(od.pose_covariance, dtype=np.float64).tolist(),
+            *od.body_velocity,
+            0.0,
+            *od.body_rates,
+            *np.asarray(od.twist_covariance, dtype=np.float64).tolist(),
+        )
 
     def transform_msg(self, od: OdometryEstimate) -> TransformStamped:
         tf = TransformStamped()

@@ -50,6 +50,7 @@ from std_srvs.srv import Trigger
 from usv_common import frames, topics
 from usv_common.energy import BatterySpec
 from usv_common.mission_header import map_origin
+from usv_common.ros import cdr
 from usv_common.ros.cdr import header_stamp, thruster_command
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
@@ -278,6 +279,10 @@ class LakeEnvironment(EnvironmentConfig):
     )
 
 
+#: The truth's covariances: not given (zeros, as an Odometry built without them).
+_NO_COVARIANCE = (0.0,) * 36
+
+
 def _set_stamp(stamp: Time, time_ns: int) -> None:
     """Write sim time (ns) into a message's stamp in place (no new message object per sample)."""
     stamp.sec, stamp.nanosec = divmod(time_ns, 1_000_000_000)
@@ -315,15 +320,14 @@ class _Hull:
             node.create_subscription(
                 Odometry, self.topic(cfg.lead_estimate_topic), self._on_estimate, SENSOR, raw=True
             )
-        self._imu_msg = Imu()
-        self._imu_msg.header.frame_id = frames.IMU_LINK
-        self._imu_covariances = None
+        # The IMU, the truth and /clock go out as their bytes (usv_common.ros.cdr encoders):
+        # no message object to convert per sample.
+        self._imu_encoder = cdr.imu_encoder(frames.IMU_LINK)
+        self._imu_covariances: tuple[object, tuple[float, ...]] = (None, ())
         self._gps_msg = NavSatFix()
         self._gps_msg.header.frame_id = frames.GPS_LINK
         self._gps_msg.status.service = NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
-        self._truth_msg = Odometry()
-        self._truth_msg.header.frame_id = frames.MAP
-        self._truth_msg.child_frame_id = frames.BASE_LINK
+        self._truth_encoder = cdr.odometry_encoder(frames.MAP, frames.BASE_LINK)
         self._rejections: dict[str, tuple[float, int]] = {}
         self.timed_out = True
 
@@ -463,19 +467,29 @@ class _Hull:
         self._battery_pub.publish(m)
 
     def _publish_imu(self, time_ns: int, s: ImuSample) -> None:
-        m = self._imu_msg
-        _set_stamp(m.header.stamp, time_ns)
-        q = m.orientation
-        q.x, q.y, q.z, q.w = s.orientation
-        w, a = m.angular_velocity, m.linear_acceleration
-        w.x, w.y, w.z = s.angular_velocity
-        a.x, a.y, a.z = s.linear_acceleration
-        if s.orientation_covariance is not self._imu_covariances:  # constant per model: set once
-            self._imu_covariances = s.orientation_covariance
-            m.orientation_covariance = s.orientation_covariance
-            m.angular_velocity_covariance = s.angular_velocity_covariance
-            m.linear_acceleration_covariance = s.linear_acceleration_covariance
-        self._imu_pub.publish(m)
+        source, cov = self._imu_covariances
+        if s.orientation_covariance is not source:  # constant per model: converted once
+            cov = tuple(
+                np.concatenate(
+                    [
+                        s.orientation_covariance,
+                        s.angular_velocity_covariance,
+                        s.linear_acceleration_covariance,
+                    ]
+                ).tolist()
+            )
+            self._imu_covariances = (s.orientation_covariance, cov)
+        self._imu_pub.publish(
+            self._imu_encoder.encode(
+                *divmod(time_ns, 1_000_000_000),
+                *s.orientation,
+                *cov[0:9],
+                *s.angular_velocity,
+                *cov[9:18],
+                *s.linear_acceleration,
+                *cov[18:27],
+            )
+        )
 
     def _publish_gps(self, time_ns: int, s: GpsSample) -> None:
         if not s.has_fix and not self.node.cfg.publish_no_fix:
@@ -489,16 +503,24 @@ class _Hull:
         self._gps_pub.publish(m)
 
     def _publish_truth(self, out: StepOutput) -> None:
-        m, st = self._truth_msg, out.state
-        _set_stamp(m.header.stamp, out.time_ns)
-        p = m.pose.pose
-        p.position.x, p.position.y = st.x, st.y
-        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
-            frames.yaw_to_quaternion(st.yaw)
+        st = out.state
+        self._truth_pub.publish(
+            self._truth_encoder.encode(
+                *divmod(out.time_ns, 1_000_000_000),
+                st.x,
+                st.y,
+                0.0,
+                *frames.yaw_to_quaternion(st.yaw),
+                *_NO_COVARIANCE,
+                st.u,
+                st.v,
+                0.0,
+                0.0,
+                0.0,
+                st.r,
+                *_NO_COVARIANCE,
+            )
         )
-        t = m.twist.twist
-        t.linear.x, t.linear.y, t.angular.z = st.u, st.v, st.r
-        self._truth_pub.publish(m)
 
 
 class SimulatorNode(Node):
@@ -538,7 +560,6 @@ class SimulatorNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, COMMAND)
         # /clock as remapped (a namespaced world's /boat1/clock): the hold counts its readers.
         self._clock_topic = self.resolve_topic_name(topics.CLOCK)
-        self._clock_msg = ClockMsg()
         self._holding = cfg.wait_for_command_publisher
         self._seen_since: float | None = None  # wall s the hold's endpoints were all in the graph
         # With use_sim_time set on the simulator, its own time source subscribes /clock too.
@@ -805,8 +826,7 @@ class SimulatorNode(Node):
             self._waits = 0
 
     def _publish_clock(self, time_ns: int) -> None:
-        _set_stamp(self._clock_msg.clock, time_ns)
-        self._clock_pub.publish(self._clock_msg)
+        self._clock_pub.publish(cdr.clock_bytes(*divmod(time_ns, 1_000_000_000)))
 
 
 main = main_for(SimulatorNode)

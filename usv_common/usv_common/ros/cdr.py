@@ -210,3 +210,96 @@ def nav_sat_fix(data: bytes) -> NavSatFixFields:
     (service,) = _U16[little].unpack_from(data, service_at)
     v = tail.unpack_from(data, tail_at)
     return NavSatFixFields(stamp, frame_id, status, service, v[0], v[1], v[2], v[3:12], v[12])
+
+
+# -- writing: a message as the bytes ``Publisher.publish`` sends ------------------------------
+# ``publish(msg)`` converts the Python message to its C struct and serializes that: for an
+# Odometry ~60 us here (two 36-element covariances, ten nested objects). Where a publisher's
+# strings never change (frame ids), the whole message is one fixed little-endian layout, and
+# ``publish(bytes)`` sends the bytes as they are (rclpy's serialized publish): ~3 us to pack.
+
+#: Encapsulation header of little-endian plain CDR (what rmw_fastrtps writes).
+_CDR_LE = b"\x00\x01\x00\x00"
+
+
+class _Layout:
+    """A struct format built field by field with CDR's alignment (counted from the end of the
+    encapsulation header), for a message whose strings are fixed."""
+
+    def __init__(self) -> None:
+        self.fmt, self.offset = "<", 0
+
+    def field(self, code: str, size: int, count: int = 1) -> None:
+        pad = -self.offset % size
+        self.fmt += "x" * pad + f"{count}{code}"
+        self.offset += pad + size * count
+
+    def string(self, text: str) -> tuple[int, bytes]:
+        """A fixed string: (its length field, its bytes with the NUL) for ``pack``."""
+        data = text.encode("utf-8") + b"\x00"
+        self.field("I", 4)
+        self.fmt += f"{len(data)}s"
+        self.offset += len(data)
+        return len(data), data
+
+    def header(self, frame_id: str) -> tuple[int, bytes]:
+        """std_msgs/Header: the stamp's two fields, then the fixed frame id."""
+        self.field("i", 4)
+        self.field("I", 4)
+        return self.string(frame_id)
+
+
+class FixedEncoder:
+    """Bytes of one message type with fixed strings: ``encode(sec, nanosec, *values)``, where
+    the values are the message's float64 fields in order (see the constructors below).
+
+    The bytes deserialize to the same message as ``rclpy.serialization.serialize_message``'s
+    (tests/usv_common/test_cdr.py; they differ at most in padding, which Fast CDR leaves
+    undefined and these set to zero), so ``publisher.publish(encoder.encode(...))`` is the same
+    message on the wire as ``publisher.publish(msg)``."""
+
+    def __init__(self, strings: tuple[str, ...], doubles: int, sequence: bool = False) -> None:
+        layout = _Layout()
+        self._strings = layout.header(strings[0])
+        for text in strings[1:]:
+            self._strings += layout.string(text)
+        if sequence:  # float64[] of a fixed length: its uint32 count first
+            layout.field("I", 4)
+            self._strings += (doubles,)
+        layout.field("d", 8, doubles)
+        self.doubles = doubles
+        self._struct = struct.Struct(layout.fmt)
+
+    def encode(self, sec: int, nanosec: int, *values: float) -> bytes:
+        """The message stamped (sec, nanosec) with ``values`` (``doubles`` floats)."""
+        return _CDR_LE + self._struct.pack(sec, nanosec, *self._strings, *values)
+
+
+def odometry_encoder(frame_id: str, child_frame_id: str) -> FixedEncoder:
+    """nav_msgs/Odometry: values = position 3, orientation 4 (x, y, z, w), pose covariance 36,
+    linear 3, angular 3, twist covariance 36 (85)."""
+    return FixedEncoder((frame_id, child_frame_id), 85)
+
+
+def imu_encoder(frame_id: str) -> FixedEncoder:
+    """sensor_msgs/Imu: values = orientation 4, its covariance 9, angular velocity 3, its
+    covariance 9, linear acceleration 3, its covariance 9 (37)."""
+    return FixedEncoder((frame_id,), 37)
+
+
+def wrench_stamped_encoder(frame_id: str) -> FixedEncoder:
+    """geometry_msgs/WrenchStamped: values = force 3, torque 3."""
+    return FixedEncoder((frame_id,), 6)
+
+
+def thruster_command_encoder(frame_id: str, thrusters: int) -> FixedEncoder:
+    """usv_msgs/ThrusterCommand with ``thrusters`` forces: values = the forces (N)."""
+    return FixedEncoder((frame_id,), thrusters, sequence=True)
+
+
+_CLOCK = struct.Struct("<iI")
+
+
+def clock_bytes(sec: int, nanosec: int) -> bytes:
+    """rosgraph_msgs/Clock at (sec, nanosec)."""
+    return _CDR_LE + _CLOCK.pack(sec, nanosec)
