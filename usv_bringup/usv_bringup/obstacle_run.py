@@ -49,7 +49,7 @@ REPLAN_MARGIN = 0.4
 #: (the obstacle-free paper-lake mission leaves 6.2 m^2 unswept, none of it thicker than 0.6 m)
 MISSED_OPENING = 0.3
 #: lane spacings squared: a missed piece smaller than this is not re-cleaned
-MIN_MISSED = 0.05
+MIN_MISSED = 0.25
 #: re-clean rounds at most: what one round misses (its own detours and skips) goes to the next
 RECLEAN_ROUNDS = 3
 #: a round is planned only while the missed area shrinks to under this share of the last one
