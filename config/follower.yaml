@@ -38,7 +38,7 @@
       enabled: true
       clearance: 2.0           # m, hull to any return
       margin: 0.6              # m, planning margin on the clearance
-      still_margin: 0.3        # m, ... for an object seen still for 3 s (a buoy)
+      still_margin: 0.6        # m, ... for an object seen still for 3 s (a buoy; <= margin)
       hull_radius: 0.5122499389946279  # m, the hull's far corner (usv_common.vehicle)
       horizon: 12.0            # s, velocity-obstacle look-ahead
       still_horizon: 3.0       # s, a still object: straight run checked (the path: horizon)

@@ -473,7 +473,7 @@ def test_the_runner_replans_what_a_round_missed_while_the_missed_area_shrinks():
 def test_a_buoy_seen_still_is_kept_the_still_margin_off_not_the_full_one():
     # A lane passing a buoy between the two keep-outs: followed once the buoy has been seen
     # still (its place is known), avoided while it is new.
-    cfg = AvoidanceConfig()
+    cfg = AvoidanceConfig(still_margin=0.3)
     lateral = 0.5 + 0.5 * (cfg.keep_out + cfg.still_keep_out)
     path = np.column_stack([np.linspace(0.0, 12.0, 25), np.zeros(25)])
 

@@ -223,7 +223,7 @@ def reachable_swept(mission, track: np.ndarray, field: ObstacleField, keep_out: 
     """The swept fraction against what the avoidance leaves reachable: the mission's reachable
     area less a disc round each static obstacle (never moving: a buoy) that the boat's centre
     keeps out of by design (its radius + ``keep_out``: the layer's hull corner + clearance +
-    still margin, 2.81 m). Ground truth, for scoring."""
+    still margin, 3.11 m by default). Ground truth, for scoring."""
     static = [
         (o.x, o.y, o.radius + keep_out)
         for o in field.obstacles

@@ -59,10 +59,10 @@ class AvoidanceConfig:
         metadata={"doc": "planning margin on the clearance (tracking, object size), m"},
     )
     still_margin: float = field(
-        default=0.3,
+        default=0.6,
         metadata={
             "doc": "the planning margin for an object seen still in STILL_SCANS scans in a row "
-            "(a buoy: its place and size are known by then), m"
+            "(a buoy: its place and size are known by then; at most margin), m"
         },
     )
     hull_radius: float = field(
