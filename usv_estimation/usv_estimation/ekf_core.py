@@ -197,6 +197,24 @@ class _Filterpy(ExtendedKalmanFilter):
         self._propagate(self.x)
 
 
+def _inverse_small(S: np.ndarray) -> np.ndarray | None:
+    """S^-1 of a 1x1 or 2x2 innovation covariance in closed form (None if singular or not
+    finite); larger S through numpy."""
+    if S.shape == (1, 1):
+        s = S[0, 0]
+        return np.array([[1.0 / s]]) if s != 0.0 and math.isfinite(s) else None
+    if S.shape == (2, 2):
+        a, b, c, d = S[0, 0], S[0, 1], S[1, 0], S[1, 1]
+        det = a * d - b * c
+        if det == 0.0 or not math.isfinite(det):
+            return None
+        return np.array([[d, -b], [-c, a]]) / det
+    try:
+        return np.linalg.inv(S)
+    except np.linalg.LinAlgError:
+        return None
+
+
 class PlanarEkf:
     """The filter arithmetic: propagate with IMU inputs, innovations, gated updates, inflation.
 
@@ -209,6 +227,7 @@ class PlanarEkf:
         self._kf = _Filterpy(self._propagate)
         self._F = np.eye(DIM_X)
         self._Q = np.zeros((DIM_X, DIM_X))
+        self._eye = np.eye(DIM_X)
         # Inputs of the step being predicted, set by predict() before filterpy calls back.
         self._step = (0.0, 0.0, 0.0, 0.0, True)
         self.initialized = False
@@ -364,25 +383,34 @@ class PlanarEkf:
     def update(self, y: np.ndarray, H: np.ndarray, R: np.ndarray) -> bool:
         """Apply the (already computed) residual ``y`` with Jacobian ``H`` and noise ``R``.
 
-        filterpy's update is called with hx = 0 and z = y so that the residual, wrapping
-        included, is the one the gate judged. False (and undone) if it would go non-finite.
+        The residual, wrapping included, is the one the gate judged. The equations are
+        filterpy's ``ExtendedKalmanFilter.update`` (K = P H^T S^-1, Joseph-form covariance),
+        with S inverted in closed form for the 1- and 2-row measurements of this filter:
+        filterpy's own update inverts S with ``scipy.linalg.inv`` and deep-copies z and copies
+        x and P for its history at every call, about two thirds of an update's time here, and
+        this filter reads none of that history. False (and nothing changed) if the result would
+        not be finite.
         """
         kf = self._kf
-        x_before, P_before = kf.x.copy(), kf.P.copy()
         dim = len(y)
-        kf.dim_z = dim
-        kf.update(
-            np.asarray(y, dtype=float).reshape(dim, 1),
-            HJacobian=lambda _x: H,
-            Hx=lambda _x: np.zeros((dim, 1)),
-            R=np.asarray(R, dtype=float).reshape(dim, dim),
-        )
-        kf.x[YAW, 0] = wrap_angle(kf.x[YAW, 0])
-        if not (np.isfinite(kf.x).all() and np.isfinite(kf.P).all()):
-            kf.x, kf.P = x_before, P_before
+        y = np.asarray(y, dtype=float).reshape(dim, 1)
+        R = np.asarray(R, dtype=float).reshape(dim, dim)
+        P = kf.P
+        PHT = P @ H.T
+        S = H @ PHT + R
+        SI = _inverse_small(S)
+        if SI is None:
+            return False
+        K = PHT @ SI
+        x = kf.x + K @ y
+        x[YAW, 0] = wrap_angle(x[YAW, 0])
+        I_KH = self._eye - K @ H
+        P = I_KH @ P @ I_KH.T + K @ R @ K.T
+        if not (np.isfinite(x).all() and np.isfinite(P).all()):
             return False
         # Keep P symmetric against round-off over millions of steps.
-        kf.P = 0.5 * (kf.P + kf.P.T)
+        kf.x, kf.P = x, 0.5 * (P + P.T)
+        kf.y, kf.S, kf.SI, kf.K = y, S, SI, K
         return True
 
     def widen(self, indices: tuple[int, ...], cov: np.ndarray) -> None:
