@@ -18,6 +18,7 @@ The result says what was delivered (B f) and whether the demand was saturated.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,65 +62,90 @@ class ThrustAllocator:
             )
         self.null = vt[-1] if n - rank == 1 else None
         self._zero = np.zeros(n)
-        if self.null is not None:
-            nv = self.null
-            movable = np.abs(nv) > 1e-12
-            self._movable = movable
-            nm = nv[movable]
-            lo, hi = self.lower[movable], self.upper[movable]
-            # lambda >= la + sigma * lb (lower bounds), lambda <= ua + sigma * ub (upper bounds),
-            # with lb, ub multiplying f0 (filled per call).
-            self._la = np.where(nm > 0, lo / nm, hi / nm)
-            self._ua = np.where(nm > 0, hi / nm, lo / nm)
-            self._inv_n = 1.0 / nm
-            self._fixed = ~movable
-            self._any_fixed = bool(np.any(self._fixed))  # constants of the matrix and limits,
-            self._tol = _TOL * float(self.upper.max())  # not recomputed per call
+        # Per call the work is on 3- and 4-vectors: plain floats (a numpy call costs more than
+        # its arithmetic at this size; the allocation runs in the follower and the allocator
+        # at every control cycle). Constants of the matrix and limits, kept as float lists.
+        self._pinv_rows = self.pinv.tolist()
+        self._matrix_rows = self.matrix.tolist()
+        self._lo, self._hi = self.lower.tolist(), self.upper.tolist()
+        self._tol = _TOL * float(self.upper.max())
+        self._null = self.null.tolist() if self.null is not None else None
+        if self._null is not None:
+            movable = [abs(v) > 1e-12 for v in self._null]
+            # Movable thruster k: lambda >= la_k + sigma lb_k and lambda <= ua_k + sigma lb_k,
+            # with lb_k = -f0_k / n_k (filled per call).
+            self._movable = [k for k, m in enumerate(movable) if m]
+            self._fixed = [k for k, m in enumerate(movable) if not m]
+            nm = [self._null[k] for k in self._movable]
+            lo = [self._lo[k] for k in self._movable]
+            hi = [self._hi[k] for k in self._movable]
+            self._la = [
+                lo_k / n if n > 0 else hi_k / n for n, lo_k, hi_k in zip(nm, lo, hi, strict=True)
+            ]
+            self._ua = [
+                hi_k / n if n > 0 else lo_k / n for n, lo_k, hi_k in zip(nm, lo, hi, strict=True)
+            ]
+            self._inv_n = [1.0 / n for n in nm]
 
     def allocate(self, wrench: np.ndarray) -> AllocationResult:
         """Forces (N) delivering ``wrench`` [Fx N, Fy N, Mz N m] (base_link), or as much of it
         as the limits allow in the same direction. A non-finite demand gives zero forces."""
         try:
-            tau = np.asarray(wrench, dtype=float).reshape(-1)
+            tau = np.asarray(wrench, dtype=float).reshape(-1).tolist()
         except (TypeError, ValueError):
-            tau = np.full(1, np.nan)
-        if tau.shape != (3,) or not np.all(np.isfinite(tau)):
+            tau = []
+        if len(tau) != 3 or not all(map(math.isfinite, tau)):
             return AllocationResult(self._zero.copy(), np.zeros(3), False, 0.0, False)
-        f0 = self.pinv @ tau
-        if self.null is None:
-            sigma = self._scale_without_null(f0)
-            forces = sigma * f0
+        t0, t1, t2 = tau
+        f0 = [p0 * t0 + p1 * t1 + p2 * t2 for p0, p1, p2 in self._pinv_rows]
+        if self._null is None:
+            sigma = _scale_without_null(f0, self._lo, self._hi, range(len(f0)))
+            forces = [sigma * f for f in f0]
         else:
             sigma, lam = self._scale_with_null(f0)
-            forces = sigma * f0 + lam * self.null
-        np.clip(forces, self.lower, self.upper, out=forces)  # rounding only
+            forces = [sigma * f + lam * n for f, n in zip(f0, self._null, strict=True)]
+        # clip: rounding only
+        forces = [
+            lo if f < lo else hi if f > hi else f
+            for f, lo, hi in zip(forces, self._lo, self._hi, strict=True)
+        ]
+        delivered = [
+            sum(b * f for b, f in zip(row, forces, strict=True)) for row in self._matrix_rows
+        ]
         return AllocationResult(
-            forces=forces,
-            delivered=self.matrix @ forces,
+            forces=np.array(forces),
+            delivered=np.array(delivered),
             saturated=sigma < 1.0 - 1e-12,
             scale=sigma,
         )
 
-    def _scale_without_null(self, f0: np.ndarray) -> float:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(f0 > 0, self.upper / f0, np.where(f0 < 0, self.lower / f0, np.inf))
-        return float(min(1.0, ratio.min()))
-
-    def _scale_with_null(self, f0: np.ndarray) -> tuple[float, float]:
-        fm = f0[self._movable]
-        lb = -fm * self._inv_n  # same slope for the lower and upper bound of one thruster
-        # Pair (lower k, upper j) is feasible while la_k + sigma lb_k <= ua_j + sigma lb_j.
-        coef = lb[:, None] - lb[None, :]
-        rhs = self._ua[None, :] - self._la[:, None]
+    def _scale_with_null(self, f0: list[float]) -> tuple[float, float]:
+        lb = [-f0[k] * inv for k, inv in zip(self._movable, self._inv_n, strict=True)]
+        la, ua, tol = self._la, self._ua, self._tol
+        # Pair (lower k, upper j) is feasible while la_k + sigma lb_k <= ua_j + sigma lb_j:
+        # it bounds sigma where lb_k - lb_j > 0.
         sigma = 1.0
-        tol = self._tol
-        crossing = coef > 1e-15
-        if np.any(crossing):
-            sigma = min(sigma, float(np.min((rhs[crossing] + tol) / coef[crossing])))
-        if self._any_fixed:
-            sigma = min(sigma, self._scale_without_null(np.where(self._fixed, f0, 0.0)))
+        for k, lb_k in enumerate(lb):
+            for j, lb_j in enumerate(lb):
+                coef = lb_k - lb_j
+                if coef > 1e-15:
+                    sigma = min(sigma, (ua[j] - la[k] + tol) / coef)
+        if self._fixed:
+            sigma = min(sigma, _scale_without_null(f0, self._lo, self._hi, self._fixed))
         sigma = max(0.0, sigma)
-        low = float(np.max(self._la + sigma * lb))
-        high = float(np.min(self._ua + sigma * lb))
+        low = max(a + sigma * b for a, b in zip(la, lb, strict=True))
+        high = min(u + sigma * b for u, b in zip(ua, lb, strict=True))
         lam = min(max(0.0, low), high) if low <= high else 0.5 * (low + high)
         return sigma, lam
+
+
+def _scale_without_null(f0: list[float], lower: list[float], upper: list[float], indices) -> float:
+    """The largest sigma <= 1 with sigma f0_i within [lower_i, upper_i] for i in ``indices``."""
+    sigma = 1.0
+    for i in indices:
+        f = f0[i]
+        if f > 0.0:
+            sigma = min(sigma, upper[i] / f)
+        elif f < 0.0:
+            sigma = min(sigma, lower[i] / f)
+    return sigma
