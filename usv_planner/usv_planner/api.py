@@ -436,7 +436,7 @@ def candidates_stage(
         small = len(shapely.get_coordinates(outline)) <= DECOMPOSE_MAX_VERTICES
         if small or not portfolio:
             cands += decomposition_candidates(
-                region_id, outline, req.width, sp.exposed, near, decompose, portfolio
+                region_id, outline, req.width, sp.exposed, near, decompose, portfolio, cands
             )
         if portfolio:
             cands = with_spurs(cands, piece, near, req.width, sp.space)

@@ -37,6 +37,7 @@ from usv_planner.lanes import CORNERS, CellRoute, NotMonotoneError, route_from_l
 from usv_planner.near import near_parts, swept_share
 from usv_planner.spurs import add_spurs, spur_turns
 from usv_planner.sweep_cells import (
+    SweepMemo,
     best_single_angle,
     grid_decompositions,
     polygons_of,
@@ -248,11 +249,22 @@ def grid_candidates(
                         variants.append([_with_headlands(r, shape, ring, space) for r in plain])
                     except ValueError:  # a lap's transit found no way through free space
                         continue
-            out.extend(
-                _grid_candidate(region_id, outline, grid, width, near, "grid", cell_routes)
-                for cell_routes in variants
-            )
+            for cell_routes in variants:
+                cand = _grid_candidate(
+                    region_id, outline, grid, width, near, "grid", cell_routes, good_turns(out)
+                )
+                if cand is not None:
+                    out.append(cand)
     return out
+
+
+def good_turns(candidates: list[Candidate]) -> int | None:
+    """The fewest turns among the candidates that reach ``COVERAGE_TARGET`` (None if none
+    does). A candidate with more can never be chosen (``choose``) nor tried with spurs
+    (``with_spurs``: only those with at least two turns fewer), so it is not built further:
+    the choice is the same, without the coverage of the candidates that cannot win."""
+    good = [c.turns for c in candidates if c.coverage >= COVERAGE_TARGET]
+    return min(good) if good else None
 
 
 def _grid_candidate(
@@ -263,9 +275,10 @@ def _grid_candidate(
     near,
     name: str,
     cell_routes: list[CellRoute],
-) -> Candidate:
+    bound: int | None = None,
+) -> Candidate | None:
     """One grid route variant as a one-cell candidate: its two starts and their reversals are
-    the cell's four entries."""
+    the cell's four entries. None if it has more turns than ``bound`` (``good_turns``)."""
     routes = list(cell_routes)
     while len(routes) < 2:
         routes.append(routes[0])
@@ -273,13 +286,10 @@ def _grid_candidate(
     local = shapely.affinity.rotate(outline, -grid.angle, origin=(0, 0), use_radians=True)
     cell = CellWork(region_id, outline, grid.angle, local.bounds[3] - local.bounds[1], routes)
     best = min(routes[:2], key=lambda r: r.length)
-    return Candidate(
-        name,
-        [cell],
-        count_reversals(best.points, width),
-        best.length,
-        coverage_of([best.points], near, width),
-    )
+    turns = count_reversals(best.points, width)
+    if bound is not None and turns > bound:
+        return None
+    return Candidate(name, [cell], turns, best.length, coverage_of([best.points], near, width))
 
 
 def _monotone_pieces(polygon: Polygon, sweep_angle: float) -> list[Polygon]:
@@ -343,14 +353,16 @@ def _decompositions(
         pass
     if not portfolio:
         return out
+    memo = SweepMemo()
     try:
         angle = best_single_angle(outline, width)
-        out.append(("sweep", sweep_decomposition(outline, width, exposed, True, angle)))
-        out.append(("bcd", sweep_decomposition(outline, width, exposed, False, angle)))
+        out.append(("sweep", sweep_decomposition(outline, width, exposed, True, angle, memo)))
+        out.append(("bcd", sweep_decomposition(outline, width, exposed, False, angle, memo)))
     except (shapely.errors.GEOSException, ValueError):
         pass
     try:
-        out.extend(("cells", c) for c in grid_decompositions(outline, width, exposed=exposed))
+        grids = grid_decompositions(outline, width, exposed=exposed, memo=memo)
+        out.extend(("cells", c) for c in grids)
     except (shapely.errors.GEOSException, ValueError):
         pass
     return out
@@ -364,29 +376,45 @@ def decomposition_candidates(
     near,
     decompose: Callable,
     portfolio: bool = True,
+    rivals: list[Candidate] | None = None,
 ) -> list[Candidate]:
-    """The decompositions of a piece as candidates (module doc)."""
-    out = []
+    """The decompositions of a piece as candidates (module doc). ``rivals``: the piece's
+    other candidates; a decomposition with more turns than the best that reaches the target
+    (``good_turns``) is left out as soon as its first routes show it."""
+    out: list[Candidate] = []
+    rivals = [] if rivals is None else rivals
     for name, cells in _decompositions(outline, width, exposed, decompose, portfolio):
         if not cells:
             continue
+        bound = good_turns(rivals + out)
         try:
             work = [wk for cell in cells for wk in monotone_cells(cell, width, exposed)]
+            turns = len(work) - 1
+            first = []
+            for poly, angle, lanes in ((w[0], w[1], w[3]) for w in work):
+                memo: dict = {}  # the cell's excursions, shared by its four corners
+                first.append((route_from_lanes(poly, angle, lanes, 0, width, memo), memo))
+                turns += count_reversals(first[-1][0].points, width)
+                if bound is not None and turns > bound:
+                    break
+            if bound is not None and turns > bound:
+                continue
             built = []
-            for poly, angle, alt, lanes in work:
-                routes = [route_from_lanes(poly, angle, lanes, c, width) for c in CORNERS]
+            for (poly, angle, alt, lanes), (route, memo) in zip(work, first, strict=True):
+                routes = [route] + [
+                    route_from_lanes(poly, angle, lanes, c, width, memo) for c in CORNERS[1:]
+                ]
                 built.append(CellWork(region_id, poly, angle, alt, routes))
         except (shapely.errors.GEOSException, ValueError):
             continue
-        first = [cw.routes[0] for cw in built]
-        turns = sum(count_reversals(r.points, width) for r in first) + len(built) - 1
+        routes0 = [cw.routes[0] for cw in built]
         out.append(
             Candidate(
                 name,
                 built,
                 turns,
-                float(sum(r.length for r in first)),
-                coverage_of([r.points for r in first], near, width),
+                float(sum(r.length for r in routes0)),
+                coverage_of([r.points for r in routes0], near, width),
             )
         )
     return out

@@ -321,8 +321,34 @@ def _cap_chain(ring: np.ndarray, end: np.ndarray, other: np.ndarray, below: bool
     return end[None]
 
 
+def _gap_excursions(
+    ring: np.ndarray,
+    boundary: LineString,
+    lane: np.ndarray,
+    above: np.ndarray,
+    side: int,
+    reach: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The excursions (``lane_end_excursions``) from the ends on ``side`` of two consecutive
+    lanes into the gap between them: (from ``lane``'s end, from ``above``'s end), each empty
+    where none is made."""
+    sign = -1.0 if side == 0 else 1.0
+    p, q = (lane[0], above[0]) if side == 0 else (lane[-1], above[-1])
+    chain = _side_chain(ring, boundary, p, q)
+    if len(chain) < 2:
+        return np.empty((0, 2)), np.empty((0, 2))
+    mid = 0.5 * (p[1] + q[1])
+    lower = _outward_reach(_cut_at_height(chain, mid), sign, reach)
+    upper = _outward_reach(_cut_at_height(chain[::-1], mid), sign, reach)
+    return lower, upper
+
+
 def lane_end_excursions(
-    ring: np.ndarray, lanes: list[np.ndarray], gap_side: list[int], spacing: float
+    ring: np.ndarray,
+    lanes: list[np.ndarray],
+    gap_side: list[int],
+    spacing: float,
+    memo: dict | None = None,
 ) -> list[list[list[np.ndarray]]]:
     """Where a cell's side is oblique to the lanes, the boundary between the ends of two
     consecutive lanes on the side where no turn joins them bulges beyond both ends: the
@@ -334,7 +360,9 @@ def lane_end_excursions(
     ``ring``: the cell boundary, ``lanes``: its lanes bottom to top (sweep frame);
     ``gap_side[i]``: 0 (left) or 1 (right), the side where lanes i and i+1 are not joined.
     Returns ``out[i][side]``: the excursions (point arrays from the lane end outwards,
-    excluding it) at that end of lane i. ``spacing`` w is the cleaning width.
+    excluding it) at that end of lane i. ``spacing`` w is the cleaning width. ``memo``: a
+    dict shared by the calls on one cell's lanes (the four entry corners): each gap's
+    excursions on each side are found once.
     """
     n = len(lanes)
     out: list[list[list[np.ndarray]]] = [[[], []] for _ in range(n)]
@@ -342,17 +370,12 @@ def lane_end_excursions(
         return out
     boundary = LineString(ring)
     reach = EXCURSION_REACH * spacing
-    ends = [(lane[0], lane[-1]) for lane in lanes]
+    memo = {} if memo is None else memo
     for i in range(n - 1):
         side = gap_side[i]
-        sign = -1.0 if side == 0 else 1.0
-        p, q = ends[i][side], ends[i + 1][side]
-        chain = _side_chain(ring, boundary, p, q)
-        if len(chain) < 2:
-            continue
-        mid = 0.5 * (p[1] + q[1])
-        lower = _outward_reach(_cut_at_height(chain, mid), sign, reach)
-        upper = _outward_reach(_cut_at_height(chain[::-1], mid), sign, reach)
+        if (i, side) not in memo:
+            memo[i, side] = _gap_excursions(ring, boundary, lanes[i], lanes[i + 1], side, reach)
+        lower, upper = memo[i, side]
         if len(lower):
             out[i][side].append(lower)
         if len(upper):
@@ -391,12 +414,14 @@ def route_from_lanes(
     lanes: list[np.ndarray],
     corner: int,
     spacing: float | None = None,
+    memo: dict | None = None,
 ) -> CellRoute:
     """Order precomputed sweep-frame ``lanes`` for ``corner`` and join them by boundary turns.
 
     With the cleaning width ``spacing`` (m), lane ends on sides oblique to the lanes get
     their excursions (``lane_end_excursions``): out and back along the boundary within a turn
     (the turn's reversal moves to the excursion's tip), one way at the route's entry and exit.
+    ``memo``: one dict per cell and lanes, shared by its corners (``lane_end_excursions``).
     """
     if corner not in CORNERS:
         raise ValueError(f"corner must be 0..3, got {corner}")
@@ -415,7 +440,7 @@ def route_from_lanes(
             # the earlier visit exits, the gap on the other
             first = i + 1 if corner & 1 else i
             gap_side.append(1 - exit_side[first])
-        excursions = lane_end_excursions(ring, lanes, gap_side, spacing)
+        excursions = lane_end_excursions(ring, lanes, gap_side, spacing, memo)
     else:
         excursions = [[[], []] for _ in range(n)]
     points: list[np.ndarray] = []

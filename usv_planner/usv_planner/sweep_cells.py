@@ -16,7 +16,7 @@ interrupts it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -43,6 +43,24 @@ class SweepCell:
     sweep_angle: float
     altitude: float
     lane_heights: tuple[float, ...] | None = None  # sweep-frame lane grid (lanes.sweep_lanes)
+
+
+@dataclass
+class SweepMemo:
+    """What the sweep decompositions of one region share: its boustrophedon cells per angle
+    (None: more than ``MAX_SWEEP_CELLS``) and, per angle, ``merge_monotone``'s unions."""
+
+    cells_at: dict = field(default_factory=dict)
+    unions_at: dict = field(default_factory=dict)
+
+    def cells(self, region: Polygon, angle: float) -> list[Polygon] | None:
+        if angle not in self.cells_at:
+            cells = boustrophedon_cells(region, angle)
+            self.cells_at[angle] = cells if len(cells) <= MAX_SWEEP_CELLS else None
+        return self.cells_at[angle]
+
+    def unions(self, angle: float) -> dict:
+        return self.unions_at.setdefault(angle, {})
 
 
 def polygons_of(geom) -> list[Polygon]:
@@ -199,37 +217,72 @@ def _lanes_needed(cell: Polygon, angle: float, spacing: float, exposed, heights=
         return math.inf
 
 
+def _monotone_union(a: Polygon, b: Polygon, angle: float) -> Polygon | None:
+    """The union of two adjacent cells if it is one polygon without holes, monotone for
+    ``angle`` (``MONOTONE_TOL``); else None."""
+    if a.intersection(b).length <= 1e-6:
+        return None
+    union = shapely.union_all([a, b])
+    if not isinstance(union, Polygon) or union.interiors:
+        return None
+    union = orient(union.simplify(1e-7), 1.0)
+    return union if is_monotone(union, angle, tol=MONOTONE_TOL) else None
+
+
 def merge_monotone(
-    cells: list[Polygon], angle: float, spacing: float, exposed=None, heights=None
+    cells: list[Polygon],
+    angle: float,
+    spacing: float,
+    exposed=None,
+    heights=None,
+    unions: dict | None = None,
 ) -> list[Polygon]:
     """Greedily merge adjacent cells while the union stays monotone for ``angle`` and its
     lanes (as ``sweep_lanes`` places them, on the grid ``heights`` if given) are no more than
-    the two cells'; biggest saving first."""
+    the two cells'; biggest saving first (ties: the first pair in list order).
+
+    Each pair is judged once: a merge changes only the pairs with the new cell (the greedy
+    loop re-judged every pair per merge, quadratic in the cells per merge). ``unions``: a
+    cache of ``_monotone_union`` by the two cells' WKB, shared by the calls on one region's
+    cells at one angle (the grids of ``grid_decompositions`` differ only in ``heights``)."""
     cells = [orient(c, 1.0) for c in cells]
     costs = [_lanes_needed(c, angle, spacing, exposed, heights) for c in cells]
+    keys = list(range(len(cells)))  # a cell's serial number: the pairs' cache key
+    judged: dict[tuple[int, int], tuple[Polygon, float] | None] = {}
+    serial = len(cells)
+
+    def judge(i: int, j: int) -> tuple[Polygon, float] | None:
+        if unions is None:
+            union = _monotone_union(cells[i], cells[j], angle)
+        else:
+            key = (cells[i].wkb, cells[j].wkb)
+            if key not in unions:
+                unions[key] = _monotone_union(cells[i], cells[j], angle)
+            union = unions[key]
+        if union is None:
+            return None
+        return union, _lanes_needed(union, angle, spacing, exposed, heights)
+
     while len(cells) > 1:
         best = None
         for i in range(len(cells)):
             for j in range(i + 1, len(cells)):
-                if cells[i].intersection(cells[j]).length <= 1e-6:
+                pair = (keys[i], keys[j])
+                if pair not in judged:
+                    judged[pair] = judge(i, j)
+                found = judged[pair]
+                if found is None:
                     continue
-                union = shapely.union_all([cells[i], cells[j]])
-                if not isinstance(union, Polygon) or union.interiors:
-                    continue
-                union = orient(union.simplify(1e-7), 1.0)
-                if not is_monotone(union, angle, tol=MONOTONE_TOL):
-                    continue
-                saving = (
-                    costs[i] + costs[j] - _lanes_needed(union, angle, spacing, exposed, heights)
-                )
+                saving = costs[i] + costs[j] - found[1]
                 if saving >= 0 and (best is None or saving > best[0]):
-                    best = (saving, i, j, union)
+                    best = (saving, i, j, found)
         if best is None:
             break
-        _, i, j, union = best
+        _, i, j, (union, lanes) = best
         cells = [c for k, c in enumerate(cells) if k not in (i, j)] + [union]
-        costs = [c for k, c in enumerate(costs) if k not in (i, j)]
-        costs.append(_lanes_needed(union, angle, spacing, exposed, heights))
+        costs = [c for k, c in enumerate(costs) if k not in (i, j)] + [lanes]
+        keys = [c for k, c in enumerate(keys) if k not in (i, j)] + [serial]
+        serial += 1
     return cells
 
 
@@ -252,20 +305,22 @@ def sweep_decomposition(
     exposed=None,
     merge: bool = True,
     angle: float | None = None,
+    memo: SweepMemo | None = None,
 ) -> list[SweepCell] | None:
     """The planner's sweep candidate (module doc): boustrophedon cells at the region's best
     single angle, merged while monotone (``merge``), each at its better direction.
     ``exposed``: as for ``lanes.sweep_lanes``; ``angle``: the sweep's (default
-    ``best_single_angle``). None when the sweep splits the region into more
-    than ``MAX_SWEEP_CELLS`` cells (a meandering region: no match for Keil + MSA, and the
-    greedy merge is quadratic)."""
+    ``best_single_angle``); ``memo``: shared with the region's other sweep decompositions.
+    None when the sweep splits the region into more than ``MAX_SWEEP_CELLS`` cells (a
+    meandering region: no match for Keil + MSA, and the greedy merge is quadratic)."""
     if angle is None:
         angle = best_single_angle(region, lane_spacing)
-    cells = boustrophedon_cells(region, angle)
-    if len(cells) > MAX_SWEEP_CELLS:
+    memo = SweepMemo() if memo is None else memo
+    cells = memo.cells(region, angle)
+    if cells is None:
         return None
     if merge:
-        cells = merge_monotone(cells, angle, lane_spacing, exposed)
+        cells = merge_monotone(cells, angle, lane_spacing, exposed, unions=memo.unions(angle))
     return [_own_angle(c, angle, lane_spacing, exposed) for c in cells]
 
 
@@ -424,16 +479,13 @@ def forced_scan(
 
 
 def _grid_candidate(
-    region: Polygon, angle: float, heights: tuple[float, ...], spacing: float, cells_at: dict
+    region: Polygon, angle: float, heights: tuple[float, ...], spacing: float, memo: SweepMemo
 ) -> list[SweepCell] | None:
     """The region's boustrophedon cells at ``angle`` merged while monotone, on one grid."""
-    if angle not in cells_at:
-        cells = boustrophedon_cells(region, angle)
-        cells_at[angle] = cells if len(cells) <= MAX_SWEEP_CELLS else None
-    cells = cells_at[angle]
+    cells = memo.cells(region, angle)
     if cells is None:
         return None
-    merged = merge_monotone(cells, angle, spacing, heights=heights)
+    merged = merge_monotone(cells, angle, spacing, heights=heights, unions=memo.unions(angle))
     return [SweepCell(c, angle % math.pi, _altitude(c, angle), heights) for c in merged]
 
 
@@ -448,7 +500,11 @@ def _distinct_angles(scans, count: int) -> list:
 
 
 def grid_decompositions(
-    region: Polygon, lane_spacing: float, tries: int = GRID_TRIES, exposed=None
+    region: Polygon,
+    lane_spacing: float,
+    tries: int = GRID_TRIES,
+    exposed=None,
+    memo: SweepMemo | None = None,
 ) -> list[list[SweepCell]]:
     """Single-angle sweeps as cells, one candidate per line grid. Each candidate is the
     region's boustrophedon cells at the grid's angle, merged while monotone (and the grid
@@ -457,14 +513,15 @@ def grid_decompositions(
     ``grid_scan`` with the fewest lane segments (distinct angles), and the ``tries`` of
     ``forced_scan`` (grids that also sweep the bands ``exposed`` beyond the region). Grids
     whose sweep makes more than ``MAX_SWEEP_CELLS`` cells are skipped (a meandering region:
-    no match for Keil + MSA)."""
-    cells_at: dict[float, list[Polygon] | None] = {}
+    no match for Keil + MSA). ``memo``: shared with the region's other sweep
+    decompositions."""
+    memo = SweepMemo() if memo is None else memo
     out = []
     for _, angle, y0 in _distinct_angles(grid_scan(region, lane_spacing), tries):
         _, ymin, _, ymax = rotate_map(region, -angle).bounds
         n = max(1, math.ceil((ymax - ymin) / lane_spacing - 1e-9))
         heights = tuple(float(y0 + lane_spacing * k) for k in range(n))
-        cand = _grid_candidate(region, angle, heights, lane_spacing, cells_at)
+        cand = _grid_candidate(region, angle, heights, lane_spacing, memo)
         if cand is not None:
             out.append(cand)
     if exposed is None or exposed.is_empty:
@@ -472,7 +529,7 @@ def grid_decompositions(
     edges = exposed_edges(region, lane_spacing, exposed)
     for _, angle in _distinct_angles(forced_scan(region, lane_spacing, exposed, edges), tries):
         heights = forced_heights(region, angle, lane_spacing, exposed, edges)
-        cand = _grid_candidate(region, angle, heights, lane_spacing, cells_at)
+        cand = _grid_candidate(region, angle, heights, lane_spacing, memo)
         if cand is not None:
             out.append(cand)
     return out

@@ -91,6 +91,7 @@ class FreeSpace:
         self._max_vertices = max_vertices
         self._paths: dict[bytes, np.ndarray] = {}  # path_between's answers, by their ends
         self._bridge_paths: dict[bytes, np.ndarray | None] = {}  # _bridges' local paths
+        self._sight: dict[bytes, np.ndarray] = {}  # _seen_vertices' answers, by the point
         self._local = False  # True for _local_path's spaces (no bridges: no recursion)
         self._slack = slack
         self.polygons = _polygons(free)
@@ -253,12 +254,9 @@ class FreeSpace:
         seeing = np.empty(0, int)  # query points that see a vertex
         # Query point -> reflex vertex: tangent at the vertex and visible.
         if n and k:
-            qi, vj = np.meshgrid(np.arange(k), np.arange(n), indexing="ij")
-            qi, vj = qi.ravel(), vj.ravel()
-            keep = _tangent_at(self.vertices[vj], points[qi], self._prev[vj], self._next[vj])
-            qi, vj = qi[keep], vj[keep]
-            vis = self.visible(points[qi], self.vertices[vj])
-            qi, vj = qi[vis], vj[vis]
+            seen = [self._seen_vertices(p) for p in points]
+            qi = np.repeat(np.arange(k), [len(v) for v in seen])
+            vj = np.concatenate(seen)
             seeing = qi
             rows.append(qi)
             cols.append(vj + k)
@@ -290,6 +288,20 @@ class FreeSpace:
                 break
         nodes = np.vstack([points, self.vertices, *([np.asarray(extra)] if extra else [])])
         return Transits(points, nodes, dist, pred)
+
+    def _seen_vertices(self, xy: np.ndarray) -> np.ndarray:
+        """Indices (ascending) of the graph vertices a query point sees along a line tangent
+        at the vertex. Kept by the point: the planner asks for transits between the same
+        chain ends for every grid variant and start (measured: most of the visibility tests
+        of a jagged lake's plan)."""
+        key = np.ascontiguousarray(xy, dtype=float).tobytes()
+        hit = self._sight.get(key)
+        if hit is None:
+            q = np.broadcast_to(np.asarray(xy, float), self.vertices.shape)
+            keep = np.flatnonzero(_tangent_at(self.vertices, q, self._prev, self._next))
+            vis = self.visible(q[keep], self.vertices[keep])
+            hit = self._sight[key] = keep[vis]
+        return hit
 
     def _bridges(self, points: np.ndarray, lonely: np.ndarray, rows, cols, w) -> tuple[list, int]:
         """Query points ``lonely`` that see no graph vertex and miss some other query point
