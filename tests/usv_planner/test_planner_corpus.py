@@ -113,19 +113,12 @@ def _plan_checked(doc, tmp_path, k):
     return plan
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known shortfall: lake 1 (a narrow arm between jagged shores at w/2 < s) sweeps 0.986",
-)
-def test_a_generated_lake_that_falls_short_of_the_swept_target(lakes, tmp_path):
-    plan = _plan_checked(lakes[1][0], tmp_path, 1)
-    assert plan.stats["swept_fraction"] >= 0.99
-
-
-@pytest.mark.parametrize("k", [0, 2])
+@pytest.mark.parametrize("k", [0, 1, 2])
 def test_generated_lake_plans_safely_and_sweeps_the_target(lakes, tmp_path, k):
     """Lake 2 fell short (0.987) while the smoothed headland laps were drawn on the
-    decomposition outline, ~0.2 m inside the lane region's edge; they follow the piece now."""
+    decomposition outline, ~0.2 m inside the lane region's edge; they follow the piece now.
+    Lake 1 (a narrow arm between jagged shores at w/2 < s) swept 0.986 until the last laps
+    followed the piece itself (``candidates.SMOOTH_RADII``'s 0)."""
     plan = _plan_checked(lakes[k][0], tmp_path, k)
     assert plan.stats["swept_fraction"] >= 0.99, plan.mission.name
 

@@ -62,3 +62,18 @@ def test_smoothed_laps_stay_inside_a_jagged_piece():
             assert shapes
             for sh in shapes:  # a lap on it keeps the piece's distance from land
                 assert piece.buffer(1e-9).covers(sh)
+
+
+def test_the_last_laps_follow_slips_narrower_than_the_width():
+    """A marina's lane region: slips 1.6 m wide off a basin, at w = 2.37 m. The openings
+    remove the slips; the last radius (0) laps the piece itself, just inside it."""
+    w = 2.37
+    slips = [shapely.box(3.0 + 5.0 * k, 5.0, 4.6 + 5.0 * k, 20.0) for k in range(6)]
+    piece = shapely.union_all([shapely.box(0.0, 0.0, 32.0, 5.0), *slips])
+    assert SMOOTH_RADII[-1] == 0.0
+    opened = shapely.union_all(smoothed_outline(piece, w, SMOOTH_RADII[-2]))
+    assert opened.intersection(shapely.union_all(slips)).area < 0.5 * slips[0].area
+    last = smoothed_outline(piece, w, SMOOTH_RADII[-1])
+    assert len(last) == 1 and piece.buffer(1e-9).covers(last[0])
+    # within 0.03 w of the piece's edge everywhere: a lap on it sweeps the slips' sides
+    assert piece.buffer(-0.03 * w).difference(last[0]).area < 1e-3

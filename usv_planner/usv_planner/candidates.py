@@ -59,13 +59,17 @@ MAX_SPURS_ANY = 6  # spurs on a candidate when no candidate reaches the target (
 #: more bought lake_1301_018 15 turns for 0.0003 of the yardstick's swept fraction)
 MIN_PIECE_AREA = 1e-4  # m^2
 #: Smoothed headland laps (``smoothed_outline``): opening radii and simplification, in lane
-#: spacings (the second radius only where no grid reaches the target with the first). They are
-#: drawn on the exact lane-region piece, not on its decomposition outline
+#: spacings (each further radius only where no grid reaches the target with the ones
+#: before). They are drawn on the exact lane-region piece, not on its decomposition outline
 #: (simplified within ``api.OUTLINE_TOLERANCE`` x w inside it): on a small piece by a jagged
 #: shore the band between the two is several per cent of the reachable area (measured:
 #: lake_1301_013's pieces, at most 0.975 and 0.955 swept by anything inside the outline; 0.991
-#: and 0.973 with a lap on the piece opened by w).
-SMOOTH_RADII = (1.0, 0.5)
+#: and 0.973 with a lap on the piece opened by w). The last radius, 0, laps the piece itself
+#: (just inside it): where the lane region is narrower than the width (a marina's slips,
+#: a narrow arm between jagged shores) the openings remove it, and the outline leaves a band
+#: along each side unswept (measured: lake_2718_000, a marina, at most 0.964 swept without
+#: it, 0.999 with it at the same turns; seed 7 lake 1: 0.986 before).
+SMOOTH_RADII = (1.0, 0.5, 0.0)
 SMOOTH_TOLERANCE = 0.01
 
 
