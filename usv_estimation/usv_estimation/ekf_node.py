@@ -98,14 +98,14 @@ class EkfNodeConfig:
             raise ValueError("map_frame and base_frame must be non-empty")
 
 
-def _stamp(header) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
+def _time_parts(seconds: float) -> tuple[int, int]:
+    """A stamp (s) as builtin_interfaces/Time's (sec, nanosec)."""
+    sec = math.floor(seconds)
+    return int(sec), min(int(round((seconds - sec) * 1e9)), 999_999_999)
 
 
 def _to_time(msg_stamp, seconds: float) -> None:
-    sec = math.floor(seconds)
-    msg_stamp.sec = int(sec)
-    msg_stamp.nanosec = min(int(round((seconds - sec) * 1e9)), 999_999_999)
+    msg_stamp.sec, msg_stamp.nanosec = _time_parts(seconds)
 
 
 def imu_sample(data: bytes) -> ImuSample:
@@ -125,16 +125,18 @@ def imu_sample(data: bytes) -> ImuSample:
     )
 
 
-def gps_sample(msg: NavSatFix) -> GpsSample:
-    """sensor_msgs/NavSatFix -> GpsSample."""
+def gps_sample(data: bytes) -> GpsSample:
+    """A serialized sensor_msgs/NavSatFix -> GpsSample, read from the bytes
+    (usv_common.ros.cdr). ValueError for bytes that are not a NavSatFix."""
+    f = cdr.nav_sat_fix(data)
     return GpsSample(
-        stamp=_stamp(msg.header),
-        latitude=float(msg.latitude),
-        longitude=float(msg.longitude),
-        altitude=float(msg.altitude),
-        status=int(msg.status.status),
-        position_covariance=np.asarray(msg.position_covariance, dtype=float),
-        covariance_type=int(msg.position_covariance_type),
+        stamp=f.stamp,
+        latitude=f.latitude,
+        longitude=f.longitude,
+        altitude=f.altitude,
+        status=f.status,
+        position_covariance=np.array(f.position_covariance),
+        covariance_type=f.position_covariance_type,
     )
 
 
@@ -165,16 +167,18 @@ class EkfNode(Node):
         self._was_initialized = False
 
         self._odom_pub = self.create_publisher(Odometry, topics.ODOMETRY, COMMAND)
-        self._odom_msg = Odometry()  # one message, refilled (publish serialises it at once)
+        # Published as its bytes (odometry_bytes): no Odometry object to convert per estimate.
+        self._odom_encoder = cdr.odometry_encoder(self.cfg.map_frame, self.cfg.base_frame)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self._tf = (
             TransformBroadcaster(self)
             if self.cfg.publish_tf and TransformBroadcaster is not None
             else None
         )
-        # Raw: the IMU's fields are read from the bytes (imu_sample), no Imu object each.
+        # Raw: the IMU's and the fix's fields are read from the bytes (imu_sample, gps_sample),
+        # no message object each.
         self.create_subscription(Imu, topics.IMU, self._on_imu, SENSOR_BURST, raw=True)
-        self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR_BURST)
+        self.create_subscription(NavSatFix, topics.GPS_FIX, self._on_gps, SENSOR_BURST, raw=True)
         self._period = 1.0 / self.cfg.publish_rate_hz
         self.create_timer(1.0, self._publish_diagnostics)
         tf_state = "on" if self._tf else "off"
@@ -199,9 +203,9 @@ class EkfNode(Node):
             return
         self._feed(self._merge.imu(sample.stamp, sample))
 
-    def _on_gps(self, msg: NavSatFix) -> None:
+    def _on_gps(self, data: bytes) -> None:
         try:
-            sample = gps_sample(msg)
+            sample = gps_sample(data)
         except (ValueError, TypeError, IndexError) as exc:
             self._report(Outcome("invalid", f"gps: cannot read message: {exc}"), "gps")
             return
@@ -269,7 +273,7 @@ class EkfNode(Node):
             if last is None or od.stamp > last + 2 * self._period
             else (last + self._period)
         )
-        self._odom_pub.publish(self.odometry_msg(od, self._odom_msg))
+        self._odom_pub.publish(self.odometry_bytes(od))
         if self._tf is not None:
             self._tf.sendTransform(self.transform_msg(od))
 
@@ -290,6 +294,21 @@ class EkfNode(Node):
         t.angular.x, t.angular.y, t.angular.z = od.body_rates
         msg.twist.covariance = np.asarray(od.twist_covariance, dtype=np.float64)
         return msg
+
+    def odometry_bytes(self, od: OdometryEstimate) -> bytes:
+        """``od`` as the serialized nav_msgs/Odometry (the message ``odometry_msg`` builds)."""
+        return self._odom_encoder.encode(
+            *_time_parts(od.stamp),
+            od.x,
+            od.y,
+            0.0,
+            *frames.rpy_to_quaternion(od.roll, od.pitch, od.yaw),
+            *np.asarray(od.pose_covariance, dtype=np.float64).tolist(),
+            *od.body_velocity,
+            0.0,
+            *od.body_rates,
+            *np.asarray(od.twist_covariance, dtype=np.float64).tolist(),
+        )
 
     def transform_msg(self, od: OdometryEstimate) -> TransformStamped:
         tf = TransformStamped()
