@@ -97,6 +97,9 @@ def run_stack(
         "separation_violations": fleet.get("separation_violations", 0 if n == 1 else None),
         "reassigned_cells": fleet.get("reassigned_cells", 0),
         "reroutes": fleet.get("reroutes", 0),
+        "revisits": fleet.get("revisits", 0),
+        "swept_fraction_clear": fleet.get("swept_fraction_clear"),
+        "unreachable_m2": fleet.get("unreachable_m2"),
         "failed_boats": fleet.get("failed_boats", []),
         "survivors_makespan_s": fleet.get("survivors_makespan_s"),
         "swept_fraction": s.get("swept_fraction"),
@@ -176,6 +179,98 @@ def loop_ponds(
             loop_run(plan, n, seed, fail or {}, ref, weather, pond_seed=seed, gusty=gusty)
 
 
+#: What a failure run must meet (issue 17): noticed within 5 s, the others home, no instant
+#: under 3 m, >= 0.98 of the cleanable area swept (less what the 3 m rule makes unreachable
+#: round the dead hull: ``swept_fraction_clear``).
+NOTICE_S, SWEPT_LINE = 5.0, 0.98
+
+
+def corpus_case(index: int, tmp: pathlib.Path) -> tuple:
+    """Failure case ``index`` of the seeded corpus: (plan, boats, {K: (T, kind)}, weather,
+    labels). Pond seed ``index``, 2-4 boats, a killed follower or dead thrusters of a boat
+    with lanes at 10-70 % of its share after its start delay (while it sweeps), the gusty day
+    on odd cases."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from support.fleet_lakes import pond
+    from usv_bringup.fleet_health import FAILURES
+    from usv_planner import fleet
+    from usv_planner.api import plan_mission_file
+
+    rng = __import__("numpy").random.default_rng(7919 + index)
+    plan = plan_mission_file(pond(tmp / f"pond{index}.geojson", index))
+    boats = int(rng.integers(2, 5))
+    share = fleet.share_plan(plan, fleet.home_points(plan, boats))
+    delays = fleet.start_delays(share)[0]
+    working = [b for b in share.boats if b.lanes[1] > b.lanes[0]]
+    lost = working[int(rng.integers(len(working)))]
+    at = round(delays[lost.index] + float(rng.uniform(0.1, 0.7)) * lost.duration_s, 1)
+    kind = FAILURES[int(rng.integers(len(FAILURES)))]
+    gusty = bool(index % 2)
+    weather = gusty_day(float(37 * index % 360)) if gusty else None
+    labels = {"case": index, "pond_seed": index, "boats": boats, "gusty": gusty}
+    return plan, boats, {lost.index + 1: (at, kind)}, weather, labels
+
+
+def failure_corpus(cases: list[int], ref: float) -> None:
+    """The seeded failure corpus in process: one line per case with ``meets`` (the line
+    above) and why not; then one line: how many met it."""
+    from usv_bringup.fleet_loop import run_fleet_loop
+
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench-fleet-corpus-"))
+    met, worst = [], []
+    for i in cases:
+        plan, boats, fail, weather, labels = corpus_case(i, tmp)
+        ((k, (at, kind)),) = fail.items()
+        t0 = time.process_time()
+        r = run_fleet_loop(plan, boats, seed=i, fail=fail, environment=weather)
+        r.pop("tracks")
+        f = r["failures"].get(f"boat{k}", {})
+        why = []
+        if f.get("noticed_s") is None or f["noticed_s"] - at > NOTICE_S:
+            why.append("not noticed in 5 s")
+        if set(r["failures"]) != {f"boat{k}"}:
+            why.append(f"failed: {sorted(r['failures'])}")
+        if not r["completed"]:
+            why.append("not completed")
+        if r["separation_violations"]:
+            why.append(f"{r['separation_violations']} instants under 3 m")
+        if r["swept_fraction_clear"] < SWEPT_LINE:
+            why.append(f"swept {r['swept_fraction_clear']:.4f} of the cleanable")
+        line = {"bench": "fleet_failure_corpus", **labels, "fail_boat": f"{k}@{at}:{kind}"}
+        line |= {
+            key: r[key]
+            for key in (
+                "completed",
+                "makespan_s",
+                "min_separation_m",
+                "separation_violations",
+                "swept_fraction",
+                "swept_fraction_clear",
+                "reassigned_lanes",
+                "reroutes",
+                "revisits",
+                "sim_time_s",
+            )
+            if key in r
+        }
+        line["noticed_after_s"] = round(f["noticed_s"] - at, 2) if f.get("noticed_s") else None
+        line |= {"meets": not why, "why": why, "cpu_s": round(time.process_time() - t0, 1)}
+        print(json.dumps({**line, "ref_loop_s": ref}, default=float), flush=True)
+        (met if not why else worst).append(i)
+    print(
+        json.dumps(
+            {
+                "bench": "fleet_failure_corpus",
+                "cases": len(cases),
+                "met": len(met),
+                "not_met": worst,
+                "ref_loop_s": ref,
+            }
+        ),
+        flush=True,
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lakes", nargs="*", type=pathlib.Path, default=DEFAULT_LAKES)
@@ -187,6 +282,13 @@ def main() -> int:
     parser.add_argument("--loop", action="store_true", help="in-process closed loop on --lakes")
     parser.add_argument("--fail-boat", help="K@T[:follower|thrusters]: boat K fails at sim T s")
     parser.add_argument("--full-stack", action="store_true", help="the full stack's runs only")
+    parser.add_argument(
+        "--failure-corpus",
+        type=int,
+        nargs="+",
+        metavar="K",
+        help="in process, the seeded failure corpus: cases 0..K-1 (or A B: cases A..B-1)",
+    )
     parser.add_argument(
         "--gusty",
         action="store_true",
@@ -205,6 +307,10 @@ def main() -> int:
         print(f"bench_fleet: {exc}", file=sys.stderr)
         return 2
     ref = ref_loop_s()
+    if args.failure_corpus:
+        span = args.failure_corpus
+        failure_corpus(list(range(*span)) if len(span) == 2 else list(range(span[0])), ref)
+        return 0
     if args.loop_ponds:
         loop_ponds(args.loop_ponds, args.boats, ref, fail, args.gusty)
         return 0

@@ -318,6 +318,43 @@ def test_a_way_is_routed_round_a_drifting_failed_hull_from_where_the_boat_is(tmp
     assert len(set(swept)) >= len(left) - 3
 
 
+def test_lanes_skipped_round_a_drifting_hull_are_swept_once_it_has_drifted_away(tmp_path):
+    from support.fleet_lakes import pond
+
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", 0))
+    share = fleet.share_plan(plan, fleet.home_points(plan, 2))
+    boat = max(share.boats, key=lambda b: b.length_m)
+    lane_segs = [s for s in boat.segments if s.kind == "lane"]
+    lane = lane_segs[len(lane_segs) // 2]
+    a, b = boat.path[lane.start], boat.path[lane.end]
+    at, dead, v = a + 0.2 * (b - a), a + 0.6 * (b - a), np.array([0.0, -0.05])
+    keep = fleet.KeepClear(plan)
+    new = keep.reroutes({"boat": (boat, lane.start, at)}, [(dead, v)])["boat"]
+    assert keep.went_back == set() and keep.revisits == 0
+    skipped = keep.skipped["boat"]
+    assert skipped and all(
+        LineString(p).distance(Point(dead)) < fleet.FAILED_KEEP_M for _, _, p in skipped
+    )
+    cut = sum(LineString(p).length for _, _, p in skipped)
+    assert cut >= 2.0 * fleet.SEPARATION_M  # the lane's stretch through the hull's disc
+    last = max(s.end for s in new.segments if s.kind == "lane")
+    # Still there when the boat has swept the rest: no way back into its disc.
+    assert keep.reroutes({"boat": (new, last, new.path[last])}, [(dead, v)]) == {}
+    # Drifted away (to the far side of the pond): its way home goes by the skipped stretches.
+    away = np.array([-dead[0], -dead[1]])
+    assert min(LineString(p).distance(Point(away)) for _, _, p in skipped) > 10.0
+    back = keep.reroutes({"boat": (new, last, new.path[last])}, [(away, np.zeros(2))])["boat"]
+    assert keep.went_back == {"boat"} and keep.revisits == 1 and keep.skipped["boat"] == []
+    assert np.allclose(back.path[0], new.path[last]) and np.allclose(back.path[-1], boat.home)
+    assert plan.mission.free_water.covers(LineString(back.path))
+    lanes = [s for s in back.segments if s.kind == "lane"]
+    assert len(back.plan_lanes()) == len(lanes) >= 1
+    swept = LineString(back.path).buffer(0.5 * plan.lane_spacing)
+    assert all(swept.covers(LineString(p).buffer(0.4 * plan.lane_spacing)) for _, _, p in skipped)
+    # Gone back for once: nothing more to do.
+    assert keep.reroutes({"boat": (back, len(back.path), boat.home)}, [(away, np.zeros(2))]) == {}
+
+
 def test_the_leg_a_boat_is_on_comes_from_its_segment_and_position_not_its_arc_length(tmp_path):
     from support.fleet_lakes import pond
 

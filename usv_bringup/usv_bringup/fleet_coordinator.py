@@ -271,7 +271,9 @@ class FleetCoordinatorNode(Node):
             return
         still = [(np.array([o.x, o.y]), np.zeros(2)) for o in waiting]
         sailing = {boat: (self.shares[boat], waypoint, np.array([odo.x, odo.y]))}
-        for b, new in self.keep_clear.reroutes(sailing, still, fleet.PASS_AHEAD_M).items():
+        for b, new in self.keep_clear.reroutes(
+            sailing, still, fleet.PASS_AHEAD_M, revisit=False
+        ).items():
             self.shares[b] = new
             self.publish_share(b, new)
             self.get_logger().warning(f"{b}: routed round the boats it waited for")
@@ -317,6 +319,12 @@ class FleetCoordinatorNode(Node):
             self.publish_share(b, new)
             self.rule.forget(b)  # its follower restarts on the new way, not paused
             self.held.discard(b)  # one the schedule holds is paused again on it
+            if b in self.keep_clear.went_back:
+                self.get_logger().warning(
+                    f"{b}: going back for lanes skipped round a failed hull (now clear of "
+                    f"it), {new.length_m:.0f} m to go"
+                )
+                continue
             self.get_logger().warning(
                 f"{b}: routed round the failed hull ({fleet.FAILED_KEEP_M:g} m clear), "
                 f"{new.length_m:.0f} m to go"

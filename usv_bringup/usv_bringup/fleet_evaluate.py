@@ -60,6 +60,37 @@ def separation_violations(tracks: dict[str, np.ndarray], limit: float = SEPARATI
     return count
 
 
+def unreachable_round(mission, hulls: list[np.ndarray], homes=(), keep: float = SEPARATION_M):
+    """What the separation rule takes out of the cleanable area once boats have failed: the
+    reachable area (``usv_planner.api.reachable_area``) less the same area computed with a
+    disc of ``keep`` m round each failed hull (``hulls``: where each lies at the end, m map)
+    as one more obstacle for the boats' centres. That is the water within ``keep`` less half
+    a lane of a hull, and the water the disc cuts off from every boat's home (``homes``, with
+    the mission's; the hull between a shore and the lanes' ends). A shapely geometry (empty
+    with no hulls); ``fleet_swept_fraction(..., blocked=)`` leaves it out of the area."""
+    import shapely
+    from shapely.geometry import Point, Polygon
+
+    from usv_planner.api import SWEPT_QUAD_SEGS, reachable_area
+    from usv_planner.sweep_cells import polygons_of
+
+    w, s = mission.lane_spacing, mission.safety_distance
+    region = reachable_area(mission, w)
+    hulls = [np.asarray(h, float).reshape(2) for h in hulls if np.all(np.isfinite(h))]
+    if not hulls or region.is_empty:
+        return Polygon()
+    discs = shapely.union_all([Point(h).buffer(keep, quad_segs=SWEPT_QUAD_SEGS) for h in hulls])
+    eroded = polygons_of(mission.cleanable.buffer(-s, quad_segs=SWEPT_QUAD_SEGS).difference(discs))
+    space = polygons_of(mission.free_water.buffer(-s, quad_segs=SWEPT_QUAD_SEGS).difference(discs))
+    starts = [Point(h) for h in [mission.home, *homes]]
+    reached = [c.buffer(1e-6) for c in space if any(c.distance(p) <= s + keep for p in starts)]
+    kept = [p for p in eroded if any(c.covers(p.representative_point()) for c in reached)]
+    if not kept:
+        return region
+    grown = shapely.union_all(kept).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS)
+    return region.difference(grown.intersection(mission.cleanable))
+
+
 def fleet_swept_fraction(mission, tracks: list[np.ndarray], blocked=None) -> float:
     """Share of the reachable cleanable area that the union of the boats' tracks sweeps;
     ``blocked`` (a shapely geometry, or None): water left out of that area (what the others
@@ -143,8 +174,12 @@ def evaluate_fleet(
     cells: list[int],
     reassigned_cells: int = 0,
     plots: bool = True,
+    failed: tuple[str, ...] = (),
 ) -> dict:
-    """The fleet's summary figures (module doc); writes plan_vs_track.png into ``out``."""
+    """The fleet's summary figures (module doc); writes plan_vs_track.png into ``out``.
+    ``failed``: boats taken for failed; ``fleet.swept_fraction_clear`` is then the swept share
+    of the cleanable area less what the 3 m rule makes unreachable round where their hulls
+    lie at the end (``unreachable_round``; ``unreachable_m2`` its area)."""
     from usv_planner.mission import load_mission
 
     mission = load_mission(mission_file)
@@ -178,6 +213,13 @@ def evaluate_fleet(
             "reassigned_cells": int(reassigned_cells),
         },
     }
+    dead = [tracks[b][-1, 1:3] for b in failed if b in tracks and len(tracks[b])]
+    if dead:
+        blocked = unreachable_round(mission, dead, homes)
+        summary["fleet"]["swept_fraction_clear"] = fleet_swept_fraction(
+            mission, [a[:, 1:3] for a in tracks.values()], blocked
+        )
+        summary["fleet"]["unreachable_m2"] = round(float(blocked.area), 2)
     if plots:
         summary["plots"] = [_plot(out, mission, tracks, plans)]
     return summary

@@ -32,6 +32,7 @@ from usv_bringup.fleet_evaluate import (
     fleet_swept_fraction,
     min_separation,
     separation_violations,
+    unreachable_round,
 )
 from usv_bringup.fleet_health import FAILURES, FailureWatch
 from usv_bringup.right_of_way import BoatState, GiveWayRule
@@ -47,6 +48,9 @@ from usv_sim.environment import EnvironmentConfig
 
 DT = 0.01  # s, the simulator's RK4 step (config/sim.yaml)
 HOLD_S = 5.0  # s each boat holds its home after its end of path before the run ends
+REROUTE_SETTLE_S = 3.0  # s a boat given a new way is left on it before it is judged again (the
+# coordinator's REROUTE_SETTLE_S: each new way restarts its follower, and a way re-made at
+# every tick round a hull whose drift swings with the gusts leaves it no time to sail it)
 
 
 def _follower_params(config: pathlib.Path) -> dict:
@@ -77,6 +81,7 @@ class _Boat:
     track: list = dataclasses.field(default_factory=list)  # [t, x, y]
     fails: str = ""  # "follower" (its follower killed) or "thrusters" once it has failed
     failed_at: float | None = None  # sim s it was noticed failed by the watch
+    routed_at: float = -math.inf  # sim s it was last given a new way round a failed hull
 
     def state(self) -> BoatState:
         s = self.sim.state
@@ -215,7 +220,7 @@ def run_fleet_loop(
                         command_follower(other.follower, "resume", (s.x, s.y, s.yaw))
                         watch.due(other.name)
                 limit = max(limit, t + 3.0 * reshare.makespan_s + 300.0)
-            reroutes += _keep_clear(keep_clear, fleet_boats, watch, rule, gains)
+            reroutes += _keep_clear(keep_clear, fleet_boats, watch, rule, gains, t)
             states = {
                 b.name: dataclasses.replace(b.state(), failed=b.name in watch.failed)
                 for b in fleet_boats
@@ -270,12 +275,15 @@ def run_fleet_loop(
         "separation_violations": separation_violations(tracks, SEPARATION_M),
         "swept_fraction": fleet_swept_fraction(plan.mission, swept),
         # without the water round the failed hulls no other boat may sweep (within 3 m)
-        "swept_fraction_clear": fleet_swept_fraction(plan.mission, swept, _blocked(plan, dead)),
+        "swept_fraction_clear": fleet_swept_fraction(
+            plan.mission, swept, _blocked(plan, dead, homes)
+        ),
         "pauses": pauses,
         "failures": failures,
         "reassigned_cells": sum(len(r.cells) for r in reshares),
         "reassigned_lanes": sum(len(r.lanes) for r in reshares),
         "reroutes": reroutes,
+        "revisits": keep_clear.revisits,  # ways back for lanes skipped round a drifting hull
         "passes": passes,  # boats let go by max_wait routed round the ones they waited for
         "sim_time_s": t,
         "tracks": tracks,
@@ -297,7 +305,7 @@ def _reshare(plan: Plan, share: fleet.FleetShare, boats: list[_Boat], lost: _Boa
     )
 
 
-def _keep_clear(keep_clear, boats: list[_Boat], watch, rule, gains) -> int:
+def _keep_clear(keep_clear, boats: list[_Boat], watch, rule, gains, t: float) -> int:
     """As the coordinator: every boat still sailing whose way passes a failed hull (where it
     is now) gets a new way round it from where it is; how many did."""
     hulls = [
@@ -310,12 +318,15 @@ def _keep_clear(keep_clear, boats: list[_Boat], watch, rule, gains) -> int:
     sailing = {
         b.name: (b.share, b.waypoint(), np.array([b.sim.state.x, b.sim.state.y]))
         for b in boats
-        if not b.fails and b.follower is not None and b.done_at is None
+        if not b.fails
+        and b.follower is not None
+        and b.done_at is None
+        and t - b.routed_at >= REROUTE_SETTLE_S
     }
     routed = keep_clear.reroutes(sailing, hulls)
     for b in boats:
         if b.name in routed:
-            b.share = routed[b.name]
+            b.share, b.routed_at = routed[b.name], t
             b.follower = PathFollower(b.share.path, gains, DEFAULT_VEHICLE)
             rule.forget(b.name)
             if b.held:  # the schedule holds it: paused on its new way too
@@ -333,22 +344,17 @@ def _pass_round(keep_clear, boat: _Boat, boats: list[_Boat], rule, gains) -> int
         return 0
     still = [(np.array([b.sim.state.x, b.sim.state.y]), np.zeros(2)) for b in waiting]
     sailing = {boat.name: (boat.share, boat.waypoint(), np.array([s.x, s.y]))}
-    routed = keep_clear.reroutes(sailing, still, fleet.PASS_AHEAD_M)
+    routed = keep_clear.reroutes(sailing, still, fleet.PASS_AHEAD_M, revisit=False)
     if boat.name in routed:
         boat.share = routed[boat.name]
         boat.follower = PathFollower(boat.share.path, gains, DEFAULT_VEHICLE)
     return len(routed)
 
 
-def _blocked(plan: Plan, hulls: list[np.ndarray]):
-    """The water the others cannot sweep round failed hulls at rest: a boat keeping
-    ``FAILED_KEEP_M`` from one sweeps to within that less half a lane of it."""
-    if not hulls:
-        return None
-    import shapely
-
-    r = fleet.FAILED_KEEP_M - 0.5 * plan.lane_spacing
-    return shapely.union_all([Point(h).buffer(r) for h in hulls])
+def _blocked(plan: Plan, hulls: list[np.ndarray], homes: np.ndarray):
+    """The water the 3 m rule keeps every boat from sweeping round failed hulls where they lie
+    at the end (``fleet_evaluate.unreachable_round``), or None."""
+    return unreachable_round(plan.mission, hulls, homes) if hulls else None
 
 
 def _current(share: fleet.FleetShare, boats: list[_Boat]) -> fleet.FleetShare:

@@ -301,7 +301,11 @@ def coordinator_events(log: pathlib.Path) -> dict:
     except OSError:
         text = ""
     failed = re.findall(r"\[fleet_coordinator\]: (\w+): failed \(", text)
-    return {"failed_boats": failed, "reroutes": text.count("routed round the failed hull")}
+    return {
+        "failed_boats": failed,
+        "reroutes": text.count("routed round the failed hull"),
+        "revisits": text.count("going back for lanes skipped round a failed hull"),
+    }
 
 
 def _file_battery(mission) -> float | None:
@@ -364,6 +368,7 @@ def run_fleet(args) -> int:
     unclean = {k: c for k, c in codes.items() if c != 0}
     run.log(f"stopped: {result.reason}" + (f"; non-zero exits {unclean}" if unclean else ""))
     summary: dict = {}
+    events = coordinator_events(out / "logs" / "stack.log")
     try:
         from usv_bringup.fleet_evaluate import evaluate_fleet
 
@@ -376,12 +381,12 @@ def run_fleet(args) -> int:
                 homes,
                 [len(b.cells) for b in share.boats],
                 reassigned_cells(out / "logs" / "stack.log"),
+                failed=tuple(events["failed_boats"]),
             )
         )
     except Exception as exc:  # an unreadable log must not hide the run's own result
         summary["evaluation_error"] = f"{type(exc).__name__}: {exc}"
     if isinstance(summary.get("fleet"), dict):
-        events = coordinator_events(out / "logs" / "stack.log")
         finish = [
             b["finish_time_s"]
             for b in summary.get("boats", [])

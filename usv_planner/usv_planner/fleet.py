@@ -837,14 +837,30 @@ def waypoint_on(boat: BoatShare, segment: int, position: np.ndarray) -> int:
     return lo + int(np.argmin(np.hypot(*(a + t[:, None] * d - position).T)))
 
 
+REVISIT_CLEAR_M = FAILED_KEEP_M + 1.0  # a lane piece skipped round a hull is swept once
+# every failed hull (with the stretch it may drift along) is this far from it
+REVISIT_MIN_M = 1.0  # shorter skipped pieces are not worth a way back
+REVISIT_MAX = 2  # times a plan lane's skipped pieces are gone back for (a hull drifting to
+# and fro over them must not keep a boat out forever)
+
+
 class KeepClear:
     """The ways of the boats still sailing kept clear of failed hulls as they drift (pure; at
-    the coordinator's rule rate): a failed hull is no boat that will move out of the way."""
+    the coordinator's rule rate): a failed hull is no boat that will move out of the way.
+
+    A way routed round a hull leaves the lane stretches it cut unswept (``skipped``: boat ->
+    [(plan lane, cell, points)]). A hull adrift moves on: once a boat has swept its own lanes
+    and every failed hull is ``REVISIT_CLEAR_M`` from some of its skipped stretches, its way
+    home goes by them (``revisits``: how many ways back were given)."""
 
     def __init__(self, plan: Plan, limits: SpeedLimits = FOLLOWER_LIMITS) -> None:
         self.plan = plan
         self.limits = limits
         self._space: FreeSpace | None = None
+        self.skipped: dict[str, list[tuple[int, int, np.ndarray]]] = {}
+        self.revisits = 0
+        self._gone_back: dict[int, int] = {}  # plan lane -> times its pieces were gone back for
+        self.went_back: set[str] = set()  # boats given a way back in the last ``reroutes``
 
     @property
     def space(self) -> FreeSpace:
@@ -857,31 +873,109 @@ class KeepClear:
         boats: dict[str, tuple[BoatShare, int, np.ndarray]],
         hulls: list[tuple[np.ndarray, np.ndarray]],
         within: float = DETOUR_AHEAD_M,
+        revisit: bool = True,
     ) -> dict[str, BoatShare]:
         """Boats whose way (boat -> (share, the follower's waypoint on it, position m)) passes
         within ``REROUTE_AT_M`` of a failed hull in its next ``DETOUR_AHEAD_M`` (``hulls``:
         (position m, velocity m/s), kept clear along the ``DRIFT_AHEAD_S`` it may drift) ->
         their new way from where they are, round it (``route_round``). Also for a boat let
         go past others that wait (``hulls``: where they hold station, ``within`` its way
-        until it is past them)."""
+        until it is past them; ``revisit`` False: ``hulls`` are not the failed ones). With
+        ``revisit``, a boat done with its own lanes goes back for its skipped stretches that
+        are clear of ``hulls`` (``revisits``)."""
         out = {}
+        self.went_back = set()
         for name, (share, waypoint, position) in boats.items():
+            base, w = share, waypoint
+            back = self._revisit(name, share, waypoint, position, hulls) if revisit else None
+            if back is not None:
+                base, w = back, 0
+                out[name] = back
+                self.went_back.add(name)
             new = None
             for xy, velocity in hulls:
                 hull = drift_hull(xy, np.asarray(velocity, float) * DRIFT_AHEAD_S)
+                way, at = (new, 0) if new is not None else (base, w)
                 routed = route_round(
-                    new or share,
-                    0 if new else waypoint,
-                    position,
-                    hull,
-                    self.space,
-                    limits=self.limits,
-                    within=within,
+                    way, at, position, hull, self.space, limits=self.limits, within=within
                 )
-                new = routed or new
+                if routed is not None:
+                    self._note_skipped(name, way, at, position, routed)
+                    new = routed
             if new is not None:
                 out[name] = new
         return out
+
+    def _note_skipped(
+        self, name: str, old: BoatShare, waypoint: int, position: np.ndarray, new: BoatShare
+    ) -> None:
+        """Record the stretches of ``old``'s lanes ahead that ``new`` no longer sweeps."""
+        cover = LineString(new.path).buffer(0.25 * self.plan.lane_spacing)
+        w = max(int(waypoint), 0)
+        for lane, seg in zip(old.plan_lanes(), _lane_segments(old), strict=True):
+            if seg.end <= w or self._gone_back.get(lane, 0) >= REVISIT_MAX:
+                continue
+            pts = old.path[max(seg.start, w) : seg.end + 1]
+            if seg.start <= w:
+                pts = np.vstack([np.asarray(position, float).reshape(1, 2), pts[1:]])
+            if len(pts) < 2:
+                continue
+            left = LineString(pts).difference(cover)
+            for part in getattr(left, "geoms", [left]):
+                if part.geom_type == "LineString" and part.length >= REVISIT_MIN_M:
+                    piece = (lane, seg.cell_id, np.asarray(part.coords, float))
+                    self.skipped.setdefault(name, []).append(piece)
+
+    def _revisit(
+        self,
+        name: str,
+        share: BoatShare,
+        waypoint: int,
+        position: np.ndarray,
+        hulls: list[tuple[np.ndarray, np.ndarray]],
+    ) -> BoatShare | None:
+        """``name``'s way from ``position`` by its skipped stretches clear of ``hulls``, then
+        home, once it has swept its own lanes; None if it has not, or none is clear."""
+        pieces = self.skipped.get(name)
+        lanes = _lane_segments(share)
+        if not pieces or (lanes and waypoint < lanes[-1].end):
+            return None
+        geoms = [drift_hull(xy, np.asarray(v, float) * DRIFT_AHEAD_S) for xy, v in hulls]
+        clear = [
+            p for p in pieces if all(LineString(p[2]).distance(g) >= REVISIT_CLEAR_M for g in geoms)
+        ]
+        if not clear:
+            return None
+        self.skipped[name] = [p for p in pieces if not any(p is c for c in clear)]
+        at = np.asarray(position, float).reshape(2)
+        steps: list[tuple[str, int, np.ndarray]] = []
+        ids: list[int] = []
+        while clear:  # the nearest piece next, from its nearer end
+            k = min(
+                range(len(clear)),
+                key=lambda i: min(np.hypot(*(clear[i][2][[0, -1]] - at).T)),
+            )
+            lane, cell, pts = clear.pop(k)
+            if np.hypot(*(pts[-1] - at)) < np.hypot(*(pts[0] - at)):
+                pts = pts[::-1]
+            steps += [("transit", -1, self._transit(at, pts[0])), ("lane", cell, pts)]
+            ids.append(lane)
+            self._gone_back[lane] = self._gone_back.get(lane, 0) + 1
+            at = pts[-1]
+        steps.append(("transit", -1, self._transit(at, np.asarray(share.home, float))))
+        path, segments = _assemble(steps)
+        self.revisits += 1
+        return _share(share.index, share.home, path, segments, tuple(ids), share.cells, self.limits)
+
+    def _transit(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The shortest way a -> b through free water (straight where there is none)."""
+        try:
+            a_in, _ = anchor_point(self.space, a)
+            b_in, _ = anchor_point(self.space, b)
+            middle = self.space.path_between(a_in, b_in)
+        except ValueError:
+            middle = np.zeros((0, 2))
+        return _dedupe(np.vstack([np.asarray(a, float)[None], middle, np.asarray(b, float)[None]]))
 
 
 def _duration(path: np.ndarray, limits: SpeedLimits) -> float:
