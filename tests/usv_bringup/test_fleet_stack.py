@@ -116,9 +116,40 @@ def test_the_coordinators_log_gives_the_failed_boats_and_reroutes(tmp_path):
         "[ERROR] [1.0] [fleet_coordinator]: boat2: failed (no follower status for 2.1 s)\n"
         "[WARN] [2.0] [fleet_coordinator]: boat1: routed round the failed hull (3.5 m clear)\n"
         "[WARN] [3.0] [fleet_coordinator]: boat1: routed round the failed hull (3.5 m clear)\n"
+        "[WARN] [9.0] [fleet_coordinator]: boat1: going back for lanes skipped round a failed "
+        "hull (now clear of it), 40 m to go\n"
     )
-    assert coordinator_events(log) == {"failed_boats": ["boat2"], "reroutes": 2}
-    assert coordinator_events(tmp_path / "none.log") == {"failed_boats": [], "reroutes": 0}
+    events = {"failed_boats": ["boat2"], "reroutes": 2, "revisits": 1}
+    assert coordinator_events(log) == events
+    none = {"failed_boats": [], "reroutes": 0, "revisits": 0}
+    assert coordinator_events(tmp_path / "none.log") == none
+
+
+def test_cleanable_after_a_failure_leaves_out_what_the_3_m_rule_keeps_boats_from():
+    from shapely.geometry import LineString, Point
+
+    from usv_bringup.fleet_evaluate import fleet_swept_fraction, unreachable_round
+    from usv_planner.api import reachable_area
+    from usv_planner.mission import load_mission
+
+    mission = load_mission(MISSIONS / "paper_lake.geojson")
+    region = reachable_area(mission, mission.lane_spacing)
+    assert unreachable_round(mission, []).is_empty
+    # In open water: the disc within 3 m less half a lane (2 m) of the hull.
+    inner = np.asarray(region.buffer(-2.5).representative_point().coords[0])
+    disc = unreachable_round(mission, [inner])
+    assert disc.area == pytest.approx(np.pi * 2.0**2, rel=0.02)
+    assert disc.distance(Point(inner)) == 0.0 and disc.hausdorff_distance(Point(inner)) < 2.05
+    # Off the lake (a hull adrift out of it): nothing is unreachable.
+    far = np.asarray(mission.free_water.bounds[2:]) + 50.0
+    assert unreachable_round(mission, [far]).is_empty
+    # The swept share is then of the area less the disc: a track round it sweeps all of that.
+    round_it = np.asarray(Point(inner).buffer(3.0).exterior.coords)
+    near = region.intersection(Point(inner).buffer(4.0))
+    assert fleet_swept_fraction(mission, [round_it], disc) > fleet_swept_fraction(
+        mission, [round_it]
+    )
+    assert near.difference(disc).difference(LineString(round_it).buffer(1.0)).area < 0.01
 
 
 def test_cross_track_is_measured_from_the_plan_in_force_at_each_instant():

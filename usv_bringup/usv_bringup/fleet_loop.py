@@ -201,7 +201,7 @@ def run_fleet_loop(
                 for k, new in reshare.boats.items():
                     other = fleet_boats[k]
                     s = other.sim.state
-                    other.share = new
+                    other.share, other.done_at = new, None  # one home already sails again
                     other.follower = PathFollower(new.path, gains, DEFAULT_VEHICLE)
                     other.done_at = None
                     if not math.isfinite(other.start_s):
@@ -255,8 +255,12 @@ def run_fleet_loop(
                 b.sim.step(forces)
         cycle += 1
         t = cycle * steps * DT
-        working = [b for b in fleet_boats if math.isfinite(b.start_s) and not b.fails]
-        if all(b.done_at is not None and t >= b.done_at + HOLD_S for b in working):
+        # Until every boat not taken for failed is home: a boat whose thrusters die after the
+        # others are home is noticed, and its lanes re-shared, before the run ends.
+        working = [
+            b for b in fleet_boats if math.isfinite(b.start_s) and b.name not in watch.failed
+        ]
+        if not adrift and all(b.done_at is not None and t >= b.done_at + HOLD_S for b in working):
             break
     tracks = {b.name: np.asarray(b.track, float).reshape(-1, 3) for b in fleet_boats}
     swept = [a[:, 1:3] for a in tracks.values()]
