@@ -50,7 +50,7 @@ from usv_bringup.fleet_health import FailureWatch
 from usv_bringup.right_of_way import BoatState, GiveWayRule
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
-from usv_common.ros import qos
+from usv_common.ros import cdr, qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.vehicle import DEFAULT_VEHICLE
@@ -173,9 +173,17 @@ class FleetCoordinatorNode(Node):
         self.adrift: dict[str, float] = {}  # failed boats coasting to rest: sim s noticed
         self.reshares: list[fleet.Reshare] = []
         self._thrust = DEFAULT_VEHICLE.thruster_matrix
+        self._surge = [float(a) for a in self._thrust[0]]
+        self._yaw = [float(a) for a in self._thrust[2]]
         for b in cfg.boats:
+            # From the bytes (usv_common.ros.cdr): 25 a second per boat, and the Python
+            # message's take and conversion is ~70 us an Odometry, its decode here ~5 us.
             self.create_subscription(
-                Odometry, f"/{b}/{topics.ODOMETRY}", lambda m, b=b: self._on_odom(b, m), qos.SENSOR
+                Odometry,
+                f"/{b}/{topics.ODOMETRY}",
+                lambda data, b=b: self._on_odom(b, data),
+                qos.SENSOR,
+                raw=True,
             )
             self.create_subscription(
                 FollowerStatus,
@@ -212,17 +220,26 @@ class FleetCoordinatorNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_odom(self, boat: str, msg: Odometry) -> None:
-        q, v = msg.pose.pose.orientation, msg.twist.twist.linear
-        yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
-        vx, vy = body_to_map(yaw, v.x, v.y)  # the twist is in base_link
-        p = msg.pose.pose.position
+    def _on_odom(self, boat: str, data: bytes) -> None:
+        """A serialized nav_msgs/Odometry (map -> base_link) of ``boat``'s EKF."""
+        try:
+            msg = cdr.odometry(data)
+        except ValueError as exc:
+            self.get_logger().warning(
+                f"{boat}: odometry rejected: not a nav_msgs/Odometry ({exc})",
+                throttle_duration_sec=5.0,
+            )
+            return
+        (px, py, _), (qx, qy, qz, qw) = msg.position, msg.orientation
+        u, v_body, _ = msg.linear
+        yaw = quaternion_to_yaw(qx, qy, qz, qw)
+        vx, vy = body_to_map(yaw, u, v_body)  # the twist is in base_link
         status = self.status.get(boat)
         active = self.active[boat] and boat not in self.pending and not (status and status.done)
         failed = boat in self.watch.failed
-        self.odometry[boat] = BoatState(p.x, p.y, yaw, vx, vy, active, failed)
-        self.velocity[boat] = (v.x, msg.twist.twist.angular.z)
-        self.watch.pose(boat, self._now(), p.x, p.y, yaw)
+        self.odometry[boat] = BoatState(px, py, yaw, vx, vy, active, failed)
+        self.velocity[boat] = (u, msg.angular[2])
+        self.watch.pose(boat, self._now(), px, py, yaw)
 
     def _on_status(self, boat: str, msg: FollowerStatus) -> None:
         self.status[boat] = msg
@@ -237,8 +254,10 @@ class FleetCoordinatorNode(Node):
     def _on_thrust(self, boat: str, msg: ThrusterCommand) -> None:
         if boat not in self.velocity or len(msg.force) != self._thrust.shape[1]:
             return
-        fx, _, mz = self._thrust @ np.asarray(msg.force, float)
-        self.watch.effort(boat, self._now(), float(fx), float(mz), *self.velocity[boat])
+        force = msg.force  # surge force and yaw moment in plain floats (a 3x4 matrix product)
+        fx = sum(a * f for a, f in zip(self._surge, force, strict=True))
+        mz = sum(a * f for a, f in zip(self._yaw, force, strict=True))
+        self.watch.effort(boat, self._now(), fx, mz, *self.velocity[boat])
 
     def _on_timer(self) -> None:
         now = self._now()
