@@ -274,7 +274,8 @@ def test_a_second_failure_gives_up_the_first_takers_own_lanes_and_those_it_took(
     assert np.allclose(new.path[-1], share.boats[third].home)
 
 
-def test_a_way_is_routed_round_a_drifting_failed_hull_from_where_the_boat_is(tmp_path):
+def _boat_on_a_lane(tmp_path):
+    """Pond 0, two boats: (plan, the longer share, its middle lane, that lane's two ends)."""
     from support.fleet_lakes import pond
 
     plan = plan_mission_file(pond(tmp_path / "pond.geojson", 0))
@@ -282,7 +283,11 @@ def test_a_way_is_routed_round_a_drifting_failed_hull_from_where_the_boat_is(tmp
     boat = max(share.boats, key=lambda b: b.length_m)
     lane_segs = [s for s in boat.segments if s.kind == "lane"]
     lane = lane_segs[len(lane_segs) // 2]
-    a, b = boat.path[lane.start], boat.path[lane.end]
+    return plan, boat, lane, boat.path[lane.start], boat.path[lane.end]
+
+
+def test_a_way_is_routed_round_a_drifting_failed_hull_from_where_the_boat_is(tmp_path):
+    plan, boat, lane, a, b = _boat_on_a_lane(tmp_path)
     at = a + 0.2 * (b - a)  # the boat, on its lane
     dead = a + 0.6 * (b - a) + np.array([0.0, 0.5])  # a dead hull drifting onto it
     v = np.array([0.0, -0.05])
@@ -319,14 +324,7 @@ def test_a_way_is_routed_round_a_drifting_failed_hull_from_where_the_boat_is(tmp
 
 
 def test_lanes_skipped_round_a_drifting_hull_are_swept_once_it_has_drifted_away(tmp_path):
-    from support.fleet_lakes import pond
-
-    plan = plan_mission_file(pond(tmp_path / "pond.geojson", 0))
-    share = fleet.share_plan(plan, fleet.home_points(plan, 2))
-    boat = max(share.boats, key=lambda b: b.length_m)
-    lane_segs = [s for s in boat.segments if s.kind == "lane"]
-    lane = lane_segs[len(lane_segs) // 2]
-    a, b = boat.path[lane.start], boat.path[lane.end]
+    plan, boat, lane, a, b = _boat_on_a_lane(tmp_path)
     at, dead, v = a + 0.2 * (b - a), a + 0.6 * (b - a), np.array([0.0, -0.05])
     keep = fleet.KeepClear(plan)
     new = keep.reroutes({"boat": (boat, lane.start, at)}, [(dead, v)])["boat"]

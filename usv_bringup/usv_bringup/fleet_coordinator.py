@@ -194,8 +194,9 @@ class FleetCoordinatorNode(Node):
             self.create_subscription(
                 ThrusterCommand,
                 f"/{b}/{topics.THRUSTER_COMMAND}",
-                lambda m, b=b: self._on_thrust(b, m),
+                lambda data, b=b: self._on_thrust(b, data),
                 qos.COMMAND,
+                raw=True,  # 20 a second per boat: its bytes, not the Python message's take
             )
             self._command_clients[b] = self.create_client(
                 FollowerCommand, f"/{b}/{topics.FOLLOWER_COMMAND_SERVICE}"
@@ -251,10 +252,15 @@ class FleetCoordinatorNode(Node):
         )
         self.watch.heard(boat, self._now(), working)
 
-    def _on_thrust(self, boat: str, msg: ThrusterCommand) -> None:
-        if boat not in self.velocity or len(msg.force) != self._thrust.shape[1]:
+    def _on_thrust(self, boat: str, data: bytes) -> None:
+        """A serialized usv_msgs/ThrusterCommand of ``boat``'s allocator (N per thruster)."""
+        try:
+            force = cdr.thruster_command(data).force
+        except ValueError:
+            return  # not one: the watch judges the commands that are
+        if boat not in self.velocity or len(force) != self._thrust.shape[1]:
             return
-        force = msg.force  # surge force and yaw moment in plain floats (a 3x4 matrix product)
+        # Surge force and yaw moment in plain floats (a 3 x 4 matrix product).
         fx = sum(a * f for a, f in zip(self._surge, force, strict=True))
         mz = sum(a * f for a, f in zip(self._yaw, force, strict=True))
         self.watch.effort(boat, self._now(), fx, mz, *self.velocity[boat])
