@@ -20,9 +20,9 @@ In-process, no DDS. Per plant seed (usv_sim.plant.draw_plant):
    the controller on the default model and on the identified one (bench_robustness's
    scoring: the true track against the plan; ``--feedback`` as bench_robustness).
 
-One JSON line per seed (bench "identify_run") and a summary (bench "identify"): worst ratio
-error per parameter over the seeds, seeds within 15 %, RMSE with the identified vs the default
-model, with ref_loop_s.
+One JSON line per seed (bench "identify_run", with the run's ref_loop_s) and a summary (bench
+"identify"): worst ratio error per parameter over the seeds, seeds within 15 %, RMSE with the
+identified vs the default model per lake, with ref_loop_s.
 Usage: scripts/run.sh python scripts/bench_identify.py [--seeds 0 1 2] [--workers 2]
        [--odometry ekf|truth] [--fit oe|ee] [--feedback truth|ekf] [--no-track]
        [--lakes calm gusty]
@@ -213,7 +213,8 @@ def main() -> None:
     with multiprocessing.Pool(args.workers) as pool:
         for line in pool.imap(_job, jobs):
             runs.append(line)
-            print(json.dumps(line), flush=True)
+            # each line carries the reference too: a run stopped early still has it
+            print(json.dumps(line | {"ref_loop_s": round(ref, 3)}), flush=True)
     print(json.dumps(summarise(runs, ref)), flush=True)
 
 
