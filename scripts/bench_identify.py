@@ -7,7 +7,8 @@ In-process, no DDS. Per plant seed (usv_sim.plant.draw_plant):
    (config/sim.yaml: light chop); recorded as the stack records it: the simulator's IMU and
    RTK GPS samples (kept for the second stage) through the EKF core (bench_control.
    EkfFeedback), odometry body velocity = the EKF's velocity over ground rotated into
-   base_link (``--odometry truth``: the true velocity plus noise);
+   base_link (``--odometry truth``: the true velocity plus white noise; ``colored``: plus
+   noise of the EKF's size correlated over 1 s, the EKF's kind of error);
 2. fit, as scripts/identify.sh fits: usv_control.identification.identify (equation error on the
    odometry) with the weighed mass (the true rigid-body mass, as on the boat), and with
    ``--fit oe`` usv_control.output_error.refine (output error on the GPS and the IMU, as
@@ -24,7 +25,7 @@ One JSON line per seed (bench "identify_run", with the run's ref_loop_s) and a s
 "identify"): worst ratio error per parameter over the seeds, seeds within 15 %, RMSE with the
 identified vs the default model per lake, with ref_loop_s.
 Usage: scripts/run.sh python scripts/bench_identify.py [--seeds 0 1 2] [--workers 2]
-       [--odometry ekf|truth] [--fit oe|ee] [--feedback truth|ekf] [--no-track]
+       [--odometry ekf|truth|colored] [--fit oe|ee] [--feedback truth|ekf] [--no-track]
        [--lakes calm gusty]
 Tuning seeds 0-19; seeds 100-119 are held out (never tuned on).
 """
@@ -60,6 +61,12 @@ from usv_sim.plant import DRAG_FIELDS, draw_plant  # noqa: E402
 
 TOLERANCE = 0.15
 COMMAND_STEPS = 4  # 0.01 s sim steps per manoeuvre command (25 Hz)
+#: ``--odometry truth`` / ``colored``: the noise's standard deviation on u, v (m/s) and r
+#: (rad/s). ``colored``: the EKF's odometry error as measured on plant seed 1 (1.1 cm/s RMS in
+#: u and v, 2.3 mrad/s in r), correlated over COLORED_TIME_S (first-order, stationary).
+WHITE_SIGMA = (0.01, 0.01, 0.005)
+COLORED_SIGMA = (0.011, 0.011, 0.0023)
+COLORED_TIME_S = 1.0
 
 
 def fly(plan, plant, seed: int, odometry: str) -> tuple[IdentificationData, SensorSeries]:
@@ -75,6 +82,8 @@ def fly(plan, plant, seed: int, odometry: str) -> tuple[IdentificationData, Sens
     rng = np.random.default_rng(seed)
     player = ManoeuvrePlayer()
     ct, cf, vt, vel, gps, imu = [], [], [], [], [], []
+    a = np.exp(-COMMAND_STEPS * bc.DT / COLORED_TIME_S)
+    colored = rng.normal(0.0, COLORED_SIGMA) if odometry == "colored" else None
     while sim.time < player.duration:
         forces = player.forces_at(sim.time)
         ct.append(sim.time)
@@ -94,9 +103,13 @@ def fly(plan, plant, seed: int, odometry: str) -> tuple[IdentificationData, Sens
                 continue
             _, _, yaw, vx, vy, r = od
             body = (*map_to_body(yaw, vx, vy), r)
+        elif odometry == "colored":
+            colored = a * colored + np.sqrt(1.0 - a * a) * rng.normal(0.0, COLORED_SIGMA)
+            st = sim.state
+            body = (st.u, st.v, st.r) + colored
         else:
             st = sim.state
-            body = (st.u, st.v, st.r) + rng.normal(0.0, [0.01, 0.01, 0.005])
+            body = (st.u, st.v, st.r) + rng.normal(0.0, WHITE_SIGMA)
         vt.append(sim.time)
         vel.append(body)
     data = IdentificationData.from_series(np.array(ct), np.array(cf), np.array(vt), np.array(vel))
@@ -191,7 +204,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="plant seeds")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
-    ap.add_argument("--odometry", choices=("ekf", "truth"), default="ekf")
+    ap.add_argument("--odometry", choices=("ekf", "truth", "colored"), default="ekf")
     ap.add_argument("--feedback", choices=sorted(br.FEEDBACK), default="truth")
     ap.add_argument(
         "--fit", choices=("ee", "oe"), default="ee",
