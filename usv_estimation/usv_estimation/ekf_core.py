@@ -186,17 +186,6 @@ class EkfConfig:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
 
-class _Filterpy(ExtendedKalmanFilter):
-    """filterpy's EKF with the nonlinear state propagation plugged into ``predict_x``."""
-
-    def __init__(self, propagate) -> None:
-        super().__init__(dim_x=DIM_X, dim_z=2)
-        self._propagate = propagate
-
-    def predict_x(self, u=0) -> None:
-        self._propagate(self.x)
-
-
 def _inverse_small(S: np.ndarray) -> np.ndarray | None:
     """S^-1 of a 1x1 or 2x2 innovation covariance in closed form (None if singular or not
     finite); larger S through numpy."""
@@ -215,6 +204,30 @@ def _inverse_small(S: np.ndarray) -> np.ndarray | None:
         return None
 
 
+# Entries of F (flat, row-major) that depend on the step, in the order predict() writes them.
+_F_INDEX = np.ravel_multi_index(
+    np.array(
+        [
+            (X, VX), (Y, VY), (X, YAW), (Y, YAW), (VX, YAW), (VY, YAW),
+            (X, BAX), (X, BAY), (Y, BAX), (Y, BAY), (VX, BAX), (VX, BAY), (VY, BAX), (VY, BAY),
+            (YAW, YAW_RATE), (YAW, BG), (YAW_RATE, YAW_RATE), (YAW_RATE, BG),
+        ]
+    ).T,
+    (DIM_X, DIM_X),
+)  # fmt: skip
+_NO_BIAS = (0.0,) * 8
+# Entries of Q (flat) that predict() writes; the rest stay zero.
+_Q_INDEX = np.ravel_multi_index(
+    np.array(
+        [
+            (X, X), (Y, Y), (X, VX), (VX, X), (Y, VY), (VY, Y), (VX, VX), (VY, VY),
+            (YAW, YAW), (YAW_RATE, YAW_RATE), (BAX, BAX), (BAY, BAY), (BG, BG), (BATT, BATT),
+        ]
+    ).T,
+    (DIM_X, DIM_X),
+)  # fmt: skip
+
+
 class PlanarEkf:
     """The filter arithmetic: propagate with IMU inputs, innovations, gated updates, inflation.
 
@@ -224,12 +237,12 @@ class PlanarEkf:
 
     def __init__(self, config: EkfConfig) -> None:
         self.config = config
-        self._kf = _Filterpy(self._propagate)
+        self._kf = ExtendedKalmanFilter(dim_x=DIM_X, dim_z=2)
         self._F = np.eye(DIM_X)
         self._Q = np.zeros((DIM_X, DIM_X))
+        # Flat views of F and Q for predict()'s indexed writes.
+        self._F_flat, self._Q_flat = self._F.reshape(-1), self._Q.reshape(-1)
         self._eye = np.eye(DIM_X)
-        # Inputs of the step being predicted, set by predict() before filterpy calls back.
-        self._step = (0.0, 0.0, 0.0, 0.0, True)
         self.initialized = False
 
     # -- state access ------------------------------------------------------------------------
@@ -270,42 +283,6 @@ class PlanarEkf:
         self.initialized = True
 
     # -- prediction --------------------------------------------------------------------------
-    def _propagate(self, x: np.ndarray) -> None:
-        """x <- f(x, u) for the step in ``self._step``; fills F's input-dependent entries."""
-        dt, rate_meas, fx, fy, imu_ok = self._step
-        F = self._F
-        yaw = x[YAW, 0]
-        if imu_ok:
-            r = rate_meas - x[BG, 0]
-            yaw_mid = yaw + 0.5 * r * dt
-            c, s = math.cos(yaw_mid), math.sin(yaw_mid)
-            abx, aby = fx - x[BAX, 0], fy - x[BAY, 0]
-            amx, amy = c * abx - s * aby, s * abx + c * aby
-        else:
-            r = x[YAW_RATE, 0]
-            c, s = math.cos(yaw), math.sin(yaw)
-            amx = amy = 0.0
-        h2 = 0.5 * dt * dt
-        x[X, 0] += x[VX, 0] * dt + h2 * amx
-        x[Y, 0] += x[VY, 0] * dt + h2 * amy
-        x[VX, 0] += amx * dt
-        x[VY, 0] += amy * dt
-        x[YAW, 0] = wrap_angle(yaw + r * dt)
-        x[YAW_RATE, 0] = r
-        F[X, VX] = F[Y, VY] = dt
-        F[X, YAW], F[Y, YAW] = -h2 * amy, h2 * amx
-        F[VX, YAW], F[VY, YAW] = -dt * amy, dt * amx
-        if imu_ok:
-            F[X, BAX], F[X, BAY], F[Y, BAX], F[Y, BAY] = -h2 * c, h2 * s, -h2 * s, -h2 * c
-            F[VX, BAX], F[VX, BAY], F[VY, BAX], F[VY, BAY] = -dt * c, dt * s, -dt * s, -dt * c
-            F[YAW, YAW_RATE], F[YAW, BG] = 0.0, -dt
-            F[YAW_RATE, YAW_RATE], F[YAW_RATE, BG] = 0.0, -1.0
-        else:
-            F[X, BAX] = F[X, BAY] = F[Y, BAX] = F[Y, BAY] = 0.0
-            F[VX, BAX] = F[VX, BAY] = F[VY, BAX] = F[VY, BAY] = 0.0
-            F[YAW, YAW_RATE], F[YAW, BG] = dt, 0.0
-            F[YAW_RATE, YAW_RATE], F[YAW_RATE, BG] = 1.0, 0.0
-
     def predict(
         self,
         dt: float,
@@ -319,33 +296,61 @@ class PlanarEkf:
         """Advance by ``dt`` s with the measured yaw rate (rad/s) and levelled specific force
         (m/s^2, forward/left); ``accel_psd``/``gyro_psd`` are the sensors' white-noise densities
         ((m/s^2)^2/Hz, (rad/s)^2/Hz) and ``gyro_var`` the per-sample gyro variance. With
-        ``imu_ok`` False the model is constant velocity and yaw rate. False if undone."""
+        ``imu_ok`` False the model is constant velocity and yaw rate. False if undone.
+
+        The equations are filterpy's ``ExtendedKalmanFilter.predict`` (x <- f(x, u),
+        P <- F P F^T + Q, the same numpy expression, so the same bits), with f evaluated in
+        plain floats and F and Q filled by one indexed write each: filterpy's predict also
+        copies x and P into its prior history at every call, which this filter never reads,
+        and element-wise numpy access cost most of a step's time here.
+        """
         if not (dt > 0.0 and math.isfinite(dt)):
             return False
         c = self.config
-        self._step = (dt, yaw_rate, specific_force_xy[0], specific_force_xy[1], imu_ok)
-        Q = self._Q
-        qa = (accel_psd + c.accel_process_psd if imu_ok else c.stale_imu_accel_psd) * dt
-        Q[X, X] = Q[Y, Y] = qa * dt * dt / 3.0
-        Q[X, VX] = Q[VX, X] = Q[Y, VY] = Q[VY, Y] = qa * dt / 2.0
-        Q[VX, VX] = Q[VY, VY] = qa
+        kf = self._kf
+        xs = kf.x[:, 0].tolist()
+        fx, fy = specific_force_xy
+        yaw = xs[YAW]
         if imu_ok:
-            Q[YAW, YAW] = (gyro_psd + c.gyro_process_psd) * dt
-            Q[YAW_RATE, YAW_RATE] = gyro_var
+            r = yaw_rate - xs[BG]
+            yaw_mid = yaw + 0.5 * r * dt
+            cy, sy = math.cos(yaw_mid), math.sin(yaw_mid)
+            abx, aby = fx - xs[BAX], fy - xs[BAY]
+            amx, amy = cy * abx - sy * aby, sy * abx + cy * aby
+        else:
+            r = xs[YAW_RATE]
+            amx = amy = 0.0
+        h2 = 0.5 * dt * dt
+        xs[X] += xs[VX] * dt + h2 * amx
+        xs[Y] += xs[VY] * dt + h2 * amy
+        xs[VX] += amx * dt
+        xs[VY] += amy * dt
+        xs[YAW] = wrap_angle(yaw + r * dt)
+        xs[YAW_RATE] = r
+        if imu_ok:
+            bias = (-h2 * cy, h2 * sy, -h2 * sy, -h2 * cy, -dt * cy, dt * sy, -dt * sy, -dt * cy)
+            rates = (0.0, -dt, 0.0, -1.0)
+        else:
+            bias, rates = _NO_BIAS, (dt, 0.0, 1.0, 0.0)
+        self._F_flat[_F_INDEX] = (dt, dt, -h2 * amy, h2 * amx, -dt * amy, dt * amx, *bias, *rates)
+        qa = (accel_psd + c.accel_process_psd if imu_ok else c.stale_imu_accel_psd) * dt
+        qp, qv = qa * dt * dt / 3.0, qa * dt / 2.0
+        if imu_ok:
+            q_yaw, q_rate = (gyro_psd + c.gyro_process_psd) * dt, gyro_var
         else:
             # The yaw rate random-walks; its integral enters yaw through F.
-            Q[YAW, YAW] = c.gyro_process_psd * dt
-            Q[YAW_RATE, YAW_RATE] = c.stale_imu_accel_psd * dt
-        Q[BAX, BAX] = Q[BAY, BAY] = c.accel_bias_walk * dt
-        Q[BG, BG] = c.gyro_bias_walk * dt
-        Q[BATT, BATT] = c.attitude_bias_walk * dt
-        kf = self._kf
-        x_before, P_before = kf.x.copy(), kf.P
-        kf.F, kf.Q = self._F, Q
-        kf.predict()
-        if not (np.isfinite(kf.x).all() and np.isfinite(kf.P).all()):
-            kf.x, kf.P = x_before, P_before
+            q_yaw, q_rate = c.gyro_process_psd * dt, c.stale_imu_accel_psd * dt
+        q_ba = c.accel_bias_walk * dt
+        self._Q_flat[_Q_INDEX] = (
+            qp, qp, qv, qv, qv, qv, qa, qa, q_yaw, q_rate, q_ba, q_ba,
+            c.gyro_bias_walk * dt, c.attitude_bias_walk * dt,
+        )  # fmt: skip
+        F, Q = self._F, self._Q
+        P = np.dot(F, kf.P).dot(F.T) + Q
+        if not (all(map(math.isfinite, xs)) and np.isfinite(P).all()):
             return False
+        kf.x[:, 0] = xs
+        kf.P, kf.F, kf.Q = P, F, Q
         return True
 
     # -- measurements ------------------------------------------------------------------------

@@ -68,6 +68,18 @@ from usv_estimation.validation import (
 GRAVITY = 9.80665  # m/s^2, standard gravity (only used to weigh levelling errors)
 #: Clock moving back by more than this (s) means a new run: reset.
 CLOCK_JUMP_BACK_S = 1.0
+# Odometry covariances (36,), row-major over (x, y, z, roll, pitch, yaw): the entries the filter
+# estimates (x, y, yaw rows and columns, from P or the twist's 3x3) and the diagonal it does not.
+_POSE_TO = np.array([6 * a + b for a in (0, 1, 5) for b in (0, 1, 5)])
+_POSE_FROM = np.array([DIM_X * i + j for i in (X, Y, YAW) for j in (X, Y, YAW)])
+_UNESTIMATED = np.array([14, 21, 28])  # the pose's z, roll, pitch; the twist's vz, wx, wy
+# Non-zero entries of d(v_b, yaw rate)/d(state) (3, DIM_X), flat, in the order odometry() writes.
+_TWIST_JACOBIAN = np.array(
+    [
+        DIM_X * a + j
+        for a, j in ((0, YAW), (0, VX), (0, VY), (1, YAW), (1, VX), (1, VY), (2, YAW_RATE))
+    ]
+)
 
 #: Smallest horizontal sigma (m) each NavSatStatus can honestly claim (usv_common.gnss models).
 STATUS_SIGMA_FLOOR: dict[int, float] = {
@@ -523,10 +535,10 @@ class Estimator:
         if not self.initialized:
             return None
         self._integrate_deferred()
-        x, P = self.ekf.x, self.ekf.P
-        yaw = float(x[YAW])
+        x, P = self.ekf.x.tolist(), self.ekf.P
+        yaw = x[YAW]
         c, s = math.cos(yaw), math.sin(yaw)  # rotation inline: R(yaw) and its Jacobian below
-        vx, vy = float(x[VX]), float(x[VY])
+        vx, vy = x[VX], x[VY]
         vb = (c * vx + s * vy, -s * vx + c * vy)
         imu = self._imu
         roll, pitch = (imu.roll, imu.pitch) if imu is not None else (0.0, 0.0)
@@ -536,36 +548,28 @@ class Estimator:
         pitch_var = imu.pitch_var if imu is not None and imu.pitch_var > 0.0 else 1.0
         heave = self.config.heave_sigma**2
 
-        pose = np.zeros((6, 6))
-        idx = (X, Y, YAW)
-        for a, i in zip((0, 1, 5), idx, strict=True):
-            for b, j in zip((0, 1, 5), idx, strict=True):
-                pose[a, b] = P[i, j]
-        pose[2, 2], pose[3, 3], pose[4, 4] = heave, roll_var, pitch_var
-        self._add_conflict(pose)
+        pose = np.zeros(36)
+        pose[_POSE_TO] = P.take(_POSE_FROM)
+        pose[_UNESTIMATED] = heave, roll_var, pitch_var
+        self._add_conflict(pose.reshape(6, 6))
 
         # Twist in base_link: v_b = R(yaw)^T v, so it depends on yaw as well as on v.
         J = np.zeros((3, DIM_X))
-        J[0, YAW], J[0, VX], J[0, VY] = vb[1], c, s
-        J[1, YAW], J[1, VX], J[1, VY] = -vb[0], -s, c
-        J[2, YAW_RATE] = 1.0
-        tw3 = J @ P @ J.T
-        twist = np.zeros((6, 6))
-        for a, i in zip((0, 1, 5), range(3), strict=True):
-            for b, j in zip((0, 1, 5), range(3), strict=True):
-                twist[a, b] = tw3[i, j]
-        twist[2, 2], twist[3, 3], twist[4, 4] = heave, gyro_var, gyro_var
+        J.flat[_TWIST_JACOBIAN] = vb[1], c, s, -vb[0], -s, c, 1.0
+        twist = np.zeros(36)
+        twist[_POSE_TO] = (J @ P @ J.T).reshape(-1)
+        twist[_UNESTIMATED] = heave, gyro_var, gyro_var
         return OdometryEstimate(
             stamp=float(self.time),
-            x=float(x[X]),
-            y=float(x[Y]),
+            x=x[X],
+            y=x[Y],
             roll=roll,
             pitch=pitch,
             yaw=yaw,
             body_velocity=vb,
-            body_rates=(rates[0], rates[1], float(x[YAW_RATE])),
-            pose_covariance=pose.ravel(),
-            twist_covariance=twist.ravel(),
+            body_rates=(rates[0], rates[1], x[YAW_RATE]),
+            pose_covariance=pose,
+            twist_covariance=twist,
             velocity_map=(vx, vy),
         )
 
