@@ -104,3 +104,20 @@ def test_a_boat_that_fails_is_noticed_and_the_others_sweep_its_lanes(
     after = dead[dead[:, 0] >= failure["reshared_s"]]
     creep = float(np.hypot(*(after[-1, 1:] - after[0, 1:])))
     assert creep < fleet.AT_REST_M_S * fleet.DRIFT_AHEAD_S
+
+
+def test_a_boat_that_fails_once_the_others_are_home_is_noticed_and_its_lanes_swept(tmp_path):
+    # Failure corpus case 1 (scripts/bench_fleet.py --failure-corpus): the schedule holds boat
+    # 1 back 160 s, boat 2 is home by ~165 s, boat 1's thrusters die at 265 s. The run ended
+    # there before (every boat not yet failed was home) with boat 1's lanes unswept.
+    plan = plan_mission_file(pond(tmp_path / "pond.geojson", 1))
+    run = run_fleet_loop(plan, 2, seed=1, fail={1: (265.0, "thrusters")})
+    failure = run["failures"]["boat1"]
+    assert list(run["failures"]) == ["boat1"]
+    assert failure["noticed_s"] - failure["at_s"] <= 5.0
+    assert run["reassigned_lanes"] >= 1 and run["completed"]
+    back_out = run["tracks"]["boat2"]
+    back_out = back_out[back_out[:, 0] >= failure["reshared_s"]]
+    assert float(np.ptp(back_out[:, 1:], axis=0).max()) > 5.0  # it sailed out again
+    assert run["separation_violations"] == 0
+    assert run["swept_fraction_clear"] >= 0.98, run["swept_fraction"]

@@ -8,8 +8,9 @@ or paused by the give-way rule), either
   over the last ``effort_s`` s the push the hull shows (its inertia times its change of speed,
   plus the drag of the speeds it had: ``HullResponse``) is under ``effort_ratio`` of the push
   the follower commanded (its wrench), in surge and in yaw alike (an axis is judged once its
-  commanded impulse passes ``EFFORT_MIN``), the push missing is more than wind, current,
-  waves and the random disturbance take (``EXTERNAL``), and both hold for ``EFFORT_HOLD_S``.
+  commanded impulse passes ``EFFORT_MIN``), the push missing on one of them is more than wind,
+  current, waves and the random disturbance take (``EXTERNAL``), and both hold for
+  ``EFFORT_HOLD_S``.
   A hull that coasts on after its thrusters die still moves, but it slows while its follower
   pushes harder: noticed in ~4 s, not once it has drifted to rest; or
 - it does not progress while commanded: in ``stall_s`` s it neither moved ``stall_m`` m nor
@@ -197,14 +198,17 @@ class FailureWatch:
         if quiet > self.cfg.stale_s:
             return f"no follower status for {quiet:.1f} s (follower gone)"
         axes = self.response(boat, now)
-        unanswered = bool(axes) and all(
-            gain < self.cfg.effort_ratio and missing > EXTERNAL[axis]
-            for axis, gain, missing in axes
+        # Every judged axis unanswered, and on one of them more push missing than the weather
+        # takes (a boat slowing into a turn commands little surge: its yaw alone then tells).
+        unanswered = (
+            bool(axes)
+            and all(gain < self.cfg.effort_ratio for _, gain, _ in axes)
+            and any(missing > EXTERNAL[axis] for axis, _, missing in axes)
         )
         if not unanswered:
             self.unanswered.pop(boat, None)
         elif now - self.unanswered.setdefault(boat, now) >= EFFORT_HOLD_S - 1e-9:
-            _, gain, missing = axes[0]
+            _, gain, missing = max(axes, key=lambda a: a[2] / EXTERNAL[a[0]])
             return (
                 f"the hull does not answer its commands: {100.0 * gain:.0f} % of the commanded "
                 f"push in {self.cfg.effort_s:g} s, {missing:.1f} missing, for "
