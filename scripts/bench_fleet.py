@@ -5,6 +5,7 @@
                                                       [--plan-only] [--out DIR]
                                                       [--loop-ponds K] [--loop]
                                                       [--fail-boat K@T[:follower|thrusters]]
+                                                      [--failure-corpus K | A B]
                                                       [--full-stack]
 
 Per lake and N, one JSON line: the share's planned figures (``usv_planner.fleet``: makespan
@@ -24,6 +25,11 @@ its thrusters instead); the lines add ``failures``, ``reassigned_cells`` and
 ``swept_fraction_clear`` (the swept share less the water round the dead hull no boat may enter).
 ``--gusty``: the in-process runs on the gusty lake day (config/sim_wind.yaml + sim_gusty.yaml;
 on the ponds the wind from 37 x seed deg).
+``--failure-corpus K`` (or ``A B``): the seeded failure corpus in process (``corpus_case``:
+pond seed i, 2-4 boats, a killed follower or dead thrusters at a seeded time, the gusty day on
+odd cases), one line per case with ``meets`` (noticed within 5 s, no healthy boat taken for
+failed, the others home, no instant under 3 m, ``swept_fraction_clear`` >= 0.98) and why not,
+then how many met it.
 ``--full-stack``: the full stack's runs only (no share figures first), default lake the
 bundled one, N ascending (``ratio_to_one``: makespan over N = 1's); with ``--fail-boat K@T``
 mission.sh kills boat K's follower at sim T s (``:thrusters``: the simulator gives its hull no

@@ -164,7 +164,9 @@ class FleetCoordinatorNode(Node):
         self.odometry: dict[str, BoatState] = {}
         self.status: dict[str, FollowerStatus] = {}
         self.rule = GiveWayRule(cfg.max_wait)
-        self.keep_clear = fleet.KeepClear(plan)
+        self.keep_clear = fleet.KeepClear(
+            plan, homes=np.array([b.home for b in self.share.boats], float)
+        )
         self.held: set[str] = set()  # pending boats paused at home
         self._command_clients = {}
         self.watch = FailureWatch()

@@ -153,7 +153,7 @@ def run_fleet_loop(
     reshares: list[fleet.Reshare] = []
     failures: dict[str, dict] = {}
     adrift: dict[str, float] = {}  # failed boats whose hull still coasts: sim s noticed
-    keep_clear = fleet.KeepClear(plan)
+    keep_clear = fleet.KeepClear(plan, homes=homes)
     reroutes = passes = 0
     while t < limit:
         for number, (at, kind) in fail.items():

@@ -853,10 +853,17 @@ class KeepClear:
     and every failed hull is ``REVISIT_CLEAR_M`` from some of its skipped stretches, its way
     home goes by them (``revisits``: how many ways back were given)."""
 
-    def __init__(self, plan: Plan, limits: SpeedLimits = FOLLOWER_LIMITS) -> None:
+    def __init__(
+        self, plan: Plan, limits: SpeedLimits = FOLLOWER_LIMITS, homes: np.ndarray | None = None
+    ) -> None:
         self.plan = plan
         self.limits = limits
         self._space: FreeSpace | None = None
+        # The ways back keep the share's distance from the other boats' homes (a boat home
+        # already waits there): the boats' homes (m, map), boat k's at row k.
+        self._transits = (
+            _Transits(plan, homes, SEPARATION_M + SCHEDULE_MARGIN_M) if homes is not None else None
+        )
         self.skipped: dict[str, list[tuple[int, int, np.ndarray]]] = {}
         self.revisits = 0
         self._gone_back: dict[int, int] = {}  # plan lane -> times its pieces were gone back for
@@ -958,18 +965,21 @@ class KeepClear:
             lane, cell, pts = clear.pop(k)
             if np.hypot(*(pts[-1] - at)) < np.hypot(*(pts[0] - at)):
                 pts = pts[::-1]
-            steps += [("transit", -1, self._transit(at, pts[0])), ("lane", cell, pts)]
+            steps += [("transit", -1, self._transit(share.index, at, pts[0])), ("lane", cell, pts)]
             ids.append(lane)
             self._gone_back[lane] = self._gone_back.get(lane, 0) + 1
             at = pts[-1]
-        steps.append(("transit", -1, self._transit(at, np.asarray(share.home, float))))
+        steps.append(("transit", -1, self._transit(share.index, at, np.asarray(share.home, float))))
         path, segments = _assemble(steps)
         self.revisits += 1
         return _share(share.index, share.home, path, segments, tuple(ids), share.cells, self.limits)
 
-    def _transit(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """The shortest way a -> b through free water (straight where there is none)."""
+    def _transit(self, boat: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Boat ``boat``'s shortest way a -> b through free water, clear of the other homes
+        where they are known (straight where there is no way)."""
         try:
+            if self._transits is not None and boat < len(self._transits.homes):
+                return self._transits.path(boat, np.asarray(a, float), np.asarray(b, float))
             a_in, _ = anchor_point(self.space, a)
             b_in, _ = anchor_point(self.space, b)
             middle = self.space.path_between(a_in, b_in)
