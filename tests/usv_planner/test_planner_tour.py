@@ -82,3 +82,19 @@ def test_solve_tour_switches_to_the_heuristic_above_the_limit():
     assert not big.exact and sorted(big.order) == list(range(EXACT_MAX_CELLS + 6))
     with pytest.raises(ValueError, match="disagree"):
         solve_tour(np.zeros((2, 4)), np.zeros((2, 4, 3, 4)), np.zeros((2, 4)))
+
+
+def test_the_block_exchanges_are_every_triple_with_one_short_block_in_order():
+    from usv_planner.tour import exchange_triples
+
+    for n_full, max_run in ((0, 3), (3, 3), (7, 1), (12, 3)):
+        want = [
+            (i, j, k)
+            for i in range(1, n_full - 1)
+            for j in range(i + 1, n_full - 1)
+            for k in range(j + 1, n_full)
+            if j - i <= max_run or k - j <= max_run
+        ]
+        got = exchange_triples(n_full, max_run)
+        assert got.shape == (3, len(want))
+        assert [tuple(int(v) for v in t) for t in got.T] == want

@@ -161,10 +161,26 @@ def _augment(start, step, finish) -> np.ndarray:
     return big
 
 
-def _best_move(big: np.ndarray, order: np.ndarray, max_run: int = 3) -> tuple[float, np.ndarray]:
+def exchange_triples(n_full: int, max_run: int) -> np.ndarray:
+    """(3, M) positions (i, j, k) of the block exchanges of a full order of ``n_full``
+    (``_best_move``): 1 <= i < j < k <= n_full - 1 with one block, [i, j) or [j, k), of at
+    most ``max_run`` cells; in lexicographic order (the first of equal moves wins)."""
+    jj, kk = np.meshgrid(np.arange(n_full), np.arange(n_full), indexing="ij")
+    out = []
+    for i in range(1, n_full - 1):
+        ok = (jj > i) & (jj < n_full - 1) & (kk > jj) & ((jj - i <= max_run) | (kk - jj <= max_run))
+        j, k = np.nonzero(ok)
+        out.append(np.vstack([np.full(len(j), i), j, k]))
+    return np.concatenate(out, axis=1) if out else np.empty((3, 0), dtype=np.int64)
+
+
+def _best_move(
+    big: np.ndarray, order: np.ndarray, max_run: int = 3, triples: np.ndarray | None = None
+) -> tuple[float, np.ndarray]:
     """Best 2-opt reversal or block exchange (one block <= max_run cells) of the full order
     S, ..., E, each scored exactly with optimal corners in O(C^3) from min-plus prefix, suffix
-    and segment products of the current order. Returns (cost, order)."""
+    and segment products of the current order. ``triples``: ``exchange_triples`` of the
+    order's length and ``max_run``, if already made. Returns (cost, order)."""
     n_full, c = len(order), big.shape[1]
     eye = np.full((c, c), np.inf)
     np.fill_diagonal(eye, 0.0)
@@ -203,16 +219,8 @@ def _best_move(big: np.ndarray, order: np.ndarray, max_run: int = 3) -> tuple[fl
             best_cost = float(cost[k])
             best_order = np.concatenate([o[: a[k]], o[a[k] : b[k]][::-1], o[b[k] :]])
     # Block exchange: o[:i] + o[j:k] + o[i:j] + o[k:], 1 <= i < j < k <= N - 1
-    trip = []
-    for i in range(1, n_full - 1):
-        for j in range(i + 1, n_full - 1):
-            ks = np.arange(j + 1, n_full)
-            if j - i > max_run:
-                ks = ks[ks - j <= max_run]
-            if len(ks):
-                trip.append(np.column_stack([np.full(len(ks), i), np.full(len(ks), j), ks]))
-    if trip:
-        i, j, k3 = np.concatenate(trip).T
+    i, j, k3 = exchange_triples(n_full, max_run) if triples is None else triples
+    if len(i):
         v = _vm(f[i - 1], big[o[i - 1], :, o[j], :])
         v = _vm(v, p[j, k3])
         v = _vm(v, big[o[k3 - 1], :, o[i], :])
@@ -229,8 +237,9 @@ def _best_move(big: np.ndarray, order: np.ndarray, max_run: int = 3) -> tuple[fl
 def _descend(
     big: np.ndarray, order: np.ndarray, cost: float, max_rounds: int
 ) -> tuple[np.ndarray, float]:
+    triples = exchange_triples(len(order), 3)
     for _ in range(max_rounds):
-        new_cost, new_order = _best_move(big, order)
+        new_cost, new_order = _best_move(big, order, 3, triples)
         if new_cost >= cost - 1e-9:
             break
         order, cost = new_order, new_cost
