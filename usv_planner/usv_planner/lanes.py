@@ -308,10 +308,17 @@ def _cut_at_height(chain: np.ndarray, y: float) -> np.ndarray:
     return chain
 
 
-def _cap_chain(ring: np.ndarray, end: np.ndarray, other: np.ndarray, below: bool) -> np.ndarray:
+def _cap_chain(
+    ring: np.ndarray,
+    end: np.ndarray,
+    other: np.ndarray,
+    below: bool,
+    boundary: LineString | None = None,
+) -> np.ndarray:
     """The boundary beyond an extreme straight lane from its end ``end`` towards its other end:
-    the arc below (``below``) or above the lane, [end, vertices...] (sweep frame)."""
-    boundary = LineString(ring)
+    the arc below (``below``) or above the lane, [end, vertices...] (sweep frame);
+    ``boundary``: the ring as a LineString, if already made."""
+    boundary = LineString(ring) if boundary is None else boundary
     y = end[1]
     a, b = boundary.project(shapely.Point(end)), boundary.project(shapely.Point(other))
     for arc in _ring_arcs(ring, a, b):
@@ -385,8 +392,11 @@ def lane_end_excursions(
         if len(lane) != 2 or np.allclose(lane[0], lane[1]):
             continue  # a cap lane already follows the boundary beyond it
         for side, sign in ((0, -1.0), (1, 1.0)):
-            end, other = (lane[0], lane[-1]) if side == 0 else (lane[-1], lane[0])
-            leg = _outward_reach(_cap_chain(ring, end, other, below), sign, reach)
+            if ("cap", k, side) not in memo:
+                end, other = (lane[0], lane[-1]) if side == 0 else (lane[-1], lane[0])
+                chain = _cap_chain(ring, end, other, below, boundary)
+                memo["cap", k, side] = _outward_reach(chain, sign, reach)
+            leg = memo["cap", k, side]
             if len(leg):
                 out[k][side].append(leg)
     return out
