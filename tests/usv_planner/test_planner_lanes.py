@@ -86,3 +86,31 @@ def test_a_step_of_a_merged_cell_gets_a_lane_beside_it():
     route = cell_route(cell, 0.0, 4.0, 0)
     swept = LineString(route.points).buffer(2.0)
     assert swept.intersection(cell).area / cell.area > 0.999
+
+
+def test_a_memo_shared_by_the_corners_leaves_every_route_as_it_was():
+    """``route_from_lanes``' memo (one per cell, shared by its four corners) changes no route:
+    a one-lane cell (its one lane is both extremes: caps below and above differ), an
+    oblique cell of several lanes."""
+    from shapely.geometry import Polygon as _Polygon
+
+    from usv_planner.lanes import CORNERS, route_from_lanes, sweep_lanes
+
+    cases = [
+        (_Polygon([(0, 0), (30, 0), (24, 1.5), (6, 1.5)]), 0.0, 2.0),
+        (_Polygon([(0, 0), (40, 0), (30, 12), (4, 9)]), 0.3, 2.0),
+    ]
+    for cell, angle, spacing in cases:
+        lanes = sweep_lanes(cell, angle, spacing, exposed=_Polygon())
+        memo: dict = {}
+        for corner in CORNERS:
+            plain = route_from_lanes(cell, angle, lanes, corner, spacing)
+            shared = route_from_lanes(cell, angle, lanes, corner, spacing, memo)
+            assert np.array_equal(plain.points, shared.points)
+            assert plain.pieces == shared.pieces
+    # the one-lane cell: one excursion to each bottom corner (the cap below), none above
+    lanes = sweep_lanes(cases[0][0], 0.0, 2.0, exposed=_Polygon())
+    for corner in CORNERS:
+        pts = route_from_lanes(cases[0][0], 0.0, lanes, corner, 2.0).points
+        for tip in ((0.0, 0.0), (30.0, 0.0)):
+            assert int(np.sum(np.all(np.isclose(pts, tip), axis=1))) == 1, (corner, tip)

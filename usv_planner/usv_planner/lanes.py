@@ -392,11 +392,12 @@ def lane_end_excursions(
         if len(lane) != 2 or np.allclose(lane[0], lane[1]):
             continue  # a cap lane already follows the boundary beyond it
         for side, sign in ((0, -1.0), (1, 1.0)):
-            if ("cap", k, side) not in memo:
+            key = ("cap", k, below, side)  # one lane is both extremes of a one-lane cell
+            if key not in memo:
                 end, other = (lane[0], lane[-1]) if side == 0 else (lane[-1], lane[0])
                 chain = _cap_chain(ring, end, other, below, boundary)
-                memo["cap", k, side] = _outward_reach(chain, sign, reach)
-            leg = memo["cap", k, side]
+                memo[key] = _outward_reach(chain, sign, reach)
+            leg = memo[key]
             if len(leg):
                 out[k][side].append(leg)
     return out
