@@ -50,7 +50,7 @@ from usv_bringup.fleet_health import FailureWatch
 from usv_bringup.right_of_way import BoatState, GiveWayRule
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
-from usv_common.ros import qos
+from usv_common.ros import cdr, qos
 from usv_common.ros.node import main_for
 from usv_common.ros.params import ConfigError, declare_config
 from usv_common.vehicle import DEFAULT_VEHICLE
@@ -164,7 +164,9 @@ class FleetCoordinatorNode(Node):
         self.odometry: dict[str, BoatState] = {}
         self.status: dict[str, FollowerStatus] = {}
         self.rule = GiveWayRule(cfg.max_wait)
-        self.keep_clear = fleet.KeepClear(plan)
+        self.keep_clear = fleet.KeepClear(
+            plan, homes=np.array([b.home for b in self.share.boats], float)
+        )
         self.held: set[str] = set()  # pending boats paused at home
         self._command_clients = {}
         self.watch = FailureWatch()
@@ -173,9 +175,17 @@ class FleetCoordinatorNode(Node):
         self.adrift: dict[str, float] = {}  # failed boats coasting to rest: sim s noticed
         self.reshares: list[fleet.Reshare] = []
         self._thrust = DEFAULT_VEHICLE.thruster_matrix
+        self._surge = [float(a) for a in self._thrust[0]]
+        self._yaw = [float(a) for a in self._thrust[2]]
         for b in cfg.boats:
+            # From the bytes (usv_common.ros.cdr): 25 a second per boat, and the Python
+            # message's take and conversion is ~70 us an Odometry, its decode here ~5 us.
             self.create_subscription(
-                Odometry, f"/{b}/{topics.ODOMETRY}", lambda m, b=b: self._on_odom(b, m), qos.SENSOR
+                Odometry,
+                f"/{b}/{topics.ODOMETRY}",
+                lambda data, b=b: self._on_odom(b, data),
+                qos.SENSOR,
+                raw=True,
             )
             self.create_subscription(
                 FollowerStatus,
@@ -186,8 +196,9 @@ class FleetCoordinatorNode(Node):
             self.create_subscription(
                 ThrusterCommand,
                 f"/{b}/{topics.THRUSTER_COMMAND}",
-                lambda m, b=b: self._on_thrust(b, m),
+                lambda data, b=b: self._on_thrust(b, data),
                 qos.COMMAND,
+                raw=True,  # 20 a second per boat: its bytes, not the Python message's take
             )
             self._command_clients[b] = self.create_client(
                 FollowerCommand, f"/{b}/{topics.FOLLOWER_COMMAND_SERVICE}"
@@ -212,17 +223,26 @@ class FleetCoordinatorNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_odom(self, boat: str, msg: Odometry) -> None:
-        q, v = msg.pose.pose.orientation, msg.twist.twist.linear
-        yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
-        vx, vy = body_to_map(yaw, v.x, v.y)  # the twist is in base_link
-        p = msg.pose.pose.position
+    def _on_odom(self, boat: str, data: bytes) -> None:
+        """A serialized nav_msgs/Odometry (map -> base_link) of ``boat``'s EKF."""
+        try:
+            msg = cdr.odometry(data)
+        except ValueError as exc:
+            self.get_logger().warning(
+                f"{boat}: odometry rejected: not a nav_msgs/Odometry ({exc})",
+                throttle_duration_sec=5.0,
+            )
+            return
+        (px, py, _), (qx, qy, qz, qw) = msg.position, msg.orientation
+        u, v_body, _ = msg.linear
+        yaw = quaternion_to_yaw(qx, qy, qz, qw)
+        vx, vy = body_to_map(yaw, u, v_body)  # the twist is in base_link
         status = self.status.get(boat)
         active = self.active[boat] and boat not in self.pending and not (status and status.done)
         failed = boat in self.watch.failed
-        self.odometry[boat] = BoatState(p.x, p.y, yaw, vx, vy, active, failed)
-        self.velocity[boat] = (v.x, msg.twist.twist.angular.z)
-        self.watch.pose(boat, self._now(), p.x, p.y, yaw)
+        self.odometry[boat] = BoatState(px, py, yaw, vx, vy, active, failed)
+        self.velocity[boat] = (u, msg.angular[2])
+        self.watch.pose(boat, self._now(), px, py, yaw)
 
     def _on_status(self, boat: str, msg: FollowerStatus) -> None:
         self.status[boat] = msg
@@ -234,11 +254,18 @@ class FleetCoordinatorNode(Node):
         )
         self.watch.heard(boat, self._now(), working)
 
-    def _on_thrust(self, boat: str, msg: ThrusterCommand) -> None:
-        if boat not in self.velocity or len(msg.force) != self._thrust.shape[1]:
+    def _on_thrust(self, boat: str, data: bytes) -> None:
+        """A serialized usv_msgs/ThrusterCommand of ``boat``'s allocator (N per thruster)."""
+        try:
+            force = cdr.thruster_command(data).force
+        except ValueError:
+            return  # not one: the watch judges the commands that are
+        if boat not in self.velocity or len(force) != self._thrust.shape[1]:
             return
-        fx, _, mz = self._thrust @ np.asarray(msg.force, float)
-        self.watch.effort(boat, self._now(), float(fx), float(mz), *self.velocity[boat])
+        # Surge force and yaw moment in plain floats (a 3 x 4 matrix product).
+        fx = sum(a * f for a, f in zip(self._surge, force, strict=True))
+        mz = sum(a * f for a, f in zip(self._yaw, force, strict=True))
+        self.watch.effort(boat, self._now(), fx, mz, *self.velocity[boat])
 
     def _on_timer(self) -> None:
         now = self._now()
@@ -271,7 +298,9 @@ class FleetCoordinatorNode(Node):
             return
         still = [(np.array([o.x, o.y]), np.zeros(2)) for o in waiting]
         sailing = {boat: (self.shares[boat], waypoint, np.array([odo.x, odo.y]))}
-        for b, new in self.keep_clear.reroutes(sailing, still, fleet.PASS_AHEAD_M).items():
+        for b, new in self.keep_clear.reroutes(
+            sailing, still, fleet.PASS_AHEAD_M, revisit=False
+        ).items():
             self.shares[b] = new
             self.publish_share(b, new)
             self.get_logger().warning(f"{b}: routed round the boats it waited for")
@@ -317,6 +346,12 @@ class FleetCoordinatorNode(Node):
             self.publish_share(b, new)
             self.rule.forget(b)  # its follower restarts on the new way, not paused
             self.held.discard(b)  # one the schedule holds is paused again on it
+            if b in self.keep_clear.went_back:
+                self.get_logger().warning(
+                    f"{b}: going back for lanes skipped round a failed hull (now clear of "
+                    f"it), {new.length_m:.0f} m to go"
+                )
+                continue
             self.get_logger().warning(
                 f"{b}: routed round the failed hull ({fleet.FAILED_KEEP_M:g} m clear), "
                 f"{new.length_m:.0f} m to go"
