@@ -304,7 +304,6 @@ class Avoidance:
         self._blocked_since: tuple[float, float] | None = None  # (t s, along-track s m)
         self._previous: np.ndarray | None = None  # the velocity chosen last cycle
         self._side = 0.0  # +1: the nearest object passed on our left... -1 on our right
-        self._side_of: Track | None = None  # ... that object (a side is kept per object)
         self._last_active = -math.inf  # s: the last cycle that avoided (events debounced)
         self._path_key: object = None  # the path the blocked clock counts progress along
         #: Still objects seen (buoys, moored boats): [x m, y m, radius m] in map, one row each,
@@ -424,10 +423,6 @@ class Avoidance:
         cost += 0.1 * self._port_of(candidates, desired)
         # Keep to the side of the nearest object chosen when this episode began.
         k = int(np.argmin(np.hypot(*centres.T) - keep_out))
-        if tracks[k] is not self._side_of:
-            # Another object is the nearest now (a boat overtaking after a head-on one has
-            # passed): its side is chosen afresh, not held from the one before.
-            self._side, self._side_of = 0.0, tracks[k]
         side = self._pass_side(candidates, centres[k], vels[k], desired)
         # A side with no water to pass on (the shore or a dead zone within the keep-out) is
         # ruled out, even when the episode chose it: it would be a dead end.
