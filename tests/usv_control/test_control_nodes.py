@@ -226,8 +226,11 @@ def test_follower_node_runs_on_sim_time(node_process, ros_node):
     timer = ros_node.create_timer(0.02, tick)
     assert ros_node.spin_until(lambda: last_status(rec, FollowerStatus.STATE_FOLLOWING), 15.0)
     s = rec.status[-1]
-    assert s.header.stamp.sec >= 100  # stamped with sim time, not wall time
-    assert abs(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 - sim["t"]) < 2.0
+    # Stamped with sim time, not wall time: a time this test's /clock has shown. (Not "within
+    # 2 s of the newest clock": at 10x a 0.2 s wall delay on a loaded machine is 2 s of sim.)
+    stamped = s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
+    assert 100.0 <= stamped <= sim["t"] + 1e-6, (stamped, sim["t"])
+    assert abs(stamped * 5 - round(stamped * 5)) < 1e-6  # on the 0.2 s grid of the clocks sent
     ros_node.destroy_timer(timer)
     # Sim time runs on without odometry: stale after 0.5 s of *sim* time.
     timer = ros_node.create_timer(0.02, lambda: tick(with_odom=False))
