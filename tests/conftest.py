@@ -1,30 +1,42 @@
 """Suite-wide fixtures.
 
-DDS isolation: every test session runs in a ROS domain of its own, 1..42, and its pytest-xdist
-workers in the next ones, up to 50 (the checkouts' domains of scripts/env.sh are 51..101), with
-discovery limited to localhost, so parallel runs and a stack running in a terminal never hear
-each other and nothing leaves loopback. A ROS_DOMAIN_ID set by the caller (not by env.sh for the
-checkout) is kept as the session's, its workers take the domains after it.
+DDS isolation: every pytest process (the session and each pytest-xdist worker) claims a ROS
+domain of its own from 1..50 (usv_common.ros.domain: a lock per domain, machine-wide; the
+checkouts' domains of scripts/env.sh are 51..101), with discovery limited to localhost, so
+parallel runs and a stack running in a terminal never hear each other and nothing leaves
+loopback. A ROS_DOMAIN_ID set by the caller (not by env.sh for the checkout) is kept as the
+session's, its workers take the domains after it.
 """
 
 from __future__ import annotations
 
 import os
-import random
 import time
 
 import pytest
 
+from usv_common.ros import domain
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 _worker = os.environ.get("PYTEST_XDIST_WORKER", "")
-if _worker.startswith("gw") and "USV_TEST_BASE_DOMAIN" in os.environ:
-    # A pytest-xdist worker (scripts/test.sh runs the suite on every core): its session's
-    # domain plus its index, so no two workers of one session share a domain.
-    os.environ["ROS_DOMAIN_ID"] = str(int(os.environ["USV_TEST_BASE_DOMAIN"]) + int(_worker[2:]))
+if os.environ.get("USV_TEST_CALLER_DOMAIN"):
+    # The caller chose the session's domain: a pytest-xdist worker takes it plus its index.
+    _base = int(os.environ["USV_TEST_CALLER_DOMAIN"])
+    os.environ["ROS_DOMAIN_ID"] = str(
+        _base + int(_worker[2:]) if _worker.startswith("gw") else _base
+    )
+elif os.environ.get("ROS_DOMAIN_ID", "") not in (
+    "",
+    os.environ.get("USV_CHECKOUT_DOMAIN_ID"),
+    os.environ.get("USV_TEST_CLAIMED_DOMAIN"),  # a pytest parent's claim, not the caller's
+):
+    os.environ["USV_TEST_CALLER_DOMAIN"] = os.environ["ROS_DOMAIN_ID"]
 else:
-    if os.environ.get("ROS_DOMAIN_ID", "") in ("", os.environ.get("USV_CHECKOUT_DOMAIN_ID")):
-        os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 42))
-    os.environ["USV_TEST_BASE_DOMAIN"] = os.environ["ROS_DOMAIN_ID"]
+    # Each pytest process (the session, each xdist worker) claims a free domain by lock, so
+    # that test runs of other checkouts on this machine are never in the same domain (a random
+    # pick collided: two sessions' simulators fed each other's filters).
+    _CLAIM = domain.claim_free(domain.TEST_DOMAINS, purpose=f"pytest {_worker or 'session'}")
+    os.environ["ROS_DOMAIN_ID"] = os.environ["USV_TEST_CLAIMED_DOMAIN"] = str(_CLAIM.domain)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 from hypothesis import settings  # noqa: E402

@@ -47,6 +47,7 @@ from usv_bringup.operator_http import TOKEN_ENV
 from usv_bringup.stack import GAIN_SETS, NodeSpec, StackOptions, stack_nodes, teensy_standin
 from usv_common import topics
 from usv_common.energy import DEFAULT_RESERVE, check_capacity, check_reserve
+from usv_common.ros import domain
 
 ONE_PROCESS, PER_NODE = "one", "per-node"  # --processes
 OPERATOR_PORT = 8080  # --operator without a port
@@ -753,6 +754,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mission: run folder {out} exists and is not empty", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
+    try:  # before any rclpy and any process: two runs in one domain feed each other's nodes
+        _claim, note = domain.claim_for_run(f"mission.sh {out}")  # held until main returns
+    except RuntimeError as exc:
+        print(f"mission: {exc}", file=sys.stderr)
+        return 2
+    if note:
+        print(f"[mission] {note}", flush=True)
     if args.boats > 1:
         from usv_bringup.fleet_run import run_fleet
 
