@@ -263,6 +263,34 @@ def test_the_runner_hands_the_missed_stretches_to_the_follower_once():
     assert driver.finished and len(sent) == 2
 
 
+def test_a_runner_that_looks_seldom_neither_resends_nor_runs_out_of_time():
+    # A starved runner (load 22, nice 19): planning the re-clean took 110 wall s, 1,400 sim s at
+    # the factor of 13; it then looked only when the follower had done the re-clean.
+    from support.nodes import PAPER_LAKE
+    from usv_bringup.reclean_runner import SEND_TIMEOUT_S, RecleanDriver
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(PAPER_LAKE)
+    sent, said = [], []
+    driver = RecleanDriver(plan, lambda p, t: sent.append(p), said.append)
+    lanes = [g for g in plan.segments if g.kind == "lane"]
+    skipped = {k for g in lanes[:2] for k in range(g.start, g.end + 1)}
+    for k, point in enumerate(plan.path):
+        if k not in skipped:
+            driver.track.add(*point)
+    end = _Status(True)
+    end.path_length = 250.0
+    driver.step(end, 300.0)
+    assert driver.phase == "sent" and len(sent) == 1
+    driver.step(end, 1700.0)  # the first look after planning: no resend, the hold is counted
+    assert len(sent) == 1 and driver.planning_hold_s == 1400.0
+    assert driver.extra_time_s == driver.recleaned_m / 0.25 + 300.0 + 1400.0
+    redone = _Status(True)
+    redone.path_length = 49.9  # another path, done: the re-clean was followed in between
+    driver.step(redone, 1700.0 + 0.5 * SEND_TIMEOUT_S)
+    assert driver.finished and len(sent) == 1 and said[-1] == "re-clean done"
+
+
 def test_the_runner_ends_at_once_when_nothing_was_missed():
     from support.nodes import PAPER_LAKE
     from usv_bringup.reclean_runner import RecleanDriver

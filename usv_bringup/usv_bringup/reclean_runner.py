@@ -61,7 +61,12 @@ class RecleanDriver:
         self.phase = "cleaning"
         self.again = None  # the re-clean plan
         self.recleaned_m = 0.0
-        self.since = 0.0
+        self.since: float | None = 0.0  # sim s of the last send (None: not looked since)
+        #: Sim s the boat held at the end of the path while the runner planned the re-clean
+        #: (wall time: at a factor of 13 on a starved machine, 110 wall s were 1,400 sim s).
+        self.planning_hold_s = 0.0
+        self._ended_at = 0.0
+        self._ended_length: float | None = None  # the mission path's length, as reported
         self.error = ""  # why the re-clean could not be planned, if it could not
         #: (K, 3) [x m, y m, radius m]: the still objects the follower's avoidance layer has
         #: seen (avoidance/still_objects); the re-clean plan keeps clear of them.
@@ -79,8 +84,11 @@ class RecleanDriver:
     @property
     def extra_time_s(self) -> float:
         """Sim s the runner's limit grows by: the re-clean plan is given the time the mission's
-        path is (its length at a quarter of a m/s, + 5 min), once it is planned."""
-        return self.recleaned_m / 0.25 + 300.0 if self.recleaned_m > 0.0 else 0.0
+        path is (its length at a quarter of a m/s, + 5 min), once it is planned, and the time the
+        boat held while it was planned."""
+        if self.recleaned_m <= 0.0:
+            return 0.0
+        return self.recleaned_m / 0.25 + 300.0 + self.planning_hold_s
 
     def step(self, status, sim_time: float) -> None:
         if status is None:
@@ -90,6 +98,7 @@ class RecleanDriver:
     def _cleaning(self, status, sim_time: float) -> None:
         if not (status.done and status.message.startswith("end of path")):
             return
+        self._ended_at, self._ended_length = sim_time, getattr(status, "path_length", None)
         track = self.track.xy
         if len(track) < 2:
             self.phase = "done"
@@ -114,11 +123,24 @@ class RecleanDriver:
             f"{len(self.still)} still object(s)"
         )
         self.send(self.again, sim_time)
-        self.phase, self.since = "sent", sim_time
+        # The sim ran on while this step planned; the next look's sim time starts the timeout.
+        self.phase, self.since = "sent", None
+
+    def _taken(self, status) -> bool:
+        """The follower is on the re-clean plan: following it, or reporting another path (a
+        runner that looks seldom, on a loaded machine, may see it only when it is done)."""
+        if status.state == status.STATE_FOLLOWING and not status.done:
+            return True
+        length = getattr(status, "path_length", None)
+        return None not in (length, self._ended_length) and abs(length - self._ended_length) > 1e-6
 
     def _sent(self, status, sim_time: float) -> None:
-        if status.state == status.STATE_FOLLOWING and not status.done:
+        if self.since is None:
+            self.since = sim_time
+            self.planning_hold_s = max(sim_time - self._ended_at, 0.0)
+        if self._taken(status):
             self.phase = "recleaning"
+            self._recleaning(status, sim_time)
         elif sim_time - self.since > SEND_TIMEOUT_S:
             self.log("the follower has not taken the re-clean plan: sending it again")
             self.send(self.again, sim_time)
