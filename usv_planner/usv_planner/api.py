@@ -83,6 +83,7 @@ OUTLINE_TOLERANCE = 0.1
 MIN_PIECE_AREA = 1e-4  # m^2: lane-region slivers below this are numerical dust
 JOIN_TOLERANCE = 1e-6  # m: consecutive path pieces meeting within this share a point
 SWEPT_QUAD_SEGS = 16  # arc resolution of the buffers in swept_fraction
+SWEPT_CHUNK = 500  # track points per buffer in swept_area (then united)
 #: The tour is solved with its cost (m) plus each of these many lane spacings for every
 #: transit that reverses the heading (``turns.junction_reverses``: a cell change or the way
 #: home); the path with the fewest turns, then the shortest, is kept (the one objective of
@@ -243,11 +244,31 @@ def swept_fraction(
     track = track[np.all(np.isfinite(track), axis=1)]
     if len(track) == 0:
         return 0.0
+    return float(min(1.0, overlap_area(swept_area(track, 0.5 * w), region) / region.area))
+
+
+def swept_area(track_xy: np.ndarray, radius: float):
+    """The area (shapely) within ``radius`` m of a track (N, 2) m: its buffer.
+
+    Buffered in chunks of ``SWEPT_CHUNK`` points and united, which is the same area (the
+    buffer of a union is the union of the buffers; chunks share their end points). One buffer
+    of a whole driven track is not: GEOS nodes every offset segment against every other, and a
+    boat holding station for 20 min retraces a few cm 24,000 times (17 s of CPU for 24,000
+    points, minutes and GB for 41,000). Repeated points are dropped first.
+    """
+    track = np.asarray(track_xy, dtype=float).reshape(-1, 2)
+    if len(track) > 1:
+        keep = np.ones(len(track), bool)
+        keep[1:] = np.any(np.diff(track, axis=0) != 0.0, axis=1)
+        track = track[keep]
     if len(track) == 1:
-        swept = Point(track[0]).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS)
-    else:
-        swept = LineString(track).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS)
-    return float(min(1.0, overlap_area(swept, region) / region.area))
+        return Point(track[0]).buffer(radius, quad_segs=SWEPT_QUAD_SEGS)
+    step = SWEPT_CHUNK - 1
+    pieces = [
+        LineString(track[k : k + SWEPT_CHUNK]).buffer(radius, quad_segs=SWEPT_QUAD_SEGS)
+        for k in range(0, len(track) - 1, step)
+    ]
+    return pieces[0] if len(pieces) == 1 else shapely.union_all(pieces)
 
 
 def overlap_area(a, b) -> float:
