@@ -1,16 +1,37 @@
-"""usv_common.ros.cdr: a header stamp, an Odometry and an Imu read from the serialized bytes
-equal the message's."""
+"""usv_common.ros.cdr: a header stamp, an Odometry, an Imu, a ThrusterCommand, a WrenchStamped
+and a NavSatFix read from the serialized bytes equal the message's; the encoders' bytes
+deserialize to the message."""
 
 from __future__ import annotations
 
+import array
+
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import Imu
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, NavSatFix
 
-from usv_common.ros.cdr import header_stamp, imu, odometry
+from usv_common.ros.cdr import (
+    clock_bytes,
+    header_stamp,
+    header_time,
+    imu,
+    imu_encoder,
+    nav_sat_fix,
+    odometry,
+    odometry_encoder,
+    thruster_command,
+    thruster_command_encoder,
+    wrench_stamped,
+    wrench_stamped_encoder,
+)
+from usv_msgs.msg import ThrusterCommand
+
+FRAMES = st.text(st.characters(blacklist_characters="\x00"), max_size=9)  # C strings: no NUL
 
 
 def test_the_stamp_of_a_serialized_message_is_its_header_stamp():
@@ -91,3 +112,129 @@ def test_imu_fields_equal_the_message(frame, values, sec, nanosec):
     assert f.linear_acceleration + f.linear_acceleration_covariance == tuple(values[25:37])
     with pytest.raises(ValueError):
         imu(serialize_message(msg)[:-8])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    FRAMES,
+    st.lists(st.floats(allow_nan=False), max_size=7),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_thruster_command_fields_equal_the_message(frame, forces, sec, nanosec):
+    msg = ThrusterCommand()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame
+    msg.force = array.array("d", forces)
+    data = serialize_message(msg)
+    f = thruster_command(data)
+    assert (f.stamp, f.frame_id, f.force) == (sec + 1e-9 * nanosec, frame, tuple(forces))
+    assert header_time(data) == (sec, nanosec)
+    with pytest.raises(ValueError):
+        thruster_command(data[:-1] if forces else data[:12])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    FRAMES,
+    st.lists(st.floats(allow_nan=False), min_size=6, max_size=6),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_wrench_stamped_fields_equal_the_message(frame, values, sec, nanosec):
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = values
+    data = serialize_message(msg)
+    w = wrench_stamped(data)
+    assert (w.stamp, w.frame_id) == (sec + 1e-9 * nanosec, frame)
+    assert w.force + w.torque == tuple(values)
+    with pytest.raises(ValueError):
+        wrench_stamped(data[:-1])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    FRAMES,
+    st.integers(-128, 127),
+    st.integers(0, 65535),
+    st.lists(st.floats(allow_nan=False), min_size=12, max_size=12),
+    st.integers(0, 255),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_nav_sat_fix_fields_equal_the_message(frame, status, service, values, kind, sec, nanosec):
+    msg = NavSatFix()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = frame
+    msg.status.status, msg.status.service = status, service
+    msg.latitude, msg.longitude, msg.altitude = values[0:3]
+    msg.position_covariance = values[3:12]
+    msg.position_covariance_type = kind
+    data = serialize_message(msg)
+    f = nav_sat_fix(data)
+    assert (f.stamp, f.frame_id, f.status, f.service) == (
+        sec + 1e-9 * nanosec,
+        frame,
+        status,
+        service,
+    )
+    assert (f.latitude, f.longitude, f.altitude) + f.position_covariance == tuple(values)
+    assert f.position_covariance_type == kind
+    with pytest.raises(ValueError):
+        nav_sat_fix(data[:-1])
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    FRAMES,
+    FRAMES,
+    st.lists(st.floats(allow_nan=False), min_size=85, max_size=85),
+    st.integers(0, 2**31 - 1),
+    st.integers(0, 999_999_999),
+)
+def test_encoded_messages_deserialize_to_the_message(frame, child, values, sec, nanosec):
+    """Each encoder's bytes are the message publish(msg) sends (padding aside)."""
+    odom = Odometry()
+    odom.header.stamp.sec, odom.header.stamp.nanosec = sec, nanosec
+    odom.header.frame_id, odom.child_frame_id = frame, child
+    p, q = odom.pose.pose.position, odom.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = values[0:7]
+    odom.pose.covariance = values[7:43]
+    t = odom.twist.twist
+    t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = values[43:49]
+    odom.twist.covariance = values[49:85]
+    assert (
+        deserialize_message(odometry_encoder(frame, child).encode(sec, nanosec, *values), Odometry)
+        == odom
+    )
+
+    m = Imu()
+    m.header.stamp, m.header.frame_id = odom.header.stamp, frame
+    o, w, a = m.orientation, m.angular_velocity, m.linear_acceleration
+    o.x, o.y, o.z, o.w = values[0:4]
+    m.orientation_covariance = values[4:13]
+    w.x, w.y, w.z = values[13:16]
+    m.angular_velocity_covariance = values[16:25]
+    a.x, a.y, a.z = values[25:28]
+    m.linear_acceleration_covariance = values[28:37]
+    assert deserialize_message(imu_encoder(frame).encode(sec, nanosec, *values[:37]), Imu) == m
+
+    ws = WrenchStamped()
+    ws.header.stamp, ws.header.frame_id = odom.header.stamp, frame
+    f, tq = ws.wrench.force, ws.wrench.torque
+    f.x, f.y, f.z, tq.x, tq.y, tq.z = values[0:6]
+    data = wrench_stamped_encoder(frame).encode(sec, nanosec, *values[:6])
+    assert deserialize_message(data, WrenchStamped) == ws
+
+    for n in (0, 1, 4):
+        tc = ThrusterCommand()
+        tc.header.stamp, tc.header.frame_id = odom.header.stamp, frame
+        tc.force = array.array("d", values[:n])
+        data = thruster_command_encoder(frame, n).encode(sec, nanosec, *values[:n])
+        assert deserialize_message(data, ThrusterCommand) == tc
+        assert thruster_command(data).force == tuple(values[:n])
+
+    assert deserialize_message(clock_bytes(sec, nanosec), Clock).clock == odom.header.stamp
