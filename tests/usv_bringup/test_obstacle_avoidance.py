@@ -10,10 +10,11 @@ import types
 
 import numpy as np
 import pytest
+import shapely
 
 import usv_bringup.obstacle_run as orun
 from usv_common.water import WaterMap
-from usv_control.avoidance import Avoidance, AvoidanceConfig, scan_points
+from usv_control.avoidance import STILL_SCANS, Avoidance, AvoidanceConfig, scan_points
 from usv_sim.obstacles import Obstacle
 
 LONG = WaterMap(np.array([[-60.0, -30.0], [400.0, -30.0], [400.0, 30.0], [-60.0, 30.0]]))
@@ -92,8 +93,10 @@ def test_a_vessel_overtaking_in_a_narrow_channel_is_let_past_on_the_side_with_ro
 
 
 # swimmer, head-on, crossing, mix; 1070: a boat head-on in a channel with no room to starboard
-# of it (passed to port, early), then overtaking from astern (0.94 m before)
-@pytest.mark.parametrize("seed", [901, 902, 903, 906, 1070])
+# of it (passed to port, early), then overtaking from astern (0.94 m before); 33: a boat
+# overtaking from astern just after a head-on one passed (1.50 m while the side chosen for the
+# head-on one was held for it)
+@pytest.mark.parametrize("seed", [33, 901, 902, 903, 906, 1070])
 def test_seeded_encounters_keep_clearance(seed):
     # Seeded kinds the hand-made cases above do not cover; the wider corpus (all kinds, many
     # seeds) is scripts/bench_obstacles.py --encounters N.
@@ -263,6 +266,35 @@ def test_the_runner_hands_the_missed_stretches_to_the_follower_once():
     assert driver.finished and len(sent) == 2
 
 
+def test_a_runner_that_looks_seldom_neither_resends_nor_runs_out_of_time():
+    # A starved runner (load 22, nice 19): planning the re-clean took 110 wall s, 1,400 sim s at
+    # the factor of 13; it then looked only when the follower had done the re-clean.
+    from support.nodes import PAPER_LAKE
+    from usv_bringup.reclean_runner import SEND_TIMEOUT_S, RecleanDriver
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(PAPER_LAKE)
+    sent, said = [], []
+    driver = RecleanDriver(plan, lambda p, t: sent.append(p), said.append)
+    lanes = [g for g in plan.segments if g.kind == "lane"]
+    skipped = {k for g in lanes[:2] for k in range(g.start, g.end + 1)}
+    for k, point in enumerate(plan.path):
+        if k not in skipped:
+            driver.track.add(*point)
+    end = _Status(True)
+    end.path_length = 250.0
+    driver.step(end, 300.0)
+    assert driver.phase == "sent" and len(sent) == 1
+    driver.step(end, 1700.0)  # the first look after planning: no resend, the hold is counted
+    assert len(sent) == 1 and driver.planning_hold_s == 1400.0
+    assert driver.extra_time_s == driver.recleaned_m / 0.25 + 300.0 + 1400.0
+    redone = _Status(True)
+    redone.path_length = 49.9  # another path, done: the re-clean was followed in between
+    driver.step(redone, 1700.0 + 0.5 * SEND_TIMEOUT_S)
+    assert "re-clean round 1 done" in said and not any("has not taken" in m for m in said)
+    assert len(sent) == driver.rounds  # a second round is a new plan, never round 1 again
+
+
 def test_the_runner_ends_at_once_when_nothing_was_missed():
     from support.nodes import PAPER_LAKE
     from usv_bringup.reclean_runner import RecleanDriver
@@ -284,7 +316,7 @@ def test_a_planner_fault_in_the_reclean_ends_the_run_with_the_reason(monkeypatch
     def broken(*args, **kwargs):
         raise KeyError((23, 31))  # a planner fault seen on a re-clean region (pond seed 1801)
 
-    monkeypatch.setattr(rr, "reclean_after", broken)
+    monkeypatch.setattr(rr, "reclean_round", broken)
     said = []
     driver = rr.RecleanDriver(None, lambda p, t: None, said.append)
     driver.track.add(0.0, 0.0)
@@ -404,3 +436,82 @@ def test_a_path_that_keeps_clear_of_a_still_buoy_is_followed_round_it():
     assert not active(path) and active(None)
     # A path into the keep-out is avoided, given or not.
     assert active(np.column_stack([np.linspace(0.0, 9.0, 19), np.linspace(0.0, 1.0, 19)]))
+
+
+def test_the_missed_region_is_what_the_track_left_unswept_not_the_slivers():
+    from support.nodes import PAPER_LAKE
+    from usv_planner.api import plan_mission_file
+
+    plan = plan_mission_file(PAPER_LAKE)
+    w = plan.lane_spacing
+    # The obstacle-free mission's path leaves only slivers (corners): nothing to re-clean.
+    assert orun.missed_region(plan.mission, plan.path, w) == []
+    # Its longest lane driven 3 m off to one side (a detour): that lane's swath is missed,
+    # and so is nothing else.
+    lanes = [g for g in plan.segments if g.kind == "lane"]
+    lane = max(lanes, key=lambda g: np.hypot(*(plan.path[g.end] - plan.path[g.start])))
+    a, b = plan.path[lane.start], plan.path[lane.end]
+    side = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
+    track = plan.path.copy()
+    track[lane.start : lane.end + 1] += 3.0 * side
+    pieces = orun.missed_region(plan.mission, track, w)
+    assert pieces
+    middle = shapely.Point(0.5 * (a + b))
+    assert any(p.distance(middle) < 0.5 * w for p in pieces)
+    assert sum(p.area for p in pieces) < 1.2 * w * np.hypot(*(b - a))
+    # Re-planned, it is swept again.
+    again = orun.reclean_after(plan, track, track[-1])
+    assert again is not None
+    assert orun.missed_region(plan.mission, np.vstack([track, again.path]), w) == []
+
+
+def test_the_runner_replans_what_a_round_missed_while_the_missed_area_shrinks():
+    from support.nodes import PAPER_LAKE
+    from usv_bringup.reclean_runner import RecleanDriver
+    from usv_planner.api import plan_mission_file, swept_fraction
+
+    plan = plan_mission_file(PAPER_LAKE)
+    sent = []
+    driver = RecleanDriver(plan, lambda p, t: sent.append(p), lambda text: None)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(plan.path, axis=0).T))])
+    for point in plan.path[s <= 0.8 * s[-1]]:  # the path's last fifth skipped
+        driver.track.add(*point)
+    driver.step(_Status(True), 20.0)
+    assert driver.phase == "sent" and driver.rounds == 1
+    missed = [driver.missed_m2]
+    # The boat drives the first round's plan but for its last half (skipped again).
+    path = sent[0].path
+    for point in path[: len(path) // 2]:
+        driver.track.add(*point)
+    driver.step(_Status(False), 30.0)
+    driver.step(_Status(True), 200.0)
+    assert driver.rounds == 2 and len(sent) == 2 and driver.missed_m2 < missed[-1]
+    # Each later round driven in full: it ends when nothing is left or nothing is gained.
+    t = 200.0
+    while not driver.finished:
+        missed.append(driver.missed_m2)
+        for point in sent[-1].path:
+            driver.track.add(*point)
+        driver.step(_Status(False), t + 10.0)
+        driver.step(_Status(True), t + 200.0)
+        t += 200.0
+    assert driver.rounds <= orun.RECLEAN_ROUNDS and missed == sorted(missed, reverse=True)
+    assert swept_fraction(plan.mission, driver.track.xy) >= 0.985
+
+
+def test_a_buoy_seen_still_is_kept_the_still_margin_off_not_the_full_one():
+    # A lane passing a buoy between the two keep-outs: followed once the buoy has been seen
+    # still (its place is known), avoided while it is new.
+    cfg = AvoidanceConfig(still_margin=0.3)
+    lateral = 0.5 + 0.5 * (cfg.keep_out + cfg.still_keep_out)
+    path = np.column_stack([np.linspace(0.0, 12.0, 25), np.zeros(25)])
+
+    def acts(scans: int) -> bool:
+        av = Avoidance(cfg)
+        _buoy_scans(av, (6.0, lateral), 0.5, 0.1 * np.arange(scans))
+        t = 0.1 * scans
+        out = av.step(t, np.zeros(2), np.zeros(2), np.array([0.5, 0.0]), 0.0, 0.0, path)
+        return out.active
+
+    assert acts(2)
+    assert not acts(STILL_SCANS + 5)
