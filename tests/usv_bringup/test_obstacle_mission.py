@@ -48,7 +48,9 @@ def test_a_buoy_on_a_lane_is_avoided_and_its_stretch_recleaned(tmp_path):
     assert summary["collisions"] == 0 and summary["min_obstacle_clearance_m"] >= 2.0
     assert summary["avoidance_events"] >= 1
     assert summary["recleaned_m"] > 0.0  # the detour's stretch, re-planned and followed
-    assert "re-clean:" in proc.stdout and "re-clean done" in proc.stdout
+    # The rounds of usv_bringup.reclean_runner: the first is planned and followed to its end.
+    assert "re-clean round 1:" in proc.stdout, proc.stdout[-3000:]
+    assert "re-clean round 1 done" in proc.stdout, proc.stdout[-3000:]
     # The follower's layer reported the buoy (avoidance/still_objects): the re-plan keeps
     # clear of it rather than meeting it again.
     assert re.search(r"clear of [1-9]\d* still object", proc.stdout), proc.stdout[-3000:]
