@@ -100,11 +100,15 @@ def test_ancestry_is_read_from_proc():
     assert not domain.is_ancestor(2**22 + 7)
 
 
-def test_this_test_process_holds_its_own_domain():
-    # tests/conftest.py claimed ROS_DOMAIN_ID for this pytest process (unless the caller chose).
-    if os.environ.get("USV_TEST_CALLER_DOMAIN"):
-        pytest.skip("the caller chose the domain")
+def test_this_test_process_runs_in_the_domain_conftest_gave_it():
+    # tests/conftest.py: the caller's domain (plus the xdist worker's index) when the caller
+    # chose one, else a domain of 1..50 that this pytest process holds the claim on.
     number = int(os.environ["ROS_DOMAIN_ID"])
+    caller = os.environ.get("USV_TEST_CALLER_DOMAIN")
+    if caller:
+        worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+        assert number == int(caller) + (int(worker[2:]) if worker.startswith("gw") else 0)
+        return
     assert number in domain.TEST_DOMAINS
     assert domain.try_claim(number) is None
     assert domain.holder(number)[0] == os.getpid()
