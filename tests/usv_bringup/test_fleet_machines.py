@@ -187,14 +187,22 @@ def test_two_boats_stacks_in_separate_processes_never_hear_each_other(ros_node, 
         assert ros_node.spin_until(lambda: all(map(_pulses, received)), 20.0)
         graph: dict = {}
 
-        def known() -> bool:  # every endpoint's node discovered (its namespace known)
+        def known() -> bool:
+            """Every endpoint's node discovered (its namespace known), and the endpoints checked
+            below among them: discovery reports endpoints one by one, so a graph without an
+            UNKNOWN can still lack some (CI at 6683cc2 saw no subscriber on boat 2's commands)."""
             graph.clear()
             for name, _ in ros_node.get_topic_names_and_types():
                 graph[name] = (
                     [i.node_namespace for i in ros_node.get_publishers_info_by_topic(name)],
                     [i.node_namespace for i in ros_node.get_subscriptions_info_by_topic(name)],
                 )
-            return not any("UNKNOWN" in n for ends in graph.values() for n in ends[0] + ends[1])
+            if any("UNKNOWN" in n for ends in graph.values() for n in ends[0] + ends[1]):
+                return False
+            expected = (("/boat1/thrusters/command", 0), ("/boat2/thrusters/command", 1))
+            return "/boat2/clock" in graph and all(
+                graph.get(name, ([], []))[side] for name, side in expected
+            )
 
         assert ros_node.spin_until(known, 20.0), graph
     finally:
