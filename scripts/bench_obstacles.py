@@ -10,12 +10,15 @@ buoys, swimmers 0.3-1 m/s, rowing boats 1-2 m/s, drifting logs).
 
 One JSON line per scene (seed, obstacles by kind, completed, min_obstacle_clearance_m,
 collisions, avoidance_events, skipped_m, recleaned_m, swept_fraction, swept_reachable_fraction
-(against the area the 2 m clearance leaves reachable round the static buoys), mission_s,
-extra_time_s against the obstacle-free run, sim_s, cpu_s, rtf = sim_s / wall s) and a summary
-line (all figures against the issue's bars: zero collisions, clearance >= 2 m, swept >= 0.98),
-each with ``ref_loop_s``. ``--workers N`` runs the scenes (and references) in N processes;
-the lines come out in seed order. A scan is not cast while no obstacle is within the lidar's
-range (usv_bringup.obstacle_run): the scan would hold the mapped shore only.
+(against the area the 2 m clearance leaves reachable round the static buoys:
+usv_bringup.obstacle_run.reachable_swept), mission_s, extra_time_s against the obstacle-free
+run, sim_s, cpu_s, rtf = sim_s / wall s) and a summary line (all figures against the issue's
+bars: completed, zero collisions, clearance >= 2 m, swept >= 0.98 judged on
+swept_reachable_fraction, the plain swept_fraction printed beside it; ``failed`` names each
+failing seed's missed bars), each with ``ref_loop_s``. ``--workers N`` runs the scenes (and
+references) in N processes; the lines come out in seed order. A scan is not cast while no
+obstacle is within the lidar's range (usv_bringup.obstacle_run): it would hold the mapped shore
+only.
 
 ``--encounters N``: instead, N seeded one-lane encounter scenes (usv_bringup.obstacle_run.
 encounter_scene: a buoy, a swimmer, a boat head-on, crossing or overtaking, a buoy by the
@@ -24,6 +27,7 @@ shore, or a mix), a cheap corpus of the cases that matter, one JSON line each an
 Usage: nice scripts/run.sh python scripts/bench_obstacles.py [--scenarios 20] [--mission F]
            [--check-reference] [--workers 2]
        nice scripts/run.sh python scripts/bench_obstacles.py --encounters 72 [--first-seed 0]
+       ... --only 1803 1809 (scenes, or encounters with --encounters 1: these seeds)
 """
 
 from __future__ import annotations
@@ -75,6 +79,9 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=None, help="1800 (scenes), 0 (encounters)")
     ap.add_argument("--mission", type=pathlib.Path, default=MISSION)
     ap.add_argument("--encounters", type=int, default=0, help="run N encounter scenes instead")
+    ap.add_argument(
+        "--only", type=int, nargs="+", default=None, help="these seeds instead of a range"
+    )
     ap.add_argument("--workers", type=int, default=1, help="scenes run in parallel processes")
     ap.add_argument(
         "--check-reference",
@@ -86,11 +93,13 @@ def main() -> None:
         ap.error("--workers must be >= 1")
     ref = ref_loop_s()
     if args.encounters:
-        encounters(args.encounters, args.first_seed or 0, ref, args.workers)
+        first = args.first_seed or 0
+        seeds = args.only or range(first, first + args.encounters)
+        encounters(seeds, ref, args.workers)
         return
     first = 1800 if args.first_seed is None else args.first_seed
     jobs = [("reference", False)] + ([("reference", True)] if args.check_reference else [])
-    jobs += [("scene", first + k) for k in range(args.scenarios)]
+    jobs += [("scene", k) for k in args.only or range(first, first + args.scenarios)]
     lines, base = [], None
     for kind, line in _results(jobs, args.mission, args.workers):
         if kind == "reference":
@@ -108,24 +117,55 @@ def main() -> None:
         lines.append(line)
         emit(line)
     if lines:
-        clear = [x["min_obstacle_clearance_m"] for x in lines]
-        summary = {
-            "bench": "obstacles_summary",
-            "scenarios": len(lines),
-            "completed": sum(x["completed"] for x in lines),
-            "collisions": sum(x["collisions"] for x in lines),
-            "min_clearance_m": min(clear),
-            "scenes_below_2m": sum(c < 2.0 for c in clear),
-            "min_swept_fraction": min(x["swept_fraction"] for x in lines),
-            "scenes_swept_below_098": sum(x["swept_fraction"] < 0.98 for x in lines),
-            "min_swept_reachable_fraction": min(x["swept_reachable_fraction"] for x in lines),
-            "scenes_swept_reachable_below_098": sum(
-                x["swept_reachable_fraction"] < 0.98 for x in lines
-            ),
-            "extra_time_s_median": _median([x["extra_time_s"] for x in lines]),
-            "ref_loop_s": ref_loop_s(),
-        }
-        emit(summary)
+        emit(summary(lines))
+
+
+#: The issue's bars, per scene. Swept is judged on ``swept_reachable_fraction`` (the lead's
+#: ruling, session 10): the plain figure cannot reach 0.98 round a buoy by any layer that keeps
+#: the clearance (scenes 1801, 1803, 1809); it is printed beside it.
+SWEPT_BAR = 0.98
+CLEARANCE_BAR = 2.0
+
+
+def failures(line: dict) -> list[str]:
+    """The bars a scene's ``line`` misses (empty: it meets them all)."""
+    out = []
+    if not line["completed"]:
+        out.append("not completed")
+    if line["collisions"]:
+        out.append(f"{line['collisions']} collision(s)")
+    if line["min_obstacle_clearance_m"] < CLEARANCE_BAR:
+        out.append(f"clearance {line['min_obstacle_clearance_m']} m")
+    if line["swept_reachable_fraction"] < SWEPT_BAR:
+        out.append(f"reachable swept {line['swept_reachable_fraction']}")
+    return out
+
+
+def summary(lines: list[dict]) -> dict:
+    """The summary line: every figure against the issue's bars, the verdict on the reachable
+    swept fraction (``failed``: seed -> the bars it misses), the plain one beside it."""
+    clear = [x["min_obstacle_clearance_m"] for x in lines]
+    failed = {str(x["seed"]): failures(x) for x in lines if failures(x)}
+    return {
+        "bench": "obstacles_summary",
+        "scenarios": len(lines),
+        "seeds": [lines[0]["seed"], lines[-1]["seed"]],
+        "meets_bars": not failed,
+        "scenes_meeting_bars": len(lines) - len(failed),
+        "failed": failed,
+        "completed": sum(x["completed"] for x in lines),
+        "collisions": sum(x["collisions"] for x in lines),
+        "min_clearance_m": min(clear),
+        "scenes_below_2m": sum(c < CLEARANCE_BAR for c in clear),
+        "min_swept_reachable_fraction": min(x["swept_reachable_fraction"] for x in lines),
+        "scenes_swept_reachable_below_098": sum(
+            x["swept_reachable_fraction"] < SWEPT_BAR for x in lines
+        ),
+        "min_swept_fraction": min(x["swept_fraction"] for x in lines),
+        "scenes_swept_below_098": sum(x["swept_fraction"] < SWEPT_BAR for x in lines),
+        "extra_time_s_median": _median([x["extra_time_s"] for x in lines]),
+        "ref_loop_s": ref_loop_s(),
+    }
 
 
 def _minus(a, b):
@@ -220,10 +260,10 @@ def reference(plan, water, name: str, lidar_always: bool) -> dict:
     }
 
 
-def encounters(count: int, first_seed: int, ref: float, workers: int = 1) -> None:
-    """``count`` encounter scenes from ``first_seed``: a line each and a summary."""
+def encounters(seeds, ref: float, workers: int = 1) -> None:
+    """The encounter scenes ``seeds``: a line each and a summary."""
     lines = []
-    for line in _in_workers(encounter, range(first_seed, first_seed + count), workers):
+    for line in _in_workers(encounter, seeds, workers):
         line["ref_loop_s"] = ref
         lines.append(line)
         emit(line)

@@ -513,3 +513,48 @@ def test_a_buoy_seen_still_is_kept_the_still_margin_off_not_the_full_one():
 
     assert acts(2)
     assert not acts(STILL_SCANS + 5)
+
+
+def _square_mission(side: float = 40.0, safety: float = 1.0, width: float = 2.0):
+    from usv_planner.mission import Mission
+
+    water = shapely.box(0.0, 0.0, side, side)
+    return Mission("square", None, width, np.array([2.0, 2.0]), water, (water,), (), water,
+                   safety_distance=safety)  # fmt: skip
+
+
+@pytest.mark.parametrize("safety", [1.0, 0.6])  # shipped (= half the width), and under it
+def test_reachable_round_a_buoy_takes_out_only_what_the_clearance_forbids(safety):
+    from usv_planner.api import reachable_area
+
+    mission = _square_mission(safety=safety)
+    w, clearance = 2.0, 2.0
+    buoy = Obstacle("buoy", "buoy", 0.5, 20.0, 20.0)
+    forbidden = orun.forbidden_radius(buoy.radius, clearance)
+    assert forbidden == pytest.approx(0.5 + 2.0 + 0.32)  # radius + clearance + half the beam
+    # A hull abeam of the buoy with its centre that far off keeps exactly the clearance.
+    gap = orun.hull_clearance(20.0, 20.0 - forbidden, 0.0, np.array([[20.0, 20.0]]),
+                              np.array([0.5]))  # fmt: skip
+    assert gap[0] == pytest.approx(clearance)
+    # Without obstacles it is the mission's reachable area; with the buoy, that area less the
+    # disc the swath cannot reach from outside the forbidden one (forbidden - w/2): no more.
+    assert orun.clearance_reachable(mission, np.zeros((0, 3)), w).area == pytest.approx(
+        reachable_area(mission, w).area
+    )
+    region = orun.clearance_reachable(mission, np.array([[20.0, 20.0, forbidden]]), w)
+    lost = reachable_area(mission, w).area - region.area
+    assert lost == pytest.approx(math.pi * (forbidden - 0.5 * w) ** 2, rel=5e-3)  # 64-gons
+    # A track that laps the buoy at the forbidden radius, hull abeam, sweeps all of what is
+    # reachable near it: the figure there is 1.
+    a = np.linspace(0.0, 2.0 * math.pi, 721)
+    lap = np.column_stack([20.0 + forbidden * np.cos(a), 20.0 + forbidden * np.sin(a)])
+    near = region.intersection(shapely.Point(20.0, 20.0).buffer(forbidden + 0.5 * w - 0.05))
+    swept = shapely.LineString(lap).buffer(0.5 * w).intersection(near).area
+    assert swept == pytest.approx(near.area, rel=1e-3)
+    # Scoring: a moving obstacle takes nothing out; the static one its disc only.
+    boat = Obstacle("boat", "boat", 1.2, 5.0, 5.0, 1.0, 0.0)
+    field = types.SimpleNamespace(obstacles=[buoy, boat])
+    track = np.vstack([lap, [[20.0, 20.0 - forbidden]]])
+    fraction = orun.reachable_swept(mission, track, field, clearance)
+    lap_swept = shapely.LineString(lap).buffer(0.5 * w).intersection(region).area
+    assert fraction == pytest.approx(lap_swept / region.area, rel=1e-3)

@@ -31,7 +31,15 @@ from usv_control.allocation import ThrustAllocator
 from usv_control.avoidance import Avoidance, AvoidanceConfig, scan_points
 from usv_control.follower import PathFollower
 from usv_control.gains import FollowerGains
-from usv_planner.api import Plan, plan_mission, reachable_area, swept_fraction
+from usv_planner.api import (
+    SWEPT_QUAD_SEGS,
+    Plan,
+    overlap_area,
+    plan_mission,
+    reachable_area,
+    swept_area,
+    swept_fraction,
+)
 from usv_planner.sweep_cells import polygons_of
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
@@ -219,17 +227,60 @@ def still_keep_clear(still: np.ndarray, config: AvoidanceConfig | None = None) -
     return out
 
 
-def reachable_swept(mission, track: np.ndarray, field: ObstacleField, keep_out: float) -> float:
-    """The swept fraction against what the avoidance leaves reachable: the mission's reachable
-    area less a disc round each static obstacle (never moving: a buoy) that the boat's centre
-    keeps out of by design (its radius + ``keep_out``: the layer's hull corner + clearance +
-    still margin, 3.11 m by default). Ground truth, for scoring."""
+def reachable_swept(
+    mission, track: np.ndarray, field: ObstacleField, clearance: float, width: float | None = None
+) -> float:
+    """The swept fraction (cleaning width ``width``, default the lane spacing) against what
+    the clearance rule leaves reachable round the static obstacles (ground truth, scoring):
+    :func:`clearance_reachable` with each static obstacle's (never moving: a buoy)
+    :func:`forbidden_radius`. Only what the rule forbids is taken out: the layer's planning
+    margins and its hull-corner keep-out (which keep it further off) are not."""
     static = [
-        (o.x, o.y, o.radius + keep_out)
+        (o.x, o.y, forbidden_radius(o.radius, clearance))
         for o in field.obstacles
         if o.vx == 0.0 and o.vy == 0.0 and o.walk == 0.0
     ]
-    return float(swept_fraction(keep_clear(mission, np.array(static).reshape(-1, 3)), track))
+    w = mission.lane_spacing if width is None else float(width)
+    region = clearance_reachable(mission, np.array(static).reshape(-1, 3), w)
+    if region.is_empty or region.area <= 0.0:
+        return 1.0
+    track = np.asarray(track, float).reshape(-1, 2)
+    track = track[np.all(np.isfinite(track), axis=1)]
+    if len(track) == 0:
+        return 0.0
+    return float(min(1.0, overlap_area(swept_area(track, 0.5 * w), region) / region.area))
+
+
+def forbidden_radius(radius: float, clearance: float) -> float:
+    """m from an obstacle's centre that the boat's centre may not come within while its hull
+    keeps ``clearance`` m from the obstacle's circle (``radius`` m): radius + clearance + half
+    the beam. The hull's nearest point is never nearer its centre than half the beam (the
+    0.80 m x 0.64 m rectangle passing with the obstacle abeam), so any nearer centre breaks
+    the clearance, and a centre this far off with the hull abeam keeps it exactly."""
+    return radius + clearance + 0.5 * DEFAULT_VEHICLE.beam
+
+
+def clearance_reachable(mission, circles: np.ndarray, width: float):
+    """The reachable cleanable area of ``mission`` (usv_planner.api.reachable_area: within
+    ``width`` / 2 of where the boat's centre may go, i.e. the cleanable area eroded by the
+    safety distance and connected to home through free water so eroded) with the centre also
+    kept out of each disc of ``circles`` (K, 3) [x m, y m, R m] (map): nothing else is taken
+    out (the swath still reaches ``width`` / 2 into a disc)."""
+    circles = np.asarray(circles, float).reshape(-1, 3)
+    if len(circles) == 0:
+        return reachable_area(mission, width)
+    s, q = mission.safety_distance, SWEPT_QUAD_SEGS
+    discs = shapely.union_all([Point(x, y).buffer(r, quad_segs=q) for x, y, r in circles])
+    centres = _robust("difference", mission.cleanable.buffer(-s, quad_segs=q), discs)
+    space = polygons_of(_robust("difference", mission.free_water.buffer(-s, quad_segs=q), discs))
+    if space:  # the centre's water connected to home
+        home = Point(mission.home)
+        comp = min(space, key=home.distance).buffer(1e-6)
+        centres = [g for g in polygons_of(centres) if comp.covers(g.representative_point())]
+        centres = shapely.union_all(centres) if centres else Polygon()
+    if centres.is_empty:
+        return Polygon()
+    return _robust("intersection", centres.buffer(0.5 * width, quad_segs=q), mission.cleanable)
 
 
 def run_mission(
@@ -342,14 +393,14 @@ def run_mission(
     if done_at is None:  # out of time: what was skipped so far
         skipped += list(follower.skipped)
     track_xy = np.array(track)
-    keep_out = (avoidance or AvoidanceConfig()).still_keep_out  # a static obstacle is still
+    clearance = (avoidance or AvoidanceConfig()).clearance
     return {
         "completed": done_at is not None,
         "mission_s": done_at if done_at is not None else math.nan,
         "sim_s": hull.time,  # simulated, finished or not
         "swept_fraction": float(swept_fraction(plan.mission, track_xy)) if score_sweep else None,
         "swept_reachable_fraction": (
-            reachable_swept(plan.mission, track_xy, field, keep_out) if score_sweep else None
+            reachable_swept(plan.mission, track_xy, field, clearance) if score_sweep else None
         ),
         "rmse_m": math.sqrt(cte_sq / cte_n) if cte_n else math.nan,
         "min_obstacle_clearance_m": min_clear if len(field) else None,
