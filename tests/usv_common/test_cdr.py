@@ -5,6 +5,7 @@ deserialize to the message."""
 from __future__ import annotations
 
 import array
+import struct
 
 import pytest
 from geometry_msgs.msg import WrenchStamped
@@ -15,6 +16,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, NavSatFix
 
+from usv_common.ros import cdr
 from usv_common.ros.cdr import (
     clock_bytes,
     header_stamp,
@@ -238,3 +240,33 @@ def test_encoded_messages_deserialize_to_the_message(frame, child, values, sec, 
         assert thruster_command(data).force == tuple(values[:n])
 
     assert deserialize_message(clock_bytes(sec, nanosec), Clock).clock == odom.header.stamp
+
+
+@pytest.mark.parametrize("little", [0, 1])
+@pytest.mark.parametrize("offset", [12, 13, 16, 19, 20])
+def test_a_float64_tail_starts_at_the_next_8_byte_boundary_after_the_encapsulation(little, offset):
+    """The one reader of the fixed float64 run after a header (odometry, imu, wrench_stamped):
+    aligned from the end of the 4-byte encapsulation header, either byte order, and a clear
+    ValueError (naming the message) for bytes that end inside it."""
+    order = "<>"[little ^ 1]
+    start = 4 + -(-(offset - 4) // 8) * 8
+    values = (1.5, -2.25, 3e300)
+    data = bytes(start) + struct.pack(f"{order}3d", *values)
+    tail = struct.Struct(f"{order}3d")
+    assert cdr._float64_tail(data, offset, tail, "three doubles") == values
+    for cut in range(start, len(data)):
+        with pytest.raises(ValueError, match="too short for three doubles"):
+            cdr._float64_tail(data[:cut], offset, tail, "three doubles")
+
+
+@pytest.mark.parametrize(
+    ("message", "reader"),
+    [(Odometry(), odometry), (Imu(), imu), (WrenchStamped(), wrench_stamped)],
+)
+def test_every_truncation_of_a_fixed_tail_message_is_a_value_error(message, reader):
+    message.header.frame_id = "base_link"
+    data = serialize_message(message)
+    reader(data)
+    for cut in range(len(data)):
+        with pytest.raises(ValueError):
+            reader(data[:cut])

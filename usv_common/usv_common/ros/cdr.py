@@ -60,11 +60,7 @@ def odometry(data: bytes) -> OdometryFields:
     us). ValueError for bytes that are not one (too short, bad encapsulation or string)."""
     stamp, frame_id, offset, little = _header(data)
     child_frame_id, offset = _string(data, offset, little)
-    offset = _aligned(offset, 8)
-    tail = _ODOMETRY_TAIL[little]
-    if offset + tail.size > len(data):
-        raise ValueError(f"{len(data)} bytes: too short for nav_msgs/Odometry")
-    v = tail.unpack_from(data, offset)
+    v = _float64_tail(data, offset, _ODOMETRY_TAIL[little], "nav_msgs/Odometry")
     return OdometryFields(
         stamp, frame_id, child_frame_id, v[0:3], v[3:7], v[7:43], v[43:46], v[46:49], v[49:85]
     )
@@ -76,6 +72,16 @@ def _header(data: bytes) -> tuple[float, str, int, int]:
     stamp = header_stamp(data)
     frame_id, offset = _string(data, 12, data[1])
     return stamp, frame_id, offset, data[1]
+
+
+def _float64_tail(data: bytes, offset: int, tail: struct.Struct, what: str) -> tuple:
+    """The fixed run of float64 fields ``tail`` (one byte order's struct) that starts at the
+    first 8-byte boundary from ``offset``: what a message of fixed numeric fields ends with
+    after its header's strings. ValueError naming ``what`` if the bytes end before it does."""
+    offset = _aligned(offset, 8)
+    if offset + tail.size > len(data):
+        raise ValueError(f"{len(data)} bytes: too short for {what}")
+    return tail.unpack_from(data, offset)
 
 
 def _aligned(offset: int, size: int) -> int:
@@ -122,11 +128,7 @@ def imu(data: bytes) -> ImuFields:
     """A serialized sensor_msgs/Imu read without building the Python message (its take and
     conversion: three covariance arrays, five nested objects). ValueError as ``odometry``."""
     stamp, frame_id, offset, little = _header(data)
-    offset = _aligned(offset, 8)
-    tail = _IMU_TAIL[little]
-    if offset + tail.size > len(data):
-        raise ValueError(f"{len(data)} bytes: too short for sensor_msgs/Imu")
-    v = tail.unpack_from(data, offset)
+    v = _float64_tail(data, offset, _IMU_TAIL[little], "sensor_msgs/Imu")
     return ImuFields(stamp, frame_id, v[0:4], v[4:13], v[13:16], v[16:25], v[25:28], v[28:37])
 
 
@@ -170,11 +172,7 @@ def wrench_stamped(data: bytes) -> WrenchFields:
     """A serialized geometry_msgs/WrenchStamped read without building the Python message (its
     take costs ~90 us here: four nested objects). ValueError as ``odometry``."""
     stamp, frame_id, offset, little = _header(data)
-    offset = _aligned(offset, 8)
-    layout = _WRENCH[little]
-    if offset + layout.size > len(data):
-        raise ValueError(f"{len(data)} bytes: too short for geometry_msgs/WrenchStamped")
-    v = layout.unpack_from(data, offset)
+    v = _float64_tail(data, offset, _WRENCH[little], "geometry_msgs/WrenchStamped")
     return WrenchFields(stamp, frame_id, v[0:3], v[3:6])
 
 
