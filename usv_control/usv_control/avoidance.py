@@ -44,6 +44,8 @@ from usv_common.water import WaterMap, distance_to_segments, segments_near
 HULL_RADIUS = math.hypot(DEFAULT_VEHICLE.length / 2.0, DEFAULT_VEHICLE.beam / 2.0)
 #: Scans (10 Hz) a track must have been seen in, still, to count as a still object (a buoy).
 STILL_SCANS = 30
+#: m: two sides that both lack room for the keep-out and differ by less are both closed
+ROOM_TIE = 0.5
 
 
 @dataclass(frozen=True)
@@ -426,7 +428,11 @@ class Avoidance:
         side = self._pass_side(candidates, centres[k], vels[k], desired)
         # A side with no water to pass on (the shore or a dead zone within the keep-out) is
         # ruled out, even when the episode chose it: it would be a dead end.
-        closed = self._closed_sides(position, centres[k], vels[k], desired, float(keep_out[k]))
+        # Its sides are those of the course past it (the path's, not the field's velocity,
+        # which leans toward the lane while the boat is off it: a channel's shore then seems
+        # to close both sides of a buoy).
+        course = self._course(desired, path_ahead, position + centres[k])
+        closed = self._closed_sides(position, centres[k], vels[k], course, float(keep_out[k]))
         for s_closed in closed:
             cost += 50.0 * (side == s_closed)
         port_only = False
@@ -565,6 +571,19 @@ class Avoidance:
         later = np.sign(rel[:, 1] * u[0] - rel[:, 0] * u[1])
         return np.where(np.any(cand != 0.0, axis=1), later, 0.0)
 
+    @staticmethod
+    def _course(desired: np.ndarray, path_ahead: np.ndarray | None, obj: np.ndarray):
+        """(2,) the direction (map) the boat passes the object at ``obj`` (map m) on: the
+        path's tangent at its point nearest the object, given the path ahead (P, 2) m; else
+        ``desired`` (m/s) itself."""
+        if path_ahead is None or len(path_ahead) < 2:
+            return desired
+        pts = np.asarray(path_ahead, float)
+        i = int(np.argmin(np.hypot(*(pts - obj).T)))
+        tangent = pts[min(i + 1, len(pts) - 1)] - pts[max(i - 1, 0)]
+        norm = float(np.hypot(*tangent))
+        return tangent / norm * float(np.hypot(*desired)) if norm > 1e-6 else desired
+
     def _closed_sides(
         self, position: np.ndarray, centre: np.ndarray, vel: np.ndarray, desired: np.ndarray,
         keep_out: float,
@@ -573,21 +592,37 @@ class Avoidance:
         ``position`` (map m), heading along ``desired``, cannot pass the object ``centre`` m
         from it (moving at ``vel`` m/s) ``keep_out`` m off, for want of free water abeam of
         it and a keep-out before and after, where it will be when abeam (within the
-        horizon)."""
+        horizon). When neither side has that room, the one with less (by over ``ROOM_TIE``):
+        the other is the better of two tight passages, not a dead end like it."""
+        room = self._room(position, centre, vel, desired, keep_out)
+        out = [s for s in (1.0, -1.0) if room[s] < keep_out]
+        if len(out) == 2 and abs(room[1.0] - room[-1.0]) > ROOM_TIE:
+            out = [min(out, key=room.get)]
+        return out
+
+    def _room(
+        self, position: np.ndarray, centre: np.ndarray, vel: np.ndarray, desired: np.ndarray,
+        keep_out: float,
+    ) -> dict:  # fmt: skip
+        """{side: m} the widest offset up to ``keep_out`` (in 0.25 m steps, 0 = none) at which
+        the boat can pass the object on that side (see :meth:`_closed_sides`); both
+        ``keep_out`` without a water map."""
         if self.water is None:
-            return []
+            return {1.0: keep_out, -1.0: keep_out}
         u = desired / max(float(np.hypot(*desired)), 1e-6)
         left = np.array([-u[1], u[0]])
         along, closing = float(centre @ u), float((vel - desired) @ u)
         t = -along / closing if along * closing < 0.0 else 0.0  # it comes abeam then
         obj = position + centre + vel * min(t, self.config.horizon)
-        out = []
+        offsets = np.append(np.arange(keep_out, 0.0, -0.25), 0.0)  # widest first
+        room = {}
         for s, normal in ((1.0, -left), (-1.0, left)):
-            abeam = obj + normal * keep_out
-            pts = np.array([abeam, abeam - u * keep_out, abeam + u * keep_out])
-            if not self.water.free(pts, self.config.map_margin).all():
-                out.append(s)
-        return out
+            abeam = obj[None, :] + offsets[:, None] * normal[None, :]
+            pts = np.stack([abeam, abeam - offsets[:, None] * u, abeam + offsets[:, None] * u], 1)
+            free = self.water.free(pts.reshape(-1, 2), self.config.map_margin)
+            ok = free.reshape(len(offsets), 3).all(axis=1)
+            room[s] = float(offsets[int(np.argmax(ok))]) if ok.any() else 0.0
+        return room
 
     def _in_free_space(self, position: np.ndarray, cand: np.ndarray) -> np.ndarray:
         """(N,) bool: the candidate's straight run for map_lookahead s stays in free space."""
