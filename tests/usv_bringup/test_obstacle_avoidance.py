@@ -558,3 +558,37 @@ def test_reachable_round_a_buoy_takes_out_only_what_the_clearance_forbids(safety
     fraction = orun.reachable_swept(mission, track, field, clearance)
     lap_swept = shapely.LineString(lap).buffer(0.5 * w).intersection(region).area
     assert fraction == pytest.approx(lap_swept / region.area, rel=1e-3)
+
+
+@pytest.mark.parametrize(
+    "south, north, boat",
+    [
+        (-5.4, 6.4, Obstacle("boat", "boat", 1.25, 100.0, 3.0, -1.5, -0.13)),
+        (-5.8, 6.0, Obstacle("boat", "boat", 1.4, 100.0, 3.3, -1.7, -0.15)),
+    ],
+    ids=["wide_north", "tight"],
+)
+def test_a_head_on_boat_drifting_to_starboard_in_a_channel_is_passed_where_there_is_room(
+    monkeypatch, south, north, boat
+):
+    # A narrow channel (11-12 m) and a boat head-on that drifts across the lane to our
+    # starboard side: neither side has room for the full keep-out where it comes abeam, and
+    # passing it to starboard anyway squeezed the boat against the south shore (1.36 m and
+    # 0.80 m of it before): the side with more room is taken.
+    channel = WaterMap(np.array([[-30.0, south], [200.0, south], [200.0, north], [-30.0, north]]))
+    r = _run(monkeypatch, channel, [boat], path=((0.0, 0.0), (90.0, 0.0)))
+    assert r["completed"] and r["collisions"] == 0, r["closest_approach"]
+    assert r["min_obstacle_clearance_m"] >= 2.0, r["closest_approach"]
+    assert channel.free(r["track"], 0.5).all()
+
+
+def test_a_buoy_in_a_channel_is_passed_when_the_boat_is_off_the_lane(monkeypatch):
+    # A buoy 0.4 m off the lane in a 10.4 m channel: there is room on either side, but with
+    # the boat off the lane the field's velocity leans back toward it, and the sides checked
+    # along that slant both ran into the shore: the boat waited beside the buoy for good.
+    channel = WaterMap(np.array([[-30.0, -5.1], [200.0, -5.1], [200.0, 5.3], [-30.0, 5.3]]))
+    buoy = Obstacle("buoy", "buoy", 0.5, 45.0, 0.45)
+    r = _run(monkeypatch, channel, [buoy], path=((0.0, 0.0), (90.0, 0.0)))
+    assert r["completed"] and r["collisions"] == 0, r["closest_approach"]
+    assert r["min_obstacle_clearance_m"] >= 2.0, r["closest_approach"]
+    assert channel.free(r["track"], 0.5).all() and abs(r["track"][-1, 1]) < 0.3
