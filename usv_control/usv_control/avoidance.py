@@ -428,10 +428,12 @@ class Avoidance:
         side = self._pass_side(candidates, centres[k], vels[k], desired)
         # A side with no water to pass on (the shore or a dead zone within the keep-out) is
         # ruled out, even when the episode chose it: it would be a dead end.
-        # Its sides are those of the course past it (the path's, not the field's velocity,
-        # which leans toward the lane while the boat is off it: a channel's shore then seems
-        # to close both sides of a buoy).
-        course = self._course(desired, path_ahead, position + centres[k])
+        # A still object's sides are those of the path's course past it, not of the field's
+        # velocity, which leans toward the lane while the boat is off it (a channel's shore
+        # then seemed to close both sides of a buoy). A moving one's stay the velocity's (the
+        # path's course squeezed a boat drifting across a channel, 0.63 m: not understood).
+        still_k = not np.any(vels[k] != 0.0)
+        course = self._course(desired, path_ahead if still_k else None, position + centres[k])
         closed = self._closed_sides(position, centres[k], vels[k], course, float(keep_out[k]))
         for s_closed in closed:
             cost += 50.0 * (side == s_closed)
