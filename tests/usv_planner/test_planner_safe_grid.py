@@ -1,13 +1,15 @@
 """The safe survey grid (``usv_planner.grid``): a line's segments joined across cheap gaps,
-scraps left out, one chain where the lines allow it."""
+scraps left out, one chain where the lines allow it, swept middle-out too."""
 
 from __future__ import annotations
 
 import numpy as np
-from planner_helpers import rect
+from planner_helpers import mission_doc, rect, write
 from shapely.geometry import Polygon
 
+from usv_planner.api import plan_mission
 from usv_planner.grid import Grid, _without_fragments, grid_route, grid_routes, join_runs, lines_at
+from usv_planner.mission import load_mission
 from usv_planner.transit import FreeSpace
 from usv_planner.turns import count_reversals
 
@@ -72,3 +74,64 @@ def test_drop_levels_that_leave_out_nothing_more_are_not_rebuilt():
         poly, grid, space.visible, space.path_between, [np.zeros(2)], drops=(0.0, 1.0, 2.0)
     )
     assert len(levels[0]) == 1 and levels[1] == [] and levels[2] == []
+
+
+def _lane_headings(route, lane_dir):
+    """Sign (+1 / -1) of each lane piece's direction along the lines."""
+    out = []
+    for kind, a, b in route.pieces:
+        if kind == "lane":
+            out.append(np.sign((route.points[b] - route.points[a]) @ lane_dir))
+    return out
+
+
+def test_a_one_chain_grid_swept_middle_out_makes_one_reversal_fewer_on_the_same_lanes():
+    # 19 lines over a 20 x 38 m basin: a transit across from one half to the far side of the
+    # other is steep enough (18 m up, 20 m across) not to reverse
+    poly = Polygon(rect(0, 0, 20, 38))
+    heights = np.arange(1.0, 38.0, W)
+    grid = Grid(0.0, heights, "centred", 0)
+    space = FreeSpace(poly.buffer(5.0))
+    (routes,) = grid_routes(
+        poly, grid, space.visible, space.path_between, [np.zeros(2)], middle_out=True
+    )
+    plain, *middle = routes
+    assert len(middle) == 2 and plain.chains == 1
+    n = len(heights)
+    assert count_reversals(plain.points, W) == n - 1
+    mid = heights[[n // 2 - 1, n // 2]]
+    for route, entered_left in zip(middle, (True, False), strict=True):
+        assert count_reversals(route.points, W) == n - 2
+        assert route.lane_count == plain.lane_count
+        assert np.isclose(route.lane_length, plain.lane_length)
+        assert space.visible(route.points[:-1], route.points[1:]).all()
+        assert np.isclose(route.points[0, 1], mid).any()  # entered on a middle line
+        headings = _lane_headings(route, np.array([1.0, 0.0]))
+        assert headings[0] == (1 if entered_left else -1)
+        assert headings[-1] == -headings[0]  # leaves on the side it entered
+    # a chain too low for two halves of 4 lines is not swept middle-out
+    low = Grid(0.0, heights[:7], "centred", 0)
+    (short,) = grid_routes(
+        Polygon(rect(0, 0, 20, 14)),
+        low,
+        space.visible,
+        space.path_between,
+        [np.zeros(2)],
+        middle_out=True,
+    )
+    assert len(short) == 1
+
+
+def test_an_open_water_basin_entered_from_beside_its_middle_costs_no_more_than_the_survey_grid(
+    tmp_path,
+):
+    # 19 lines, home east of the middle line: the survey grid's nearest-end join enters the
+    # middle, sweeps to one extreme, transits back and sweeps to the other: 18 reversals with
+    # the way home (the yardstick on this case). A plain boustrophedon makes 18 in the basin
+    # and one more where it turns back towards home.
+    doc = mission_doc(targets=[rect(-40, -19, 0, 19)], home=(60.0, 0.0))
+    plan = plan_mission(load_mission(write(tmp_path, doc)))
+    lines = 19
+    assert plan.stats["lanes"] == lines
+    assert plan.stats["turns"] <= lines - 1
+    assert plan.stats["swept_fraction"] >= 0.99

@@ -3,7 +3,8 @@
 Map frame, metres. For every connected piece of the lane region (``api``):
 
 - ``grid``: the safe survey grid (``usv_planner.grid``) at the best scanned angles and both line
-  placements, one route through all its chains. Always built, on any outline.
+  placements, one route through all its chains (and, for a grid of one chain, its middle-out
+  routes). Always built, on any outline.
 - ``msa`` (Keil's minimal convex decomposition + MSA merging), ``sweep`` / ``bcd`` (the
   boustrophedon cells of a single-angle sweep, merged while monotone or not) and ``cells``
   (single-grid cells, ``sweep_cells.grid_decompositions``): the decompositions, built where the
@@ -232,14 +233,17 @@ def grid_candidates(
             starts,
             space.shortest_paths,
             drops=FRAGMENT_DROPS,
+            middle_out=True,
         )
         for drop, routes in zip(FRAGMENT_DROPS, levels, strict=True):
-            if routes:
-                plain = [
-                    CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
-                    for r in routes
-                ]
-                plains.append((grid, drop, plain))
+            # the starts' routes, then (one chain) the two middle-out routes: each a candidate
+            for group in (routes[: len(starts)], routes[len(starts) :]):
+                if group:
+                    plain = [
+                        CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
+                        for r in group
+                    ]
+                    plains.append((grid, drop, plain))
     rings = ("exterior", "all") if outline.interiors else ("exterior",)
     for k, radius in enumerate(SMOOTH_RADII):
         if k and any(c.coverage >= COVERAGE_TARGET for c in out):

@@ -12,6 +12,14 @@ to one form a *chain* (a boustrophedon cell on the discrete lines), swept back a
 lanes of a chain are joined by a straight link, or by an L along the shorter lane and across,
 whichever lies in free space (else the chain ends there). Chains are visited nearest entry
 first and joined by safe transits (straight where free space allows, else shortest paths).
+A grid of one chain is also swept *middle-out* (``middle_out_routes``): from a middle line to
+one extreme, a transit back to the line beyond the middle, and on to the other extreme. The
+transit (half the chain's height, so longer than the counter's window of 3 w) turns the
+heading without a reversal, so the chain costs one reversal fewer (the survey grid's
+nearest-end join does the same where it enters a chain in its middle). A transit across to
+the far side of the second half, where it is steep enough not to reverse, also lets a chain of
+an odd number of lines leave on the side it was entered (swept plainly, it leaves on the other:
+a reversal on the way back where home lies on the entry side).
 
 Angles and grids come from a vectorised scan (``scan_grids``): for every 1-degree angle and
 the directions of the longest edges, the number of lane segments (half the line crossings of
@@ -45,6 +53,10 @@ REVERSAL_COST = 8.0
 #: swept as one lane, as a survey grid sweeps a line, instead of ending a chain at every jag.
 JOIN_DETOUR_RATIO = 3.0
 JOIN_DETOUR_W = 4.0
+#: Chains of at least this many lines are also swept middle-out (``middle_out_routes``): each
+#: half is then at least 4 lines high, so the transit between the halves is longer than the
+#: counter's window (3 w) and turns without a reversal.
+MIDDLE_OUT_MIN_ROWS = 8
 
 
 @dataclass(frozen=True)
@@ -394,11 +406,13 @@ def grid_routes(
     paths: Callable[[np.ndarray], object] | None = None,
     join: bool = True,
     drops: tuple[float, ...] = (0.0,),
+    middle_out: bool = False,
 ) -> list[list[GridRoute]]:
     """``grid_route`` from each of ``starts``, per level of ``drops`` (lane spacings: runs
     shorter are left out, ``_without_fragments``), the lines cut and joined once. A level that
     leaves out nothing more than the one before gives []; every level gives [] when the grid
-    cuts no lane."""
+    cuts no lane. ``middle_out``: a level of one chain of at least ``MIDDLE_OUT_MIN_ROWS``
+    lines also gives its two ``middle_out_routes`` after the starts' routes."""
     rows = lines_at(poly, grid)
     c, s = math.cos(grid.angle), math.sin(grid.angle)
     rot = np.array([[c, -s], [s, c]])
@@ -420,7 +434,48 @@ def grid_routes(
             out.append([])
             continue
         last = count
-        out.append([_route_chains(chains, grid, to_map, transit, np.asarray(st)) for st in starts])
+        routes = [_route_chains(chains, grid, to_map, transit, np.asarray(st)) for st in starts]
+        if middle_out and len(chains) == 1 and len(chains[0].rows) >= MIDDLE_OUT_MIN_ROWS:
+            routes += middle_out_routes(chains[0], grid, to_map, transit, spacing)
+        out.append(routes)
+    return out
+
+
+def _part(chain: _Chain, first: int, stop: int) -> _Chain:
+    """Rows ``first`` .. ``stop - 1`` of a chain, with their links and gap crossings."""
+    gaps = chain.gaps[first:stop] if chain.gaps else []
+    return _Chain(
+        chain.rows[first:stop], chain.spans[first:stop], chain.links[first : stop - 1], gaps
+    )
+
+
+def middle_out_routes(
+    chain: _Chain, grid: Grid, to_map, transit, spacing: float
+) -> list[GridRoute]:
+    """A chain swept middle-out (module doc), entered from the left and from the right: per
+    entry side, of the four ways (which half first, the side the second half is entered on:
+    a transit up the side the first half left on, or across to the other) the one with the
+    fewest reversals (``turns.count_reversals``), then leaving on the side it entered (the
+    transit across turns it back without a reversal where it is steep enough), then the
+    shortest."""
+    n = len(chain.rows)
+    low, high = _part(chain, 0, n // 2), _part(chain, n // 2, n)
+    ways = [((low, True), (high, False)), ((high, False), (low, True))]
+    lane_dir = to_map(np.array([1.0, 0.0]))
+    out = []
+    for first_rightward in (True, False):  # entered on the left, on the right
+        best = None
+        for (first, first_top), (second, second_top) in ways:
+            for second_rightward in (True, False):
+                legs = [(first, first_top, first_rightward), (second, second_top, second_rightward)]
+                route = _assemble(legs, grid, to_map, transit)
+                last_dx = float((route.points[-1] - route.points[-2]) @ lane_dir)
+                same_side = (last_dx < 0) == first_rightward
+                length = route.lane_length + route.other_length
+                key = (count_reversals(route.points, spacing), not same_side, length)
+                if best is None or key < best[0]:
+                    best = (key, route)
+        out.append(best[1])
     return out
 
 
@@ -442,6 +497,53 @@ def _without_fragments(rows, crossings, shortest: float):
     return out_rows, out_cross
 
 
+class _RouteBuilder:
+    """Chains' boustrophedons appended one after another, joined by transits (map frame)."""
+
+    def __init__(self, grid: Grid, to_map, transit) -> None:
+        self.grid, self.to_map, self.transit = grid, to_map, transit
+        self.pts: list[np.ndarray] = []
+        self.pieces: list[tuple[str, int, int]] = []
+        self.lanes = 0
+        self.lane_len = 0.0
+
+    def add(self, chain: _Chain, from_top: bool, rightward: bool) -> np.ndarray:
+        """Append a chain entered at (``from_top``, ``rightward``); its map points."""
+        local, cpieces = _chain_points(chain, self.grid.heights, from_top, rightward)
+        chain_map = self.to_map(local)
+        pts, pieces = self.pts, self.pieces
+        if pts:
+            leg = self.transit(pts[-1], chain_map[0])
+            start_i = len(pts) - 1
+            pts.extend(leg[1:-1])
+            pts.append(chain_map[0])
+            if len(pts) - 1 > start_i:
+                pieces.append(("transit", start_i, len(pts) - 1))
+        offset = len(pts) - 1 if pts else 0
+        pts.extend(chain_map[1:] if pts else chain_map)
+        for kind, a, b in cpieces:
+            pieces.append((kind, a + offset, b + offset))
+            if kind == "lane":
+                self.lanes += 1
+                self.lane_len += float(np.hypot(*(chain_map[b] - chain_map[a])))
+        return chain_map
+
+    def route(self, chains: int) -> GridRoute:
+        points = np.asarray(self.pts)
+        total = float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
+        return GridRoute(
+            points, tuple(self.pieces), self.lanes, self.lane_len, total - self.lane_len, chains
+        )
+
+
+def _assemble(legs, grid: Grid, to_map, transit) -> GridRoute:
+    """The route through ``legs`` (chain, from_top, rightward) in that order."""
+    builder = _RouteBuilder(grid, to_map, transit)
+    for chain, from_top, rightward in legs:
+        builder.add(chain, from_top, rightward)
+    return builder.route(len(legs))
+
+
 def _route_chains(chains, grid, to_map, transit, start) -> GridRoute:
     """Chains nearest entry first from ``start`` (``grid_route``)."""
     # the four entries of every chain, in the map frame
@@ -457,10 +559,6 @@ def _route_chains(chains, grid, to_map, transit, start) -> GridRoute:
             routes[ci, e] = (top, rightward)
     left = np.ones(len(chains), bool)
     pos = np.asarray(start, dtype=float)
-    pts: list[np.ndarray] = []
-    pieces: list[tuple[str, int, int]] = []
-    lanes = 0
-    lane_len = 0.0
     # the first lane's direction (map frame) of every entry: +-x' of the sweep frame
     first_dir = np.array(
         [
@@ -473,6 +571,7 @@ def _route_chains(chains, grid, to_map, transit, start) -> GridRoute:
     )
     heading = None
     spacing = float(np.min(np.diff(grid.heights))) if len(grid.heights) > 1 else 1.0
+    builder = _RouteBuilder(grid, to_map, transit)
     while left.any():
         d = np.hypot(*(entries - pos).transpose(2, 0, 1))
         cost = d + REVERSAL_COST * spacing * _reverses(
@@ -481,29 +580,9 @@ def _route_chains(chains, grid, to_map, transit, start) -> GridRoute:
         cost[~left] = np.inf
         ci, e = np.unravel_index(int(np.argmin(cost)), cost.shape)
         left[ci] = False
-        local, cpieces = _chain_points(chains[ci], grid.heights, *routes[ci, e])
-        chain_map = to_map(local)
-        if pts:
-            leg = transit(pts[-1], chain_map[0])
-            start_i = len(pts) - 1
-            pts.extend(leg[1:-1])
-            pts.append(chain_map[0])
-            if len(pts) - 1 > start_i:
-                pieces.append(("transit", start_i, len(pts) - 1))
-        offset = len(pts) - 1 if pts else 0
-        if pts:
-            pts.extend(chain_map[1:])
-        else:
-            pts.extend(chain_map)
-        for kind, a, b in cpieces:
-            pieces.append((kind, a + offset, b + offset))
-            if kind == "lane":
-                lanes += 1
-                lane_len += float(np.hypot(*(chain_map[b] - chain_map[a])))
+        chain_map = builder.add(chains[ci], *routes[ci, e])
         pos = chain_map[-1]
         last = chain_map[-1] - chain_map[-2] if len(chain_map) > 1 else None
         if last is not None and np.hypot(*last) > 1e-9:
             heading = last / np.hypot(*last)
-    points = np.asarray(pts)
-    total = float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
-    return GridRoute(points, tuple(pieces), lanes, lane_len, total - lane_len, len(chains))
+    return builder.route(len(chains))
