@@ -195,3 +195,44 @@ def test_max_wait_lets_one_of_a_pair_go_at_a_time():
     other = "boat2" if cmd[0] == "boat1" else "boat1"
     assert rule.let_go[cmd[0]] == {other}
     assert rule.update(30.0, states) == []  # the other waits on: the first still passes it
+
+
+def test_two_boats_both_giving_way_are_resolved_long_before_max_wait():
+    # Pond 11 of the failure corpus: boat 1 stopped to give way on boat 3's way, so boat 3
+    # waited too, and only max_wait (60 s, restarted by every new way round a drifting dead
+    # hull) let one go: 200 s held beside a home. Now the one that waited longer goes after
+    # deadlock_wait, routed round the other (the callers' pass), which waits on until it is by.
+    rule = GiveWayRule(max_wait=60.0)
+    states = {"boat1": east(0.0, 0.0), "boat2": north(0.5, -3.5)}
+    assert {c[:2] for c in rule.update(0.0, states)} == {("boat1", "pause"), ("boat2", "pause")}
+    stopped = {"boat1": east(0.0, 0.0, speed=0.0), "boat2": north(0.5, -3.5, speed=0.0)}
+    for t in (1.0, 2.0, 3.0, 4.0):
+        rule.forget("boat2")  # a new way (round a dead hull) pauses it again ...
+        assert [c[:2] for c in rule.update(t, stopped)] == [("boat2", "pause")]
+    (cmd,) = rule.update(5.2, stopped)  # ... but its wait's clock runs on
+    assert cmd[:2] == ("boat1", "resume") and cmd[2].startswith("waited 5 s")
+    assert rule.let_go == {"boat1": {"boat2"}}
+    # Boat 1 passes (routed round boat 2): boat 2 waits on; boat 1 is not stopped again.
+    passing = {"boat1": east(1.0, 0.0), "boat2": stopped["boat2"]}
+    assert rule.update(6.0, passing) == []
+    # Clear and opening: boat 1's pass is over, the pair judged afresh, boat 2 goes on.
+    by = {"boat1": east(5.0, 0.0), "boat2": stopped["boat2"]}
+    assert [c[:2] for c in rule.update(12.0, by)] == [("boat1", "resume"), ("boat2", "resume")]
+    assert rule.waiting == {} and rule.let_go == {} and rule.decided == {}
+
+
+def test_a_boat_let_go_is_stopped_again_before_it_breaches():
+    # A boat let go past another is no longer held by the pair's decision, but it never sails
+    # into the other (pond 11: a boat let go 235 s before passed a boat at its home at 0.49 m).
+    rule = GiveWayRule(max_wait=60.0)
+    stopped = {"boat1": east(0.0, 0.0, speed=0.0), "boat2": north(0.5, -3.5, speed=0.0)}
+    rule.update(0.0, {"boat1": east(0.0, 0.0), "boat2": north(0.5, -3.5)})
+    assert rule.update(5.2, stopped)[0][:2] == ("boat1", "resume")
+    at_it = BoatState(0.5, -0.3, -math.pi / 2, 0.0, -0.5)  # 3.2 m off, closing at 0.5 m/s
+    pause, go = rule.update(6.0, {"boat1": at_it, "boat2": stopped["boat2"]})
+    assert pause[:2] == ("boat1", "pause") and "under 3 m of boat2" in pause[2]
+    # Both wait again, and the one that waited longer (boat 2, past deadlock_wait) goes.
+    assert go[:2] == ("boat2", "resume") and go[2].startswith("waited 6 s")
+    assert rule.let_go == {"boat2": {"boat1"}}
+    held = {"boat1": dataclasses.replace(at_it, vy=0.0), "boat2": stopped["boat2"]}
+    assert rule.update(7.0, held) == []

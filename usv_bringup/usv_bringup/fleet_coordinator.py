@@ -17,7 +17,9 @@ on its share, then resumed) where its planned track would pass another's too clo
 time (``rule_hz``) the rule of
 ``usv_bringup.right_of_way`` reads every boat's ``odometry/filtered`` and pauses the boat that
 gives way (``/<boat>/follower/command`` pause), resuming it once the pair is clear or after
-``max_wait`` s (a boat that has stopped on another's path must not freeze it for ever).
+``max_wait`` s (a boat that has stopped on another's path must not freeze it for ever; two
+boats each waiting for the other: one of them after ``deadlock_wait`` s), the one let go
+routed round the ones it waited for.
 
 Failures (``usv_bringup.fleet_health.FailureWatch``, as in ``fleet_loop``): from each boat's
 ``follower/status``, ``odometry/filtered`` and ``thrusters/command`` it notices a follower gone
@@ -47,7 +49,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 
 from usv_bringup.fleet_health import FailureWatch
-from usv_bringup.right_of_way import BoatState, GiveWayRule
+from usv_bringup.right_of_way import DEADLOCK_S, BoatState, GiveWayRule
 from usv_common import frames, topics
 from usv_common.frames import body_to_map, quaternion_to_yaw
 from usv_common.ros import cdr, qos
@@ -98,10 +100,16 @@ class CoordinatorConfig:
     max_wait: float = field(
         default=60.0, metadata={"doc": "longest a boat gives way before it goes on, s"}
     )
+    deadlock_wait: float = field(
+        default=DEADLOCK_S,
+        metadata={"doc": "two boats each waiting for the other: one goes on after this, s"},
+    )
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rule_hz) and self.rule_hz >= 0.0 and self.max_wait > 0.0):
             raise ValueError("rule_hz must be >= 0 and max_wait > 0")
+        if not (math.isfinite(self.deadlock_wait) and self.deadlock_wait > 0.0):
+            raise ValueError(f"deadlock_wait must be > 0 s, got {self.deadlock_wait}")
         if not 1 <= len(self.boats) <= fleet.MAX_BOATS:
             raise ValueError(f"boats must name 1-{fleet.MAX_BOATS} namespaces, got {self.boats}")
         if self.boat_homes and len(self.boat_homes) != 2 * len(self.boats):
@@ -163,7 +171,7 @@ class FleetCoordinatorNode(Node):
         }
         self.odometry: dict[str, BoatState] = {}
         self.status: dict[str, FollowerStatus] = {}
-        self.rule = GiveWayRule(cfg.max_wait)
+        self.rule = GiveWayRule(cfg.max_wait, deadlock_wait=cfg.deadlock_wait)
         self.keep_clear = fleet.KeepClear(
             plan, homes=np.array([b.home for b in self.share.boats], float)
         )
@@ -290,8 +298,9 @@ class FleetCoordinatorNode(Node):
             self._command(boat, command, why)
 
     def _pass_round(self, boat: str) -> None:
-        """``boat``, let go by ``max_wait``, passes the boats it waited for (they wait on where
-        they are) ``fleet.FAILED_KEEP_M`` round them: its way ahead routed round them."""
+        """``boat``, let go (``max_wait``, ``deadlock_wait``), passes the boats it waited for
+        (they wait on where they are) ``fleet.FAILED_KEEP_M`` round them: its way ahead routed
+        round them."""
         odo, waypoint = self.odometry.get(boat), self._waypoint(boat)
         waiting = [self.odometry[o] for o in self.rule.let_go.get(boat, ()) if o in self.odometry]
         if odo is None or waypoint is None or not waiting:

@@ -288,7 +288,7 @@ def run_fleet_loop(
         "reassigned_lanes": sum(len(r.lanes) for r in reshares),
         "reroutes": reroutes,
         "revisits": keep_clear.revisits,  # ways back for lanes skipped round a drifting hull
-        "passes": passes,  # boats let go by max_wait routed round the ones they waited for
+        "passes": passes,  # boats let go (max_wait, deadlock) routed round those they waited for
         "sim_time_s": t,
         "tracks": tracks,
     }
@@ -340,8 +340,8 @@ def _keep_clear(keep_clear, boats: list[_Boat], watch, rule, gains, t: float) ->
 
 
 def _pass_round(keep_clear, boat: _Boat, boats: list[_Boat], rule, gains) -> int:
-    """As the coordinator: ``boat``, let go by max_wait, is routed round the boats it waited
-    for (they wait on where they are); 1 if it was."""
+    """As the coordinator: ``boat``, let go (max_wait, deadlock), is routed round the boats it
+    waited for (they wait on where they are); 1 if it was."""
     waiting = [b for b in boats if b.name in rule.let_go.get(boat.name, ())]
     s = boat.sim.state
     if not waiting or boat.follower is None:

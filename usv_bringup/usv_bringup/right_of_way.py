@@ -35,6 +35,7 @@ PARKED_HORIZON_S = 3.0  # ahead of a parked boat only an imminent breach counts 
 HEAD_ON_DEG = 30.0
 DEAD_HORIZON_S = 1.0  # ahead of a failed hull only a breach this imminent stops a boat
 ASIDE_M = SEPARATION_M + 3.0 * MARGIN_M  # off the other's way, clear of its hysteresis
+DEADLOCK_S = 5.0  # two boats each waiting for the other: no wait clears it; one goes after this
 
 
 @dataclass(frozen=True)
@@ -101,8 +102,8 @@ def _give_way(
     decision stands until the pair is clear (now and ahead farther than ``separation + 2
     margin``: a hysteresis of one margin), so the waiting boat does not swap roles with
     the other once it has slowed down. If the boat that gives way stands on the other's way
-    (closest approach under ``separation``), the other waits too, until the first goes on (the
-    node's ``max_wait`` releases the one that waited longest)."""
+    (closest approach under ``separation``), the other waits too, until the first goes on
+    (``GiveWayRule`` lets the one that waited longer go after ``deadlock_wait``)."""
     names = list(states)
     decided = dict(decided or {})
     waits: dict[str, str] = {}
@@ -113,8 +114,8 @@ def _give_way(
         if sa.failed or sb.failed:
             for key in ((a, b), (a, b, "both"), (a, b, "v"), (a, b, "head-on")):
                 decided.pop(key, None)
-            why = _off_the_dead(sa, sb, separation) if not sa.failed else ""
-            why = why or (_off_the_dead(sb, sa, separation) if not sb.failed else "")
+            why = _breach_ahead(sa, sb, separation) if not sa.failed else ""
+            why = why or (_breach_ahead(sb, sa, separation) if not sb.failed else "")
             boat, dead = (a, b) if sb.failed else (b, a)
             if why:
                 waits.setdefault(boat, f"keeps off failed {dead}: {why}")
@@ -169,7 +170,7 @@ def _give_way(
         )
         against.setdefault(loser, set()).add(other)
         # The one giving way stands (or will be) on the other's way: both wait, until the
-        # node's max_wait lets the first waiter go on (a hysteresis of one margin).
+        # rule lets the longer waiter go on (a hysteresis of one margin).
         blocked = (a, b, "both")
         still = dataclasses.replace(states[loser], vx=0.0, vy=0.0)
         going = states[other]
@@ -187,11 +188,18 @@ def _give_way(
     return waits, decided, against
 
 
-def _off_the_dead(boat: BoatState, dead: BoatState, separation: float) -> str:
-    """Why ``boat`` must stop for the failed hull ``dead`` ('' if not): it closes on it and
-    would be nearer than ``separation`` within ``DEAD_HORIZON_S``. Its way is routed round the
-    hull (``usv_planner.fleet.KeepClear``): a longer straight-line look would stop it where its
-    way turns round it, and no decision stands (stopped, it may go on the way that leads off)."""
+def _opening(a: BoatState, b: BoatState, clear: float) -> bool:
+    """``a`` and ``b`` at least ``clear`` m apart and not closing."""
+    px, py = b.x - a.x, b.y - a.y
+    return math.hypot(px, py) >= clear and px * (b.vx - a.vx) + py * (b.vy - a.vy) >= 0.0
+
+
+def _breach_ahead(boat: BoatState, dead: BoatState, separation: float) -> str:
+    """Why ``boat`` must stop for the failed hull ``dead`` (or a boat it is let go past; ''
+    if not): it closes on it and would be nearer than ``separation`` within
+    ``DEAD_HORIZON_S``. Its way is routed round the hull (``usv_planner.fleet.KeepClear``):
+    a longer straight-line look would stop it where its way turns round it, and no decision
+    stands (stopped, it may go on the way that leads off)."""
     if not boat.active:
         return ""
     now = math.hypot(dead.x - boat.x, dead.y - boat.y)
@@ -205,41 +213,62 @@ class GiveWayRule:
     """``give_way`` over time, as the coordinator applies it at ``rule_hz``: which boats to
     pause or resume now. A boat pauses when it must give way, resumes once its pair is clear,
     or after ``max_wait`` s (sim) of waiting (a boat stopped on another's way must not freeze
-    it for ever); after that, that conflict never pauses it again, and the boats it waited
-    for (``let_go``) wait on until it is clear: one of a pair goes at a time, routed round
-    the other (both let go at once crossed at 2.78 m on the paper lake). Never so while it waits for
-    a failed hull (``BoatState.failed``: it will not move away): it waits until its way is
-    routed round it (``usv_planner.fleet.KeepClear``; ``forget`` the boat then)."""
+    it for ever); two boats each waiting for the other (the one giving way stopped on the
+    other's way: no wait clears that) after ``deadlock_wait`` s. The one let go is the one
+    that waited longer; the boats it waited for (``let_go``) wait on while it passes, routed
+    round them (one of a pair goes at a time: both let go at once crossed at 2.78 m on the
+    paper lake). Its pass ends once it is clear of them and opening (the pair is judged
+    afresh); until then it is paused again only for a breach within ``DEAD_HORIZON_S``. A
+    boat's wait is timed from its first pause: a new way (``forget``) pauses it again but
+    does not restart the clock (a way re-made round a drifting hull every few seconds held
+    two boats 200 s in pond 11). Never let go while it waits for a failed hull
+    (``BoatState.failed``: it will not move away): it waits until its way is routed round it
+    (``usv_planner.fleet.KeepClear``; ``forget`` the boat then)."""
 
-    def __init__(self, max_wait: float = 60.0, water=None, **rule) -> None:
+    def __init__(
+        self, max_wait: float = 60.0, water=None, deadlock_wait: float = DEADLOCK_S, **rule
+    ) -> None:
         if not max_wait > 0.0:
             raise ValueError(f"max_wait must be > 0 s, got {max_wait}")
+        if not deadlock_wait > 0.0:
+            raise ValueError(f"deadlock_wait must be > 0 s, got {deadlock_wait}")
         self.max_wait = max_wait
+        self.deadlock_wait = min(deadlock_wait, max_wait)
         self.water = water  # (x, y) -> True where a boat may hold (None: step aside anywhere)
         self.rule = rule  # separation, margin, horizon of give_way
         self.decided: dict = {}
         self.waiting: dict[str, float] = {}  # boat -> s it started giving way (inf: let go)
         self.aside: dict[str, tuple[float, float, float]] = {}  # boat -> pose to hold (pause)
-        self.let_go: dict[str, set[str]] = {}  # boat let go by max_wait -> the ones it waited
+        self.let_go: dict[str, set[str]] = {}  # boat let go -> the ones it waited
         # for (they wait on while it passes: the coordinator routes it round them, KeepClear)
+        self._repause: set[str] = set()  # waiting boats given a new way (``forget``)
 
     def update(self, now: float, states: dict[str, BoatState]) -> list[tuple[str, str, str]]:
         """Commands to send now: (boat, "pause" | "resume", why)."""
         if len(states) < 2:
             return []
+        commands = self._end_passes(states)
         waits, self.decided, against = _give_way(states, self.decided, **self.rule)
-        commands = []
+        separation = self.rule.get("separation", SEPARATION_M)
         for boat, why in waits.items():
             since = self.waiting.get(boat)
-            dead = any(states[o].failed for o in against.get(boat, ()))
+            others = against.get(boat, set())
+            dead = any(states[o].failed for o in others)
+            if since == math.inf and not dead:  # let go: stopped only for an imminent breach
+                close = [o for o in others if _breach_ahead(states[boat], states[o], separation)]
+                if not close:
+                    continue
+                self.let_go.pop(boat, None)
+                since, why = None, f"about to pass under {separation:g} m of {close[0]}"
             if since is None or (dead and since == math.inf):  # a dead hull: wait again
                 self.waiting[boat] = now
+                self._repause.discard(boat)
                 self._step_aside(boat, states[boat])
                 commands.append((boat, "pause", why))
-            elif now - since > self.max_wait and not dead:
-                others = against.get(boat, set())
-                if any(self.waiting.get(o) == math.inf for o in others):
-                    continue  # one of them already goes on: one at a time (it passes round it)
+            elif boat in self._repause:  # a new way: paused again, its wait's clock runs on
+                self._repause.discard(boat)
+                commands.append((boat, "pause", why))
+            elif not dead and self._goes_on(now, boat, since, others, against):
                 self.waiting[boat] = math.inf
                 self.let_go[boat] = set(others)
                 commands.append((boat, "resume", f"waited {now - since:.0f} s, goes on ({why})"))
@@ -247,13 +276,53 @@ class GiveWayRule:
             del self.waiting[boat]
             self.aside.pop(boat, None)
             self.let_go.pop(boat, None)
+            if boat in self._repause:  # its new way is not paused: nothing to resume
+                self._repause.discard(boat)
+                continue
             commands.append((boat, "resume", "clear"))
+        return commands
+
+    def _goes_on(self, now: float, boat: str, since: float, others: set, against: dict) -> bool:
+        """Whether ``boat``, waiting since ``since`` for ``others``, is let go now: after
+        ``max_wait``, or after ``deadlock_wait`` if one of them waits for it too and it has
+        waited at least as long (one at a time: not while one of them is let go)."""
+        if any(self.waiting.get(o) == math.inf for o in others):
+            return False  # one of them already goes on: one at a time (it passes round it)
+        if now - since > self.max_wait:
+            return True
+        mutual = [o for o in others if boat in against.get(o, ())]
+        return (
+            bool(mutual)
+            and now - since > self.deadlock_wait
+            and all(since <= self.waiting.get(o, math.inf) for o in mutual)
+        )
+
+    def _end_passes(self, states: dict[str, BoatState]) -> list[tuple[str, str, str]]:
+        """A boat let go is judged afresh (the pairs' decisions dropped) once it is clear of
+        every boat it waited for: ``separation + 2 margin`` apart and opening."""
+        commands = []
+        clear_at = self.rule.get("separation", SEPARATION_M) + 2.0 * self.rule.get(
+            "margin", MARGIN_M
+        )
+        for boat in [b for b, since in self.waiting.items() if since == math.inf]:
+            s = states.get(boat)
+            others = [states[o] for o in self.let_go.get(boat, ()) if o in states]
+            if s is None or not all(_opening(s, o, clear_at) for o in others):
+                continue
+            del self.waiting[boat]
+            self.aside.pop(boat, None)
+            for o in self.let_go.pop(boat, ()):
+                for key in [k for k in self.decided if {boat, o} <= set(k[:2])]:
+                    del self.decided[key]
+            commands.append((boat, "resume", "clear (past the boats it was let go by)"))
         return commands
 
     def forget(self, boat: str) -> None:
         """``boat`` has a new way (its follower restarted on it, not paused): if it must still
-        give way, the next ``update`` pauses it again (the pairs' decisions stand)."""
-        self.waiting.pop(boat, None)
+        give way, the next ``update`` pauses it again (the pairs' decisions stand, and so does
+        the time its wait began)."""
+        if boat in self.waiting and self.waiting[boat] != math.inf:  # let go: goes on
+            self._repause.add(boat)
         self.aside.pop(boat, None)
 
     def _step_aside(self, boat: str, s: BoatState) -> None:
