@@ -96,9 +96,8 @@ def fleet_swept_fraction(mission, tracks: list[np.ndarray], blocked=None) -> flo
     ``blocked`` (a shapely geometry, or None): water left out of that area (what the others
     cannot sweep round a failed hull without coming within 3 m of it)."""
     import shapely
-    from shapely.geometry import LineString, Point
 
-    from usv_planner.api import SWEPT_QUAD_SEGS, overlap_area, reachable_area
+    from usv_planner.api import overlap_area, reachable_area, swept_area
 
     w = mission.lane_spacing
     region = reachable_area(mission, w)
@@ -106,13 +105,13 @@ def fleet_swept_fraction(mission, tracks: list[np.ndarray], blocked=None) -> flo
         region = region.difference(blocked)
     if region.is_empty or region.area <= 0.0:
         return 1.0
-    parts = []
-    for xy in tracks:
-        xy = xy[np.all(np.isfinite(xy), axis=1)]
-        if len(xy) == 1:
-            parts.append(Point(xy[0]).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS))
-        elif len(xy) > 1:
-            parts.append(LineString(xy).buffer(0.5 * w, quad_segs=SWEPT_QUAD_SEGS))
+    # In chunks (``swept_area``): one buffer of a whole track with long holds (a boat home
+    # early waits there for the last; the big lake's 15,000 s at 20 Hz) runs superlinearly.
+    parts = [
+        swept_area(xy, 0.5 * w)
+        for xy in (a[np.all(np.isfinite(a), axis=1)] for a in tracks)
+        if len(xy)
+    ]
     if not parts:
         return 0.0
     return float(min(1.0, overlap_area(shapely.union_all(parts), region) / region.area))
