@@ -236,3 +236,14 @@ def test_a_boat_let_go_is_stopped_again_before_it_breaches():
     assert rule.let_go == {"boat2": {"boat1"}}
     held = {"boat1": dataclasses.replace(at_it, vy=0.0), "boat2": stopped["boat2"]}
     assert rule.update(7.0, held) == []
+
+
+def test_a_boat_that_fails_while_it_waits_is_never_resumed_by_the_rule():
+    # The coordinator stops a failed boat (its PWM neutral): a resume would undo that.
+    rule = GiveWayRule(max_wait=60.0)
+    rule.update(0.0, {"boat1": east(0.0, 0.0), "boat2": north(0.5, -3.5)})
+    assert set(rule.waiting) == {"boat1", "boat2"}
+    dead = BoatState(0.0, 0.0, 0.0, 0.0, 0.0, active=False, failed=True)
+    commands = rule.update(1.0, {"boat1": dead, "boat2": north(0.5, -3.5, speed=0.0)})
+    assert all(boat != "boat1" for boat, *_ in commands), commands
+    assert "boat1" not in rule.waiting

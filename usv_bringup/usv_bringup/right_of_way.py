@@ -247,6 +247,11 @@ class GiveWayRule:
         """Commands to send now: (boat, "pause" | "resume", why)."""
         if len(states) < 2:
             return []
+        for boat in [b for b in self.waiting if b in states and states[b].failed]:
+            del self.waiting[boat]  # stopped as failed: never resumed by the rule
+            self.let_go.pop(boat, None)
+            self.aside.pop(boat, None)
+            self._repause.discard(boat)
         commands = self._end_passes(states)
         waits, self.decided, against = _give_way(states, self.decided, **self.rule)
         separation = self.rule.get("separation", SEPARATION_M)
