@@ -30,7 +30,6 @@ import usv_common.ros  # noqa: F401
 
 # isort: split
 import bisect
-import collections
 import math
 import time
 from dataclasses import dataclass, field
@@ -62,6 +61,7 @@ from usv_control.follower import (
     predict_pose,
 )
 from usv_control.gains import FollowerGains
+from usv_control.pose_history import AHEAD, PoseHistory
 from usv_msgs.msg import CoveragePlan, FollowerStatus, ObstacleArray
 from usv_msgs.msg import Obstacle as ObstacleMsg
 from usv_msgs.srv import FollowerCommand
@@ -70,8 +70,10 @@ from usv_msgs.srv import FollowerCommand
 LOG_PERIOD = 2.0
 
 
-#: A scan is placed with the odometry pose nearest its stamp, if that is this close (s).
-SCAN_POSE_TOLERANCE = 0.1
+#: A scan is placed at the pose interpolated at its stamp (usv_control.pose_history); one
+#: stamped ahead of the newest odometry waits for it. Two poses further apart than this (s) are
+#: an odometry outage, not interpolated over.
+SCAN_POSE_MAX_GAP = 0.25
 
 
 def _stamp_msg(t: float) -> TimeMsg:
@@ -173,6 +175,10 @@ class _Odom:
     position_std: float  # m
 
 
+def _stamp_s(stamp: TimeMsg) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
 def _is_base_link(frame_id: str) -> bool:
     return frame_id in ("", frames.BASE_LINK) or frame_id.endswith("/" + frames.BASE_LINK)
 
@@ -189,7 +195,8 @@ class PathFollowerNode(Node):
         # The hull model of the feedforward and the saturation check: vehicle.* (e.g. the
         # parameter file scripts/identify.sh writes); unset = usv_common.vehicle's.
         self.vehicle = declare_config(self, VehicleModel, "vehicle.")
-        self._poses: collections.deque = collections.deque(maxlen=100)  # (stamp, x, y, yaw)
+        self._poses = PoseHistory(size=100, max_gap=SCAN_POSE_MAX_GAP)  # map poses by stamp
+        self._pending_scan: LaserScan | None = None  # stamped ahead of the newest odometry
         self.avoidance = self._avoidance_layer(declare_config(self, AvoidanceConfig, "avoidance."))
         self.follower: PathFollower | None = None
         self.segment_starts: list[int] = []
@@ -269,21 +276,32 @@ class PathFollowerNode(Node):
         else:
             self._throttled("scan_frame", f"scan rejected: frame '{frame}' (base_link expected)")
             return
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        if not self._poses or not math.isfinite(msg.angle_increment) or msg.angle_increment == 0:
+        if (
+            not len(self._poses)
+            or not math.isfinite(msg.angle_increment)
+            or msg.angle_increment == 0
+        ):
             return
-        # The pose at the scan's stamp, not the newest: a scan queued behind odometry, seen
-        # from a pose some degrees on, would put the shore metres off the map.
-        seen, x, y, yaw = min(self._poses, key=lambda p: abs(p[0] - stamp))
-        if abs(seen - stamp) > SCAN_POSE_TOLERANCE:
+        self._place_scan(msg, pose)
+
+    def _place_scan(self, msg: LaserScan, laser_pose: tuple[float, float, float]) -> None:
+        """Observe ``msg`` from the boat's pose at its stamp (see usv_control.pose_history):
+        interpolated between the odometry around it, or, if it is newer than the newest
+        odometry, once odometry reaches it (only the newest such scan waits)."""
+        stamp = _stamp_s(msg.header.stamp)
+        at = self._poses.pose_at(stamp)
+        if at == AHEAD:
+            self._pending_scan = msg
+            return
+        if at is None:
             self._throttled(
-                "scan_pose",
-                f"scan rejected: no odometry within {SCAN_POSE_TOLERANCE} s of its stamp",
+                "scan_pose", "scan rejected: no odometry around its stamp (older, or an outage)"
             )
             return
+        x, y, yaw = at
         points = scan_points(
             np.asarray(msg.ranges, np.float32), msg.angle_min, msg.angle_increment,
-            msg.range_min, msg.range_max, pose,
+            msg.range_min, msg.range_max, laser_pose,
         )  # fmt: skip
         self.avoidance.observe(stamp, points, (x, y, yaw))
         self._publish_still(msg.header.stamp)
@@ -386,7 +404,13 @@ class PathFollowerNode(Node):
             self._throttled("odom_order", "odometry rejected: older than the previous message")
             return
         yaw = quaternion_to_yaw(qx, qy, qz, qw)
-        self._poses.append((stamp, px, py, yaw))
+        if not self._poses.add(stamp, px, py, yaw):  # time went back (a new run): start over
+            self._poses.clear()
+            self._poses.add(stamp, px, py, yaw)
+        pending = self._pending_scan
+        if pending is not None and self._poses.pose_at(_stamp_s(pending.header.stamp)) != AHEAD:
+            self._pending_scan = None
+            self.on_scan(pending)
         # twist in base_link (nav_msgs convention); the follower works in map
         vx, vy = body_to_map(yaw, vx_body, vy_body)
         self.odom = _Odom(
