@@ -2,7 +2,7 @@
 """Coverage-planner benchmark on lakes it was not tuned on, scored by the independent yardstick.
 
     nice scripts/run.sh python scripts/bench_planner.py [--only NAME ...] [--generated N]
-        [--workers N]
+        [--workers N] [--seeds SEED:COUNT ... --no-public]
 
 Corpus: the public lakes (``/work/shared/scenarios`` and ``config/missions``, each file once)
 plus the generated lakes of ``scripts/make_lakes.py`` for the fixed seeds ``SEEDS`` (64 lakes).
@@ -11,11 +11,16 @@ Per lake, one JSON line: the yardstick's (``../shared/yardstick/eval_plan.py``) 
 (``../shared/yardstick/survey_grid.py``, ``grid``), both scored with ``--safety`` = the
 planner's safety distance (1.0 m: the cleanable area the width can reach while keeping it);
 the planner's minimum clearance (yardstick, m; negative = metres inside land, islands or dead
-zones) and its CPU seconds (``plan_mission``'s own process time). The yardstick programs are
+zones) and its CPU seconds (``plan_mission``'s own process time); ``grid_safe``: whether the
+grid's own path keeps out of land, islands and dead zones (its ``min_clearance_m`` >= 0: the
+yardstick's grid keeps no safety distance and its transits are straight, so a grid that runs
+through land is no valid plan to match). The yardstick programs are
 called as they are, never copied. Then one ``summary`` line with the totals, the ratio of the
 turn totals, the worst lake against the grid (where the grid sweeps >= 0.99), the minimum
 swept fraction and clearance, the maximum CPU seconds, and whether each acceptance figure of
 issue 13 holds; ``ref_loop_s`` (machine reference) is printed first and in the summary.
+``--seeds 9090:10 9191:10 --no-public`` scores other seeds' lakes instead (a check on lakes
+nobody has looked at; the acceptance corpus stays ``SEEDS``).
 
 The grid peer's results depend only on the mission file: they are cached under ``--cache``
 (default ``~/.cache/usv_bench_planner``) by the file's SHA-1. Plans are written under ``--keep`` if
@@ -115,7 +120,9 @@ def lake_line(source: str, path: pathlib.Path, keep: pathlib.Path, cache: str) -
     line: dict = {"lake": path.stem, "source": source}
     try:
         line["ours"] = ours_line(path, keep / path.stem)
-        line["grid"] = grid_line(path, pathlib.Path(cache))
+        grid = grid_line(path, pathlib.Path(cache))
+        line["grid"] = {k: grid[k] for k in ("turns", "min_clearance_m", "swept", "length_m")}
+        line["grid_safe"] = grid["min_clearance_m"] >= 0.0
         line["minus_grid_turns"] = line["ours"]["turns"] - line["grid"]["turns"]
     except (MissionError, PlanningError, RuntimeError, subprocess.TimeoutExpired) as exc:
         line["error"] = f"{type(exc).__name__}: {exc}"
@@ -148,14 +155,21 @@ class _Inline:
         pass
 
 
-def corpus(tmp: pathlib.Path, generated: int, shard: tuple[int, int] = (0, 1), only=None):
-    """(source, path) of every lake: the public files (each content once), then generated
-    (one at a time, so that lines come as lakes are planned); lake number i only if
-    i % shard[1] == shard[0]; a generated lake not named in ``only`` (if given) is not even
-    drawn."""
+def corpus(
+    tmp: pathlib.Path,
+    generated: int,
+    shard: tuple[int, int] = (0, 1),
+    only=None,
+    seeds=SEEDS,
+    public: bool = True,
+):
+    """(source, path) of every lake: the public files (each content once, if ``public``),
+    then generated from ``seeds`` (one at a time, so that lines come as lakes are planned);
+    lake number i only if i % shard[1] == shard[0]; a generated lake not named in ``only``
+    (if given) is not even drawn."""
     seen = set()
     number = -1
-    for d in PUBLIC_DIRS:
+    for d in PUBLIC_DIRS if public else ():
         for p in sorted(d.glob("*.geojson")):
             key = hashlib.sha1(p.read_bytes()).hexdigest()
             if key not in seen:
@@ -166,7 +180,7 @@ def corpus(tmp: pathlib.Path, generated: int, shard: tuple[int, int] = (0, 1), o
     gen = tmp / "generated"
     gen.mkdir(parents=True, exist_ok=True)
     left = generated
-    for seed, count in SEEDS:
+    for seed, count in seeds:
         for index in range(min(count, left)):
             number += 1
             if number % shard[1] != shard[0]:
@@ -240,7 +254,11 @@ def summarise(lines: list[dict], ref: float) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="coverage planner vs the survey grid, yardstick")
-    ap.add_argument("--generated", type=int, default=sum(c for _, c in SEEDS))
+    ap.add_argument("--generated", type=int, default=None, help="at most N generated lakes")
+    ap.add_argument(
+        "--seeds", nargs="*", default=None, help="SEED:COUNT ... instead of the corpus' SEEDS"
+    )
+    ap.add_argument("--no-public", action="store_true", help="leave out the public lakes")
     ap.add_argument("--only", nargs="*", default=None, help="lake names (file stems) to run")
     cache = pathlib.Path(os.environ.get("XDG_CACHE_HOME", pathlib.Path.home() / ".cache"))
     ap.add_argument("--cache", default=str(cache / "usv_bench_planner"))
@@ -273,7 +291,13 @@ def main(argv: list[str] | None = None) -> int:
         tmp = pathlib.Path(tmp_s)
         keep = pathlib.Path(a.keep) if a.keep else tmp / "plans"
         pool = _Inline() if a.workers <= 1 else ProcessPoolExecutor(a.workers)
-        for source, path in corpus(tmp, a.generated, (k, n), a.only):
+        seeds = (
+            SEEDS
+            if a.seeds is None
+            else tuple(tuple(int(v) for v in sc.split(":")) for sc in a.seeds)
+        )
+        generated = sum(c for _, c in seeds) if a.generated is None else a.generated
+        for source, path in corpus(tmp, generated, (k, n), a.only, seeds, public=not a.no_public):
             if a.only and path.stem not in a.only:
                 continue
             jobs.append(pool.submit(lake_line, source, path, keep, a.cache))
