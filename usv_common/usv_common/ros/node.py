@@ -34,6 +34,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -109,11 +110,20 @@ def _run(factories: Sequence[Callable[[], Node]], args: list[str] | None, stop: 
         # then walks only what the callbacks allocate, not the whole heap at every collection.
         gc.freeze()
         # Spin in slices of SPIN_TIMEOUT_S, not spin(): each return lets the loop see a stop
-        # request. A slice is spun against a future nobody completes: the EventsExecutor runs
-        # every event of the slice in C++, where spin_once would return to this loop (and its
-        # rclpy.ok() check) after each one, ~7 % of the stack's CPU in simulation.
+        # request. A slice is spun against a future only a stop completes: the EventsExecutor
+        # runs every event of the slice in C++, where spin_once would return to this loop (and
+        # its rclpy.ok() check) after each one, ~7 % of the stack's CPU in simulation. While
+        # events keep coming (a simulation that never waits) it does not honour the slice's
+        # timeout, so a steady timer looks at the stop request too and completes the future.
+        stopped = Future()
+        if nodes:
+            nodes[0].create_timer(
+                SPIN_TIMEOUT_S,
+                lambda: stopped.done() or not stop or stopped.set_result(True),
+                clock=Clock(clock_type=ClockType.STEADY_TIME),
+            )
         while rclpy.ok() and not stop:
-            executor.spin_until_future_complete(Future(), timeout_sec=SPIN_TIMEOUT_S)
+            executor.spin_until_future_complete(stopped, timeout_sec=SPIN_TIMEOUT_S)
     except ConfigError as exc:
         rclpy.logging.get_logger("usv").fatal(str(exc))
         code = 2
