@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from usv_common.geodesy import LocalFrame
 from usv_sim.dynamics import HullSimulator
@@ -86,6 +88,28 @@ def test_gate_rejects_each_kind_of_bad_command_and_keeps_the_last_valid():
     assert gate.command(10.61) == (0.0,) * 4  # timed out 0.5 s after it arrived
     assert gate.offer([-7.0, 0.0, 0.0, 12.0], 10.6, 10.7) is None  # saturating is physics
     assert gate.command(10.7) == (-7.0, 0.0, 0.0, 12.0) and not gate.timed_out(10.7)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.floats(allow_nan=True, allow_infinity=True) | st.floats(-150.0, 150.0),
+        min_size=0,
+        max_size=6,
+    ),
+    st.floats(-20.0, 20.0),
+)
+def test_gate_takes_a_tuple_of_floats_as_it_takes_the_same_forces_as_an_array(forces, stamp):
+    """The plain-float path (a tuple, as usv_common.ros.cdr reads a command) accepts, rejects
+    and keeps exactly what the numpy path (a list or an array) does."""
+    limits = CommandLimits(count=4, max_force=100.0, max_age=5.0, timeout=0.5)
+    by_tuple, by_array = CommandGate(limits), CommandGate(limits)
+    a = by_tuple.offer(tuple(forces), stamp, 1.0)
+    b = by_array.offer(np.array(forces, dtype=float), stamp, 1.0)
+    assert a == b
+    assert by_tuple.command(1.0) == by_array.command(1.0)
+    assert all(type(f) is float for f in by_tuple.command(1.0))
+    assert by_tuple.newest_stamp == by_array.newest_stamp
 
 
 def test_loop_silence_counts_only_time_the_simulator_ran():

@@ -165,14 +165,20 @@ class CommandGate:
         """
         lim = self.limits
         try:
-            values = np.asarray(forces, dtype=float).reshape(-1)
+            # A tuple of floats (what usv_common.ros.cdr reads) as it is, ~10x cheaper than
+            # numpy on four forces; anything else converted and flattened by numpy.
+            values = (
+                forces
+                if type(forces) is tuple and all(type(f) is float for f in forces)
+                else tuple(np.asarray(forces, dtype=float).reshape(-1).tolist())
+            )
         except (TypeError, ValueError):
             return Rejection("length", "forces are not numbers")
-        if values.size != lim.count:
-            return Rejection("length", f"{values.size} forces, expected {lim.count}")
-        if not np.all(np.isfinite(values)):
-            return Rejection("nonfinite", f"non-finite force in {values.tolist()}")
-        peak = float(np.max(np.abs(values)))
+        if len(values) != lim.count:
+            return Rejection("length", f"{len(values)} forces, expected {lim.count}")
+        if not all(map(math.isfinite, values)):
+            return Rejection("nonfinite", f"non-finite force in {list(values)}")
+        peak = max(map(abs, values))
         if peak > lim.max_force:
             return Rejection(
                 "magnitude", f"force {peak:.3g} N exceeds the plausible {lim.max_force:g} N"
@@ -188,7 +194,7 @@ class CommandGate:
             return Rejection(
                 "stamp", f"stamp {stamp:.3f} s is ahead of sim time {now:.3f} s (not sim time?)"
             )
-        self._last = tuple(values.tolist())
+        self._last = values
         self._received_at = now
         self.newest_stamp = stamp if self.newest_stamp is None else max(self.newest_stamp, stamp)
         return None
