@@ -249,8 +249,8 @@ class Monitor:
 
     def __init__(self, name: str = "mission_monitor") -> None:
         import rclpy
+        from rclpy.clock import Clock, ClockType
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
 
@@ -263,7 +263,7 @@ class Monitor:
         self._qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.sim_time = 0.0
         self._subscribe()
-        self._never = Future()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
@@ -311,8 +311,19 @@ class Monitor:
 
     def spin_for(self, seconds: float) -> None:
         # One call into the executor for the whole period, not one per message: its loop and
-        # queue run in C++ (EventsExecutor); the future never completes.
-        self.executor.spin_until_future_complete(self._never, timeout_sec=seconds)
+        # queue run in C++ (EventsExecutor). It does not honour the timeout while messages keep
+        # coming (the ground truth, 20 Hz of sim time at 25x, once the run is done): a steady
+        # one-shot timer ends the period (before, the stop came seconds late, the sim running on).
+        from rclpy.task import Future
+
+        period_over = Future()
+        timer = self.node.create_timer(
+            seconds, lambda: period_over.done() or period_over.set_result(True), clock=self._steady
+        )
+        try:
+            self.executor.spin_until_future_complete(period_over, timeout_sec=seconds)
+        finally:
+            self.node.destroy_timer(timer)
 
     def close(self) -> None:
         self.executor.shutdown()
