@@ -75,6 +75,7 @@ from usv_sim.simulation import (
     LoopSilence,
     Simulation,
     StepOutput,
+    anchor_after_hold,
 )
 
 #: Wall seconds between two logs of the same kind of command rejection.
@@ -808,10 +809,13 @@ class SimulatorNode(Node):
         newest = min(bounds)
         allowed = int(math.floor((newest + lead - self.sim.time) / dt + 1e-9))
         if allowed < steps:
-            steps = max(allowed, 0)
+            held = max(allowed, 0)
             self._waits += 1
-            if self._anchor is not None:  # pace on from here: waiting must not cause a burst
-                self._anchor = (now, self.sim.time + steps * dt)
+            if self._anchor is not None:  # pace on from here, with credit (anchor_after_hold)
+                self._anchor = anchor_after_hold(
+                    now, self.sim.time + held * dt, (steps - held) * dt, lead
+                )
+            steps = held
         return steps
 
     def _report(self, now: float) -> None:
