@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from usv_common.geodesy import LocalFrame
 from usv_sim.dynamics import HullSimulator
@@ -15,6 +17,7 @@ from usv_sim.simulation import (
     CommandLimits,
     LoopSilence,
     Simulation,
+    anchor_after_hold,
     steps_per_period,
 )
 
@@ -88,6 +91,28 @@ def test_gate_rejects_each_kind_of_bad_command_and_keeps_the_last_valid():
     assert gate.command(10.7) == (-7.0, 0.0, 0.0, 12.0) and not gate.timed_out(10.7)
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.floats(allow_nan=True, allow_infinity=True) | st.floats(-150.0, 150.0),
+        min_size=0,
+        max_size=6,
+    ),
+    st.floats(-20.0, 20.0),
+)
+def test_gate_takes_a_tuple_of_floats_as_it_takes_the_same_forces_as_an_array(forces, stamp):
+    """The plain-float path (a tuple, as usv_common.ros.cdr reads a command) accepts, rejects
+    and keeps exactly what the numpy path (a list or an array) does."""
+    limits = CommandLimits(count=4, max_force=100.0, max_age=5.0, timeout=0.5)
+    by_tuple, by_array = CommandGate(limits), CommandGate(limits)
+    a = by_tuple.offer(tuple(forces), stamp, 1.0)
+    b = by_array.offer(np.array(forces, dtype=float), stamp, 1.0)
+    assert a == b
+    assert by_tuple.command(1.0) == by_array.command(1.0)
+    assert all(type(f) is float for f in by_tuple.command(1.0))
+    assert by_tuple.newest_stamp == by_array.newest_stamp
+
+
 def test_loop_silence_counts_only_time_the_simulator_ran():
     """The lockstep's escape measures the control loop's silence; a stall of the simulator
     itself (its process or executor blocked) is nobody's silence."""
@@ -115,3 +140,20 @@ def test_loop_silence_never_negative_and_rejects_bad_period():
     assert silence.silence("estimate", 5.0) == 0.0
     with pytest.raises(ValueError):
         LoopSilence(period=0.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(0.0, 1e6),
+    st.floats(0.0, 1e5),
+    st.floats(-1.0, 10.0),
+    st.floats(0.0, 1.0),
+)
+def test_the_pacing_credit_after_a_hold_is_at_most_the_lead_and_never_past_the_pacing(
+    now, held_at, allowance, lead
+):
+    wall, sim = anchor_after_hold(now, held_at, allowance, lead)
+    assert wall == now
+    assert held_at <= sim <= held_at + lead
+    assert sim <= held_at + max(allowance, 0.0)  # the pacing line never moves ahead
+    assert sim == held_at + min(max(allowance, 0.0), lead)
