@@ -17,7 +17,6 @@ from usv_sim.simulation import (
     CommandLimits,
     LoopSilence,
     Simulation,
-    anchor_after_hold,
     steps_per_period,
 )
 
@@ -140,20 +139,3 @@ def test_loop_silence_never_negative_and_rejects_bad_period():
     assert silence.silence("estimate", 5.0) == 0.0
     with pytest.raises(ValueError):
         LoopSilence(period=0.0)
-
-
-@settings(max_examples=200, deadline=None)
-@given(
-    st.floats(0.0, 1e6),
-    st.floats(0.0, 1e5),
-    st.floats(-1.0, 10.0),
-    st.floats(0.0, 1.0),
-)
-def test_the_pacing_credit_after_a_hold_is_at_most_the_lead_and_never_past_the_pacing(
-    now, held_at, allowance, lead
-):
-    wall, sim = anchor_after_hold(now, held_at, allowance, lead)
-    assert wall == now
-    assert held_at <= sim <= held_at + lead
-    assert sim <= held_at + max(allowance, 0.0)  # the pacing line never moves ahead
-    assert sim == held_at + min(max(allowance, 0.0), lead)

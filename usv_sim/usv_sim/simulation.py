@@ -208,22 +208,6 @@ class CommandGate:
         return self._zero if self.timed_out(now) else self._last
 
 
-def anchor_after_hold(
-    now: float, held_at: float, allowance: float, lead: float
-) -> tuple[float, float]:
-    """The pacing origin (wall s, sim s) once the lockstep (``max_command_lead``) held the world
-    at sim time ``held_at`` at wall time ``now``, where the pacing would have allowed
-    ``allowance`` sim s more: at most ``lead`` of that is kept as credit.
-
-    With the credit the control loop's next answer steps the world at once (the few steps to
-    its next IMU sample) instead of leaving the executor idle until the next pacing tick; the
-    pacing line never moves ahead (the credit is part of what it allowed), so waiting causes no
-    burst beyond ``lead`` and the factor stays capped. In sim time nothing changes: the lead
-    binds either way.
-    """
-    return now, held_at + min(max(allowance, 0.0), lead)
-
-
 class LoopSilence:
     """How long (wall s) each input stream has been silent while the simulator was running.
 

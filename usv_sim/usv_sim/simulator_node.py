@@ -75,7 +75,6 @@ from usv_sim.simulation import (
     LoopSilence,
     Simulation,
     StepOutput,
-    anchor_after_hold,
 )
 
 #: Wall seconds between two logs of the same kind of command rejection.
@@ -809,13 +808,10 @@ class SimulatorNode(Node):
         newest = min(bounds)
         allowed = int(math.floor((newest + lead - self.sim.time) / dt + 1e-9))
         if allowed < steps:
-            held = max(allowed, 0)
+            steps = max(allowed, 0)
             self._waits += 1
-            if self._anchor is not None:  # pace on from here, with credit (anchor_after_hold)
-                self._anchor = anchor_after_hold(
-                    now, self.sim.time + held * dt, (steps - held) * dt, lead
-                )
-            steps = held
+            if self._anchor is not None:  # pace on from here: waiting must not cause a burst
+                self._anchor = (now, self.sim.time + steps * dt)
         return steps
 
     def _report(self, now: float) -> None:
