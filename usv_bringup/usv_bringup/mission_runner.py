@@ -47,11 +47,13 @@ from usv_bringup.operator_http import TOKEN_ENV
 from usv_bringup.stack import GAIN_SETS, NodeSpec, StackOptions, stack_nodes, teensy_standin
 from usv_common import topics
 from usv_common.energy import DEFAULT_RESERVE, check_capacity, check_reserve
-from usv_common.ros import domain
+from usv_common.ros import cdr, domain
 
 ONE_PROCESS, PER_NODE = "one", "per-node"  # --processes
 OPERATOR_PORT = 8080  # --operator without a port
 HOME_TOLERANCE_M = 0.5  # the boat counts as home within this distance of the mission's home
+#: Wall s between the monitor's looks at whether a spin_for period is over (see there).
+PERIOD_CHECK_S = 0.05
 HOLD_CONFIRM_S = 2.0  # sim s the follower must report done before the run ends
 #: Wall seconds without sim time advancing after which a run is called stalled (start-up of
 #: the processes on a loaded machine included).
@@ -251,6 +253,7 @@ class Monitor:
         import rclpy
         from rclpy.clock import Clock, ClockType
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
 
@@ -263,7 +266,12 @@ class Monitor:
         self._qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.sim_time = 0.0
         self._subscribe()
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._future = Future
+        self._period_over: Future | None = None  # spin_for's period: ended by _end_period
+        self._period_end = 0.0
+        self.node.create_timer(
+            PERIOD_CHECK_S, self._end_period, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
@@ -286,10 +294,15 @@ class Monitor:
         self.sim_time = max(self.sim_time, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     def watch_pose(self) -> None:
-        """Subscribe the ground truth (once): ``pose`` is set from the next message on."""
+        """Subscribe the ground truth (once): ``pose`` is set from the next message on.
+
+        Raw, its position and stamp read from the bytes (usv_common.ros.cdr): ~5 us a message
+        instead of an Odometry object's ~100 us. At 25-30x real time the truth comes at 500-600
+        messages per wall second, and a runner starved on a loaded machine fell behind them:
+        the end was seen up to 18 s (wall) late while the sim ran on."""
         if self._truth is not None:
             self.node.create_subscription(
-                self._truth[0], topics.GROUND_TRUTH, self._on_truth, self._truth[1]
+                self._truth[0], topics.GROUND_TRUTH, self._on_truth_bytes, self._truth[1], raw=True
             )
             self._truth = None
 
@@ -301,9 +314,13 @@ class Monitor:
             self.cte_count += 1
             self.cte_max = max(self.cte_max, abs(msg.cross_track_error))
 
-    def _on_truth(self, msg) -> None:
-        self.pose = (msg.pose.pose.position.x, msg.pose.pose.position.y)
-        self._stamped(msg)
+    def _on_truth_bytes(self, data: bytes) -> None:
+        try:
+            truth = cdr.odometry(data)
+        except ValueError:
+            return
+        self.pose = truth.position[:2]
+        self.sim_time = max(self.sim_time, truth.stamp)
 
     @property
     def cte_rms(self) -> float:
@@ -312,18 +329,17 @@ class Monitor:
     def spin_for(self, seconds: float) -> None:
         # One call into the executor for the whole period, not one per message: its loop and
         # queue run in C++ (EventsExecutor). It does not honour the timeout while messages keep
-        # coming (the ground truth, 20 Hz of sim time at 25x, once the run is done): a steady
-        # one-shot timer ends the period (before, the stop came seconds late, the sim running on).
-        from rclpy.task import Future
+        # coming (the ground truth, 20 Hz of sim time at 25x, once the run is done): the node's
+        # one steady timer (``_end_period``, made once: a timer made and destroyed per period
+        # once left the monitor deaf to the status) ends the period.
+        self._period_end = time.monotonic() + seconds
+        self._period_over = self._future()
+        self.executor.spin_until_future_complete(self._period_over, timeout_sec=seconds)
 
-        period_over = Future()
-        timer = self.node.create_timer(
-            seconds, lambda: period_over.done() or period_over.set_result(True), clock=self._steady
-        )
-        try:
-            self.executor.spin_until_future_complete(period_over, timeout_sec=seconds)
-        finally:
-            self.node.destroy_timer(timer)
+    def _end_period(self) -> None:
+        over = self._period_over
+        if over is not None and not over.done() and time.monotonic() >= self._period_end:
+            over.set_result(True)
 
     def close(self) -> None:
         self.executor.shutdown()
