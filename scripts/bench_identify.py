@@ -26,7 +26,7 @@ One JSON line per seed (bench "identify_run", with the run's ref_loop_s) and a s
 identified vs the default model per lake, with ref_loop_s.
 Usage: scripts/run.sh python scripts/bench_identify.py [--seeds 0 1 2] [--workers 2]
        [--odometry ekf|truth|colored] [--fit oe|ee] [--feedback truth|ekf] [--no-track]
-       [--lakes calm gusty]
+       [--lakes calm gusty] [--manoeuvre short|long]
 Tuning seeds 0-19; seeds 100-119 are held out (never tuned on).
 """
 
@@ -54,7 +54,7 @@ from usv_bringup.identify import parameter_file  # noqa: E402
 from usv_common.frames import map_to_body, quaternion_to_yaw  # noqa: E402
 from usv_common.vehicle import DEFAULT_VEHICLE  # noqa: E402
 from usv_control.identification import IdentificationData, identify  # noqa: E402
-from usv_control.manoeuvre import ManoeuvrePlayer  # noqa: E402
+from usv_control.manoeuvre import DEFAULT_SEQUENCE, SEQUENCES, ManoeuvrePlayer  # noqa: E402
 from usv_control.output_error import SensorSeries, refine  # noqa: E402
 from usv_sim.dynamics import HullSimulator  # noqa: E402
 from usv_sim.plant import DRAG_FIELDS, draw_plant  # noqa: E402
@@ -69,9 +69,12 @@ COLORED_SIGMA = (0.011, 0.011, 0.0023)
 COLORED_TIME_S = 1.0
 
 
-def fly(plan, plant, seed: int, odometry: str) -> tuple[IdentificationData, SensorSeries]:
-    """The manoeuvre on ``plant`` in the calm lake, recorded as the stack records it: commands,
-    odometry, and the raw GPS fixes (in map) and IMU samples (yaw, gyro z) the EKF took."""
+def fly(
+    plan, plant, seed: int, odometry: str, manoeuvre: str = DEFAULT_SEQUENCE
+) -> tuple[IdentificationData, SensorSeries]:
+    """The manoeuvre (usv_control.manoeuvre.SEQUENCES[``manoeuvre``]) on ``plant`` in the
+    calm lake, recorded as the stack records it: commands, odometry, and the raw GPS fixes
+    (in map) and IMU samples (yaw, gyro z) the EKF took."""
     env = bc.load_environment(*br.LAKES["calm"])
     home = np.asarray(plan.mission.home, dtype=float)
     sim = HullSimulator(
@@ -80,7 +83,7 @@ def fly(plan, plant, seed: int, odometry: str) -> tuple[IdentificationData, Sens
     ekf = bc.EkfFeedback(sim, plan.mission.frame, seed)
     frame = plan.mission.frame
     rng = np.random.default_rng(seed)
-    player = ManoeuvrePlayer()
+    player = ManoeuvrePlayer(SEQUENCES[manoeuvre])
     ct, cf, vt, vel, gps, imu = [], [], [], [], [], []
     a = np.exp(-COMMAND_STEPS * bc.DT / COLORED_TIME_S)
     colored = rng.normal(0.0, COLORED_SIGMA) if odometry == "colored" else None
@@ -133,12 +136,12 @@ def track(plan, plant, seed: int, vehicle, feedback: str, lake: str = "calm") ->
 
 
 def _job(args: tuple) -> dict:
-    seed, odometry, feedback, lakes, method = args
+    seed, odometry, feedback, lakes, method, manoeuvre = args
     t0 = time.process_time()
     plan = br.plan_mission_file(bc.MISSION)
     plant = draw_plant(seed)
     true = plant.vehicle
-    data, sensors = fly(plan, plant, seed, odometry)
+    data, sensors = fly(plan, plant, seed, odometry, manoeuvre)
     fit = identify(data, mass=true.mass)  # the boat was weighed
     if method == "oe":
         fit = refine(data, fit, sensors, DEFAULT_VEHICLE)
@@ -153,6 +156,7 @@ def _job(args: tuple) -> dict:
         "bench": "identify_run",
         "plant_seed": seed,
         "odometry": odometry,
+        "manoeuvre": manoeuvre,
         "fit": fit.method,
         "ratio_fit_over_true": {k: round(v, 3) for k, v in ratios.items()},
         "worst_error": round(max(abs(v - 1.0) for v in ratios.values()), 3),
@@ -178,6 +182,7 @@ def summarise(runs: list[dict], ref: float) -> dict:
         "bench": "identify",
         "seeds": [r["plant_seed"] for r in runs],
         "odometry": runs[0]["odometry"],
+        "manoeuvre": runs[0]["manoeuvre"],
         "fit": runs[0]["fit"],
         "worst_error_per_parameter": worst,
         "seeds_within_15pct": sum(r["within_15pct"] for r in runs),
@@ -211,6 +216,10 @@ def main() -> None:
         help="ee: equation error on the odometry (identify.sh's default); oe: then the output "
         "error on the GPS and the IMU (identify.sh --output-error)",
     )  # fmt: skip
+    ap.add_argument(
+        "--manoeuvre", choices=sorted(SEQUENCES), default=DEFAULT_SEQUENCE,
+        help=f"the sequence flown (usv_control.manoeuvre.SEQUENCES; default {DEFAULT_SEQUENCE})",
+    )  # fmt: skip
     ap.add_argument("--no-track", action="store_true", help="the fit only, no missions")
     ap.add_argument(
         "--lakes", nargs="+", choices=sorted(br.LAKES), default=["calm"],
@@ -221,7 +230,7 @@ def main() -> None:
         raise SystemExit("--workers must be >= 1, seeds >= 0")
     ref = ref_loop_s()
     lakes = () if args.no_track else tuple(args.lakes)
-    jobs = [(s, args.odometry, args.feedback, lakes, args.fit) for s in args.seeds]
+    jobs = [(s, args.odometry, args.feedback, lakes, args.fit, args.manoeuvre) for s in args.seeds]
     runs = []
     with multiprocessing.Pool(args.workers) as pool:
         for line in pool.imap(_job, jobs):

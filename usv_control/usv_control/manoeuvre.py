@@ -46,8 +46,9 @@ def _random_staircase(seed: int, count: int, duration: float) -> list[Step]:
     return [Step(f"random {i + 1}", duration, tuple(map(float, f))) for i, f in enumerate(forces)]
 
 
-#: The sequence scripts/mission.sh --identify runs (and the README lists for the boat).
-IDENTIFICATION_SEQUENCE: tuple[Step, ...] = (
+#: The first sequence (240 s): each axis at two or three levels with coasts, each thruster
+#: alone, a seeded random staircase.
+SHORT_SEQUENCE: tuple[Step, ...] = (
     Step("settle", 3.0, IDLE),
     _pattern("surge slow", 10.0, 0.6, SURGE),
     _pattern("surge cruise", 10.0, 2.0, SURGE),
@@ -78,6 +79,39 @@ IDENTIFICATION_SEQUENCE: tuple[Step, ...] = (
     *_random_staircase(21, 15, 2.0),
     Step("stop", 5.0, IDLE),
 )
+
+
+def _holds(axis: str, signs: tuple[int, ...], high: float, low: float) -> tuple[Step, ...]:
+    """Long steady holds of one axis: ``high`` then ``low`` N per thruster, each way, with
+    coasts. At steady speed thrust equals drag, so the holds' means pin the drag law with the
+    lake's chop and the odometry's error averaged over 20-30 s; ``low`` is near 0.4 of the top
+    speed, where the linear term is best told from the quadratic one."""
+    steps: tuple[Step, ...] = ()
+    for sign, way in ((1, "+"), (-1, "-")):
+        steps += (
+            _pattern(f"{axis} {way} hold high", 20.0, sign * high, signs),
+            _pattern(f"{axis} {way} hold low", 30.0, sign * low, signs),
+            Step(f"coast ({axis} {way} hold)", 10.0, IDLE),
+        )
+    return steps
+
+
+#: The short sequence, then steady holds (3 x surge, 3 x sway, 2 x yaw; 16 min in all): the
+#: chop (a random 0.4 N) sets how well a linear drag can be fitted, and only time at speed
+#: averages it out (README, "System identification").
+LONG_SEQUENCE: tuple[Step, ...] = (
+    *SHORT_SEQUENCE[:-1],
+    *3 * _holds("surge", SURGE, 6.0, 1.5),
+    *3 * _holds("sway", SWAY, 6.0, 1.2),
+    *2 * _holds("yaw", YAW, 3.0, 0.4),
+    Step("stop", 5.0, IDLE),
+)
+
+#: The sequences by name (the manoeuvre node's ``sequence``, bench_identify's --manoeuvre).
+SEQUENCES: dict[str, tuple[Step, ...]] = {"short": SHORT_SEQUENCE, "long": LONG_SEQUENCE}
+DEFAULT_SEQUENCE = "short"
+#: The sequence scripts/mission.sh --identify runs (and the README lists for the boat).
+IDENTIFICATION_SEQUENCE: tuple[Step, ...] = SEQUENCES[DEFAULT_SEQUENCE]
 
 
 def sequence_duration(sequence: tuple[Step, ...] = IDENTIFICATION_SEQUENCE) -> float:
