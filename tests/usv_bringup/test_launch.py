@@ -239,6 +239,25 @@ def test_identify_mode_flies_the_manoeuvre_instead_of_the_controller(tmp_path):
     assert follower.params_files[-1] == str(extra)
 
 
+def test_identify_takes_the_sequence_by_name():
+    """``mission.sh --identify`` flies the default sequence, ``--identify long`` the long one:
+    the manoeuvre node gets its name, the runner waits for its duration."""
+    from usv_bringup.mission_runner import parse_args
+    from usv_control.manoeuvre import DEFAULT_SEQUENCE
+
+    assert parse_args(["--identify"]).identify == DEFAULT_SEQUENCE
+    assert parse_args([]).identify is None
+    assert parse_args(["--identify", "long"]).identify == "long"
+    with pytest.raises(SystemExit):
+        parse_args(["--identify", "nonsense"])
+    node = next(
+        n
+        for n in stack_nodes(StackOptions(identify=True, identify_sequence="long"))
+        if n.name == "manoeuvre"
+    )
+    assert node.params["sequence"] == "long"
+
+
 def test_the_launch_files_take_namespace_boat_home_and_fleet(fake_launch):
     """One boat of a fleet per machine: boat:=2 starts boat 2's nodes under /boat2 (no planner:
     the coordinator sends its share), its stand-in on its own link (fleet_stack.one_boat_nodes)."""

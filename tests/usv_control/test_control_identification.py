@@ -43,6 +43,24 @@ def test_the_player_walks_the_sequence_and_is_idle_outside_it():
         ManoeuvrePlayer(())
 
 
+def test_the_long_sequence_holds_each_axis_at_two_levels_each_way_and_names_resolve():
+    """The long sequence is the short one, then steady holds: every hold is one axis' pattern
+    (surge, sway or yaw), held 20 s or more, at two levels each way. A bad name is refused."""
+    from usv_control.manoeuvre import LONG_SEQUENCE, SEQUENCES, SHORT_SEQUENCE
+    from usv_control.manoeuvre_node import ManoeuvreConfig
+
+    assert LONG_SEQUENCE[: len(SHORT_SEQUENCE) - 1] == SHORT_SEQUENCE[:-1]
+    holds = [s for s in LONG_SEQUENCE if "hold" in s.name and "coast" not in s.name]
+    assert holds and all(s.duration >= 20.0 for s in holds)
+    for axis in ("surge", "sway", "yaw"):
+        levels = {s.forces[2] for s in holds if s.name.startswith(axis)}
+        assert len({abs(f) for f in levels}) == 2 and min(levels) < 0.0 < max(levels), axis
+    assert sequence_duration(LONG_SEQUENCE) > 3.0 * sequence_duration(SHORT_SEQUENCE)
+    assert set(SEQUENCES) == {"short", "long"}
+    with pytest.raises(ValueError, match="sequence"):
+        ManoeuvreConfig(sequence="nonsense")
+
+
 @pytest.mark.parametrize("seed", [5])
 def test_fit_recovers_drag_and_gains_of_a_perturbed_hull_within_15_percent(seed):
     plant = draw_plant(seed)

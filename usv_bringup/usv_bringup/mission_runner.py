@@ -48,6 +48,7 @@ from usv_bringup.stack import GAIN_SETS, NodeSpec, StackOptions, stack_nodes, te
 from usv_common import topics
 from usv_common.energy import DEFAULT_RESERVE, check_capacity, check_reserve
 from usv_common.ros import domain
+from usv_control.manoeuvre import DEFAULT_SEQUENCE, SEQUENCES
 
 ONE_PROCESS, PER_NODE = "one", "per-node"  # --processes
 OPERATOR_PORT = 8080  # --operator without a port
@@ -132,9 +133,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--identify",
-        action="store_true",
-        help="fly the system-identification manoeuvre (usv_control.manoeuvre) instead of the "
-        "mission, then: scripts/identify.sh RUN/bag --out DIR",
+        nargs="?",
+        const=DEFAULT_SEQUENCE,
+        default=None,
+        choices=sorted(SEQUENCES),
+        metavar="SEQUENCE",
+        help="fly the system-identification manoeuvre (usv_control.manoeuvre.SEQUENCES; "
+        f"default {DEFAULT_SEQUENCE}) instead of the mission, then: scripts/identify.sh "
+        "RUN/bag --out DIR",
     )
     parser.add_argument(
         "--params-file",
@@ -329,10 +335,11 @@ class MissionRun:
         self.processes: list[NodeProcess] = []
         self.stopping = False
         if args.identify:  # the manoeuvre node's start delay, its steps and a settled stop
-            from usv_control.manoeuvre import sequence_duration
+            from usv_control.manoeuvre import SEQUENCES, sequence_duration
             from usv_control.manoeuvre_node import ManoeuvreConfig
 
-            self.identify_until = ManoeuvreConfig().start_delay + sequence_duration() + 2.0
+            steps = SEQUENCES[args.identify]
+            self.identify_until = ManoeuvreConfig().start_delay + sequence_duration(steps) + 2.0
         self._runner_cpu_start: float | None = None
         self.battery_wh = 0.0  # > 0: the simulated pack's capacity (sorties)
         self.sorties = False  # True: the runner sends the sorties (the planner waits)
@@ -374,7 +381,8 @@ class MissionRun:
             plant_seed=self.args.plant_seed,
             obstacles=self._obstacles(),
             gusts=self.args.gusts,
-            identify=self.args.identify,
+            identify=bool(self.args.identify),
+            identify_sequence=self.args.identify or "",
             params_files=os.pathsep.join(
                 str(pathlib.Path(f).resolve()) for f in self.args.params_file
             ),
@@ -879,7 +887,7 @@ def main(argv: list[str] | None = None) -> int:
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
         gusts=args.gusts,
-        identify=args.identify,
+        identify=bool(args.identify),
         params_files=args.params_file,
         plant_seed=args.plant_seed if args.plant_seed >= 0 else None,
         requested_rtf=args.rtf,

@@ -86,6 +86,7 @@ class StackOptions:
     # 'random:K' or an obstacle GeoJSON (usv_sim.obstacles); the lidar's scan runs with them.
     obstacles: str = ""
     identify: bool = False  # the identification manoeuvre instead of follower/allocator/planner
+    identify_sequence: str = ""  # with identify: usv_control.manoeuvre.SEQUENCES' name ('' default)
     params_files: str = ""  # os.pathsep-separated files layered on follower and allocator
     teensy_device: str = ""
     bag_output: str = ""
@@ -316,7 +317,8 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
     if options.identify:  # open-loop manoeuvre: nothing else commands the thrusters
         control = {"thrust_allocator", "path_follower", "coverage_planner"}
         nodes = [n for n in nodes if n.name not in control]
-        nodes.append(NodeSpec("usv_control", "manoeuvre", "manoeuvre", (), dict(clock)))
+        seq = {"sequence": options.identify_sequence} if options.identify_sequence else {}
+        nodes.append(NodeSpec("usv_control", "manoeuvre", "manoeuvre", (), {**clock, **seq}))
     if options.operator:
         nodes.append(
             NodeSpec(

@@ -2,8 +2,9 @@
 
 Runs INSTEAD of the follower and the allocator (``scripts/mission.sh --identify``; on the boat
 with the bridge, under RC supervision). After ``start_delay`` s of node time (the EKF settles)
-it publishes usv_control.manoeuvre.IDENTIFICATION_SEQUENCE's forces at ``rate_hz``, logs each
-step, then commands zero thrust and logs that the manoeuvre is done.
+it publishes the forces of usv_control.manoeuvre.SEQUENCES[``sequence``] (default the
+shipped IDENTIFICATION_SEQUENCE) at ``rate_hz``, logs each step, then commands zero thrust
+and logs that the manoeuvre is done.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from usv_common import frames, topics
 from usv_common.ros.node import main_for
 from usv_common.ros.params import declare_config
 from usv_common.ros.qos import COMMAND
-from usv_control.manoeuvre import ManoeuvrePlayer
+from usv_control.manoeuvre import DEFAULT_SEQUENCE, SEQUENCES, ManoeuvrePlayer
 from usv_msgs.msg import ThrusterCommand
 
 
@@ -30,26 +31,32 @@ class ManoeuvreConfig:
     start_delay: float = field(
         default=5.0, metadata={"doc": "s of node time before the first step (EKF settling)"}
     )
+    sequence: str = field(
+        default=DEFAULT_SEQUENCE,
+        metadata={"doc": f"the steps flown: one of {sorted(SEQUENCES)} (usv_control.manoeuvre)"},
+    )
 
     def __post_init__(self) -> None:
         if not 0.0 < self.rate_hz <= 200.0:
             raise ValueError(f"rate_hz must be in (0, 200], got {self.rate_hz}")
         if self.start_delay < 0.0:
             raise ValueError(f"start_delay must be >= 0 s, got {self.start_delay}")
+        if self.sequence not in SEQUENCES:
+            raise ValueError(f"sequence must be one of {sorted(SEQUENCES)}, got {self.sequence!r}")
 
 
 class ManoeuvreNode(Node):
     def __init__(self, **node_options) -> None:
         super().__init__("manoeuvre", **node_options)
         self.cfg = declare_config(self, ManoeuvreConfig)
-        self.player = ManoeuvrePlayer()
+        self.player = ManoeuvrePlayer(SEQUENCES[self.cfg.sequence])
         self.pub = self.create_publisher(ThrusterCommand, topics.THRUSTER_COMMAND, COMMAND)
         self._start: float | None = None
         self._step = None
         self._done = False
         self.create_timer(1.0 / self.cfg.rate_hz, self._tick)
         self.get_logger().info(
-            f"identification manoeuvre: {len(self.player.sequence)} steps, "
+            f"identification manoeuvre '{self.cfg.sequence}': {len(self.player.sequence)} steps, "
             f"{self.player.duration:.0f} s, starting {self.cfg.start_delay:g} s after the clock"
         )
 
