@@ -166,7 +166,10 @@ def effective_thrust(
     if n > 0:
         f = np.vstack([np.zeros((n, 4)), f[:-n]])
     a = math.exp(-data.dt / vehicle.thruster_time_constant)
-    return lfilter([1.0 - a], [1.0, -a], f, axis=0)
+    # The lag's exact discretisation for a command held over each step (zero-order hold): the
+    # thrust at t_n is a y_(n-1) + (1 - a) f_(n-1). With f_n in place of f_(n-1) the thrust
+    # led the hull by one step and the fitted delay came out one step (10 ms) late.
+    return lfilter([0.0, 1.0 - a], [1.0, -a], f, axis=0)
 
 
 def _cumtrapz(x: np.ndarray, dt: float) -> np.ndarray:
