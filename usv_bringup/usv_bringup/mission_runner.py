@@ -48,6 +48,7 @@ from usv_bringup.stack import GAIN_SETS, NodeSpec, StackOptions, stack_nodes, te
 from usv_common import topics
 from usv_common.energy import DEFAULT_RESERVE, check_capacity, check_reserve
 from usv_common.ros import domain
+from usv_control.manoeuvre import DEFAULT_SEQUENCE, SEQUENCES
 
 ONE_PROCESS, PER_NODE = "one", "per-node"  # --processes
 OPERATOR_PORT = 8080  # --operator without a port
@@ -132,9 +133,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--identify",
-        action="store_true",
-        help="fly the system-identification manoeuvre (usv_control.manoeuvre) instead of the "
-        "mission, then: scripts/identify.sh RUN/bag --out DIR",
+        nargs="?",
+        const=DEFAULT_SEQUENCE,
+        default=None,
+        choices=sorted(SEQUENCES),
+        metavar="SEQUENCE",
+        help="fly the system-identification manoeuvre (usv_control.manoeuvre.SEQUENCES; "
+        f"default {DEFAULT_SEQUENCE}) instead of the mission, then: scripts/identify.sh "
+        "RUN/bag --out DIR",
     )
     parser.add_argument(
         "--params-file",
@@ -249,8 +255,8 @@ class Monitor:
 
     def __init__(self, name: str = "mission_monitor") -> None:
         import rclpy
+        from rclpy.clock import Clock, ClockType
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rclpy.task import Future
 
         from usv_common.ros.node import make_executor
 
@@ -263,7 +269,7 @@ class Monitor:
         self._qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.sim_time = 0.0
         self._subscribe()
-        self._never = Future()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
 
@@ -311,8 +317,19 @@ class Monitor:
 
     def spin_for(self, seconds: float) -> None:
         # One call into the executor for the whole period, not one per message: its loop and
-        # queue run in C++ (EventsExecutor); the future never completes.
-        self.executor.spin_until_future_complete(self._never, timeout_sec=seconds)
+        # queue run in C++ (EventsExecutor). It does not honour the timeout while messages keep
+        # coming (the ground truth, 20 Hz of sim time at 25x, once the run is done): a steady
+        # one-shot timer ends the period (before, the stop came seconds late, the sim running on).
+        from rclpy.task import Future
+
+        period_over = Future()
+        timer = self.node.create_timer(
+            seconds, lambda: period_over.done() or period_over.set_result(True), clock=self._steady
+        )
+        try:
+            self.executor.spin_until_future_complete(period_over, timeout_sec=seconds)
+        finally:
+            self.node.destroy_timer(timer)
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -329,10 +346,11 @@ class MissionRun:
         self.processes: list[NodeProcess] = []
         self.stopping = False
         if args.identify:  # the manoeuvre node's start delay, its steps and a settled stop
-            from usv_control.manoeuvre import sequence_duration
+            from usv_control.manoeuvre import SEQUENCES, sequence_duration
             from usv_control.manoeuvre_node import ManoeuvreConfig
 
-            self.identify_until = ManoeuvreConfig().start_delay + sequence_duration() + 2.0
+            steps = SEQUENCES[args.identify]
+            self.identify_until = ManoeuvreConfig().start_delay + sequence_duration(steps) + 2.0
         self._runner_cpu_start: float | None = None
         self.battery_wh = 0.0  # > 0: the simulated pack's capacity (sorties)
         self.sorties = False  # True: the runner sends the sorties (the planner waits)
@@ -374,7 +392,8 @@ class MissionRun:
             plant_seed=self.args.plant_seed,
             obstacles=self._obstacles(),
             gusts=self.args.gusts,
-            identify=self.args.identify,
+            identify=bool(self.args.identify),
+            identify_sequence=self.args.identify or "",
             params_files=os.pathsep.join(
                 str(pathlib.Path(f).resolve()) for f in self.args.params_file
             ),
@@ -879,7 +898,7 @@ def main(argv: list[str] | None = None) -> int:
         gains=args.gains,
         wind=list(args.wind) if args.wind else None,
         gusts=args.gusts,
-        identify=args.identify,
+        identify=bool(args.identify),
         params_files=args.params_file,
         plant_seed=args.plant_seed if args.plant_seed >= 0 else None,
         requested_rtf=args.rtf,
