@@ -191,6 +191,12 @@ def loop_ponds(
 NOTICE_S, SWEPT_LINE = 5.0, 0.98
 
 
+def _late(after_s: float, line_s: float) -> bool:
+    """Noticed after ``line_s`` ("within 5 s" meets it at 5 s): compared in whole ms, the
+    sim's times rounded (5.0 s after is 4.99999999 or 5.00000001 s in floats)."""
+    return round(after_s * 1000.0) > round(line_s * 1000.0)
+
+
 def corpus_case(index: int, tmp: pathlib.Path) -> tuple:
     """Failure case ``index`` of the seeded corpus: (plan, boats, {K: (T, kind)}, weather,
     labels). Pond seed ``index``, 2-4 boats, a killed follower or dead thrusters of a boat
@@ -232,7 +238,7 @@ def failure_corpus(cases: list[int], ref: float) -> None:
         r.pop("tracks")
         f = r["failures"].get(f"boat{k}", {})
         why = []
-        if f.get("noticed_s") is None or f["noticed_s"] - at > NOTICE_S:
+        if f.get("noticed_s") is None or _late(f["noticed_s"] - at, NOTICE_S):
             why.append("not noticed in 5 s")
         if set(r["failures"]) != {f"boat{k}"}:
             why.append(f"failed: {sorted(r['failures'])}")

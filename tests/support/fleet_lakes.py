@@ -25,13 +25,17 @@ def _ring(frame, x0, y0, x1, y1) -> list:
     return _ll(frame, [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)])
 
 
-def pond(path: pathlib.Path, seed: int, homes: list | None = None) -> pathlib.Path:
+def pond(
+    path: pathlib.Path, seed: int, homes: list | None = None, targets: list | None = None
+) -> pathlib.Path:
     """A 70 m x 50 m pond; seed picks 1-2 targets (8-18 m x 6-10 m, 2 m lanes) and the home
-    (a corner region). ``homes``: optional [[x, y], ...] m listed as ``usv.home``."""
+    (a corner region). ``homes``: optional [[x, y], ...] m listed as ``usv.home``;
+    ``targets``: optional [(x0, y0, x1, y1), ...] m instead of the seed's."""
     rng = np.random.default_rng(seed)
     frame = LocalFrame(*DATUM)
-    targets = []
     wanted = int(rng.integers(1, 3))
+    targets = list(targets or [])
+    wanted = len(targets) or wanted
     while len(targets) < wanted:
         w, h = rng.uniform(8, 18), rng.uniform(6, 10)
         x0, y0 = rng.uniform(-25, 25 - w), rng.uniform(-15, 15 - h)

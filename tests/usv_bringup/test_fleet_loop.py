@@ -4,6 +4,8 @@ measured from the true tracks; and the rule's pause / resume / max_wait over tim
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -121,3 +123,41 @@ def test_a_boat_that_fails_once_the_others_are_home_is_noticed_and_its_lanes_swe
     assert float(np.ptp(back_out[:, 1:], axis=0).max()) > 5.0  # it sailed out again
     assert run["separation_violations"] == 0
     assert run["swept_fraction_clear"] >= 0.98, run["swept_fraction"]
+
+
+def test_a_boat_with_no_lanes_holds_station_at_its_home_in_the_wind(tmp_path):
+    # Failure corpus case 21: a boat the share gave no lanes had no path and no thrust, and
+    # drifted downwind onto the home where another was held (0.02 m). Here one lane for two
+    # boats; a 2 m/s wind from the north sets boat 2 (5 m north of boat 1's home) onto it: with
+    # no thrust it drifted 9.2 m through boat 1's home, and boat 1 came home 87 s late (the
+    # rule kept it waiting off the drifting hull). Now it holds station at its home.
+    homes = [[-20.0, -10.0], [-20.0, -5.0]]
+    lake = pond(tmp_path / "pond.geojson", 0, homes=homes, targets=[(0.0, -12.0, 12.0, -10.0)])
+    plan = plan_mission_file(lake)
+    share = fleet.share_plan(plan, np.array(homes))
+    assert [b.lanes[1] > b.lanes[0] for b in share.boats] == [True, False]
+    run = run_fleet_loop(plan, 2, environment=EnvironmentConfig(wind_speed=2.0, wind_from_deg=0))
+    assert run["completed"] and run["swept_fraction"] >= 0.98
+    idle = run["tracks"]["boat2"]
+    assert np.max(np.hypot(idle[:, 1] - homes[1][0], idle[:, 2] - homes[1][1])) < 0.5
+    assert run["separation_violations"] == 0 and run["min_separation_m"] >= 3.0
+    assert run["makespan_s"] < share.makespan_s + 30.0  # boat 1 not held up
+
+
+def test_an_idle_share_is_sent_as_a_hold_on_its_home():
+    # What the coordinator publishes to a boat with no lanes (fleet.holds): a path its
+    # follower is done on at once, holding station at the end point, its home.
+    from usv_control.follower import FollowerState, PathFollower
+
+    home = np.array([3.0, -4.0])
+    idle = fleet.BoatShare(1, home, np.vstack([home, home]), [], (0, 0), (), 0.0, 0.0)
+    path = fleet.holds(idle).path
+    assert np.allclose(path[-1], home) and len(path) == 2
+    follower = PathFollower(path)
+    out = follower.update(0.0, 3.1, -4.0, 0.0, 0.0, 0.0, 0.0)  # it starts at its home
+    assert out.done and out.state == FollowerState.HOLDING
+    out = follower.update(0.05, 4.0, -4.0, 0.0, 0.0, 0.0, 0.0)  # set 1 m east of it
+    assert out.done and out.state == FollowerState.HOLDING
+    assert out.wrench[0] < 0.0  # pushes back towards its home (facing east)
+    working = dataclasses.replace(idle, lanes=(0, 2))
+    assert fleet.holds(working) is working

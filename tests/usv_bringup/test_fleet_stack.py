@@ -90,6 +90,9 @@ def test_bench_fleet_reads_a_failure_or_refuses_it(monkeypatch):
     for bad in ("2", "x@1", "2@-1", "5@10", "2@inf", "2@10:sunk", "@"):
         with pytest.raises(ValueError, match="--fail-boat"):
             bench.parse_failure(bad)
+    # "Noticed within 5 s": 5.0 s after (in floats 5.000000000000007) meets it, 5.01 does not.
+    assert 66.9 - 61.9 > 5.0 and not bench._late(66.9 - 61.9, 5.0) and not bench._late(4.99, 5.0)
+    assert bench._late(5.01, 5.0)
 
 
 def test_mission_sh_reads_the_boat_to_kill_or_refuses_it(capsys):

@@ -79,6 +79,17 @@ def test_a_parked_boat_stops_the_other_only_for_an_imminent_breach():
     assert set(give_way({"boat1": parked, "boat2": close})[0]) == {"boat2"}
 
 
+def test_a_drifting_idle_boat_is_kept_clear_of_with_its_drift():
+    # Failure corpus case 21: an idle boat (no lanes; now holding its home) that the wind
+    # still sets at 0.15 m/s towards a boat going out slowly: their closest approach counts
+    # its drift (3.5 - 3 x 0.25 m), so the boat going out waits; at rest it would pass 3.2 m.
+    going = east(0.0, 0.0, speed=0.1)
+    drifting = BoatState(3.5, 0.0, 0.0, -0.15, 0.0, active=False)
+    assert set(give_way({"boat1": going, "boat2": drifting})[0]) == {"boat1"}
+    at_rest = dataclasses.replace(drifting, vx=0.0)
+    assert give_way({"boat1": going, "boat2": at_rest})[0] == {}
+
+
 def test_a_boat_waiting_for_a_failed_hull_is_never_let_go_into_it():
     # The 0.38 m pass of the paper lake's kill run: max_wait released a boat into a dead hull.
     rule = GiveWayRule(max_wait=10.0)

@@ -152,7 +152,10 @@ class FleetCoordinatorNode(Node):
         self.pending = {}  # boat -> (sim s to publish at, share)
         for name, boat, delay in zip(cfg.boats, self.share.boats, delays, strict=True):
             if boat.lanes[1] <= boat.lanes[0]:  # more boats than the makespan can use
-                self.get_logger().info(f"{name}: nothing to sweep (stays at home)")
+                # Its follower holds station at its home: a hull with no thrust drifts
+                # downwind onto the others' homes (a one-leg path ending there, done at once).
+                self.publish_share(name, fleet.holds(boat))
+                self.get_logger().info(f"{name}: nothing to sweep (holds station at home)")
             else:
                 # Every share goes out at once; a boat the schedule holds back keeps station at
                 # its home (paused) until its start, rather than drifting without a path.

@@ -8,9 +8,12 @@ cores at the follower's ``rate_hz`` on ``usv_sim.dynamics.HullSimulator`` hulls 
 and the coordinator's run-time rule (``right_of_way.GiveWayRule``, pausing and resuming the
 followers with ``command_follower``) at ``rule_hz``. What it leaves out: DDS and the nodes'
 latencies, the EKF (the followers and the rule see the true state), the bridges' PWM.
-A boat may be made to fail (``fail``): the coordinator's watch (``fleet_health``) notices it
-and its unswept lanes go to the others (``usv_planner.fleet.reshare_failed``); from then on
-every way that passes where its hull drifts is routed round it (``fleet.KeepClear``).
+A boat with no lanes holds station at its home (``fleet.holds``: its follower done at once on
+a one-leg path ending there), as a boat home or held by the schedule does: with no thrust an
+idle hull drifts downwind onto the others' homes. A boat may be made to fail (``fail``): the
+coordinator's watch (``fleet_health``) notices it and its unswept lanes go to the others
+(``usv_planner.fleet.reshare_failed``); from then on every way that passes where its hull
+drifts is routed round it (``fleet.KeepClear``).
 
 Cheap enough for tests and for many seeds in a bench: it measures what the full stack's log
 measures (least hull distance from the true tracks, separation violations, the fleet's swept
@@ -138,6 +141,9 @@ def run_fleet_loop(
         )
         for b, h, d in zip(share.boats, homes, delays, strict=True)
     ]
+    for b in fleet_boats:  # no lanes: its follower holds station at its home (fleet.holds)
+        if not math.isfinite(b.start_s):
+            b.follower = PathFollower(fleet.holds(b.share).path, gains, DEFAULT_VEHICLE)
     allocator = ThrustAllocator(DEFAULT_VEHICLE)
     thrust = DEFAULT_VEHICLE.thruster_matrix  # forces (N) -> [Fx N, Fy N, Mz N m]
     steps = int(round(1.0 / (rate_hz * DT)))

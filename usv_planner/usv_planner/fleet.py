@@ -20,6 +20,7 @@ Pure Python (numpy, shapely): no rclpy.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -306,6 +307,27 @@ def _share_from_runs(plan, homes, runs, lane_count, exact, limits, transits=None
             boats.append(BoatShare(k, home, path, [], (0, 0), (), 0.0, 0.0))
     makespan = max((b.duration_s for b in boats), default=0.0)
     return FleetShare(boats, makespan, lane_count, exact)
+
+
+HOLD_LEG_M = 0.1  # m: a hold path's one leg, well inside the follower's arrival radius
+
+
+def hold_path(home: np.ndarray, heading: float = 0.0) -> np.ndarray:
+    """(2, 2) map m: the path of a boat with no work (no lanes in the share), one leg of
+    ``HOLD_LEG_M`` ending at its home along ``heading`` (rad, CCW from +x). Shorter than the
+    follower's arrival radius, so its follower is done at once and holds station at the end
+    point, its home (an idle hull with no thrust drifts downwind onto the others' homes)."""
+    end = np.asarray(home, float)[:2]
+    back = HOLD_LEG_M * np.array([math.cos(heading), math.sin(heading)])
+    return np.vstack([end - back, end])
+
+
+def holds(boat: BoatShare) -> BoatShare:
+    """``boat`` as it is sent (its follower's path): an idle share (no lanes) as its home's
+    ``hold_path``, any other as it is."""
+    if boat.lanes[1] > boat.lanes[0]:
+        return boat
+    return dataclasses.replace(boat, path=hold_path(boat.home))
 
 
 def _boat(plan, k, home, lanes, a, b, transits, limits) -> BoatShare:
