@@ -223,7 +223,7 @@ def grid_candidates(
     minx, miny, maxx, maxy = outline.bounds
     base = outline if piece is None else piece
     starts = [np.array([minx, miny]), np.array([maxx, maxy])]
-    plains = []
+    plains, middles = [], []
     for grid in best_grids(outline, width, GRID_ANGLES):
         levels = grid_routes(
             outline,
@@ -236,14 +236,17 @@ def grid_candidates(
             middle_out=True,
         )
         for drop, routes in zip(FRAGMENT_DROPS, levels, strict=True):
-            # the starts' routes, then (one chain) the two middle-out routes: each a candidate
-            for group in (routes[: len(starts)], routes[len(starts) :]):
+            # the starts' routes, and (one chain) the two middle-out routes: each a candidate
+            for group, into in ((routes[: len(starts)], plains), (routes[len(starts) :], middles)):
                 if group:
-                    plain = [
+                    cells = [
                         CellRoute(r.points, r.pieces, r.lane_count, r.lane_length, r.other_length)
                         for r in group
                     ]
-                    plains.append((grid, drop, plain))
+                    into.append((grid, drop, cells))
+    # middle-out first: it makes a reversal fewer on the same lanes, so the plain routes it
+    # beats are not built further (``good_turns``)
+    plains = middles + plains
     rings = ("exterior", "all") if outline.interiors else ("exterior",)
     for k, radius in enumerate(SMOOTH_RADII):
         if k and any(c.coverage >= COVERAGE_TARGET for c in out):
