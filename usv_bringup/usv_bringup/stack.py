@@ -55,13 +55,6 @@ SIM_TEENSY_LINK = "/tmp/usv_teensy_standin"
 SIM_BRIDGE_FRAME_HZ = 50.0
 #: Shortest wall period of the simulator's pacing timer in the stack, s.
 PACING_TICK_S = 0.005
-#: The recorder in simulation, beside fsync off. drain_batch 1: the stack's EventsExecutor
-#: gives each message its own event, so a callback that also takes what is queued makes one
-#: more (empty) take per message, and the event of each message it took early finds nothing.
-#: metadata_interval 10 s (wall): metadata.yaml's counts (a new topic or file is still written
-#: at once; readers take the messages from the files) cost a YAML dump of every topic's QoS;
-#: at 25x real time the shipped 2 s rewrote it every 50 sim s.
-SIM_RECORDER = {"drain_batch": 1, "metadata_interval": 10.0}
 #: The simulated IMU in the stack: output rate (Hz) and internal 100 Hz samples averaged per
 #: output (usv_sim.sensors.ImuConfig). The boat's Pixhawk stream stays at 100 Hz.
 SIM_IMU_RATE_HZ, SIM_IMU_OVERSAMPLE = 25.0, 4
@@ -227,7 +220,6 @@ def stack_nodes(options: StackOptions) -> list[NodeSpec]:
                 # A simulated run has no power to lose: its chunks need no fsync (a kill keeps
                 # them all the same), and an fsync blocks the host's one executor thread.
                 **({"fsync": False} if sim else {}),
-                **(SIM_RECORDER if sim else {}),
             },
         ),
     ]
