@@ -439,7 +439,9 @@ class Avoidance:
             port_only = v == k and 1.0 in closed and len(closed) < 2
             if not port_only:
                 port_pass = candidates[:, 0] * centres[v, 1] - candidates[:, 1] * centres[v, 0] < 0
-                cost += 20.0 * port_pass
+                # Only a candidate that still closes on the vessel passes it on a side.
+                closing_v = (vels[v] - candidates) @ centres[v] < 0.0
+                cost += 20.0 * (port_pass & closing_v)
         if self._side in closed and len(closed) < 2:
             self._side = -self._side
         if self._side:
@@ -563,7 +565,10 @@ class Avoidance:
         t = np.maximum(-(w @ centre) / ww, 0.0)
         rel = centre[None, :] + w * t[:, None]
         later = np.sign(rel[:, 1] * u[0] - rel[:, 0] * u[1])
-        return np.where(np.any(cand != 0.0, axis=1), later, 0.0)
+        # A candidate whose closest approach is now (it opens the distance from here on)
+        # passes the object on no side: keeping the episode's side must not make moving away
+        # dearer than stopping (a boat past a buoy stood still beside it for good).
+        return np.where(np.any(cand != 0.0, axis=1) & (t > 0.0), later, 0.0)
 
     def _closed_sides(
         self, position: np.ndarray, centre: np.ndarray, vel: np.ndarray, desired: np.ndarray,
