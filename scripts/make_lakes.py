@@ -462,6 +462,8 @@ def _document(lake: Lake, seed: int, index: int) -> dict:
         return pts
 
     def polygon(p: Polygon) -> dict:
+        if p.geom_type != "Polygon":  # a feature the draw cut in two (make_lake redraws)
+            raise ValueError(f"a feature is a {p.geom_type}, not one polygon")
         p = shapely.geometry.polygon.orient(p, 1.0)
         return {
             "type": "Polygon",
