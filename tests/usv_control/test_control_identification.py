@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from usv_control.identification import IdentificationData, IdentificationError, identify
-from usv_control.manoeuvre import IDENTIFICATION_SEQUENCE, ManoeuvrePlayer, sequence_duration
+from usv_control.manoeuvre import (
+    IDENTIFICATION_SEQUENCE,
+    SHORT_SEQUENCE,
+    ManoeuvrePlayer,
+    sequence_duration,
+)
 from usv_sim.dynamics import HullSimulator
 from usv_sim.environment import EnvironmentConfig
 from usv_sim.plant import DRAG_FIELDS, draw_plant
@@ -15,9 +20,10 @@ CHOP = EnvironmentConfig(disturbance_std=(0.4, 0.4, 0.05), disturbance_bound=(1.
 
 
 def fly(plant, seed=0, noise=0.01):
-    """The manoeuvre on ``plant``: commands at 25 Hz, odometry-like velocities with noise."""
+    """The short manoeuvre on ``plant`` (the long one costs 5 x the CPU): commands at 25 Hz,
+    odometry-like velocities with noise."""
     sim = HullSimulator(environment=CHOP, plant=plant, seed=seed)
-    player = ManoeuvrePlayer()
+    player = ManoeuvrePlayer(SHORT_SEQUENCE)
     rng = np.random.default_rng(seed)
     ct, cf, vt, vel = [], [], [], []
     forces = (0.0,) * 4

@@ -11,8 +11,9 @@ below give pure motions (B = thruster matrix)::
 Each axis is driven at two or three levels (the drag's linear and quadratic parts), then left
 to coast (drag against inertia, free of thruster gains and dead bands); each thruster is run
 alone (its own gain), and a seeded random staircase ends the sequence (rich excitation of the
-couplings). Total 240 s; the hull travels up to ~25 m from the start (sway and yaw steps hardly
-move it): on the boat, run it in open water at least 40 m from shore on a calm day, under RC
+couplings). That is SHORT_SEQUENCE, 240 s: the hull travels up to ~25 m from the start. The
+shipped one, LONG_SEQUENCE (1,172 s), adds long steady holds per axis and runs the hull ~60 m
+out and back: on the boat, run it in open water at least 100 m across on a calm day, under RC
 supervision (README, "System identification").
 """
 
@@ -109,7 +110,7 @@ LONG_SEQUENCE: tuple[Step, ...] = (
 
 #: The sequences by name (the manoeuvre node's ``sequence``, bench_identify's --manoeuvre).
 SEQUENCES: dict[str, tuple[Step, ...]] = {"short": SHORT_SEQUENCE, "long": LONG_SEQUENCE}
-DEFAULT_SEQUENCE = "short"
+DEFAULT_SEQUENCE = "long"  # better than "short" over tuning seeds 0-19 (README, session 10)
 #: The sequence scripts/mission.sh --identify runs (and the README lists for the boat).
 IDENTIFICATION_SEQUENCE: tuple[Step, ...] = SEQUENCES[DEFAULT_SEQUENCE]
 
