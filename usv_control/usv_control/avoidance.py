@@ -447,9 +447,7 @@ class Avoidance:
             port_only = v == k and 1.0 in closed and len(closed) < 2
             if not port_only:
                 port_pass = candidates[:, 0] * centres[v, 1] - candidates[:, 1] * centres[v, 0] < 0
-                # Only a candidate that still closes on the vessel passes it on a side.
-                closing_v = (vels[v] - candidates) @ centres[v] < 0.0
-                cost += 20.0 * (port_pass & closing_v)
+                cost += 20.0 * port_pass
         if self._side in closed and len(closed) < 2:
             self._side = -self._side
         if self._side:
